@@ -1,0 +1,35 @@
+# The two commands of a fresh machine: `make demo` (main job) and `make test` (tests).
+# Both create .venv first when it is missing (Python 3.11, pinned requirements.txt).
+PYTHON ?= $(shell command -v python3.11 || command -v python3)
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+# Localhost-only DDS, fast discovery, logs out of $HOME (shared notes/ros2_wheels.md).
+export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
+export FASTRTPS_DEFAULT_PROFILES_FILE := $(CURDIR)/msg_config/fast_announce.xml
+export ROS_LOG_DIR ?= $(CURDIR)/log/ros
+export NUMBA_CACHE_DIR ?= $(CURDIR)/.venv/numba_cache
+unexport RMW_IMPLEMENTATION
+
+.PHONY: setup demo test bench clean
+
+setup: $(STAMP)
+
+$(STAMP): requirements.txt setup.py
+	@$(PYTHON) -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11) and "Python 3.11 is required, found " + sys.version.split()[0])'
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --disable-pip-version-check -r requirements.txt
+	$(BIN)/python -m pip install -q --disable-pip-version-check --no-deps -e .
+	touch $(STAMP)
+
+demo: setup
+	$(BIN)/rpr-flex compare
+
+test: setup
+	$(BIN)/python -m pytest -q test
+
+bench: setup
+	$(BIN)/python benchmarks/bench_solver.py
+
+clean:
+	rm -rf $(VENV) build *.egg-info log

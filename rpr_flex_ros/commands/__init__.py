@@ -1,0 +1,24 @@
+"""Subcommands of `rpr-flex` (see cli.py) and the options they share."""
+from __future__ import annotations
+
+import argparse
+
+from ..model import params
+
+
+def add_model_args(parser: argparse.ArgumentParser, manipulator: bool = True) -> None:
+    """--manipulator, --modes, --set KEY=VALUE (dotted keys of the manipulator YAML)."""
+    if manipulator:
+        parser.add_argument("--manipulator", "-m", default="3rpr",
+                            help="1rpr | 2rpr | 3rpr or a path to a manipulator YAML file")
+    parser.add_argument("--modes", type=int, default=None, help="assumed modes per link r (1..6)")
+    parser.add_argument("--set", dest="overrides", action="append", default=[],
+                        metavar="KEY=VALUE", help="override a parameter, e.g. link.diameter=0.006")
+
+
+def overrides_from_args(args) -> dict:
+    return dict(params.parse_override(text) for text in args.overrides)
+
+
+def model_from_args(args, manipulator: str | None = None) -> params.Manipulator:
+    return params.load(manipulator or args.manipulator, overrides_from_args(args), args.modes)

@@ -1,0 +1,68 @@
+"""rpr-flex simulate: one batch run to a CSV time series."""
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import RprFlexError
+from . import add_model_args, model_from_args
+
+
+def register(sub) -> None:
+    p = sub.add_parser("simulate", help="simulate one manipulator and write a CSV time series")
+    add_model_args(p)
+    p.add_argument("--duration", type=float, default=0.1, help="simulated time, s (default 0.1)")
+    p.add_argument("--rate", type=float, default=1000.0, help="output samples per second (Hz)")
+    p.add_argument("--output", "-o", default=None, help="CSV file (default: stdout summary only)")
+    p.set_defaults(func=run)
+
+
+def columns(res) -> tuple[list[str], np.ndarray]:
+    """Column names (with units) and the table of a Result."""
+    m = res.manipulator
+    n = m.n
+    names = ["t_s", "x_p_m", "y_p_m", "phi_p_rad", "x_ref_m", "y_ref_m", "phi_ref_rad",
+             "deviation_m"]
+    names += [f"rho_{i}_m" for i in range(1, n + 1)] + [f"theta_{i}_rad" for i in range(1, n + 1)]
+    names += [f"w_{i}_l_m" for i in range(1, n + 1)]
+    names += [f"lambda_closure_{k}_N" for k in range(1, 2 * n + 1)]
+    names += ["actuator_force_N", "actuator_torque_Nm", "platform_torque_Nm", "residual_m"]
+    lay = res.layout
+    data = np.column_stack([
+        res.t, res.pose, res.reference, res.deviation,
+        res.x[:, [lay.rho(i) for i in range(n)]], res.x[:, [lay.theta(i) for i in range(n)]],
+        res.tip_deflection, res.multipliers, res.residual])
+    return names, data
+
+
+def write_csv(path: str, res) -> None:
+    names, data = columns(res)
+    if not np.all(np.isfinite(data)):
+        raise RprFlexError("refusing to write non-finite values")  # the solver raises first
+    target = Path(path)
+    tmp = target.with_name(target.name + ".part")
+    try:
+        np.savetxt(tmp, data, delimiter=",", header=",".join(names), comments="", fmt="%.12g")
+        os.replace(tmp, target)
+    except OSError as exc:
+        raise RprFlexError(f"cannot write {path}: {exc.strerror}") from None
+
+
+def run(args) -> int:
+    from ..model.solver import simulate
+    from ..study import result_metrics
+    m = model_from_args(args)
+    if not args.rate > 0:
+        raise RprFlexError(f"--rate = {args.rate} Hz must be > 0")
+    res = simulate(m, args.duration, args.rate)
+    if args.output:
+        write_csv(args.output, res)
+    f = result_metrics(res, args.duration)
+    print(f"{m.name}: {len(res.t)} samples over {args.duration:g} s; max deviation "
+          f"{f['max_deviation_mm']:.4f} mm, mean {f['mean_deviation_mm']:.4f} mm, "
+          f"max closure residual {f['max_constraint_residual_m']:.1e} m"
+          + (f"; wrote {args.output}" if args.output else ""), file=sys.stderr)
+    return 0

@@ -1,0 +1,38 @@
+"""Accuracy figures of one run, from plain arrays: the one definition that `compare`, the
+bag analysis and the sweeps share (so their numbers agree by construction)."""
+from __future__ import annotations
+
+import numpy as np
+
+
+def window_mask(t: np.ndarray, window: float) -> np.ndarray:
+    return t <= window + 1e-9
+
+
+def time_average(t: np.ndarray, y: np.ndarray) -> float:
+    """(1 / T) int_0^T y dt by the trapezoidal rule over the samples."""
+    span = t[-1] - t[0]
+    return float(np.trapezoid(y, t) / span) if span > 0 else float(y[0])
+
+
+def run_metrics(t, deviation, tip_deflection, actuator, residual, window: float) -> dict:
+    """Figures over 0 <= t <= window. deviation (m), tip_deflection (m, per link),
+    actuator (force N, torque N m, platform torque N m), residual (m)."""
+    t = np.asarray(t, float)
+    keep = window_mask(t, window)
+    dev = np.asarray(deviation, float)[keep]
+    tips = np.abs(np.asarray(tip_deflection, float)[keep])
+    act = np.abs(np.asarray(actuator, float)[keep])
+    return {
+        "max_deviation_mm": float(dev.max() * 1e3),
+        "mean_deviation_mm": time_average(t[keep], dev) * 1e3,
+        "rms_deviation_mm": float(np.sqrt(time_average(t[keep], dev ** 2)) * 1e3),
+        "max_tip_deflection_mm": float(tips[:, 0].max() * 1e3),
+        "max_tip_deflection_per_link_mm": [float(v) for v in tips.max(axis=0) * 1e3],
+        "peak_actuator_force_N": float(act[:, 0].max()),
+        "peak_actuator_torque_Nm": float(act[:, 1].max()),
+        "peak_platform_torque_Nm": float(act[:, 2].max()),
+        "max_constraint_residual_m": float(np.max(np.asarray(residual, float)[keep])),
+        "window_s": float(window),
+        "samples": int(keep.sum()),
+    }

@@ -1,0 +1,142 @@
+"""Closure (Eqs 17-19), rigid inverse kinematics and the workspace (Eqs 1-5 and sampling).
+
+Coordinate vector X = [rho_1..n, theta_1..n, x_p, y_p, phi_p, eta_11..eta_1r, .., eta_nr].
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import WorkspaceError
+from .modes import modal_integrals
+from .params import Manipulator
+from .trajectory import PoseDerivatives, chain_ik, reference
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Index layout of X for n chains and r modes."""
+    n: int
+    r: int
+
+    @property
+    def size(self) -> int:
+        return 2 * self.n + 3 + self.n * self.r
+
+    def rho(self, i: int) -> int:
+        return i
+
+    def theta(self, i: int) -> int:
+        return self.n + i
+
+    @property
+    def platform(self) -> slice:
+        return slice(2 * self.n, 2 * self.n + 3)
+
+    def eta(self, i: int) -> slice:
+        start = 2 * self.n + 3 + i * self.r
+        return slice(start, start + self.r)
+
+
+def tip_deflections(m: Manipulator, x: np.ndarray) -> np.ndarray:
+    """w_i(l) = sum_j eta_ij psi_j(1) for every link; x of shape (..., size)."""
+    lay, tip = Layout(m.n, m.r), modal_integrals(m.r).tip
+    return np.stack([x[..., lay.eta(i)] @ tip for i in range(m.n)], -1)
+
+
+def rigid_ik(m: Manipulator, pose: np.ndarray):
+    """(rho_i, theta_i) of every chain for platform pose(s) (..., 3), rigid links."""
+    zero = np.zeros_like(pose)
+    res = [chain_ik(m, i, PoseDerivatives(pose, zero, zero))[0] for i in range(m.n)]
+    return np.stack([r for r, _ in res], -1), np.stack([t for _, t in res], -1)
+
+
+def coordinates_from_modes(m: Manipulator, drive_pos, eta: np.ndarray) -> np.ndarray:
+    """X as an explicit function of the driving coordinates (rho_d, theta_d, phi_p) and the
+    modal coordinates eta (n, r): closure (18)-(19) solved in closed form, no iteration.
+
+    P follows from the driven chain; each other chain i reaches C_i = P + r_PC e(phi_i+phi_p)
+    with |C_i - A_i|^2 = (rho_i + l)^2 + w_i^2 and theta_i = atan2(C_i - A_i) - atan2(w_i,
+    rho_i + l)."""
+    lay, l, r_pc = Layout(m.n, m.r), m.link.length, m.platform.attachment_radius
+    tip = modal_integrals(m.r).tip
+    eta = np.asarray(eta, float).reshape(m.n, m.r)
+    w = eta @ tip
+    d = m.driven_chain - 1
+    rho_d, th_d, php = (float(v) for v in drive_pos)
+    a_d, phi_d = np.asarray(m.chains[d].base_joint), m.chains[d].attachment_angle
+    e, nrm = np.array([math.cos(th_d), math.sin(th_d)]), np.array([-math.sin(th_d), math.cos(th_d)])
+    p = (a_d + (rho_d + l) * e + w[d] * nrm
+         - r_pc * np.array([math.cos(phi_d + php), math.sin(phi_d + php)]))
+    x = np.zeros(lay.size)
+    x[lay.platform] = [p[0], p[1], php]
+    for i, ch in enumerate(m.chains):
+        x[lay.eta(i)] = eta[i]
+        if i == d:
+            x[lay.rho(i)], x[lay.theta(i)] = rho_d, th_d
+            continue
+        ang = ch.attachment_angle + php
+        dv = p + r_pc * np.array([math.cos(ang), math.sin(ang)]) - np.asarray(ch.base_joint)
+        length = math.sqrt(max(dv @ dv - w[i] ** 2, 0.0))
+        x[lay.rho(i)] = length - l
+        x[lay.theta(i)] = math.atan2(dv[1], dv[0]) - math.atan2(w[i], length)
+    return x
+
+
+def check_trajectory(m: Manipulator, duration: float, samples_per_period: int = 720) -> None:
+    """Raise WorkspaceError naming the chain and the first time a rigid stroke leaves [0, l]."""
+    f = m.trajectory.frequency
+    span = duration if f == 0 else min(duration, 1.0 / f)
+    count = max(2, int(math.ceil(samples_per_period * (span * f if f else 1.0))) + 1)
+    t = np.linspace(0.0, span, count)
+    rho, _ = rigid_ik(m, reference(m, t).pos)
+    lo, hi = 0.0, m.link.length
+    for i in range(m.n):
+        bad = np.flatnonzero((rho[:, i] < lo) | (rho[:, i] > hi))
+        if bad.size:
+            k = bad[0]
+            limit = f"0 m" if rho[k, i] < lo else f"l = {hi:g} m"
+            raise WorkspaceError(
+                f"trajectory leaves the workspace: chain {i + 1} needs rho_{i + 1} = "
+                f"{rho[k, i]:.6g} m at t = {t[k]:.6g} s, beyond the stroke limit {limit}")
+
+
+# ---------------------------------------------------------------- workspace
+
+def geometric_radii(m: Manipulator) -> dict[str, float]:
+    """Eqs (1)-(5): R1 = l + b/sqrt3, R2 = 2l + b/sqrt3, R3 = l - b/sqrt3 (m)."""
+    l, r_pc = m.link.length, m.platform.attachment_radius
+    return {"R1": l + r_pc, "R2": 2 * l + r_pc, "R3": l - r_pc}
+
+
+def geometric_workspace(m: Manipulator, points: np.ndarray) -> np.ndarray:
+    """The paper's procedure: P is reachable by chain i if R1 <= |P - A_i| <= R2 (with R3
+    for the inner radius of the single-chain 1-RPR, whose platform turns freely about C_1)."""
+    radii = geometric_radii(m)
+    inner = radii["R3"] if m.n == 1 else radii["R1"]
+    ok = np.ones(points.shape[:-1], bool)
+    for ch in m.chains:
+        d = np.linalg.norm(points - np.asarray(ch.base_joint), axis=-1)
+        ok &= (d >= inner) & (d <= radii["R2"])
+    return ok
+
+
+def reachable(m: Manipulator, points: np.ndarray, orientation: float) -> np.ndarray:
+    """Exact reachability of platform positions (..., 2) at a fixed orientation: every chain
+    within 0 <= rho_i <= l (rigid links)."""
+    pose = np.concatenate([points, np.full(points.shape[:-1] + (1,), orientation)], -1)
+    rho, _ = rigid_ik(m, pose)
+    return np.all((rho >= 0.0) & (rho <= m.link.length), axis=-1)
+
+
+def workspace_grid(m: Manipulator, orientation: float, resolution: float = 0.002,
+                   extent: float | None = None):
+    """Sampled workspace on a square grid: (xs, ys, mask_exact, mask_geometric), m."""
+    half = extent or (np.max(np.abs(np.array([c.base_joint for c in m.chains]))) +
+                      2 * m.link.length + m.platform.attachment_radius)
+    xs = np.arange(-half, half + resolution / 2, resolution)
+    gx, gy = np.meshgrid(xs, xs)
+    pts = np.stack([gx, gy], -1)
+    return xs, xs, reachable(m, pts, orientation), geometric_workspace(m, pts)

@@ -1,0 +1,347 @@
+"""Typed, validated manipulator parameters (SI units), loaded from YAML with dotted overrides.
+
+The defaults live in msg_config/manipulators/{1rpr,2rpr,3rpr}.yaml (reconstruction of the
+paper's lost Table 1, see docs). Every field carries its unit and range in its metadata,
+so validation, error messages and documentation come from one place.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import sys
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+
+from ..errors import ParameterError
+
+MANIPULATORS = ("1rpr", "2rpr", "3rpr")
+
+
+def _p(unit: str, doc: str, lo: float | None = None, hi: float | None = None,
+       lo_open: bool = False, default=dataclasses.MISSING):
+    """A field with its unit, description and closed/open lower bound and closed upper bound."""
+    meta = {"unit": unit, "doc": doc, "lo": lo, "hi": hi, "lo_open": lo_open}
+    return field(default=default, metadata=meta)
+
+
+@dataclass(frozen=True)
+class Link:
+    """Flexible intermediate link B_iC_i: a solid round Euler-Bernoulli rod (clamped-free)."""
+    length: float = _p("m", "link length l", 0.0, lo_open=True)
+    diameter: float = _p("m", "rod diameter d", 0.0, lo_open=True)
+    youngs_modulus: float = _p("Pa", "Young's modulus E", 0.0, lo_open=True)
+    density: float = _p("kg/m^3", "material density", 0.0, lo_open=True)
+
+    @property
+    def area(self) -> float:
+        return math.pi * self.diameter ** 2 / 4.0
+
+    @property
+    def mass_per_length(self) -> float:
+        """rho_A of Eq (12), kg/m."""
+        return self.density * self.area
+
+    @property
+    def mass(self) -> float:
+        """m = rho_A l, kg."""
+        return self.mass_per_length * self.length
+
+    @property
+    def bending_stiffness(self) -> float:
+        """EI = E pi d^4 / 64, N m^2."""
+        return self.youngs_modulus * math.pi * self.diameter ** 4 / 64.0
+
+
+@dataclass(frozen=True)
+class Cylinder:
+    """Rigid revolving cylinder A_iB_i (Eq 11)."""
+    inertia: float = _p("kg m^2", "moment of inertia I_c about A_i", 0.0)
+
+
+@dataclass(frozen=True)
+class Platform:
+    """Rigid moving platform C_1C_2C_3: equilateral, side b, centre P (end-effector)."""
+    side: float = _p("m", "side b; attachment radius r_PC = b/sqrt(3)", 0.0, lo_open=True)
+    mass: float = _p("kg", "platform mass m_p", 0.0)
+    inertia: float = _p("kg m^2", "moment of inertia I_p about P", 0.0)
+
+    @property
+    def attachment_radius(self) -> float:
+        return self.side / math.sqrt(3.0)
+
+
+@dataclass(frozen=True)
+class Chain:
+    """One RPR chain: base joint A_i and the angle phi_i of r_PC_i in the platform frame."""
+    base_joint: tuple[float, float] = _p("m", "position (X_Ai, Y_Ai) of the base joint A_i")
+    attachment_angle: float = _p("rad", "angle phi_i of P->C_i in the platform frame")
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Desired platform motion, Eq (22): a circle at constant orientation."""
+    radius: float = _p("m", "circle radius R", 0.0)
+    frequency: float = _p("Hz", "revolutions per second f (0 holds the start pose)", 0.0)
+    orientation: float = _p("rad", "constant platform angle phi_p")
+    centre: typing.Optional[tuple[float, float]] = _p(
+        "m", "circle centre; null = Eq (22)'s (-R, 0), so the circle starts at O", default=None)
+
+    @property
+    def centre_xy(self) -> tuple[float, float]:
+        return self.centre if self.centre is not None else (-self.radius, 0.0)
+
+
+@dataclass(frozen=True)
+class ModelOptions:
+    """Model choices. The paper's model: no damping, no axial term."""
+    modes: int = _p("-", "assumed modes per link r", 1, 6)
+    damping_ratio: float = _p("-", "modal damping ratio zeta of every link mode", 0.0, 1.0,
+                              default=0.0)
+    axial_velocity_term: bool = _p(
+        "-", "keep the -w*theta_dot axial velocity term that Eq (12) drops", default=False)
+
+
+@dataclass(frozen=True)
+class Load:
+    """External load F_e on the platform at P (Eq 21): constant plus one harmonic term."""
+    force: tuple[float, float] = _p("N", "constant force (F_x, F_y) at P, base frame",
+                                    default=(0.0, 0.0))
+    torque: float = _p("N m", "constant torque about P", default=0.0)
+    harmonic_force: tuple[float, float] = _p("N", "amplitude of the harmonic force",
+                                             default=(0.0, 0.0))
+    harmonic_torque: float = _p("N m", "amplitude of the harmonic torque", default=0.0)
+    harmonic_frequency: float = _p("Hz", "frequency of the harmonic term", 0.0, default=0.0)
+    harmonic_phase: float = _p("rad", "phase of the harmonic term (sin)", default=0.0)
+
+
+@dataclass(frozen=True)
+class Solver:
+    """Integration tolerances (DOP853 with constraint projection) and the drift bound."""
+    rtol: float = _p("-", "relative tolerance", 1e-14, 1e-3, default=1e-10)
+    atol: float = _p("m, rad", "absolute tolerance on coordinates (rates: atol / 1 s)",
+                     0.0, lo_open=True, default=1e-12)
+    max_constraint_residual: float = _p("m", "closure residual that aborts the run",
+                                        0.0, lo_open=True, default=1e-9)
+
+
+@dataclass(frozen=True)
+class Study:
+    """Evaluation window of the paper's study (max and time-averaged deviation)."""
+    window: float = _p("s", "deviation window from t = 0", 0.0, lo_open=True, default=0.1)
+
+
+@dataclass(frozen=True)
+class Manipulator:
+    """A whole n-RPR manipulator with its trajectory, options and solver settings."""
+    name: str = _p("-", "display name")
+    link: Link = _p("-", "flexible intermediate links (all alike)")
+    cylinder: Cylinder = _p("-", "rigid cylinders A_iB_i (all alike)")
+    platform: Platform = _p("-", "moving platform")
+    chains: tuple[Chain, ...] = _p("-", "the RPR chains, n = len(chains)")
+    driven_chain: int = _p("-", "1-based index of the chain whose rho and theta are driven", 1)
+    trajectory: Trajectory = _p("-", "desired platform motion")
+    model: ModelOptions = _p("-", "model options")
+    load: Load = _p("-", "external platform load", default=Load())
+    solver: Solver = _p("-", "solver settings", default=Solver())
+    study: Study = _p("-", "study window", default=Study())
+
+    @property
+    def n(self) -> int:
+        return len(self.chains)
+
+    @property
+    def r(self) -> int:
+        return self.model.modes
+
+    def replace(self, **changes) -> "Manipulator":
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        """Plain nested dict (YAML/JSON ready) of every parameter."""
+        return _plain(dataclasses.asdict(self))
+
+
+def _plain(value):
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value
+
+
+# ---------------------------------------------------------------- building and checking
+
+def _type_name(tp) -> str:
+    return getattr(tp, "__name__", str(tp))
+
+
+def _number(value, key: str) -> float:
+    if isinstance(value, str):  # YAML 1.1 reads 70e9 (no exponent sign) as a string
+        try:
+            value = float(value)
+        except ValueError:
+            pass
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParameterError(f"{key}: expected a number, got {value!r}")
+    if not math.isfinite(value):
+        raise ParameterError(f"{key}: expected a finite number, got {value!r}")
+    return float(value)
+
+
+def _convert(tp, value, key: str):
+    origin = typing.get_origin(tp)
+    if origin is typing.Union:
+        args = [a for a in typing.get_args(tp) if a is not type(None)]
+        return None if value is None else _convert(args[0], value, key)
+    if dataclasses.is_dataclass(tp):
+        return _build(tp, value, key)
+    if origin is tuple:
+        args = typing.get_args(tp)
+        if not isinstance(value, (list, tuple)):
+            raise ParameterError(f"{key}: expected a list, got {value!r}")
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(_convert(args[0], v, f"{key}[{i}]") for i, v in enumerate(value))
+        if len(value) != len(args):
+            raise ParameterError(f"{key}: expected {len(args)} values, got {len(value)}")
+        return tuple(_convert(a, v, f"{key}[{i}]") for i, (a, v) in enumerate(zip(args, value)))
+    if tp is float:
+        return _number(value, key)
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ParameterError(f"{key}: expected an integer, got {value!r}")
+        return value
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ParameterError(f"{key}: expected true or false, got {value!r}")
+        return value
+    if tp is str:
+        if not isinstance(value, str):
+            raise ParameterError(f"{key}: expected a string, got {value!r}")
+        return value
+    raise TypeError(f"unsupported parameter type {_type_name(tp)}")  # programming error
+
+
+def _check_range(value, meta: dict, key: str) -> None:
+    lo, hi, unit = meta.get("lo"), meta.get("hi"), meta.get("unit", "")
+    unit = "" if unit == "-" else f" {unit}"
+    if lo is not None and (value < lo or (meta.get("lo_open") and value == lo)):
+        rel = ">" if meta.get("lo_open") else ">="
+        raise ParameterError(f"{key} = {value}{unit} is out of range: must be {rel} {lo}{unit}")
+    if hi is not None and value > hi:
+        raise ParameterError(f"{key} = {value}{unit} is out of range: must be <= {hi}{unit}")
+
+
+def _build(cls, data, prefix: str):
+    if not isinstance(data, dict):
+        raise ParameterError(f"{prefix or 'manipulator'}: expected a mapping, got {data!r}")
+    hints = typing.get_type_hints(cls)
+    names = {f.name for f in dataclasses.fields(cls)}
+    for key in data:
+        if key not in names:
+            where = f"{prefix}.{key}" if prefix else str(key)
+            raise ParameterError(f"unknown key '{where}' (known: {', '.join(sorted(names))})")
+    kwargs = {}
+    for f in dataclasses.fields(cls):
+        key = f"{prefix}.{f.name}" if prefix else f.name
+        if f.name not in data:
+            if f.default is dataclasses.MISSING:
+                raise ParameterError(f"missing key '{key}'")
+            continue
+        value = _convert(hints[f.name], data[f.name], key)
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            _check_range(value, f.metadata, key)
+        kwargs[f.name] = value
+    return cls(**kwargs)
+
+
+def _check_manipulator(m: Manipulator) -> Manipulator:
+    if m.n < 1:
+        raise ParameterError("chains: at least one chain is needed")
+    if not 1 <= m.driven_chain <= m.n:
+        raise ParameterError(f"driven_chain = {m.driven_chain} is out of range: must be 1..{m.n}")
+    return m
+
+
+def from_dict(data: dict) -> Manipulator:
+    """Validated Manipulator from a nested dict (as read from YAML)."""
+    return _check_manipulator(_build(Manipulator, data, ""))
+
+
+# ---------------------------------------------------------------- files and overrides
+
+def config_dir() -> Path:
+    """msg_config/ beside the sources (checkout, editable install) or in the install share/."""
+    here = Path(__file__).resolve().parents[2] / "msg_config"
+    if here.is_dir():
+        return here
+    for prefix in [sys.prefix, *os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep)]:
+        candidate = Path(prefix) / "share" / "rpr_flex_ros" / "msg_config"
+        if prefix and candidate.is_dir():
+            return candidate
+    raise ParameterError("msg_config directory not found (is rpr_flex_ros installed?)")
+
+
+def _read_yaml(path: Path) -> dict:
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ParameterError(f"cannot read manipulator file {path}: {exc.strerror}") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ParameterError(f"{path}: not valid YAML ({exc.__class__.__name__})") from None
+    if not isinstance(data, dict):
+        raise ParameterError(f"{path}: expected a mapping at the top level")
+    return data
+
+
+def parse_override(text: str) -> tuple[str, object]:
+    """'link.diameter=0.006' -> ('link.diameter', 0.006); values are parsed as YAML."""
+    key, sep, raw = text.partition("=")
+    if not sep or not key.strip():
+        raise ParameterError(f"override '{text}': expected KEY=VALUE, e.g. link.diameter=0.006")
+    try:
+        value = yaml.safe_load(raw)
+    except yaml.YAMLError:
+        raise ParameterError(f"override '{text}': value is not valid YAML") from None
+    return key.strip(), value
+
+
+def apply_overrides(data: dict, overrides: dict[str, object]) -> dict:
+    """Set dotted keys in a nested dict; the key must exist (or be optional in the schema)."""
+    data = yaml.safe_load(yaml.safe_dump(data))  # deep copy of plain data
+    for dotted, value in overrides.items():
+        parts = dotted.split(".")
+        node, cls = data, Manipulator
+        for depth, part in enumerate(parts):
+            names = {f.name: f for f in dataclasses.fields(cls)} if cls else {}
+            if part not in names:
+                raise ParameterError(f"unknown key '{dotted}' in override")
+            if depth == len(parts) - 1:
+                node[part] = value
+                break
+            hint = typing.get_type_hints(cls)[part]
+            if not dataclasses.is_dataclass(hint):
+                raise ParameterError(f"unknown key '{dotted}' in override")
+            node = node.setdefault(part, {})
+            cls = hint
+    return data
+
+
+def load(manipulator: str | os.PathLike, overrides: dict[str, object] | None = None,
+         modes: int | None = None) -> Manipulator:
+    """Load '1rpr' | '2rpr' | '3rpr' or a YAML path, apply overrides, validate."""
+    name = str(manipulator)
+    path = config_dir() / "manipulators" / f"{name}.yaml" if name in MANIPULATORS else Path(name)
+    if name not in MANIPULATORS and not path.exists():
+        raise ParameterError(
+            f"manipulator '{name}': neither one of {', '.join(MANIPULATORS)} nor an existing file")
+    data = _read_yaml(path)
+    overrides = dict(overrides or {})
+    if modes is not None:
+        overrides["model.modes"] = modes
+    return from_dict(apply_overrides(data, overrides))

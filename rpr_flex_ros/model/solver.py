@@ -1,0 +1,236 @@
+"""Solve the flexible n-RPR DAE: batch `simulate` and the stepping `Simulation`.
+
+Both run the same compiled kernel (integrator.run) on the same grid of output times, so a
+batch run and a run stepped interval by interval (the simulator node) are bit-identical.
+The moving constraints come from the built-in reference (trajectory.driving) or from the
+caller (the node's /rpr/actuator_command preview) as (pos, vel, acc) at each grid time.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import IntegrationError
+from . import integrator
+from .dynamics import constraints, energy, pack
+from .kinematics import Layout, check_trajectory, coordinates_from_modes
+from .modes import modal_integrals
+from .params import Manipulator
+from .trajectory import driving
+
+MAX_STEPS_PER_INTERVAL = 200_000
+DriveSample = tuple  # (pos (3,), vel (3,), acc (3,)) of (rho_d, theta_d, phi_p)
+
+
+def hermite_coefficients(t0: float, t1: float, start: DriveSample, end: DriveSample) -> np.ndarray:
+    """Quintic per drive coordinate on [t0, t1] in tau = t - t0 matching pos, vel, acc at
+    both ends: rows (3, 6) of ascending powers."""
+    h = t1 - t0
+    p0, v0, a0 = (np.asarray(v, float) for v in start)
+    p1, v1, a1 = (np.asarray(v, float) for v in end)
+    c = np.empty((3, 6))
+    c[:, 0], c[:, 1], c[:, 2] = p0, v0, 0.5 * a0
+    c[:, 3] = (20 * (p1 - p0) - (8 * v1 + 12 * v0) * h - (3 * a0 - a1) * h * h) / (2 * h ** 3)
+    c[:, 4] = (30 * (p0 - p1) + (14 * v1 + 16 * v0) * h + (3 * a0 - 2 * a1) * h * h) / (2 * h ** 4)
+    c[:, 5] = (12 * (p1 - p0) - 6 * (v1 + v0) * h - (a0 - a1) * h * h) / (2 * h ** 5)
+    return c
+
+
+def _hermite_grid(t: np.ndarray, pos, vel, acc) -> np.ndarray:
+    return np.stack([hermite_coefficients(t[k], t[k + 1], (pos[k], vel[k], acc[k]),
+                                          (pos[k + 1], vel[k + 1], acc[k + 1]))
+                     for k in range(len(t) - 1)])
+
+
+def consistent_state(m: Manipulator, drive: DriveSample, eta=None, eta_dot=None) -> np.ndarray:
+    """[X, X'] satisfying closure and the moving constraints at position and velocity level
+    (Eqs 18, 19, 22), for given modal displacements and rates (default zero, the paper)."""
+    lay = Layout(m.n, m.r)
+    eta = np.zeros((m.n, m.r)) if eta is None else np.asarray(eta, float).reshape(m.n, m.r)
+    eta_dot = (np.zeros((m.n, m.r)) if eta_dot is None
+               else np.asarray(eta_dot, float).reshape(m.n, m.r))
+    x = coordinates_from_modes(m, drive[0], eta)
+    p = pack(m)
+    mc = 2 * m.n + 3
+    phi, jac = np.empty(mc), np.empty((mc, lay.size))
+    dc = hermite_coefficients(0.0, 1.0, drive, drive)
+    constraints(x, 0.0, dc, *p.args, phi, jac)
+    rigid = slice(0, 2 * m.n + 3)
+    rhs = np.zeros(mc)
+    rhs[2 * m.n:] = drive[1]
+    flex = eta_dot.ravel()
+    rhs -= jac[:, 2 * m.n + 3:] @ flex
+    xd = np.concatenate([np.linalg.solve(jac[:, rigid], rhs), flex])
+    return np.concatenate([x, xd])
+
+
+@dataclass
+class Result:
+    """Time series of a run; arrays have one row per output time."""
+    manipulator: Manipulator
+    t: np.ndarray
+    x: np.ndarray            # coordinates X
+    xd: np.ndarray           # rates
+    multipliers: np.ndarray  # lambda: 2n closure, then force rho_d (N), torque theta_d, phi_p (N m)
+    residual: np.ndarray     # max |Gamma| (m)
+    drive: np.ndarray        # (rho_d, theta_d, phi_p) prescribed
+    stats: dict = field(default_factory=dict)
+
+    @property
+    def layout(self) -> Layout:
+        return Layout(self.manipulator.n, self.manipulator.r)
+
+    def _tips(self, x):
+        tip = modal_integrals(self.manipulator.r).tip
+        return np.stack([x[:, self.layout.eta(i)] @ tip for i in range(self.manipulator.n)], -1)
+
+    @property
+    def tip_deflection(self) -> np.ndarray:
+        """w_i(l) per link (m)."""
+        return self._tips(self.x)
+
+    @property
+    def tip_rate(self) -> np.ndarray:
+        return self._tips(self.xd)
+
+    @property
+    def pose(self) -> np.ndarray:
+        """(x_p, y_p, phi_p) actual."""
+        return self.x[:, self.layout.platform]
+
+    @property
+    def reference(self) -> np.ndarray:
+        """Desired pose: rigid forward kinematics of the driven chain's prescribed coordinates
+        (equal to the Eq 22 reference for the built-in drive)."""
+        m = self.manipulator
+        ch = m.chains[m.driven_chain - 1]
+        rho, th, php = self.drive.T
+        l, r = m.link.length, m.platform.attachment_radius
+        px = ch.base_joint[0] + (rho + l) * np.cos(th) - r * np.cos(ch.attachment_angle + php)
+        py = ch.base_joint[1] + (rho + l) * np.sin(th) - r * np.sin(ch.attachment_angle + php)
+        return np.stack([px, py, php], -1)
+
+    @property
+    def deviation(self) -> np.ndarray:
+        """|P_actual - P_desired| (m), time-synchronous."""
+        return np.hypot(*(self.pose[:, :2] - self.reference[:, :2]).T)
+
+    @property
+    def actuator(self) -> np.ndarray:
+        """Force on rho_d (N), torque on theta_d (N m), torque holding phi_p (N m)."""
+        return self.multipliers[:, -3:]
+
+    def energy(self) -> np.ndarray:
+        p = pack(self.manipulator)
+        return np.array([energy(np.concatenate([a, b]), p.ipar, p.fpar, p.modal)
+                         for a, b in zip(self.x, self.xd)])
+
+    def window(self, t_end: float) -> "Result":
+        keep = self.t <= t_end + 1e-12
+        return Result(self.manipulator, self.t[keep], self.x[keep], self.xd[keep],
+                      self.multipliers[keep], self.residual[keep], self.drive[keep], self.stats)
+
+
+class Simulation:
+    """Stepping API: advance the DAE interval by interval (reproducible, no wall time).
+
+    drive0 / each advance's drive are (pos, vel, acc) of (rho_d, theta_d, phi_p); omitted,
+    they come from the manipulator's built-in reference."""
+
+    def __init__(self, m: Manipulator, *, eta0=None, eta_dot0=None,
+                 drive0: DriveSample | None = None, t0: float = 0.0):
+        self.m = m
+        self.packed = pack(m)
+        self.t = float(t0)
+        self.drive = drive0 if drive0 is not None else self._builtin(self.t)
+        self.y = consistent_state(m, self.drive, eta0, eta_dot0)
+        self.h = 1e-5
+        self.stats = {"accepted": 0, "rejected": 0, "evaluations": 0}
+        mc = 2 * m.n + 3
+        self.multipliers = np.empty(mc)
+        dc = hermite_coefficients(self.t, self.t + 1.0, self.drive, self.drive)
+        integrator.initial_multipliers(self.y, self.t, dc, *self.packed.args, self.multipliers)
+
+    def _builtin(self, t: float) -> DriveSample:
+        pos, vel, acc = driving(self.m, t)
+        return pos, vel, acc
+
+    def advance(self, t_next: float, drive: DriveSample | None = None) -> Result:
+        """Integrate to t_next; returns a one-row Result at t_next."""
+        drive = drive if drive is not None else self._builtin(t_next)
+        t = np.array([self.t, t_next])
+        coeffs = hermite_coefficients(self.t, t_next, self.drive, drive)[None]
+        res = self._run(t, coeffs)
+        self.drive = drive
+        return Result(self.m, t[1:], res[0][1:], res[1][1:], res[2][1:], res[3][1:],
+                      np.asarray(drive[0], float)[None], self.stats)
+
+    def run_grid(self, t: np.ndarray, pos, vel, acc) -> Result:
+        """Batch over a grid whose first time is the current time (same kernel, one call)."""
+        coeffs = _hermite_grid(t, pos, vel, acc)
+        y0, lam0 = self.y.copy(), self.multipliers.copy()
+        ys, yds, lams, res = self._run(t, coeffs)
+        ys[0], yds[0], lams[0], res[0] = y0[:len(y0) // 2], y0[len(y0) // 2:], lam0, 0.0
+        self.drive = (pos[-1], vel[-1], acc[-1])
+        return Result(self.m, t, ys, yds, lams, res, np.asarray(pos, float), self.stats)
+
+    def _run(self, t, coeffs):
+        m, p = self.m, self.packed
+        size = 2 * Layout(m.n, m.r).size
+        out_y = np.zeros((len(t), size))
+        out_lam = np.zeros((len(t), 2 * m.n + 3))
+        out_res = np.zeros(len(t))
+        stats = np.zeros(4, np.int64)
+        y = self.y.copy()
+        status, k, h = integrator.run(
+            y, self.h, t, coeffs, *p.args, m.solver.rtol, m.solver.atol,
+            m.solver.max_constraint_residual, MAX_STEPS_PER_INTERVAL,
+            out_y, out_lam, out_res, stats)
+        for key, v in zip(("accepted", "rejected", "evaluations"), stats[:3]):
+            self.stats[key] += int(v)
+        if status != integrator.OK:
+            raise IntegrationError(self._failure(status, t[k], out_y[k + 1], stats, out_res[k + 1]))
+        self.y, self.h, self.t = y, h, float(t[-1])
+        self.multipliers = out_lam[-1].copy()
+        half = size // 2
+        return out_y[:, :half], out_y[:, half:], out_lam, out_res
+
+    def _failure(self, status, t, y, stats, residual) -> str:
+        text = integrator.STATUS_TEXT[status]
+        if status == integrator.STROKE:
+            i = int(stats[3])
+            rho = y[i]
+            limit = "0 m" if rho < 0 else f"l = {self.m.link.length:g} m"
+            return (f"integration stopped after t = {t:.6g} s: chain {i + 1} left its stroke, "
+                    f"rho_{i + 1} = {rho:.6g} m beyond the limit {limit}")
+        if status == integrator.DRIFT:
+            return (f"integration stopped after t = {t:.6g} s: closure residual {residual:.3g} m "
+                    f"exceeds solver.max_constraint_residual = "
+                    f"{self.m.solver.max_constraint_residual:g} m")
+        return f"integration failed after t = {t:.6g} s: {text}"
+
+    def energy(self) -> float:
+        return float(energy(self.y, self.packed.ipar, self.packed.fpar, self.packed.modal))
+
+
+def time_grid(duration: float, rate: float) -> np.ndarray:
+    """t_k = k / rate for k = 0..round(duration * rate) (exact multiples, as the node uses)."""
+    count = int(round(duration * rate))
+    if count < 1:
+        raise IntegrationError(f"duration {duration:g} s holds no sample at {rate:g} Hz")
+    return np.arange(count + 1) / rate
+
+
+def simulate(m: Manipulator, duration: float, rate: float = 10_000.0, *, eta0=None,
+             eta_dot0=None, check_workspace: bool = True) -> Result:
+    """Batch run of the built-in reference from t = 0, sampled at t_k = k / rate."""
+    if not math.isfinite(duration) or duration <= 0:
+        raise IntegrationError(f"duration = {duration} s must be > 0")
+    if check_workspace:
+        check_trajectory(m, duration)
+    t = time_grid(duration, rate)
+    pos, vel, acc = driving(m, t)
+    sim = Simulation(m, eta0=eta0, eta_dot0=eta_dot0)
+    return sim.run_grid(t, pos, vel, acc)
