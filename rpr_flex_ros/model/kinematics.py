@@ -140,3 +140,30 @@ def workspace_grid(m: Manipulator, orientation: float, resolution: float = 0.002
     gx, gy = np.meshgrid(xs, xs)
     pts = np.stack([gx, gy], -1)
     return xs, xs, reachable(m, pts, orientation), geometric_workspace(m, pts)
+
+
+def deformed_links(m: Manipulator, x: np.ndarray, samples: int = 21) -> np.ndarray:
+    """Points of every deformed link B_iC_i in the base frame, shape (n, samples, 2) in m:
+    A_i + (rho_i + xi l) e(theta_i) + w_i(xi l) n(theta_i) for xi in [0, 1] (Eq 6)."""
+    from .modes import psi
+    lay, l = Layout(m.n, m.r), m.link.length
+    xi = np.linspace(0.0, 1.0, samples)
+    shapes = psi(modal_integrals(m.r).alpha, xi)  # (r, samples)
+    out = np.empty((m.n, samples, 2))
+    for i, ch in enumerate(m.chains):
+        rho, th = x[lay.rho(i)], x[lay.theta(i)]
+        w = x[lay.eta(i)] @ shapes
+        along = rho + xi * l
+        out[i, :, 0] = ch.base_joint[0] + along * math.cos(th) - w * math.sin(th)
+        out[i, :, 1] = ch.base_joint[1] + along * math.sin(th) + w * math.cos(th)
+    return out
+
+
+def platform_corners(m: Manipulator, x: np.ndarray) -> np.ndarray:
+    """C_1..C_3 of the (rigid, equilateral) platform at pose x, shape (3, 2) in m; the
+    corners at phi_i = -pi/6, pi/2, 7pi/6 of the paper's platform frame."""
+    lay = Layout(m.n, m.r)
+    xp, yp, php = x[lay.platform]
+    ang = php + np.array([-math.pi / 6, math.pi / 2, 7 * math.pi / 6])
+    r = m.platform.attachment_radius
+    return np.stack([xp + r * np.cos(ang), yp + r * np.sin(ang)], -1)
