@@ -25,6 +25,7 @@ setup(
     entry_points={
         "console_scripts": [
             "rpr-flex = rpr_flex_ros.cli:main",
+            "recorder_node = rpr_flex_ros.nodes.recorder:main",
         ],
     },
 )

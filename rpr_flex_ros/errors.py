@@ -15,3 +15,7 @@ class WorkspaceError(RprFlexError):
 
 class IntegrationError(RprFlexError):
     """The integration failed: non-finite state, constraint drift, or a chain left its stroke."""
+
+
+class BagError(RprFlexError):
+    """A bag cannot be written, read or analysed: names the file and what is wrong."""

@@ -1,0 +1,223 @@
+"""Write one MCAP bag in rosbag2's conventions (profile ros2, ros2msg schemas, cdr messages,
+zstd/lz4 chunks, channel metadata offered_qos_profiles + topic_type_hash, and a "rosbag2"
+metadata record with serialized_metadata), so `ros2 bag info/play` and Foxglove open it.
+
+Loss on SIGKILL is bounded: the open chunk is finished and flushed at least every
+flush_period seconds; finish() writes the summary and indexes.
+"""
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+from mcap.writer import CompressionType, Writer
+
+from .. import __version__
+from ..errors import BagError
+from . import schema
+
+ROS_DISTRO = "jazzy"
+METADATA_VERSION = 9  # rosbag2 BagMetadata version written by Jazzy (QoS policies as strings)
+PACKAGE_RECORD = "rpr_flex_ros"  # metadata record: package version and manipulator parameters
+ROSBAG2_RECORD = "rosbag2"
+MIN_FREE_BYTES = 16 * 2 ** 20
+COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
+               "none": CompressionType.NONE}
+INFINITE_NS = 9_223_372_036_854_775_807  # RMW_DURATION_INFINITE
+
+
+def _rmw_time(ns: int) -> dict:
+    sec, nsec = divmod(int(ns), 1_000_000_000)
+    return {"sec": sec, "nsec": nsec}
+
+
+def qos_yaml(profiles: list[dict]) -> str:
+    """offered_qos_profiles text (rosbag2 metadata version 9) from plain profile dicts with
+    keys history, depth, reliability, durability, deadline_ns, lifespan_ns, liveliness,
+    liveliness_lease_duration_ns, avoid_ros_namespace_conventions (missing = ROS default)."""
+    out = []
+    for p in profiles:
+        out.append({
+            "history": p.get("history", "keep_last"),
+            "depth": int(p.get("depth", 0)),
+            "reliability": p.get("reliability", "reliable"),
+            "durability": p.get("durability", "volatile"),
+            "deadline": _rmw_time(p.get("deadline_ns", INFINITE_NS)),
+            "lifespan": _rmw_time(p.get("lifespan_ns", INFINITE_NS)),
+            "liveliness": p.get("liveliness", "automatic"),
+            "liveliness_lease_duration": _rmw_time(p.get("liveliness_lease_duration_ns",
+                                                         INFINITE_NS)),
+            "avoid_ros_namespace_conventions": bool(p.get("avoid_ros_namespace_conventions",
+                                                          False)),
+        })
+    return yaml.safe_dump(out, sort_keys=False) if out else ""
+
+
+def check_writable(path: Path, overwrite: bool, min_free_bytes: int) -> None:
+    """Clear start-up errors: existing file, missing or unwritable folder, full disk."""
+    if path.exists() and not overwrite:
+        raise BagError(f"{path} already exists; refusing to overwrite it (ask for it with "
+                       "overwrite / --force, or choose another name)")
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise BagError(f"cannot write {path}: folder {folder} does not exist")
+    if not os.access(folder, os.W_OK):
+        raise BagError(f"cannot write {path}: folder {folder} is not writable")
+    st = os.statvfs(folder)
+    free = st.f_bavail * st.f_frsize
+    if free < min_free_bytes:
+        raise BagError(f"cannot record to {path}: only {free / 2 ** 20:.1f} MiB free on its "
+                       f"file system, at least {min_free_bytes / 2 ** 20:.1f} MiB needed")
+
+
+@dataclass
+class Channel:
+    id: int
+    topic: str
+    type: str
+    offered_qos: str
+    type_hash: str
+    count: int = 0
+    stamp: object = field(default=None, repr=False)  # CDR bytes -> ns (schema.stamp_reader)
+
+
+class BagWriter:
+    """One MCAP file; never replaces an existing file unless overwrite=True."""
+
+    def __init__(self, path, *, overwrite: bool = False, compression: str = "zstd",
+                 chunk_size: int = 2 ** 20, flush_period: float = 0.5,
+                 min_free_bytes: int = MIN_FREE_BYTES):
+        self.path = Path(path)
+        if compression not in COMPRESSION:
+            raise BagError(f"compression '{compression}': expected one of {', '.join(COMPRESSION)}")
+        check_writable(self.path, overwrite, min_free_bytes)
+        try:
+            self._file = open(self.path, "wb" if overwrite else "xb")
+        except OSError as exc:
+            raise BagError(f"cannot create {self.path}: {exc.strerror}") from None
+        self.compression = compression
+        self.flush_period = float(flush_period)
+        self.channels: dict[str, Channel] = {}
+        self._schemas: dict[str, int] = {}
+        self._times: list[int] = []  # [first, last] log time
+        self._last_flush = time.monotonic()
+        self._finished = False
+        self._mcap = Writer(self._file, chunk_size=chunk_size,
+                            compression=COMPRESSION[compression])
+        self._io(lambda: (self._mcap.start(profile="ros2", library=f"rpr_flex_ros {__version__}"),
+                          self._file.flush()))
+
+    def _io(self, action):
+        try:
+            return action()
+        except OSError as exc:
+            raise BagError(f"writing {self.path} failed: {exc.strerror or exc}") from None
+
+    def add_metadata(self, name: str, data: dict[str, str]) -> None:
+        self._io(lambda: (self._mcap.add_metadata(name, {k: str(v) for k, v in data.items()}),
+                          self._file.flush()))
+
+    def add_topic(self, topic: str, type_name: str, offered_qos: str = "",
+                  definition: str | None = None, type_hash: str | None = None) -> Channel:
+        """Register a topic (schema once per type); definition and hash default to the
+        installed .msg / .json files."""
+        if topic in self.channels:
+            return self.channels[topic]
+        if type_name not in self._schemas:
+            text = schema.definition(type_name) if definition is None else definition
+            self._schemas[type_name] = self._mcap.register_schema(
+                name=type_name, encoding="ros2msg", data=text.encode())
+        type_hash = schema.type_hash(type_name) if type_hash is None else type_hash
+        cid = self._mcap.register_channel(
+            topic=topic, message_encoding="cdr", schema_id=self._schemas[type_name],
+            metadata={"offered_qos_profiles": offered_qos, "topic_type_hash": type_hash})
+        try:
+            stamp = schema.stamp_reader(type_name)
+        except BagError:  # no .msg installed (recovering a foreign bag): keep given stamps
+            stamp = None
+        ch = Channel(cid, topic, type_name, offered_qos, type_hash, stamp=stamp)
+        self.channels[topic] = ch
+        return ch
+
+    def write(self, channel: Channel, data: bytes, log_time: int,
+              publish_time: int | None = None, sequence: int = 0) -> None:
+        """Add one CDR message; publish_time defaults to the message's own stamp."""
+        if publish_time is None:
+            publish_time = (channel.stamp(data) if channel.stamp else None)
+            publish_time = log_time if publish_time is None or publish_time < 0 else publish_time
+        self._io(lambda: self._mcap.add_message(channel_id=channel.id, log_time=log_time,
+                                                data=data, publish_time=publish_time,
+                                                sequence=sequence))
+        channel.count += 1
+        if self._times:
+            self._times = [min(self._times[0], log_time), max(self._times[1], log_time)]
+        else:
+            self._times = [log_time, log_time]
+        self.flush_if_due()
+
+    def flush_if_due(self) -> None:
+        """Finish the open chunk and flush once flush_period has passed (bounds SIGKILL loss)."""
+        if time.monotonic() - self._last_flush >= self.flush_period:
+            self._io(self._mcap.flush)
+            self._last_flush = time.monotonic()
+
+    @property
+    def message_count(self) -> int:
+        return sum(ch.count for ch in self.channels.values())
+
+    def rosbag2_metadata(self) -> str:
+        """serialized_metadata of the rosbag2 record (BagMetadata YAML, version 9)."""
+        start, end = self._times or [0, 0]
+        name = self.path.name
+        topics = [{"topic_metadata": {"name": ch.topic, "type": ch.type,
+                                      "serialization_format": "cdr",
+                                      "offered_qos_profiles": ch.offered_qos,
+                                      "type_description_hash": ch.type_hash},
+                   "message_count": ch.count} for ch in self.channels.values()]
+        meta = {
+            "version": METADATA_VERSION, "storage_identifier": "mcap",
+            "duration": {"nanoseconds": end - start},
+            "starting_time": {"nanoseconds_since_epoch": start},
+            "message_count": self.message_count,
+            "topics_with_message_count": topics,
+            "compression_format": "", "compression_mode": "",
+            "relative_file_paths": [name],
+            "files": [{"path": name, "starting_time": {"nanoseconds_since_epoch": start},
+                       "duration": {"nanoseconds": end - start},
+                       "message_count": self.message_count}],
+            "custom_data": {"rpr_flex_ros.version": __version__},
+            "ros_distro": ROS_DISTRO,
+        }
+        return yaml.safe_dump(meta, sort_keys=False)
+
+    def finish(self) -> None:
+        """Write the rosbag2 record, summary and indexes, and close the file (idempotent)."""
+        if self._finished:
+            return
+        self._finished = True
+        try:
+            self._io(lambda: self._mcap.add_metadata(
+                ROSBAG2_RECORD, {"serialized_metadata": self.rosbag2_metadata()}))
+            self._io(self._mcap.finish)
+            self._io(self._file.flush)
+        finally:
+            try:
+                self._file.close()
+            except OSError:
+                pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.finish()
+
+
+def package_metadata(manipulator: str = "", parameters: dict | None = None) -> dict[str, str]:
+    """The rpr_flex_ros record: package version, manipulator name/path and its parameters."""
+    import json
+    return {"package_version": __version__, "manipulator": manipulator,
+            "parameters": json.dumps(parameters or {}, sort_keys=True)}

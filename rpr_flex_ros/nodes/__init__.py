@@ -1,0 +1,1 @@
+"""Thin rclpy nodes: simulator, trajectory, recorder, replay."""

@@ -1,0 +1,48 @@
+"""Test publisher (a real rclpy process): COUNT samples at RATE Hz of sim time on /clock,
+/rpr/platform_pose and /rpr/joint_states, stamped k / RATE; starts once /rpr/platform_pose
+has a subscriber (the recorder's gate). Prints the number of samples sent."""
+import sys
+import time
+
+import rclpy
+from geometry_msgs.msg import PoseStamped
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from rpr_flex_ros import topics
+
+
+def main():
+    count, rate = int(sys.argv[1]), float(sys.argv[2])
+    rclpy.init()
+    node = rclpy.create_node("test_publisher")
+    qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+    clock = node.create_publisher(Clock, topics.CLOCK.name, qos)
+    pose = node.create_publisher(PoseStamped, topics.PLATFORM_POSE.name, qos)
+    joints = node.create_publisher(JointState, topics.JOINT_STATES.name, qos)
+    deadline = time.monotonic() + 30
+    while pose.get_subscription_count() == 0:
+        if time.monotonic() > deadline:
+            sys.exit("no subscriber on the gate topic within 30 s")
+        time.sleep(0.01)
+    start = time.monotonic()
+    for k in range(count):
+        stamp = rclpy.time.Time(nanoseconds=round(k * 1e9 / rate)).to_msg()
+        clock.publish(Clock(clock=stamp))
+        p = PoseStamped()
+        p.header.stamp, p.header.frame_id = stamp, topics.BASE_FRAME
+        p.pose.position.x = 1e-3 * k
+        pose.publish(p)
+        j = JointState(name=["rho_1", "theta_1"], position=[float(k), -float(k)])
+        j.header.stamp = stamp
+        joints.publish(j)
+        time.sleep(max(0.0, start + (k + 1) / rate - time.monotonic()))
+    time.sleep(0.5)  # let reliable delivery finish before the participant goes away
+    print(count, flush=True)
+    node.destroy_node()
+    rclpy.shutdown()
+
+
+if __name__ == "__main__":
+    main()
