@@ -8,7 +8,7 @@ import sys
 
 from .errors import RprFlexError
 
-COMMANDS = ("simulate", "compare", "workspace")
+COMMANDS = ("simulate", "compare", "workspace", "analyze", "replay", "bag", "demo")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -55,3 +55,35 @@ def workspace_figure(manipulators, orientation: float, path: str, resolution: fl
     ax.legend(loc="upper right", fontsize=7)
     ax.grid(alpha=0.3)
     save(fig, path)
+
+
+def time_figure(curves, ylabel: str, title: str, path: str, scale: float = 1.0):
+    """One line per (label, t (s), y (SI)) against time in ms; y shown times `scale`."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for label, t, y in curves:
+        ax.plot(np.asarray(t) * 1e3, np.asarray(y) * scale, label=label, lw=1.4)
+    ax.set_xlabel("t (ms)")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    save(fig, path)
+
+
+def path_figure(paths, path: str):
+    """Fig 10: desired (dashed) and actual end-effector path (mm), one panel per run of
+    (label, desired xy (m), actual xy (m))."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, len(paths), figsize=(4.2 * len(paths), 4.4), squeeze=False)
+    for ax, (label, desired, actual) in zip(axes[0], paths):
+        ax.plot(*(np.asarray(desired) * 1e3).T, "k--", lw=1.2, label="desired")
+        ax.plot(*(np.asarray(actual) * 1e3).T, "tab:red", lw=1.2, label="actual")
+        ax.set_aspect("equal")
+        ax.set_xlabel("x (mm)")
+        ax.set_ylabel("y (mm)")
+        ax.set_title(label)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.suptitle("Fig 10: desired and actual end-effector paths")
+    save(fig, path)

@@ -1,7 +1,7 @@
 """recorder_node: raw (CDR) subscriptions to a topic list, written to one MCAP bag per run.
 
-Every topic is registered with its publishers' offered QoS when its first message arrives.
-The gate topic (/rpr/platform_pose) is subscribed last, once every other recorded topic has
+Each topic is subscribed once it has a publisher, with the type and a QoS adapted to the
+publishers' offers (as rosbag2 does), and registered in the bag with those offers. The gate topic (/rpr/platform_pose) is subscribed last, once every other recorded topic has
 a matched publisher: a simulator started with wait_for_subscribers >= 1 then begins only when
 nothing can be missed. SIGINT/SIGTERM finish the bag; a SIGKILL loses at most flush_period.
 """
@@ -16,7 +16,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from .. import topics
 from ..bag.writer import COMPRESSION, PACKAGE_RECORD, BagWriter, package_metadata, qos_yaml
@@ -64,14 +64,15 @@ PARAMETERS = {
     "flush_period": _param(T.DOUBLE, 0.5, "s: longest time data stays unwritten (SIGKILL loss)",
                            0.01, 10.0),
     "chunk_size": _param(T.INTEGER, 2 ** 20, "bytes of messages per chunk at most", 1024, 2 ** 30),
-    "queue_depth": _param(T.INTEGER, 1000, "subscription queue depth (KEEP_LAST, reliable)",
+    "queue_depth": _param(T.INTEGER, 1000, "subscription queue depth (KEEP_LAST)",
                           1, 100000),
     "manipulator": _param(T.STRING, "", "1rpr | 2rpr | 3rpr | YAML path recorded as metadata "
                           "('' = none)"),
     "modes": _param(T.INTEGER, 0, "assumed modes r of the recorded manipulator (0 = its YAML's)",
                     0, 6),
     "gate_topic": _param(T.STRING, topics.PLATFORM_POSE.name,
-                         "subscribed last, once every other topic has a publisher ('' = none)"),
+                         "subscribed last, once every other topic has a matched publisher "
+                         "('' = no gate)"),
     "gate_timeout": _param(T.DOUBLE, 30.0, "s: open the gate anyway after this long", 0.0, 3600.0),
 }
 
@@ -86,13 +87,12 @@ class Recorder(Node):
         self.bag = BagWriter(output, overwrite=p["overwrite"], compression=p["compression"],
                              chunk_size=p["chunk_size"], flush_period=p["flush_period"])
         self.bag.add_metadata(PACKAGE_RECORD, package)
-        self.qos = QoSProfile(depth=p["queue_depth"], history=HistoryPolicy.KEEP_LAST,
-                              reliability=ReliabilityPolicy.RELIABLE)
-        known = {t.name: t.type for t in topics.ALL}
-        self.wanted = {name: known.get(name) for name in dict.fromkeys(p["topics"])}
+        self.depth = p["queue_depth"]
+        self.wanted = list(dict.fromkeys(p["topics"]))
         self.gate = p["gate_topic"] if p["gate_topic"] in self.wanted else ""
         self.gate_deadline = time.monotonic() + p["gate_timeout"]
         self.subs = {}
+        self.types = {}
         self.channels = {}
         self.create_timer(GATE_POLL, self._connect)
         self.create_timer(p["flush_period"] / 2, self._flush)  # unwritten data < 1.5 periods
@@ -106,32 +106,39 @@ class Recorder(Node):
         return package_metadata(manipulator, m.to_dict())
 
     def _connect(self) -> None:
-        """Subscribe to every topic whose type is known; the gate topic last."""
-        graph = None
-        for name, type_name in self.wanted.items():
-            if type_name is None:
-                graph = graph if graph is not None else dict(self.get_topic_names_and_types())
-                types = graph.get(name)
-                if not types:
-                    continue
-                self.wanted[name] = type_name = types[0]
+        """Subscribe to each topic once it has a publisher (type and QoS from its offers, as
+        rosbag2 does); the gate topic last, once every other topic has a matched publisher."""
+        for name in self.wanted:
             if name not in self.subs and name != self.gate:
-                self._subscribe(name, type_name)
+                self._subscribe(name)
         if self.gate and self.gate not in self.subs:
             missing = [n for n in self.wanted if n != self.gate and
                        (n not in self.subs or self.subs[n].get_publisher_count() == 0)]
             late = time.monotonic() > self.gate_deadline
-            if not missing or late:
+            if (not missing or late) and self._subscribe(self.gate):
                 if missing:
                     self.get_logger().warning(f"no publisher yet on {', '.join(missing)}; "
                                               f"recording anyway")
-                self._subscribe(self.gate, self.wanted[self.gate])
                 self.get_logger().info(f"recording {len(self.subs)} topics to {self.bag.path}")
 
-    def _subscribe(self, name: str, type_name: str) -> None:
+    def _subscribe(self, name: str) -> bool:
+        offers = self.get_publishers_info_by_topic(name)
+        if not offers:
+            return False
+        self.types[name] = offers[0].topic_type
+        every = [o.qos_profile for o in offers]
+        qos = QoSProfile(
+            depth=self.depth, history=HistoryPolicy.KEEP_LAST,
+            reliability=ReliabilityPolicy.RELIABLE
+            if all(q.reliability == ReliabilityPolicy.RELIABLE for q in every)
+            else ReliabilityPolicy.BEST_EFFORT,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL
+            if all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in every)
+            else DurabilityPolicy.VOLATILE)
         self.subs[name] = self.create_subscription(
-            message_class(type_name), name, lambda data, n=name: self._on_message(n, data),
-            self.qos, raw=True)
+            message_class(self.types[name]), name,
+            lambda data, n=name: self._on_message(n, data), qos, raw=True)
+        return True
 
     def _on_message(self, topic: str, data: bytes) -> None:
         """A write error (full disk...) propagates out of spin: main reports it, exits 2."""
@@ -139,7 +146,7 @@ class Recorder(Node):
         ch = self.channels.get(topic)
         if ch is None:
             offers = [qos_dict(i.qos_profile) for i in self.get_publishers_info_by_topic(topic)]
-            ch = self.channels[topic] = self.bag.add_topic(topic, self.wanted[topic],
+            ch = self.channels[topic] = self.bag.add_topic(topic, self.types[topic],
                                                            qos_yaml(offers))
         self.bag.write(ch, data, received)
 

@@ -1,6 +1,6 @@
 """Test publisher (a real rclpy process): COUNT samples at RATE Hz of sim time on /clock,
 /rpr/platform_pose and /rpr/joint_states, stamped k / RATE; starts once /rpr/platform_pose
-has a subscriber (the recorder's gate). Prints the number of samples sent."""
+has a subscriber (the recorder's gate). Prints "started", then the number of samples sent."""
 import sys
 import time
 
@@ -26,6 +26,7 @@ def main():
         if time.monotonic() > deadline:
             sys.exit("no subscriber on the gate topic within 30 s")
         time.sleep(0.01)
+    print("started", flush=True)
     start = time.monotonic()
     for k in range(count):
         stamp = rclpy.time.Time(nanoseconds=round(k * 1e9 / rate)).to_msg()

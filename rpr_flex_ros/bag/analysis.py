@@ -1,0 +1,170 @@
+"""Offline error analysis of recorded runs (no rclpy): platform pose aligned with the
+reference by stamp, figures through metrics.run_metrics (the one definition `compare` uses),
+and the paper's figures (Figs 4, 5, 7-11) drawn from the bags."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .. import topics
+from ..errors import BagError
+from ..metrics import run_metrics
+from ..model import params
+from .reader import Bag
+
+
+def _ns(stamp) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def _yaw(q) -> float:
+    return 2.0 * math.atan2(q.z, q.w)  # planar pose: rotation about z only
+
+
+@dataclass
+class Run:
+    """One bag's aligned time series (SI): row k of every array is sim time t[k]."""
+    bag: Path
+    key: str                  # 1rpr | 2rpr | 3rpr, else the bag's stem
+    label: str
+    parameters: dict
+    t: np.ndarray             # s
+    pose: np.ndarray          # (N, 3) x_p, y_p (m), phi_p (rad)
+    reference: np.ndarray     # (N, 3) desired
+    tip: np.ndarray           # (N, n) w_i(l) (m); NaN where not recorded
+    joints: dict              # name -> (N,) position (m or rad)
+    actuator: np.ndarray      # (N, 3) force (N), torque (N m), platform torque (N m; NaN: not on the topics)
+    missing: int              # grid samples absent between the first and the last pose
+
+    @property
+    def deviation(self) -> np.ndarray:
+        """|P_actual - P_desired| (m) at equal stamps."""
+        return np.hypot(*(self.pose[:, :2] - self.reference[:, :2]).T)
+
+    @property
+    def window(self) -> float:
+        """The study window of the recorded parameters (the paper: the first 100 ms)."""
+        study = self.parameters.get("study", {})
+        freq = self.parameters.get("trajectory", {}).get("frequency")
+        return float(study.get("window") or (1.0 / freq if freq else self.t[-1]))
+
+    def manipulator(self) -> params.Manipulator:
+        if not self.parameters:
+            raise BagError(f"{self.bag}: no manipulator parameters recorded (metadata "
+                           f"record rpr_flex_ros)")
+        return params.from_dict(self.parameters)
+
+    def metrics(self, window: float | None = None) -> dict:
+        w = self.window if window is None else window
+        out = run_metrics(self.t, self.deviation, self.tip, self.actuator,
+                          np.full(len(self.t), np.nan), w)
+        out.pop("max_constraint_residual_m")  # the closure residual is not on the topics
+        return {"bag": str(self.bag), "manipulator": self.key, **out,
+                "samples_missing": self.missing}
+
+
+def _series(bag: Bag, topic: str) -> dict[int, object]:
+    return {_ns(ros.header.stamp): ros for _, ros in bag.decoded([topic])}
+
+
+def load(path) -> Run:
+    """Read and align one bag. Clear errors for a bag without pose or reference samples."""
+    path = Path(path)
+    with Bag(path) as bag:
+        present = bag.counts
+        for need in (topics.PLATFORM_POSE, topics.REFERENCE_POSE):
+            if present.get(need.name, 0) == 0:
+                raise BagError(f"{path}: no messages on {need.name} ({need.type}); the "
+                               f"deviation needs both {topics.PLATFORM_POSE.name} and "
+                               f"{topics.REFERENCE_POSE.name}")
+        pkg = bag.package()
+        poses = _series(bag, topics.PLATFORM_POSE.name)
+        refs = _series(bag, topics.REFERENCE_POSE.name)
+        tips = _series(bag, topics.TIP_DEFLECTION.name)
+        joints = _series(bag, topics.JOINT_STATES.name)
+    stamps = sorted(set(poses) & set(refs))
+    if not stamps:
+        raise BagError(f"{path}: no {topics.PLATFORM_POSE.name} stamp matches a "
+                       f"{topics.REFERENCE_POSE.name} stamp")
+    t = np.array(stamps, float) * 1e-9
+    parameters = pkg["parameters"]
+    n = len(parameters.get("chains", [])) or max((len(m.position) for m in tips.values()),
+                                                 default=1)
+    driven = int(parameters.get("driven_chain", 1))
+
+    def pose_row(msg):
+        p = msg.pose
+        return (p.position.x, p.position.y, _yaw(p.orientation))
+
+    tip = np.array([list(tips[s].position) if s in tips else [np.nan] * n for s in stamps],
+                   float).reshape(len(stamps), -1)
+    names = topics.joint_names(n)
+    joint_rows = [dict(zip(joints[s].name, zip(joints[s].position, joints[s].effort
+                                               or [np.nan] * len(joints[s].name))))
+                  if s in joints else {} for s in stamps]
+    nan2 = (np.nan, np.nan)
+    drive = [f"rho_{driven}", f"theta_{driven}"]
+    actuator = np.array([[row.get(drive[0], nan2)[1], row.get(drive[1], nan2)[1], np.nan]
+                         for row in joint_rows], float)
+    grid = np.diff(stamps)
+    step = int(np.median(grid)) if len(grid) else 0
+    missing = int(round((stamps[-1] - stamps[0]) / step)) + 1 - len(stamps) if step else 0
+    key = pkg["manipulator"] if pkg["manipulator"] in params.MANIPULATORS else path.stem
+    return Run(bag=path, key=key, label=parameters.get("name", key), parameters=parameters,
+               t=t, pose=np.array([pose_row(poses[s]) for s in stamps]),
+               reference=np.array([pose_row(refs[s]) for s in stamps]), tip=tip,
+               joints={nm: np.array([row.get(nm, nan2)[0] for row in joint_rows])
+                       for nm in names},
+               actuator=actuator, missing=missing)
+
+
+def analyze(paths, window: float | None = None) -> tuple[list[Run], dict[str, dict]]:
+    """Runs and their figures keyed by manipulator (bag stem if repeated or unknown)."""
+    runs = [load(p) for p in paths]
+    results = {}
+    for run in runs:
+        key = run.key if run.key not in results else run.bag.stem
+        results[key] = run.metrics(window)
+    return runs, results
+
+
+def figures(runs: list[Run], folder) -> dict[str, str]:
+    """PNG figures like the paper's Figs 4, 5, 7-11 -> {figure id: file name}."""
+    from .. import plots
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    out = {}
+
+    def curves(get):
+        return [(r.label, r.t, get(r)) for r in runs]
+
+    series = {
+        "fig07_rho1": (curves(lambda r: r.joints["rho_1"]), "rho_1 (mm)", 1e3,
+                       "Fig 7: rho_1(t) (identical for the three manipulators)"),
+        "fig08_theta1": (curves(lambda r: r.joints["theta_1"]), "theta_1 (rad)", 1.0,
+                         "Fig 8: theta_1(t)"),
+        "fig09_tip1": (curves(lambda r: r.tip[:, 0]), "w_1(l) (mm)", 1e3,
+                       "Fig 9: tip deflection of link 1"),
+        "fig11_deviation": (curves(lambda r: r.deviation), "|P - P_des| (mm)", 1e3,
+                            "Fig 11: end-effector deviation"),
+    }
+    for name, (data, ylabel, scale, title) in series.items():
+        out[name] = f"{name}.png"
+        plots.time_figure(data, ylabel, title, str(folder / out[name]), scale)
+    out["fig10_path"] = "fig10_path.png"
+    plots.path_figure([(r.label, r.reference[:, :2], r.pose[:, :2]) for r in runs],
+                      str(folder / out["fig10_path"]))
+    with_params = [r for r in runs if r.parameters]
+    if with_params:
+        ms = [r.manipulator() for r in with_params]
+        phi = ms[0].trajectory.orientation
+        largest_n = max(ms, key=lambda m: m.n)
+        out["fig04_workspace"] = "fig04_workspace.png"
+        plots.workspace_figure([largest_n], phi, str(folder / out["fig04_workspace"]))
+        if len(ms) > 1:
+            out["fig05_workspaces"] = "fig05_workspaces.png"
+            plots.workspace_figure(ms, phi, str(folder / out["fig05_workspaces"]))
+    return out

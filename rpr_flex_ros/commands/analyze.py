@@ -1,0 +1,55 @@
+"""rpr-flex analyze: figures of recorded bags beside the paper's, plots and a Markdown report."""
+from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+
+
+def register(sub) -> None:
+    p = sub.add_parser("analyze", help="error analysis of recorded bags (no ROS needed)")
+    p.add_argument("bags", nargs="+", metavar="BAG", help="MCAP bags of the pipeline")
+    p.add_argument("--format", choices=("table", "json"), default="table")
+    p.add_argument("--window", type=float, default=None,
+                   help="s from t = 0 (default: each run's study window, the paper's 100 ms)")
+    p.add_argument("--plots", default=None, metavar="DIR", help="write the PNG figures here")
+    p.add_argument("--report", default=None, metavar="FILE.md",
+                   help="write a Markdown report (figures beside it unless --plots)")
+    p.set_defaults(func=run)
+
+
+def plain(value):
+    """JSON-ready: NaN (a figure the topics do not carry) -> null."""
+    if isinstance(value, dict):
+        return {k: plain(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [plain(v) for v in value]
+    return None if isinstance(value, float) and math.isnan(value) else value
+
+
+def report(runs, results, report_path, plots_dir, *, title, intro, offline=None) -> dict:
+    """Figures (plots_dir, default the report's folder) and the report; -> figure files."""
+    from ..bag import analysis, report as md
+    folder = Path(plots_dir or Path(report_path).parent)
+    figs = analysis.figures(runs, folder)
+    if report_path:
+        rel = Path(os.path.relpath(folder, Path(report_path).parent))
+        md.write(report_path, md.markdown(results, {k: str(rel / v) for k, v in figs.items()},
+                                          title=title, intro=intro, offline=offline))
+    return figs
+
+
+def run(args) -> int:
+    from ..bag import analysis
+    from ..bag.report import table
+    runs, results = analysis.analyze(args.bags, args.window)
+    if args.format == "json":
+        print(json.dumps(plain(results), indent=2))
+    else:
+        print(table(results))
+    if args.plots or args.report:
+        report(runs, results, args.report, args.plots, title="Recorded runs beside the paper",
+               intro="Figures measured from the bags " + ", ".join(f"`{b}`" for b in args.bags)
+               + " (platform pose against the reference at equal stamps).")
+    return 0

@@ -1,0 +1,53 @@
+"""rpr-flex bag check: what a bag holds (also a killed recorder's truncated file), and its
+recovery to a new complete file."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from ..errors import BagError
+
+
+def register(sub) -> None:
+    p = sub.add_parser("bag", help="inspect and recover MCAP bags")
+    verbs = p.add_subparsers(dest="verb", required=True, metavar="VERB")
+    c = verbs.add_parser("check", help="report a bag's contents; recover a truncated one")
+    c.add_argument("file", metavar="FILE")
+    c.add_argument("--output", "-o", default=None,
+                   help="recovered file (default: FILE's stem + .recovered.mcap)")
+    c.add_argument("--no-recover", action="store_true", help="only report")
+    c.add_argument("--force", action="store_true", help="replace an existing --output")
+    c.add_argument("--format", choices=("table", "json"), default="table")
+    c.set_defaults(func=check)
+
+
+def describe(info: dict) -> str:
+    state = "complete (summary and indexes present)" if info["complete"] else \
+        f"TRUNCATED: {info['error'] or 'no footer'}"
+    lines = [f"{info['path']}: {info['bytes']} bytes, {state}",
+             f"  profile {info['profile'] or '-'}, written by {info['library'] or '-'}; "
+             f"metadata records: {', '.join(info['metadata']) or 'none'}",
+             f"  {info['messages']} messages over {info['duration_s']:.3f} s (receive time)"]
+    lines += [f"  {topic:<26} {t['type']:<38} {t['messages']:>8}"
+              for topic, t in info["topics"].items()]
+    return "\n".join(lines)
+
+
+def check(args) -> int:
+    from ..bag import recover
+    path = Path(args.file)
+    result = recover.scan(path)
+    info = result.as_dict()
+    if not result.complete and not args.no_recover:
+        if result.messages == 0:
+            raise BagError(f"{path}: nothing to recover ({result.error or 'no messages'})")
+        out = Path(args.output or path.with_name(path.stem + ".recovered.mcap"))
+        recover.recover(path, out, overwrite=args.force)
+        info["recovered_to"] = str(out)
+    if args.format == "json":
+        print(json.dumps(info, indent=2))
+    else:
+        print(describe(info))
+        if "recovered_to" in info:
+            print(f"recovered {result.messages} messages to {info['recovered_to']}")
+    return 0

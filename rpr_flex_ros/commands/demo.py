@@ -1,0 +1,133 @@
+"""rpr-flex demo: the paper's study through the real ROS pipeline. For 1-, 2- and 3-RPR it
+runs recorder, trajectory and simulator as processes, writes DIR/<name>.mcap, analyses the
+bags, checks them against the offline model on the same grid, and writes DIR/report.md."""
+from __future__ import annotations
+
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from ..errors import RprFlexError
+
+RATE = 1000.0           # Hz: publish_rate of the pipeline (the nodes' default)
+TOLERANCE = 1e-6        # m: bag figures vs the offline model on the same grid
+STOP_TIMEOUT = 20.0     # s for a node to finish after SIGINT / its run
+RUN_TIMEOUT = 300.0     # s for one simulated run
+
+
+def register(sub) -> None:
+    p = sub.add_parser("demo", help="the study through the ROS pipeline: bags, report, table")
+    p.add_argument("--output", "-o", default="bags", metavar="DIR",
+                   help="folder for 1rpr/2rpr/3rpr.mcap, report.md and figures (its bags are "
+                        "replaced)")
+    p.add_argument("--real-time-factor", type=float, default=1.0,
+                   help="simulator pacing (sim s per wall s; 0 = unpaced)")
+    p.set_defaults(func=run)
+
+
+def ros_env() -> dict:
+    """Localhost-only DDS on a private domain unless ROS_DOMAIN_ID is set."""
+    env = dict(os.environ)
+    env.setdefault("ROS_DOMAIN_ID", str(random.randint(1, 232)))
+    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    env.setdefault("ROS_LOG_DIR", str(Path("log", "ros").resolve()))
+    env.pop("RMW_IMPLEMENTATION", None)
+    return env
+
+
+def node(module: str, env: dict, log, **params) -> subprocess.Popen:
+    """Start `python -m rpr_flex_ros.nodes.<module> --ros-args -p k:=v ...`."""
+    args = [sys.executable, "-m", f"rpr_flex_ros.nodes.{module}", "--ros-args"]
+    for key, value in params.items():
+        text = str(value).lower() if isinstance(value, bool) else str(value)
+        args += ["-p", f"{key}:={text}"]
+    return subprocess.Popen(args, env=env, stdout=log, stderr=subprocess.STDOUT)
+
+
+def stop(proc: subprocess.Popen, name: str) -> None:
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+    try:
+        code = proc.wait(timeout=STOP_TIMEOUT)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+        raise RprFlexError(f"{name} did not stop within {STOP_TIMEOUT:.0f} s") from None
+    if code != 0:
+        raise RprFlexError(f"{name} exited with code {code}")
+
+
+def record(name: str, bag: Path, window: float, rtf: float, env: dict, log) -> None:
+    """One run: recorder first; the simulator starts t = 0 once the recorder's gate opens."""
+    recorder = node("recorder", env, log, output=str(bag), manipulator=name, overwrite=True)
+    procs = [(recorder, "recorder_node")]
+    try:
+        procs.append((node("trajectory", env, log, manipulator=name, publish_rate=RATE),
+                      "trajectory_node"))
+        sim = node("simulator", env, log, manipulator=name, publish_rate=RATE, duration=window,
+                   real_time_factor=rtf, wait_for_subscribers=1)
+        try:
+            code = sim.wait(timeout=RUN_TIMEOUT)
+        except subprocess.TimeoutExpired:
+            sim.kill()
+            sim.wait()
+            raise RprFlexError(f"{name}: simulator_node did not finish in {RUN_TIMEOUT:.0f} s")
+        if code != 0:
+            raise RprFlexError(f"{name}: simulator_node exited with code {code} (see {log.name})")
+        time.sleep(0.5)  # the last samples reach the recorder (reliable QoS)
+    finally:
+        for proc, what in reversed(procs):
+            stop(proc, f"{name}: {what}")
+
+
+def run(args) -> int:
+    from .. import study
+    from ..bag import analysis
+    from ..bag.report import table
+    from ..model import params
+    from ..model.solver import simulate
+    from .analyze import report
+
+    out = Path(args.output)
+    out.mkdir(parents=True, exist_ok=True)
+    env = ros_env()
+    start = time.monotonic()
+    bags, offline = [], {}
+    with open(out / "demo.log", "w") as log:
+        for k, name in enumerate(params.MANIPULATORS, 1):
+            m = params.load(name)
+            window = m.study.window
+            bag = out / f"{name}.mcap"
+            print(f"[{k}/3] {name}: recording {window * 1e3:.0f} ms of the pipeline "
+                  f"(recorder, trajectory, simulator) to {bag} ...", file=sys.stderr, flush=True)
+            t0 = time.monotonic()
+            record(name, bag, window, args.real_time_factor, env, log)
+            print(f"      done in {time.monotonic() - t0:.1f} s ({bag.stat().st_size} bytes); "
+                  f"offline model on the same {RATE:.0f} Hz grid ...", file=sys.stderr, flush=True)
+            offline[name] = study.result_metrics(simulate(m, window, rate=RATE), window)
+            bags.append(bag)
+    print("analysing the bags and writing the report ...", file=sys.stderr, flush=True)
+    runs, results = analysis.analyze(bags)
+    report(runs, results, out / "report.md", out,
+           title="rpr_flex_ros demo: the paper's study through the ROS pipeline",
+           intro="Each row is one MCAP bag recorded by `recorder_node` while `simulator_node` "
+                 "and `trajectory_node` ran the 30 mm / 10 Hz circle of Eq 22 "
+                 f"(`rpr-flex demo --output {args.output}`). The bags carry the "
+                 f"{RATE:.0f} Hz samples; the offline columns are the model on the same grid "
+                 "(`rpr-flex compare` evaluates a 10 kHz grid, whose maxima lie a few "
+                 "micrometres higher). The paper's figures are beside them.",
+           offline=offline)
+    print(table(results, offline))
+    wall = time.monotonic() - start
+    print(f"wall time {wall:.1f} s; report: {out / 'report.md'}", file=sys.stderr)
+    bad = [(n, r) for n, r in results.items() if r["samples_missing"]
+           or max(abs(r[q] - offline[n][q]) for q in ("max_deviation_mm", "mean_deviation_mm"))
+           * 1e-3 > TOLERANCE]
+    if bad:
+        raise RprFlexError("bag figures differ from the offline model by more than "
+                           f"{TOLERANCE:g} m or miss samples: {', '.join(n for n, _ in bad)}")
+    return 0

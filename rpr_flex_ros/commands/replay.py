@@ -1,0 +1,23 @@
+"""rpr-flex replay: republish a bag with its original timing scaled (no rosbag2 needed)."""
+from __future__ import annotations
+
+import sys
+
+
+def register(sub) -> None:
+    p = sub.add_parser("replay", help="republish a bag's messages (and its /clock) over ROS")
+    p.add_argument("bag", metavar="BAG")
+    p.add_argument("--rate", type=float, default=1.0, help="speed factor k (2 = twice as fast)")
+    p.add_argument("--topics", nargs="+", default=None, help="only these topics")
+    p.add_argument("--loop", action="store_true", help="start again at the end")
+    p.add_argument("--wait-for-subscribers", type=int, default=0, metavar="N",
+                   help="start once every topic has N subscribers (default 0: at once)")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from ..nodes.replay import replay
+    sent = replay(args.bag, rate=args.rate, topics=args.topics, loop=args.loop,
+                  wait_for_subscribers=args.wait_for_subscribers)
+    print(f"replayed {sent} messages from {args.bag}", file=sys.stderr)
+    return 0

@@ -1,1 +1,0 @@
-"""Thin rclpy nodes: simulator, trajectory, recorder, replay."""

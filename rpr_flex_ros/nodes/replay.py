@@ -1,0 +1,67 @@
+"""Replay: republish a bag's CDR messages on their topics, log-time gaps divided by `rate`;
+the bag's own /clock messages drive subscribers that use sim time."""
+from __future__ import annotations
+
+import time
+
+import rclpy
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from ..bag.reader import Bag
+from ..errors import RprFlexError
+from .recorder import message_class
+
+WAIT_TIMEOUT = 30.0  # s for subscribers to appear
+
+
+def _sleep_until(target: float, context) -> None:
+    while context.ok():
+        left = target - time.monotonic()
+        if left <= 0:
+            return
+        time.sleep(min(left, 0.1))
+
+
+def replay(path, rate: float = 1.0, topics=None, loop: bool = False,
+           wait_for_subscribers: int = 0, args=None) -> int:
+    """Publish and return the number of messages sent (stops early on Ctrl-C)."""
+    if not rate > 0:
+        raise RprFlexError(f"--rate = {rate} must be > 0")
+    with Bag(path) as bag:
+        types = bag.topics
+        chosen = [t for t in (topics or types) if t in types]
+        unknown = sorted(set(topics or []) - set(types))
+        if unknown:
+            raise RprFlexError(f"{path} has no topic {', '.join(unknown)} "
+                               f"(it has {', '.join(types)})")
+        messages = list(bag.raw(chosen))
+    context = rclpy.Context()
+    rclpy.init(args=args, context=context)
+    node = rclpy.create_node("replay", context=context)
+    sent = 0
+    try:
+        qos = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST,
+                         reliability=ReliabilityPolicy.RELIABLE)
+        pubs = {t: node.create_publisher(message_class(types[t]), t, qos) for t in chosen}
+        deadline = time.monotonic() + WAIT_TIMEOUT
+        while context.ok() and any(p.get_subscription_count() < wait_for_subscribers
+                                   for p in pubs.values()):
+            if time.monotonic() > deadline:
+                raise RprFlexError(f"fewer than {wait_for_subscribers} subscribers on some of "
+                                   f"{', '.join(chosen)} after {WAIT_TIMEOUT:.0f} s")
+            time.sleep(0.02)
+        while context.ok() and messages:
+            start, first = time.monotonic(), messages[0].log_time
+            for m in messages:
+                _sleep_until(start + (m.log_time - first) * 1e-9 / rate, context)
+                if not context.ok():
+                    break
+                pubs[m.topic].publish(m.data)
+                sent += 1
+            if not loop:
+                break
+        time.sleep(0.5)  # reliable delivery of the last messages
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    return sent

@@ -1,0 +1,188 @@
+"""Bag files without a ROS graph: schema texts, stamps, writer safety, truncation and
+recovery, and the analysis of a bag written from an offline model run."""
+import math
+import os
+import shutil
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from mcap_ros2._dynamic import generate_dynamic
+from rclpy.serialization import serialize_message
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
+from visualization_msgs.msg import Marker, MarkerArray
+
+import synthetic
+from rpr_flex_ros import study, topics
+from rpr_flex_ros.bag import analysis, recover, schema
+from rpr_flex_ros.bag.reader import Bag
+from rpr_flex_ros.bag.writer import BagWriter
+from rpr_flex_ros.errors import BagError
+from rpr_flex_ros.model import params
+from rpr_flex_ros.model.solver import simulate
+
+
+@pytest.mark.parametrize("topic", topics.ALL, ids=lambda t: t.name)
+def test_schema_text_parses_as_ros2msg(topic):
+    # Foxglove and mcap_ros2 decode from this text alone: every MSG: section must resolve.
+    text = schema.definition(topic.type)
+    types = generate_dynamic(topic.type, text)
+    assert topic.type in types
+    sections = text.count("\nMSG: ")
+    assert sections == len({line for line in text.splitlines() if line.startswith("MSG: ")})
+
+
+def test_schema_layout_is_rosbag2s():
+    # rosbag2: root text first, then depth-first dependencies in sorted order, 80 '='.
+    text = schema.definition("sensor_msgs/msg/JointState")
+    root = schema.msg_text("sensor_msgs", "JointState")
+    assert text.startswith(root)
+    rest = text[len(root):].split("\n" + "=" * 80 + "\nMSG: ")[1:]
+    assert [part.split("\n", 1)[0] for part in rest] == ["std_msgs/Header",
+                                                        "builtin_interfaces/Time"]
+
+
+def test_type_hash_is_the_installed_rihs01():
+    h = schema.type_hash("sensor_msgs/msg/JointState")
+    assert h.startswith("RIHS01_") and len(h) == 7 + 64
+
+
+def _t(sec, nsec):
+    from builtin_interfaces.msg import Time
+    return Time(sec=sec, nanosec=nsec)
+
+
+@pytest.mark.parametrize("msg,type_name,expected", [
+    (Clock(clock=_t(3, 7)), "rosgraph_msgs/msg/Clock", 3_000_000_007),
+    (JointState(), "sensor_msgs/msg/JointState", 0),
+    (JointTrajectory(), "trajectory_msgs/msg/JointTrajectory", 0),
+    (MarkerArray(), "visualization_msgs/msg/MarkerArray", None),
+])
+def test_stamp_reader_defaults(msg, type_name, expected):
+    # header-less or empty messages: the zero stamp, or None for an empty MarkerArray.
+    assert schema.stamp_reader(type_name)(serialize_message(msg)) == expected
+
+
+def test_stamp_reader_reads_header_and_first_marker():
+    js = JointState(name=["a"], position=[1.0])
+    js.header.stamp = _t(12, 345)
+    assert schema.stamp_reader("sensor_msgs/msg/JointState")(serialize_message(js)) == \
+        12_000_000_345
+    mk = Marker()
+    mk.header.stamp = _t(0, 999_000_000)
+    arr = MarkerArray(markers=[mk, Marker()])
+    assert schema.stamp_reader("visualization_msgs/msg/MarkerArray")(serialize_message(arr)) \
+        == 999_000_000
+
+
+def _small_bag(path, n=300, flush_period=0.0):
+    """n JointStates stamped k ms; flush_period 0 = one chunk per message."""
+    with BagWriter(path, flush_period=flush_period) as bag:
+        ch = bag.add_topic(topics.JOINT_STATES.name, topics.JOINT_STATES.type)
+        for k in range(n):
+            js = JointState(name=["rho_1"], position=[float(k)])
+            js.header.stamp = _t(0, k * 1_000_000)
+            bag.write(ch, serialize_message(js), log_time=10**18 + k)
+
+
+def test_writer_refuses_to_overwrite(tmp_path):
+    path = tmp_path / "a.mcap"
+    path.write_bytes(b"precious")
+    with pytest.raises(BagError, match="already exists"):
+        BagWriter(path)
+    assert path.read_bytes() == b"precious"
+
+
+@pytest.mark.parametrize("where", ["missing/a.mcap", "file/a.mcap"])
+def test_writer_unwritable_path_fails_at_start(tmp_path, where):
+    (tmp_path / "file").write_text("not a folder")
+    with pytest.raises(BagError, match="does not exist"):
+        BagWriter(tmp_path / where)
+
+
+def test_writer_full_disk_fails_at_start(tmp_path):
+    # /dev/full answers every write with ENOSPC: the header write must fail, clearly, at once.
+    with pytest.raises(BagError, match="No space left"):
+        BagWriter("/dev/full", overwrite=True)
+    with pytest.raises(BagError, match="MiB free"):
+        BagWriter(tmp_path / "a.mcap", min_free_bytes=2 ** 62)
+    assert not (tmp_path / "a.mcap").exists()
+
+
+def test_complete_bag_reads_back(tmp_path):
+    _small_bag(tmp_path / "a.mcap")
+    with Bag(tmp_path / "a.mcap") as bag:
+        got = [ros.position[0] for _, ros in bag.decoded()]
+        meta = bag.metadata()
+        publish = [r.publish_time for r in bag.raw()]
+    assert got == [float(k) for k in range(300)]
+    assert publish == [k * 1_000_000 for k in range(300)]  # publish_time = header stamp
+    assert "rosbag2" in meta and "message_count: 300" in meta["rosbag2"]["serialized_metadata"]
+
+
+@pytest.mark.parametrize("keep", [0.25, 0.5, 0.9])
+def test_truncated_bag_is_reported_and_recovered(tmp_path, keep):
+    # Exactly the messages of the chunks that end before the cut survive (one per chunk).
+    full = tmp_path / "full.mcap"
+    _small_bag(full)
+    cut = tmp_path / "cut.mcap"
+    data = full.read_bytes()
+    size = int(len(data) * keep)
+    cut.write_bytes(data[:size])
+    with open(full, "rb") as f:
+        chunks = make_reader(f).get_summary().chunk_indexes
+    expected = sum(c.chunk_start_offset + c.chunk_length <= size for c in chunks)
+    with pytest.raises(BagError, match="bag check"):
+        Bag(cut)
+    scan = recover.scan(cut)
+    assert not scan.complete and scan.error
+    assert scan.messages == expected > 0
+    recover.recover(cut, tmp_path / "fixed.mcap")
+    with open(tmp_path / "fixed.mcap", "rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary.statistics.message_count == scan.messages
+    with Bag(tmp_path / "fixed.mcap") as bag:
+        got = [ros.position[0] for _, ros in bag.decoded()]
+    assert got == [float(k) for k in range(scan.messages)]
+
+
+def test_empty_file_has_nothing_to_recover(tmp_path):
+    (tmp_path / "e.mcap").write_bytes(b"")
+    scan = recover.scan(tmp_path / "e.mcap")
+    assert scan.messages == 0 and "empty file" in scan.error
+    with pytest.raises(BagError, match="no complete message"):
+        recover.recover(tmp_path / "e.mcap", tmp_path / "r.mcap")
+
+
+@pytest.fixture(scope="module")
+def offline_1rpr():
+    m = params.load("1rpr")
+    return simulate(m, m.study.window, rate=1000.0)
+
+
+def test_analysis_equals_the_model_figures(tmp_path, offline_1rpr):
+    # Same samples, same metrics function: equal to float rounding of the stamps (1e-12).
+    synthetic.write(tmp_path / "1rpr.mcap", offline_1rpr, "1rpr")
+    _, results = analysis.analyze([tmp_path / "1rpr.mcap"])
+    got = results["1rpr"]
+    want = study.result_metrics(offline_1rpr, 0.1)
+    for key in ("max_deviation_mm", "mean_deviation_mm", "rms_deviation_mm",
+                "max_tip_deflection_mm", "peak_actuator_force_N", "peak_actuator_torque_Nm"):
+        assert got[key] == pytest.approx(want[key], rel=1e-9, abs=1e-12), key
+    assert got["samples"] == want["samples"] == 101 and got["samples_missing"] == 0
+    assert math.isnan(got["peak_platform_torque_Nm"])  # not carried by the topics
+
+
+def test_analysis_without_reference_is_a_clear_error(tmp_path, offline_1rpr):
+    synthetic.write(tmp_path / "noref.mcap", offline_1rpr, "1rpr",
+                    skip=(topics.REFERENCE_POSE.name,))
+    with pytest.raises(BagError, match="no messages on /rpr/reference_pose"):
+        analysis.analyze([tmp_path / "noref.mcap"])
+
+
+def test_analysis_of_an_empty_bag_is_a_clear_error(tmp_path):
+    BagWriter(tmp_path / "empty.mcap").finish()
+    with pytest.raises(BagError, match="no messages on /rpr/platform_pose"):
+        analysis.analyze([tmp_path / "empty.mcap"])
