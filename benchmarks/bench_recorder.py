@@ -1,0 +1,70 @@
+"""Recorder throughput: messages/s that recorder_node sustains without losing one.
+
+A publisher process (test/bag/publisher.py) sends /clock, /rpr/platform_pose and
+/rpr/joint_states at R samples/s (3 R messages/s, reliable, depth 1000) for SECONDS; the bag
+is counted. R rises until messages are missing. Run: .venv/bin/python benchmarks/bench_recorder.py
+"""
+from __future__ import annotations
+
+import os
+import random
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+from rpr_flex_ros.bag.reader import Bag  # noqa: E402
+
+PUBLISHER = ROOT / "test" / "bag" / "publisher.py"
+SECONDS = 4.0
+RATES = (1000, 2000, 3000, 4000, 5000, 6000)  # samples/s; 3 messages each
+
+
+def trial(rate: int, folder: Path) -> tuple[int, int, float]:
+    """(messages sent, messages recorded, publishing wall time s) at `rate` samples/s."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(random.randint(1, 232)),
+               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+               FASTRTPS_DEFAULT_PROFILES_FILE=str(ROOT / "msg_config" / "fast_announce.xml"),
+               ROS_LOG_DIR=str(folder / "roslog"))
+    bag = folder / f"bench_{rate}.mcap"
+    count = int(rate * SECONDS)
+    rec = subprocess.Popen([sys.executable, "-m", "rpr_flex_ros.nodes.recorder", "--ros-args",
+                            "-p", f"output:={bag}",
+                            "-p", "topics:=[/clock,/rpr/platform_pose,/rpr/joint_states]"],
+                           env=env, stderr=subprocess.DEVNULL)
+    pub = subprocess.Popen([sys.executable, str(PUBLISHER), str(count), str(rate)], env=env,
+                           stdout=subprocess.PIPE, text=True)
+    pub.stdout.readline()
+    t0 = time.monotonic()
+    pub.wait(timeout=120)
+    wall = time.monotonic() - t0 - 0.5  # the publisher's closing 0.5 s wait
+    time.sleep(1.0)
+    rec.send_signal(signal.SIGINT)
+    rec.wait(timeout=60)
+    with Bag(bag) as b:
+        got = sum(b.counts.values())
+    return 3 * count, got, wall
+
+
+def main() -> int:
+    best = 0.0
+    with tempfile.TemporaryDirectory() as tmp:
+        print(f"{'samples/s':>10}{'sent msg':>10}{'recorded':>10}{'lost':>7}{'msg/s':>9}")
+        for rate in RATES:
+            sent, got, wall = trial(rate, Path(tmp))
+            achieved = sent / wall
+            print(f"{rate:>10}{sent:>10}{got:>10}{sent - got:>7}{achieved:>9.0f}", flush=True)
+            if got != sent:
+                break
+            best = max(best, achieved)
+    print(f"recorder throughput without loss: {best:.0f} messages/s sustained over "
+          f"{SECONDS:.0f} s (3 topics, 2 cores shared with the publisher)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
