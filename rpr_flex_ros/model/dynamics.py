@@ -21,7 +21,8 @@ c_j = 2 zeta m omega_j (modal damping). With kappa = 0 these are the Appendix's
 M_thetatheta, K_rhorho, K_thetarho, F_c_rho and F_c_theta. test/test_dynamics.py checks them
 against Lagrange's equations derived symbolically from T and V.
 
-All kernels are numba-compiled (cached on disk); parameters travel as flat arrays built by
+The platform needs m_p > 0 and I_p > 0 (M is then positive definite). All kernels are
+numba-compiled (cached on disk); parameters travel as flat arrays built by
 `pack`.
 """
 from __future__ import annotations
@@ -94,8 +95,9 @@ def drive_eval(dc, tau, out):
 
 
 @_jit
-def constraints(q, tau, dc, ipar, fpar, chains, modal, phi, jac):
-    """Phi(q, t) into phi (2n+3) and Phi_q into jac (2n+3, N)."""
+def constraints(q, drv, ipar, fpar, chains, modal, phi, jac):
+    """Phi(q, t) into phi (2n+3) and Phi_q into jac (2n+3, N); drv rows = drive pos, vel, acc
+    of (rho_d, theta_d, phi_p) at t."""
     n, r, d = ipar[I_N], ipar[I_R], ipar[I_DRIVEN]
     l, rpc = fpar[F_L], fpar[F_RPC]
     N = 2 * n + 3 + n * r
@@ -126,8 +128,6 @@ def constraints(q, tau, dc, ipar, fpar, chains, modal, phi, jac):
         for j in range(r):
             jac[rx, e0 + j] = -s * modal[M_TIP, j]
             jac[ry, e0 + j] = c * modal[M_TIP, j]
-    drv = np.empty((3, 3))
-    drive_eval(dc, tau, drv)
     rows = 2 * n
     phi[rows] = q[d] - drv[0, 0]
     phi[rows + 1] = q[n + d] - drv[0, 1]
@@ -174,12 +174,12 @@ def lu_solve(a, b):
 
 
 @_jit
-def mass_and_forces(q, qd, t, ipar, fpar, modal, mass, force):
-    """M(q) into mass (N, N) and Q(q, qd, t) into force (N)."""
+def chain_terms(q, qd, t, ipar, fpar, modal, mu, mtt, cpl, force):
+    """The state-dependent entries of M (per chain: mu = M_rho_theta, mtt = M_theta_theta,
+    cpl[i, j] = M_theta_eta_j; the rest of M is constant) and Q(q, qd, t) into force (N)."""
     n, r, kap = ipar[I_N], ipar[I_R], float(ipar[I_KAPPA])
     l, m = fpar[F_L], fpar[F_M]
     ip = 2 * n
-    mass[:, :] = 0.0
     for i in range(n):
         rho, th_d, rho_d = q[i], qd[n + i], qd[i]
         e0 = 2 * n + 3 + i * r
@@ -192,24 +192,16 @@ def mass_and_forces(q, qd, t, ipar, fpar, modal, mass, force):
             a_etad += modal[M_MEAN, j] * qd[e0 + j]
             eta_eta += q[e0 + j] * q[e0 + j]
             eta_etad += q[e0 + j] * qd[e0 + j]
-        mass[i, i] = m
-        mass[i, n + i] = -kap * m * a_eta
-        mass[n + i, i] = -kap * m * a_eta
-        mass[n + i, n + i] = fpar[F_IC] + m * (l * l / 3.0 + l * rho + rho * rho) + kap * m * eta_eta
+        mu[i] = -kap * m * a_eta
+        mtt[i] = fpar[F_IC] + m * (l * l / 3.0 + l * rho + rho * rho) + kap * m * eta_eta
         force[i] = m * (0.5 * l + rho) * th_d * th_d + (1.0 + kap) * m * th_d * a_etad
         force[n + i] = (-(1.0 - kap) * m * rho_d * a_etad - m * (l + 2.0 * rho) * rho_d * th_d
                         - 2.0 * kap * m * th_d * eta_etad)
         for j in range(r):
-            cpl = m * (l * modal[M_MOMENT, j] + rho * modal[M_MEAN, j])
-            mass[n + i, e0 + j] = cpl
-            mass[e0 + j, n + i] = cpl
-            mass[e0 + j, e0 + j] = m
+            cpl[i, j] = m * (l * modal[M_MOMENT, j] + rho * modal[M_MEAN, j])
             force[e0 + j] = (-(1.0 + kap) * m * modal[M_MEAN, j] * rho_d * th_d
                              + kap * m * th_d * th_d * q[e0 + j]
                              - modal[M_STIFF, j] * q[e0 + j] - modal[M_DAMP, j] * qd[e0 + j])
-    mass[ip, ip] = fpar[F_MP]
-    mass[ip + 1, ip + 1] = fpar[F_MP]
-    mass[ip + 2, ip + 2] = fpar[F_IP]
     h = math.sin(fpar[F_HW] * t + fpar[F_HPHASE])
     force[ip] = fpar[F_FX] + fpar[F_HX] * h
     force[ip + 1] = fpar[F_FY] + fpar[F_HY] * h
@@ -217,7 +209,56 @@ def mass_and_forces(q, qd, t, ipar, fpar, modal, mass, force):
 
 
 @_jit
-def gamma(q, qd, tau, dc, ipar, fpar, chains, modal, out):
+def mass_and_forces(q, qd, t, ipar, fpar, modal, mass, force):
+    """Dense M(q) into mass (N, N) and Q(q, qd, t) into force (N)."""
+    n, r = ipar[I_N], ipar[I_R]
+    m = fpar[F_M]
+    mu, mtt, cpl = np.empty(n), np.empty(n), np.empty((n, r))
+    chain_terms(q, qd, t, ipar, fpar, modal, mu, mtt, cpl, force)
+    mass[:, :] = 0.0
+    for i in range(n):
+        e0 = 2 * n + 3 + i * r
+        mass[i, i] = m
+        mass[i, n + i] = mu[i]
+        mass[n + i, i] = mu[i]
+        mass[n + i, n + i] = mtt[i]
+        for j in range(r):
+            mass[n + i, e0 + j] = cpl[i, j]
+            mass[e0 + j, n + i] = cpl[i, j]
+            mass[e0 + j, e0 + j] = m
+    ip = 2 * n
+    mass[ip, ip] = fpar[F_MP]
+    mass[ip + 1, ip + 1] = fpar[F_MP]
+    mass[ip + 2, ip + 2] = fpar[F_IP]
+
+
+@_jit
+def _mass_solve(x, out, ipar, fpar, mu, mtt, cpl):
+    """out = M^-1 x in O(N): each chain block [rho, theta, eta] is an arrow matrix (only theta
+    couples), eliminated in closed form through its theta Schur complement; the platform
+    block is diagonal."""
+    n, r = ipar[I_N], ipar[I_R]
+    m = fpar[F_M]
+    for i in range(n):
+        e0 = 2 * n + 3 + i * r
+        num = x[n + i] - mu[i] * x[i] / m
+        den = mtt[i] - mu[i] * mu[i] / m
+        for j in range(r):
+            num -= cpl[i, j] * x[e0 + j] / m
+            den -= cpl[i, j] * cpl[i, j] / m
+        th = num / den
+        out[n + i] = th
+        out[i] = (x[i] - mu[i] * th) / m
+        for j in range(r):
+            out[e0 + j] = (x[e0 + j] - cpl[i, j] * th) / m
+    ip = 2 * n
+    out[ip] = x[ip] / fpar[F_MP]
+    out[ip + 1] = x[ip + 1] / fpar[F_MP]
+    out[ip + 2] = x[ip + 2] / fpar[F_IP]
+
+
+@_jit
+def gamma(q, qd, drv, ipar, fpar, chains, modal, out):
     """Right side of Phi_q q'' = gamma: minus the velocity-quadratic part of Phi''."""
     n, r = ipar[I_N], ipar[I_R]
     l, rpc = fpar[F_L], fpar[F_RPC]
@@ -241,35 +282,72 @@ def gamma(q, qd, tau, dc, ipar, fpar, chains, modal, out):
         qy = along * s + normal * c + rpc * phpd * phpd * math.sin(ang)
         out[2 * i] = -qx
         out[2 * i + 1] = -qy
-    drv = np.empty((3, 3))
-    drive_eval(dc, tau, drv)
     out[2 * n] = drv[2, 0]
     out[2 * n + 1] = drv[2, 1]
     out[2 * n + 2] = drv[2, 2]
 
 
 @_jit
-def accelerations(y, t, tau, dc, ipar, fpar, chains, modal, ydot, lam):
-    """Index-1 DAE: solve [[M, -Phi_q^T], [Phi_q, 0]] [q'', lambda] = [Q, gamma].
+def workspace_size(ipar):
+    """Length of the scratch buffer `accelerations` needs (allocated once per run)."""
+    n, r = ipar[I_N], ipar[I_R]
+    N, mc = 2 * n + 3 + n * r, 2 * n + 3
+    return 2 * n + n * r + 2 * N + 2 * mc * N + 2 * mc + mc * mc
 
-    y = [q, qd]; fills ydot = [qd, q''] and lam (2n+3); returns False if singular."""
+
+@_jit
+def accelerations(y, t, drv, ipar, fpar, chains, modal, ydot, lam, ws):
+    """Index-1 DAE: M q'' = Q + Phi_q^T lambda with Phi_q q'' = gamma, solved through the
+    Schur complement S = Phi_q M^-1 Phi_q^T (2n+3 square): S lambda = gamma - Phi_q M^-1 Q,
+    q'' = M^-1 (Q + Phi_q^T lambda). y = [q, qd]; fills ydot = [qd, q''] and lam (2n+3);
+    ws is scratch of workspace_size(ipar). Returns False if S is singular."""
     N, mc = size_of(ipar)
+    n, r = ipar[I_N], ipar[I_R]
     q, qd = y[:N], y[N:]
-    K = np.zeros((N + mc, N + mc))
-    rhs = np.empty(N + mc)
-    jac = np.empty((mc, N))
-    phi = np.empty(mc)
-    mass_and_forces(q, qd, t, ipar, fpar, modal, K[:N, :N], rhs[:N])
-    constraints(q, tau, dc, ipar, fpar, chains, modal, phi, jac)
-    gamma(q, qd, tau, dc, ipar, fpar, chains, modal, rhs[N:])
+    o = 0
+    mu = ws[o:o + n]
+    o += n
+    mtt = ws[o:o + n]
+    o += n
+    cpl = ws[o:o + n * r].reshape((n, r))
+    o += n * r
+    force = ws[o:o + N]
+    o += N
+    acc = ws[o:o + N]
+    o += N
+    jac = ws[o:o + mc * N].reshape((mc, N))
+    o += mc * N
+    jminv = ws[o:o + mc * N].reshape((mc, N))
+    o += mc * N
+    phi = ws[o:o + mc]
+    o += mc
+    rhs = ws[o:o + mc]
+    o += mc
+    s = ws[o:o + mc * mc].reshape((mc, mc))
+    chain_terms(q, qd, t, ipar, fpar, modal, mu, mtt, cpl, force)
+    constraints(q, drv, ipar, fpar, chains, modal, phi, jac)
+    gamma(q, qd, drv, ipar, fpar, chains, modal, rhs)
     for a in range(mc):
-        for b in range(N):
-            K[N + a, b] = jac[a, b]
-            K[b, N + a] = -jac[a, b]
-    ok = lu_solve(K, rhs)
+        _mass_solve(jac[a], jminv[a], ipar, fpar, mu, mtt, cpl)
+    _mass_solve(force, acc, ipar, fpar, mu, mtt, cpl)
+    for a in range(mc):
+        v = rhs[a]
+        for k in range(N):
+            v -= jac[a, k] * acc[k]
+        rhs[a] = v
+        for b in range(a, mc):
+            v = 0.0
+            for k in range(N):
+                v += jminv[a, k] * jac[b, k]
+            s[a, b] = v
+            s[b, a] = v
+    ok = lu_solve(s, rhs)
+    for a in range(mc):
+        for k in range(N):
+            acc[k] += jminv[a, k] * rhs[a]
     ydot[:N] = qd
-    ydot[N:] = rhs[:N]
-    lam[:] = rhs[N:]
+    ydot[N:] = acc
+    lam[:] = rhs
     return ok
 
 
@@ -302,7 +380,7 @@ def _matvec(a, x, out, transpose):
 
 
 @_jit
-def project(y, tau, dc, ipar, fpar, chains, modal, iterations):
+def project(y, drv, ipar, fpar, chains, modal, iterations):
     """Drift control: least-norm projection of q onto Phi = 0 (Gauss-Newton) and of qd onto
     Phi_q qd = [0, drive velocity]. Returns the closure residual max|Gamma| after it."""
     N, mc = size_of(ipar)
@@ -312,16 +390,14 @@ def project(y, tau, dc, ipar, fpar, chains, modal, iterations):
     phi = np.empty(mc)
     dq = np.empty(N)
     for _ in range(iterations):
-        constraints(q, tau, dc, ipar, fpar, chains, modal, phi, jac)
+        constraints(q, drv, ipar, fpar, chains, modal, phi, jac)
         lu_solve(_gram(jac), phi)
         _matvec(jac, phi, dq, True)
         q -= dq
-    constraints(q, tau, dc, ipar, fpar, chains, modal, phi, jac)
+    constraints(q, drv, ipar, fpar, chains, modal, phi, jac)
     residual = 0.0
     for k in range(2 * n):
         residual = max(residual, abs(phi[k]))
-    drv = np.empty((3, 3))
-    drive_eval(dc, tau, drv)
     v = np.empty(mc)
     _matvec(jac, qd, v, False)
     v[2 * n] -= drv[1, 0]
@@ -334,12 +410,12 @@ def project(y, tau, dc, ipar, fpar, chains, modal, iterations):
 
 
 @_jit
-def closure_residual(y, tau, dc, ipar, fpar, chains, modal):
+def closure_residual(y, drv, ipar, fpar, chains, modal):
     """max |Gamma| over the closure equations (m) of state y."""
     N, mc = size_of(ipar)
     jac = np.empty((mc, N))
     phi = np.empty(mc)
-    constraints(y[:N], tau, dc, ipar, fpar, chains, modal, phi, jac)
+    constraints(y[:N], drv, ipar, fpar, chains, modal, phi, jac)
     out = 0.0
     for k in range(2 * ipar[I_N]):
         out = max(out, abs(phi[k]))

@@ -14,7 +14,8 @@ from __future__ import annotations
 import numpy as np
 
 from . import _dop853_tableau as tab
-from .dynamics import _jit, accelerations, closure_residual, project, size_of
+from .dynamics import (_jit, accelerations, closure_residual, drive_eval, project, size_of,
+                       workspace_size)
 
 OK, SINGULAR, STEP_UNDERFLOW, TOO_MANY_STEPS, STROKE, DRIFT = range(6)
 STATUS_TEXT = {
@@ -38,6 +39,18 @@ def _finite(v):
 
 
 @_jit
+def _combine(out, base, h, weights, K, count):
+    """out = base + h * sum_j weights[j] K[j] over j < count (contiguous inner loop)."""
+    out[:] = base
+    for j in range(count):
+        w = h * weights[j]
+        if w != 0.0:
+            row = K[j]
+            for i in range(out.shape[0]):
+                out[i] += w * row[i]
+
+
+@_jit
 def run(y, h, t_grid, coeffs, ipar, fpar, chains, modal, rtol, atol, max_residual,
         max_steps, out_y, out_lam, out_res, stats):
     """Integrate from t_grid[0] (state y, consistent) through every t_grid[k].
@@ -55,14 +68,19 @@ def run(y, h, t_grid, coeffs, ipar, fpar, chains, modal, rtol, atol, max_residua
     lam = np.empty(mc)
     ystage = np.empty(S2)
     ynew = np.empty(S2)
-    scale = np.empty(S2)
+    err5 = np.empty(S2)
+    err3 = np.empty(S2)
+    zero = np.zeros(S2)
+    drv = np.empty((3, 3))
+    ws = np.empty(workspace_size(ipar))
     h_min = 1e-14 * max(1.0, abs(t_grid[-1]))
     for k in range(t_grid.shape[0] - 1):
         t0, t1 = t_grid[k], t_grid[k + 1]
         dc = coeffs[k]
         tau = 0.0
         span = t1 - t0
-        if not accelerations(y, t0, 0.0, dc, ipar, fpar, chains, modal, ydot, lam):
+        drive_eval(dc, 0.0, drv)
+        if not accelerations(y, t0, drv, ipar, fpar, chains, modal, ydot, lam, ws):
             return SINGULAR, k, h
         K[0, :] = ydot
         steps = 0
@@ -76,32 +94,22 @@ def run(y, h, t_grid, coeffs, ipar, fpar, chains, modal, rtol, atol, max_residua
             clamped = h < h_free
             ok = True
             for s in range(1, _S):
-                for i in range(S2):
-                    acc = 0.0
-                    for j in range(s):
-                        acc += _A[s, j] * K[j, i]
-                    ystage[i] = y[i] + h * acc
-                ok &= accelerations(ystage, t0 + tau + _C[s] * h, tau + _C[s] * h, dc, ipar,
-                                    fpar, chains, modal, K[s], lam)
-            for i in range(S2):
-                acc = 0.0
-                for j in range(_S):
-                    acc += _B[j] * K[j, i]
-                ynew[i] = y[i] + h * acc
-            ok &= accelerations(ynew, t0 + tau + h, tau + h, dc, ipar, fpar, chains, modal,
-                                K[_S], lam)
+                _combine(ystage, y, h, _A[s], K, s)
+                drive_eval(dc, tau + _C[s] * h, drv)
+                ok &= accelerations(ystage, t0 + tau + _C[s] * h, drv, ipar, fpar, chains, modal,
+                                    K[s], lam, ws)
+            _combine(ynew, y, h, _B, K, _S)
+            drive_eval(dc, tau + h, drv)
+            ok &= accelerations(ynew, t0 + tau + h, drv, ipar, fpar, chains, modal, K[_S], lam, ws)
             stats[2] += _S
+            _combine(err5, zero, 1.0, _E5, K, _S + 1)
+            _combine(err3, zero, 1.0, _E3, K, _S + 1)
             e5 = 0.0
             e3 = 0.0
             for i in range(S2):
                 sc = atol + rtol * max(abs(y[i]), abs(ynew[i]))
-                a5 = 0.0
-                a3 = 0.0
-                for j in range(_S + 1):
-                    a5 += _E5[j] * K[j, i]
-                    a3 += _E3[j] * K[j, i]
-                e5 += (a5 / sc) ** 2
-                e3 += (a3 / sc) ** 2
+                e5 += (err5[i] / sc) ** 2
+                e3 += (err3[i] / sc) ** 2
             if e5 == 0.0 and e3 == 0.0:
                 err = 0.0
             else:
@@ -116,8 +124,9 @@ def run(y, h, t_grid, coeffs, ipar, fpar, chains, modal, rtol, atol, max_residua
                 factor = 10.0 if err == 0.0 else min(10.0, 0.9 * err ** (-1.0 / 8.0))
                 tau = span if clamped or tau + h >= span else tau + h
                 y[:] = ynew
-                project(y, tau, dc, ipar, fpar, chains, modal, _PROJECTION_ITERATIONS)
-                if not accelerations(y, t0 + tau, tau, dc, ipar, fpar, chains, modal, ydot, lam):
+                drive_eval(dc, tau, drv)
+                project(y, drv, ipar, fpar, chains, modal, _PROJECTION_ITERATIONS)
+                if not accelerations(y, t0 + tau, drv, ipar, fpar, chains, modal, ydot, lam, ws):
                     return SINGULAR, k, h
                 K[0, :] = ydot
                 stats[0] += 1
@@ -129,7 +138,8 @@ def run(y, h, t_grid, coeffs, ipar, fpar, chains, modal, rtol, atol, max_residua
                 if h < h_min:
                     return STEP_UNDERFLOW, k, h
         # interval done: y is at t1, ydot/lam evaluated there
-        res = closure_residual(y, span, dc, ipar, fpar, chains, modal)
+        drive_eval(dc, span, drv)
+        res = closure_residual(y, drv, ipar, fpar, chains, modal)
         out_y[k + 1, :] = y
         out_lam[k + 1, :] = lam
         out_res[k + 1] = res
@@ -145,8 +155,9 @@ def run(y, h, t_grid, coeffs, ipar, fpar, chains, modal, rtol, atol, max_residua
 
 
 @_jit
-def initial_multipliers(y, t0, dc, ipar, fpar, chains, modal, lam):
-    """Multipliers at the start state (row 0 of the outputs)."""
+def state_derivative(y, t, drv, ipar, fpar, chains, modal, lam):
+    """[qd, q''] at one state (allocating); fills the multipliers lam."""
     N, _ = size_of(ipar)
     ydot = np.empty(2 * N)
-    return accelerations(y, t0, 0.0, dc, ipar, fpar, chains, modal, ydot, lam)
+    accelerations(y, t, drv, ipar, fpar, chains, modal, ydot, lam, np.empty(workspace_size(ipar)))
+    return ydot

@@ -8,6 +8,7 @@ psi_j(xi) = (cos a xi - cosh a xi) - sigma (sin a xi - sinh a xi), sigma = (cos 
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -81,7 +82,9 @@ class ModalIntegrals:
     stiffness: np.ndarray  # K_hat_jk = int psi_j'' psi_k'' (diag alpha_j^4)
 
 
+@functools.lru_cache(maxsize=None)
 def modal_integrals(r: int) -> ModalIntegrals:
+    """Cached per r (the arrays are shared: treat them as read-only)."""
     a = alphas(r)
     nodes, weights = np.polynomial.legendre.leggauss(_QUAD_POINTS)
     xi, w = 0.5 * (nodes + 1.0), 0.5 * weights

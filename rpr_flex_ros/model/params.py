@@ -66,8 +66,8 @@ class Cylinder:
 class Platform:
     """Rigid moving platform C_1C_2C_3: equilateral, side b, centre P (end-effector)."""
     side: float = _p("m", "side b; attachment radius r_PC = b/sqrt(3)", 0.0, lo_open=True)
-    mass: float = _p("kg", "platform mass m_p", 0.0)
-    inertia: float = _p("kg m^2", "moment of inertia I_p about P", 0.0)
+    mass: float = _p("kg", "platform mass m_p", 0.0, lo_open=True)
+    inertia: float = _p("kg m^2", "moment of inertia I_p about P", 0.0, lo_open=True)
 
     @property
     def attachment_radius(self) -> float:
@@ -121,9 +121,9 @@ class Load:
 @dataclass(frozen=True)
 class Solver:
     """Integration tolerances (DOP853 with constraint projection) and the drift bound."""
-    rtol: float = _p("-", "relative tolerance", 1e-14, 1e-3, default=1e-10)
-    atol: float = _p("m, rad", "absolute tolerance on coordinates (rates: atol / 1 s)",
-                     0.0, lo_open=True, default=1e-12)
+    rtol: float = _p("-", "relative tolerance", 1e-14, 1e-3, default=1e-6)
+    atol: float = _p("m, rad", "absolute tolerance on coordinates and their rates (per s)",
+                     0.0, lo_open=True, default=1e-6)
     max_constraint_residual: float = _p("m", "closure residual that aborts the run",
                                         0.0, lo_open=True, default=1e-9)
 

@@ -52,11 +52,9 @@ def consistent_state(m: Manipulator, drive: DriveSample, eta=None, eta_dot=None)
     eta_dot = (np.zeros((m.n, m.r)) if eta_dot is None
                else np.asarray(eta_dot, float).reshape(m.n, m.r))
     x = coordinates_from_modes(m, drive[0], eta)
-    p = pack(m)
     mc = 2 * m.n + 3
     phi, jac = np.empty(mc), np.empty((mc, lay.size))
-    dc = hermite_coefficients(0.0, 1.0, drive, drive)
-    constraints(x, 0.0, dc, *p.args, phi, jac)
+    constraints(x, np.array(drive, float), *pack(m).args, phi, jac)
     rigid = slice(0, 2 * m.n + 3)
     rhs = np.zeros(mc)
     rhs[2 * m.n:] = drive[1]
@@ -148,10 +146,9 @@ class Simulation:
         self.y = consistent_state(m, self.drive, eta0, eta_dot0)
         self.h = 1e-5
         self.stats = {"accepted": 0, "rejected": 0, "evaluations": 0}
-        mc = 2 * m.n + 3
-        self.multipliers = np.empty(mc)
-        dc = hermite_coefficients(self.t, self.t + 1.0, self.drive, self.drive)
-        integrator.initial_multipliers(self.y, self.t, dc, *self.packed.args, self.multipliers)
+        self.multipliers = np.empty(2 * m.n + 3)
+        integrator.state_derivative(self.y, self.t, np.array(self.drive, float),
+                                    *self.packed.args, self.multipliers)
 
     def _builtin(self, t: float) -> DriveSample:
         pos, vel, acc = driving(self.m, t)
