@@ -15,6 +15,7 @@ setup(
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/msg_config", glob("msg_config/*.yaml") + glob("msg_config/*.xml")),
         (f"share/{PACKAGE}/msg_config/manipulators", glob("msg_config/manipulators/*.yaml")),
+        (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
     ],
     install_requires=["setuptools"],
     zip_safe=False,
@@ -25,6 +26,8 @@ setup(
     entry_points={
         "console_scripts": [
             "rpr-flex = rpr_flex_ros.cli:main",
+            "simulator_node = rpr_flex_ros.nodes.simulator:main",
+            "trajectory_node = rpr_flex_ros.nodes.trajectory:main",
         ],
     },
 )

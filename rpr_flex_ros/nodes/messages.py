@@ -1,0 +1,117 @@
+"""Conversion between model arrays (SI units) and the standard messages of the topic contract.
+
+Sim time is carried as integer nanoseconds: sample k of rate f is at round(k * 1e9 / f) ns,
+so stamps are exact multiples of the publish period whatever the float rounding of k / f.
+"""
+from __future__ import annotations
+
+import importlib
+import math
+
+import numpy as np
+from builtin_interfaces.msg import Duration, Time
+from geometry_msgs.msg import Point, PoseStamped
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import ColorRGBA
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from visualization_msgs.msg import Marker, MarkerArray
+
+from ..topics import BASE_FRAME
+
+NS = 1_000_000_000
+LINK_WIDTH = 0.004  # m, line width of the drawn links
+LINK_COLOUR = ColorRGBA(r=0.15, g=0.45, b=0.9, a=1.0)
+PLATFORM_COLOUR = ColorRGBA(r=0.9, g=0.4, b=0.1, a=0.8)
+
+
+def message_type(topic):
+    """The message class of a topics.Topic ('pkg/msg/Type')."""
+    pkg, _, name = topic.type.split("/")
+    return getattr(importlib.import_module(f"{pkg}.msg"), name)
+
+
+def sample_ns(k: int, rate: float) -> int:
+    """Sim time of sample k at rate (Hz), in ns."""
+    return round(k * NS / rate)
+
+
+def sample_index(t_ns: int, rate: float) -> int:
+    return round(t_ns * rate / NS)
+
+
+def time_msg(t_ns: int) -> Time:
+    return Time(sec=t_ns // NS, nanosec=t_ns % NS)
+
+
+def to_ns(stamp) -> int:
+    """Time or Duration message -> ns."""
+    return stamp.sec * NS + stamp.nanosec
+
+
+def clock(t_ns: int) -> Clock:
+    return Clock(clock=time_msg(t_ns))
+
+
+def joint_state(stamp: Time, names, position, velocity, effort=None) -> JointState:
+    msg = JointState(name=list(names), position=[float(v) for v in position],
+                     velocity=[float(v) for v in velocity])
+    msg.header.stamp, msg.header.frame_id = stamp, BASE_FRAME
+    if effort is not None:
+        msg.effort = [float(v) for v in effort]
+    return msg
+
+
+def pose(stamp: Time, x: float, y: float, phi: float) -> PoseStamped:
+    """Planar pose as PoseStamped in the base frame: z = 0, yaw quaternion about z."""
+    msg = PoseStamped()
+    msg.header.stamp, msg.header.frame_id = stamp, BASE_FRAME
+    msg.pose.position.x, msg.pose.position.y = float(x), float(y)
+    msg.pose.orientation.z, msg.pose.orientation.w = math.sin(phi / 2), math.cos(phi / 2)
+    return msg
+
+
+def yaw(msg: PoseStamped) -> float:
+    q = msg.pose.orientation
+    return 2.0 * math.atan2(q.z, q.w)
+
+
+def markers(stamp: Time, links: np.ndarray, corners: np.ndarray) -> MarkerArray:
+    """Deformed links (n, samples, 2) as line strips (ns 'links', id i) and the platform
+    corners (3, 2) as one filled triangle (ns 'platform'), in the base frame (m)."""
+    out = MarkerArray()
+    for i, polyline in enumerate(links):
+        out.markers.append(_marker(stamp, "links", i, Marker.LINE_STRIP, polyline, LINK_COLOUR))
+    out.markers.append(_marker(stamp, "platform", 0, Marker.TRIANGLE_LIST, corners,
+                               PLATFORM_COLOUR))
+    return out
+
+
+def _marker(stamp, ns, ident, kind, points, colour) -> Marker:
+    m = Marker(ns=ns, id=ident, type=kind, action=Marker.ADD, color=colour)
+    m.header.stamp, m.header.frame_id = stamp, BASE_FRAME
+    m.pose.orientation.w = 1.0
+    m.scale.x = m.scale.y = m.scale.z = LINK_WIDTH if kind == Marker.LINE_STRIP else 1.0
+    m.points = [Point(x=float(x), y=float(y)) for x, y in points]
+    return m
+
+
+def command(t0_ns: int, offsets_ns, names, pos, vel, acc) -> JointTrajectory:
+    """Preview of the moving constraints: points at t0 + offset with pos, vel, acc (n, 3)."""
+    msg = JointTrajectory(joint_names=list(names))
+    msg.header.stamp, msg.header.frame_id = time_msg(t0_ns), BASE_FRAME
+    for off, p, v, a in zip(offsets_ns, pos, vel, acc):
+        msg.points.append(JointTrajectoryPoint(
+            positions=[float(x) for x in p], velocities=[float(x) for x in v],
+            accelerations=[float(x) for x in a],
+            time_from_start=Duration(sec=int(off) // NS, nanosec=int(off) % NS)))
+    return msg
+
+
+def command_samples(msg: JointTrajectory):
+    """(times ns (N,), pos, vel, acc (N, 3)) of a preview, absolute sim time."""
+    t0 = to_ns(msg.header.stamp)
+    times = np.array([t0 + to_ns(p.time_from_start) for p in msg.points], np.int64)
+    arrays = [np.array([getattr(p, f) for p in msg.points], float).reshape(len(times), -1)
+              for f in ("positions", "velocities", "accelerations")]
+    return (times, *arrays)

@@ -1,0 +1,68 @@
+"""The moving-constraint preview received from /rpr/actuator_command, indexed by sim time.
+
+Filled from the subscription thread, read by the simulation loop, which waits while the
+preview does not yet reach the time it needs. A point at exactly the needed time is used
+as it is (then a topic run equals the built-in run); between points the quintic Hermite
+interpolant of the model (matching pos, vel, acc at both ends) is used. No rclpy here.
+"""
+from __future__ import annotations
+
+import bisect
+import threading
+
+import numpy as np
+
+from ..model.solver import hermite_coefficients
+from .messages import NS
+
+
+class Preview:
+    def __init__(self) -> None:
+        self._times: list[int] = []  # ns, sorted
+        self._samples: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._changed = threading.Condition()
+
+    def add(self, times_ns, pos, vel, acc) -> None:
+        """Store points; a point already held (overlapping previews) is replaced."""
+        with self._changed:
+            for t, p, v, a in zip(times_ns, pos, vel, acc):
+                t = int(t)
+                if t not in self._samples:
+                    bisect.insort(self._times, t)
+                self._samples[t] = (np.array(p, float), np.array(v, float), np.array(a, float))
+            self._changed.notify_all()
+
+    def span_ns(self) -> tuple[int, int] | None:
+        with self._changed:
+            return (self._times[0], self._times[-1]) if self._times else None
+
+    def wait(self, t_ns: int, timeout: float):
+        """(pos, vel, acc) at t_ns, waiting up to timeout (s) for it to arrive; else None."""
+        with self._changed:
+            self._changed.wait_for(lambda: self._covers(t_ns), timeout)
+            return self._at(t_ns) if self._covers(t_ns) else None
+
+    def discard_before(self, t_ns: int) -> None:
+        """Forget points older than the last one at or before t_ns (no longer needed)."""
+        with self._changed:
+            keep = max(bisect.bisect_right(self._times, t_ns) - 1, 0)
+            for t in self._times[:keep]:
+                del self._samples[t]
+            del self._times[:keep]
+
+    def _covers(self, t_ns: int) -> bool:
+        return bool(self._times) and self._times[0] <= t_ns <= self._times[-1]
+
+    def _at(self, t_ns: int):
+        if t_ns in self._samples:
+            return self._samples[t_ns]
+        j = bisect.bisect_right(self._times, t_ns)
+        t0, t1 = self._times[j - 1], self._times[j]
+        c = hermite_coefficients(0.0, (t1 - t0) / NS, self._samples[t0], self._samples[t1])
+        tau = (t_ns - t0) / NS
+        powers = tau ** np.arange(6)
+        k = np.arange(6)
+        pos = c @ powers
+        vel = c[:, 1:] @ (k[1:] * powers[:-1])
+        acc = c[:, 2:] @ (k[2:] * (k[2:] - 1) * powers[:-2])
+        return pos, vel, acc

@@ -1,0 +1,58 @@
+"""Process life cycle shared by the nodes: init, run, clean stop on Ctrl-C / SIGTERM, exit code.
+
+rclpy's own signal handlers are replaced by a flag (`Stop`) that the node's loop polls, so a
+signal never interrupts a publish half-way: the node finishes the sample it is on, waits
+for its reliable messages to be acknowledged, and exits 0 without a traceback. An error of
+this package (bad parameter, unreachable trajectory, failed integration) is logged as one
+line and exits 2, as the `rpr-flex` command does.
+"""
+from __future__ import annotations
+
+import signal
+import sys
+
+import rclpy
+from rclpy.duration import Duration
+from rclpy.signals import SignalHandlerOptions
+
+from ..errors import RprFlexError
+
+EXIT_ERROR = 2
+ACK_TIMEOUT = Duration(seconds=5.0)  # for the last samples to reach their subscribers
+
+
+class Stop:
+    """Set by SIGINT / SIGTERM; polled by the node loops."""
+
+    def __init__(self) -> None:
+        self.requested = False
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self._handler)
+
+    def _handler(self, signum, frame) -> None:
+        self.requested = True
+
+
+def run(name: str, make_node, args=None) -> int:
+    """Build the node with make_node(), call its run(stop), shut down; returns the exit code."""
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except Exception as exc:  # rcl rejects malformed --ros-args before any node exists
+        print(f"[ERROR] [{name}]: {exc}", file=sys.stderr)
+        return EXIT_ERROR
+    stop = Stop()
+    node = None
+    try:
+        node = make_node()
+        node.run(stop)
+        for pub in node.publishers:
+            pub.wait_for_all_acked(ACK_TIMEOUT)
+        return 0
+    except RprFlexError as exc:
+        logger = node.get_logger() if node is not None else rclpy.logging.get_logger(name)
+        logger.error(str(exc))
+        return EXIT_ERROR
+    finally:
+        if node is not None:
+            node.close()
+        rclpy.try_shutdown()

@@ -1,0 +1,178 @@
+"""simulator_node: steps the model's flexible n-RPR DAE and publishes the state topics.
+
+Sample k is computed at t_k = k / publish_rate, from the drive of /rpr/actuator_command
+(reference_source=topic: waits while the preview does not reach t_k) or from the built-in
+reference, so the result never depends on message timing. Publishing is paced to
+real_time_factor (or as fast as the model runs). The node holds no physics.
+"""
+from __future__ import annotations
+
+import sys
+import threading
+import time
+
+import numpy as np
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+
+from .. import topics
+from ..errors import IntegrationError, ParameterError
+from ..model.kinematics import check_trajectory, deformed_links, platform_corners
+from ..model.solver import Result, Simulation
+from . import messages, parameters, process, qos
+from .preview import Preview
+
+NAME = "simulator_node"
+POLL = 0.1          # s, longest a wait goes without looking at the stop flag
+WAIT_NOTICE = 5.0   # s of waiting between two log lines about it
+
+
+class SimulatorNode(Node):
+    def __init__(self) -> None:
+        super().__init__(NAME)
+        v = parameters.declare(self, parameters.SIMULATOR)
+        self.m = parameters.manipulator(v, modes=v["modes"] or None)
+        self.rate, self.rtf = v["publish_rate"], v["real_time_factor"]
+        self.last_k = round(v["duration"] * self.rate) if v["duration"] > 0 else None
+        if self.last_k == 0:
+            raise ParameterError(f"parameter duration = {v['duration']} s holds no sample at "
+                                 f"publish_rate = {self.rate:g} Hz")
+        marker_rate = v["marker_rate"]
+        self.marker_every = max(1, round(self.rate / marker_rate)) if marker_rate > 0 else 0
+        self.subscribers = v["wait_for_subscribers"]
+        self.source = v["reference_source"]
+        if self.source == "internal":
+            f = self.m.trajectory.frequency
+            check_trajectory(self.m, 1.0 / f if f > 0 else 0.0)
+        m = self.m
+        self.names = {topics.JOINT_STATES: topics.joint_names(m.n),
+                      topics.MODAL_STATES: topics.modal_names(m.n, m.r),
+                      topics.TIP_DEFLECTION: topics.link_names(m.n)}
+        self.pub = {t: self.create_publisher(messages.message_type(t), t.name, qos.STATE)
+                    for t in topics.SIMULATOR_TOPICS}
+        self.preview = Preview()
+        if self.source == "topic":
+            self.drive_names = topics.drive_names(m.driven_chain)
+            self.create_subscription(messages.message_type(topics.ACTUATOR_COMMAND),
+                                     topics.ACTUATOR_COMMAND.name, self._on_command,
+                                     qos.COMMAND_SUBSCRIPTION)
+        self.executor_ = SingleThreadedExecutor()
+        self.executor_.add_node(self)
+        self.spinner = threading.Thread(target=self.executor_.spin, daemon=True)
+        self.spinner.start()
+
+    def _on_command(self, msg) -> None:
+        if list(msg.joint_names) != self.drive_names:
+            self.get_logger().error(f"ignoring {topics.ACTUATOR_COMMAND.name} for joints "
+                                    f"{list(msg.joint_names)}, expected {self.drive_names}",
+                                    throttle_duration_sec=WAIT_NOTICE)
+            return
+        self.preview.add(*messages.command_samples(msg))
+
+    # ------------------------------------------------------------------ main loop
+
+    def run(self, stop: process.Stop) -> None:
+        m = self.m
+        self.get_logger().info(
+            f"{m.name}: n = {m.n}, r = {m.r}, {self.rate:g} Hz, real-time factor "
+            f"{self.rtf:g}, reference {self.source}, "
+            + (f"until t = {self.last_k / self.rate:g} s" if self.last_k else "until stopped"))
+        if not self._wait_for_subscribers(stop):
+            return
+        drive = self._drive(0, stop)
+        if stop.requested:
+            return
+        sim = Simulation(m, drive0=drive)
+        self._publish(0, current(sim))
+        wall0, k = time.monotonic(), 0
+        while not stop.requested and (self.last_k is None or k < self.last_k):
+            drive = self._drive(k + 1, stop)
+            if stop.requested:
+                break
+            k += 1
+            res = sim.advance(k / self.rate, drive)
+            self._pace(wall0, k, stop)
+            self._publish(k, res)
+        wall = time.monotonic() - wall0
+        self.get_logger().info(
+            f"stopped at t = {k / self.rate:g} s after {k + 1} samples in {wall:.3f} s wall: "
+            f"real-time factor {k / self.rate / wall if wall > 0 else float('inf'):.3f}")
+
+    def _wait_for_subscribers(self, stop) -> bool:
+        pub = self.pub[topics.PLATFORM_POSE]
+        if pub.get_subscription_count() < self.subscribers:
+            self.get_logger().info(f"waiting for {self.subscribers} subscriber(s) of "
+                                   f"{topics.PLATFORM_POSE.name}")
+        while pub.get_subscription_count() < self.subscribers and not stop.requested:
+            time.sleep(POLL / 10)
+        return not stop.requested
+
+    def _drive(self, k: int, stop):
+        """(pos, vel, acc) of the moving constraints at t_k: None = built-in reference."""
+        if self.source == "internal":
+            return None
+        t_ns = messages.sample_ns(k, self.rate)
+        sample, polls = self.preview.wait(t_ns, 0.0), 0
+        while sample is None and not stop.requested:
+            if (k == 0 and polls == 0) or (polls and polls % round(WAIT_NOTICE / POLL) == 0):
+                span = self.preview.span_ns()
+                have = (f"have {span[0] / messages.NS:g}..{span[1] / messages.NS:g} s"
+                        if span else "none yet")
+                self.get_logger().info(f"waiting for {topics.ACTUATOR_COMMAND.name} to reach "
+                                       f"t = {t_ns / messages.NS:g} s ({have})")
+            sample, polls = self.preview.wait(t_ns, POLL), polls + 1
+        self.preview.discard_before(t_ns)
+        return sample
+
+    def _pace(self, wall0: float, k: int, stop) -> None:
+        if self.rtf <= 0:
+            return
+        deadline = wall0 + k / self.rate / self.rtf
+        while not stop.requested and (left := deadline - time.monotonic()) > 0:
+            time.sleep(min(left, POLL))
+
+    def _publish(self, k: int, res: Result) -> None:
+        x, xd, act = res.x[0], res.xd[0], res.actuator[0]
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(xd)) and np.all(np.isfinite(act))):
+            raise IntegrationError(f"non-finite state at t = {k / self.rate:g} s; nothing "
+                                   "published for it")
+        m, lay = self.m, res.layout
+        t_ns = messages.sample_ns(k, self.rate)
+        stamp = messages.time_msg(t_ns)
+        joints = [lay.rho(i) for i in range(m.n)] + [lay.theta(i) for i in range(m.n)]
+        effort = np.zeros(2 * m.n)
+        d = m.driven_chain - 1
+        effort[d], effort[m.n + d] = act[0], act[1]  # force on rho_d (N), torque on theta_d
+        modal = slice(lay.eta(0).start, lay.size)
+        pub = self.pub
+        pub[topics.CLOCK].publish(messages.clock(t_ns))
+        pub[topics.JOINT_STATES].publish(messages.joint_state(
+            stamp, self.names[topics.JOINT_STATES], x[joints], xd[joints], effort))
+        pub[topics.MODAL_STATES].publish(messages.joint_state(
+            stamp, self.names[topics.MODAL_STATES], x[modal], xd[modal]))
+        pub[topics.TIP_DEFLECTION].publish(messages.joint_state(
+            stamp, self.names[topics.TIP_DEFLECTION], res.tip_deflection[0], res.tip_rate[0]))
+        pub[topics.PLATFORM_POSE].publish(messages.pose(stamp, *res.pose[0]))
+        if self.marker_every and k % self.marker_every == 0:
+            pub[topics.MARKERS].publish(messages.markers(
+                stamp, deformed_links(m, x), platform_corners(m, x)))
+
+    def close(self) -> None:
+        self.executor_.shutdown(timeout_sec=1.0)
+        self.spinner.join(timeout=1.0)
+        self.destroy_node()
+
+
+def current(sim: Simulation) -> Result:
+    """The stepper's current state (t = its time) as a one-row Result, like advance returns."""
+    half = len(sim.y) // 2
+    return Result(sim.m, np.array([sim.t]), sim.y[None, :half], sim.y[None, half:],
+                  sim.multipliers[None], np.zeros(1), np.asarray(sim.drive[0], float)[None])
+
+
+def main(args=None) -> int:
+    return process.run(NAME, SimulatorNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

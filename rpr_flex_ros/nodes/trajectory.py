@@ -1,0 +1,98 @@
+"""trajectory_node: the circular reference of Eq (22) as topics, driven by /clock.
+
+Checks the circle lies in the workspace of the manipulator (else one error line naming the
+chain, exit 2), then sends /rpr/actuator_command previews of the moving constraints
+(rho_d, theta_d, phi_p; model.trajectory.driving) at the simulator's sample times
+t_k = k / publish_rate, one at start (sim time 0, latched for a simulator that starts
+later) and a new one each half horizon of sim time; /rpr/reference_pose carries the desired
+pose at every sample time the clock has passed, each once.
+"""
+from __future__ import annotations
+
+import math
+import sys
+
+from rclpy.clock import JumpThreshold
+from rclpy.duration import Duration
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from .. import topics
+from ..model.kinematics import check_trajectory
+from ..model.trajectory import driving, reference
+from . import messages, parameters, process, qos
+from .simulator import POLL
+
+NAME = "trajectory_node"
+
+
+class TrajectoryNode(Node):
+    def __init__(self) -> None:
+        # The preview is defined in simulation time: sim time is not optional here.
+        super().__init__(NAME, parameter_overrides=[Parameter("use_sim_time", value=True)])
+        v = parameters.declare(self, parameters.TRAJECTORY)
+        centre = v["centre"]
+        self.m = parameters.manipulator(v, {
+            "trajectory.radius": v["radius"], "trajectory.frequency": v["frequency"],
+            "trajectory.orientation": v["orientation"],
+            "trajectory.centre": None if centre is None else list(centre)})
+        f = self.m.trajectory.frequency
+        check_trajectory(self.m, 1.0 / f if f > 0 else 0.0)
+        self.rate = v["publish_rate"]
+        self.points = max(2, math.ceil(v["preview_horizon"] * self.rate) + 1)
+        self.names = topics.drive_names(self.m.driven_chain)
+        self.ref_pub = self.create_publisher(messages.message_type(topics.REFERENCE_POSE),
+                                             topics.REFERENCE_POSE.name, qos.STATE)
+        self.cmd_pub = self.create_publisher(messages.message_type(topics.ACTUATOR_COMMAND),
+                                             topics.ACTUATOR_COMMAND.name, qos.COMMAND)
+        self.next_reference = 0          # first sample whose reference pose is not yet sent
+        self.preview_span = (0, -1)      # sample indices covered by the last preview
+        self._send_preview(0)
+        self.get_clock().create_jump_callback(
+            JumpThreshold(min_forward=Duration(nanoseconds=1),
+                          min_backward=Duration(nanoseconds=-1), on_clock_change=True),
+            post_callback=self._on_clock)
+
+    def _on_clock(self, _jump) -> None:
+        k = messages.sample_index(self.get_clock().now().nanoseconds, self.rate)
+        if k < self.next_reference - 1:      # the clock went back: a new simulation run
+            self.next_reference = k
+        for j in range(self.next_reference, k + 1):
+            t_ns = messages.sample_ns(j, self.rate)
+            p = reference(self.m, j / self.rate).pos
+            self.ref_pub.publish(messages.pose(messages.time_msg(t_ns), *p))
+        self.next_reference = max(self.next_reference, k + 1)
+        first, last = self.preview_span
+        if k < first or k + self.points // 2 >= last:
+            self._send_preview(k)
+
+    def _send_preview(self, k0: int) -> None:
+        ks = range(k0, k0 + self.points)
+        pos, vel, acc = driving(self.m, [k / self.rate for k in ks])
+        t0 = messages.sample_ns(k0, self.rate)
+        offsets = [messages.sample_ns(k, self.rate) - t0 for k in ks]
+        self.cmd_pub.publish(messages.command(t0, offsets, self.names, pos, vel, acc))
+        self.preview_span = (k0, ks[-1])
+
+    def run(self, stop: process.Stop) -> None:
+        c = self.m.trajectory.centre_xy
+        self.get_logger().info(
+            f"{self.m.name}: circle R = {self.m.trajectory.radius:g} m about "
+            f"({c[0]:g}, {c[1]:g}) m at {self.m.trajectory.frequency:g} Hz, phi_p = "
+            f"{self.m.trajectory.orientation:g} rad; previews of {self.points} points")
+        executor = SingleThreadedExecutor()
+        executor.add_node(self)
+        while not stop.requested:
+            executor.spin_once(timeout_sec=POLL)
+
+    def close(self) -> None:
+        self.destroy_node()
+
+
+def main(args=None) -> int:
+    return process.run(NAME, TrajectoryNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
