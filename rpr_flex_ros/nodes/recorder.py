@@ -12,16 +12,17 @@ import sys
 import time
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.parameter import Parameter
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from .. import topics
 from ..bag.writer import COMPRESSION, PACKAGE_RECORD, BagWriter, package_metadata, qos_yaml
 from ..errors import RprFlexError
+from . import parameters, process
+from .parameters import Spec
+from .simulator import POLL
 
+NAME = "recorder_node"
 GATE_POLL = 0.05  # s
 
 
@@ -45,44 +46,32 @@ def qos_dict(qos) -> dict:
             "avoid_ros_namespace_conventions": qos.avoid_ros_namespace_conventions}
 
 
-def _param(kind, default, text, lo=None, hi=None):
-    d = ParameterDescriptor(description=text, type=kind.value)
-    if lo is not None and kind is Parameter.Type.DOUBLE:
-        d.floating_point_range = [FloatingPointRange(from_value=lo, to_value=hi)]
-    elif lo is not None:
-        d.integer_range = [IntegerRange(from_value=lo, to_value=hi, step=1)]
-    return default, d
-
-
-T = Parameter.Type
-PARAMETERS = {
-    "output": _param(T.STRING, "", "bag file (.mcap); '' = rpr_<date>-<time>.mcap here"),
-    "topics": _param(T.STRING_ARRAY, [t.name for t in topics.ALL],
-                     "topics to record (default: every /rpr/* topic and /clock)"),
-    "overwrite": _param(T.BOOL, False, "replace an existing output file"),
-    "compression": _param(T.STRING, "zstd", "chunk compression: " + " | ".join(COMPRESSION)),
-    "flush_period": _param(T.DOUBLE, 0.5, "s: longest time data stays unwritten (SIGKILL loss)",
-                           0.01, 10.0),
-    "chunk_size": _param(T.INTEGER, 2 ** 20, "bytes of messages per chunk at most", 1024, 2 ** 30),
-    "queue_depth": _param(T.INTEGER, 1000, "subscription queue depth (KEEP_LAST)",
-                          1, 100000),
-    "manipulator": _param(T.STRING, "", "1rpr | 2rpr | 3rpr | YAML path recorded as metadata "
-                          "('' = none)"),
-    "modes": _param(T.INTEGER, 0, "assumed modes r of the recorded manipulator (0 = its YAML's)",
-                    0, 6),
-    "gate_topic": _param(T.STRING, topics.PLATFORM_POSE.name,
-                         "subscribed last, once every other topic has a matched publisher "
-                         "('' = no gate)"),
-    "gate_timeout": _param(T.DOUBLE, 30.0, "s: open the gate anyway after this long", 0.0, 3600.0),
-}
+RECORDER = (
+    Spec("output", "", "-", "bag file (.mcap); '' = rpr_<date>-<time>.mcap here"),
+    Spec("topics", [t.name for t in topics.ALL], "-",
+         "topics to record (default: every /rpr/* topic and /clock)"),
+    Spec("overwrite", False, "-", "replace an existing output file"),
+    Spec("compression", "zstd", "-", "chunk compression", choices=tuple(COMPRESSION)),
+    Spec("flush_period", 0.5, "s", "longest time data stays unwritten (loss on SIGKILL)",
+         0.01, 10.0),
+    Spec("chunk_size", 2 ** 20, "bytes", "messages per chunk at most", 1024, 2 ** 30),
+    Spec("queue_depth", 1000, "-", "subscription queue depth (KEEP_LAST)", 1, 100_000),
+    Spec("manipulator", "", "-", "1rpr | 2rpr | 3rpr | YAML path whose parameters are "
+         "recorded as metadata ('' = none)"),
+    next(s for s in parameters.SHARED if s.name == "overrides"),
+    next(s for s in parameters.SIMULATOR if s.name == "modes"),
+    Spec("gate_topic", topics.PLATFORM_POSE.name, "-", "subscribed last, once every other "
+         "topic has a matched publisher ('' = no gate)"),
+    Spec("gate_timeout", 30.0, "s", "open the gate anyway after this long", 0.0, 3600.0),
+)
 
 
 class Recorder(Node):
     def __init__(self):
-        super().__init__("recorder")
-        p = {name: self.declare_parameter(name, default, desc).value
-             for name, (default, desc) in PARAMETERS.items()}
-        package = self._package(p["manipulator"], p["modes"])  # bad name: fail before the file
+        super().__init__(NAME)
+        p = parameters.declare(self, RECORDER)
+        package = package_metadata(p["manipulator"], parameters.manipulator(
+            p, modes=p["modes"] or None).to_dict()) if p["manipulator"] else package_metadata()
         output = p["output"] or time.strftime("rpr_%Y%m%d-%H%M%S.mcap")
         self.bag = BagWriter(output, overwrite=p["overwrite"], compression=p["compression"],
                              chunk_size=p["chunk_size"], flush_period=p["flush_period"])
@@ -97,13 +86,6 @@ class Recorder(Node):
         self.create_timer(GATE_POLL, self._connect)
         self.create_timer(p["flush_period"] / 2, self._flush)  # unwritten data < 1.5 periods
         self._connect()
-
-    def _package(self, manipulator: str, modes: int) -> dict:
-        if not manipulator:
-            return package_metadata()
-        from ..model import params
-        m = params.load(manipulator, modes=modes or None)
-        return package_metadata(manipulator, m.to_dict())
 
     def _connect(self) -> None:
         """Subscribe to each topic once it has a publisher (type and QoS from its offers, as
@@ -153,36 +135,24 @@ class Recorder(Node):
     def _flush(self) -> None:
         self.bag.flush_if_due()
 
+    def run(self, stop) -> None:
+        """Record until SIGINT / SIGTERM; a write error (full disk...) propagates: exit 2."""
+        while not stop.requested:
+            rclpy.spin_once(self, timeout_sec=POLL)
+
     def close(self) -> None:
-        self.bag.finish()
-        counts = ", ".join(f"{t} {c.count}" for t, c in self.channels.items()) or "no messages"
-        # printed, not logged: after SIGINT the context (and /rosout) is already shut down
-        print(f"recorder_node: wrote {self.bag.path}: {self.bag.message_count} messages "
-              f"({counts})", file=sys.stderr)
+        """Finish the bag (summary, indexes, rosbag2 record), also after an error."""
+        try:
+            self.bag.finish()
+        finally:
+            counts = ", ".join(f"{t} {c.count}" for t, c in self.channels.items())
+            print(f"[INFO] [{NAME}]: wrote {self.bag.path}: {self.bag.message_count} messages"
+                  f" ({counts or 'none'})", file=sys.stderr)
+            self.destroy_node()
 
 
 def main(args=None) -> int:
-    rclpy.init(args=args)
-    node = None
-    code = 0
-    try:
-        node = Recorder()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RprFlexError as exc:
-        print(f"recorder_node: error: {exc}", file=sys.stderr)
-        code = 2
-    finally:
-        if node is not None:
-            try:
-                node.close()
-            except RprFlexError as exc:
-                print(f"recorder_node: error: {exc}", file=sys.stderr)
-                code = 2
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    return process.run(NAME, Recorder, args)
 
 
 if __name__ == "__main__":
