@@ -15,8 +15,8 @@ from ..errors import RprFlexError
 
 RATE = 1000.0           # Hz: publish_rate of the pipeline (the nodes' default)
 TOLERANCE = 1e-6        # m: bag figures vs the offline model on the same grid
-STOP_TIMEOUT = 20.0     # s for a node to finish after SIGINT / its run
-RUN_TIMEOUT = 300.0     # s for one simulated run
+STOP_TIMEOUT = 20.0     # s for a node to finish after SIGINT
+RUN_TIMEOUT = 120.0     # s for one simulated run of 100 ms (the model compiles once, ~15 s)
 
 
 def register(sub) -> None:
@@ -48,7 +48,8 @@ def node(module: str, env: dict, log, **params) -> subprocess.Popen:
     return subprocess.Popen(args, env=env, stdout=log, stderr=subprocess.STDOUT)
 
 
-def stop(proc: subprocess.Popen, name: str) -> None:
+def stop(proc: subprocess.Popen, name: str) -> str:
+    """SIGINT (SIGKILL after STOP_TIMEOUT); -> '' or what went wrong."""
     if proc.poll() is None:
         proc.send_signal(signal.SIGINT)
     try:
@@ -56,9 +57,8 @@ def stop(proc: subprocess.Popen, name: str) -> None:
     except subprocess.TimeoutExpired:
         proc.kill()
         proc.wait()
-        raise RprFlexError(f"{name} did not stop within {STOP_TIMEOUT:.0f} s") from None
-    if code != 0:
-        raise RprFlexError(f"{name} exited with code {code}")
+        return f"{name} did not stop within {STOP_TIMEOUT:.0f} s"
+    return f"{name} exited with code {code}" if code != 0 else ""
 
 
 def record(name: str, bag: Path, window: float, rtf: float, env: dict, log) -> None:
@@ -75,13 +75,16 @@ def record(name: str, bag: Path, window: float, rtf: float, env: dict, log) -> N
         except subprocess.TimeoutExpired:
             sim.kill()
             sim.wait()
-            raise RprFlexError(f"{name}: simulator_node did not finish in {RUN_TIMEOUT:.0f} s")
+            raise RprFlexError(f"{name}: simulator_node did not finish in {RUN_TIMEOUT:.0f} s "
+                               f"(see {log.name})") from None
         if code != 0:
             raise RprFlexError(f"{name}: simulator_node exited with code {code} (see {log.name})")
         time.sleep(0.5)  # the last samples reach the recorder (reliable QoS)
     finally:
-        for proc, what in reversed(procs):
-            stop(proc, f"{name}: {what}")
+        problems = [p for p in (stop(proc, f"{name}: {what}") for proc, what in reversed(procs))
+                    if p]  # every node is stopped, the recorder last: its bag is finished
+    if problems:
+        raise RprFlexError("; ".join(problems) + f" (see {log.name})")
 
 
 def run(args) -> int:

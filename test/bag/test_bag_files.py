@@ -186,3 +186,33 @@ def test_analysis_of_an_empty_bag_is_a_clear_error(tmp_path):
     BagWriter(tmp_path / "empty.mcap").finish()
     with pytest.raises(BagError, match="no messages on /rpr/platform_pose"):
         analysis.analyze([tmp_path / "empty.mcap"])
+
+
+def test_analyze_command_writes_json_report_and_figures(tmp_path, offline_1rpr, capsys):
+    import json
+    from rpr_flex_ros import cli
+    bag = tmp_path / "1rpr.mcap"
+    synthetic.write(bag, offline_1rpr, "1rpr")
+    report = tmp_path / "out" / "report.md"
+    assert cli.main(["analyze", str(bag), "--format", "json", "--report", str(report)]) == 0
+    got = json.loads(capsys.readouterr().out)["1rpr"]
+    want = study.result_metrics(offline_1rpr, 0.1)
+    assert got["max_deviation_mm"] == pytest.approx(want["max_deviation_mm"], rel=1e-9)
+    assert got["peak_platform_torque_Nm"] is None  # NaN -> null: valid JSON
+    text = report.read_text()
+    assert "| 1rpr |" in text and "8.474" in text  # measured beside the paper's 8.474 mm
+    pngs = sorted(p.name for p in report.parent.glob("*.png"))
+    assert pngs == ["fig04_workspace.png", "fig07_rho1.png", "fig08_theta1.png",
+                    "fig09_tip1.png", "fig10_path.png", "fig11_deviation.png"]
+    assert all((report.parent / p).stat().st_size > 10_000 for p in pngs)  # drawn, not blank
+    assert all(f"]({p})" in text for p in pngs)
+
+
+def test_analyze_truncated_bag_exits_2_with_one_line(tmp_path, capsys):
+    from rpr_flex_ros import cli
+    _small_bag(tmp_path / "a.mcap")
+    data = (tmp_path / "a.mcap").read_bytes()
+    (tmp_path / "a.mcap").write_bytes(data[:len(data) // 2])
+    assert cli.main(["analyze", str(tmp_path / "a.mcap")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "rpr-flex bag check" in err[0]
