@@ -54,11 +54,11 @@ def clock(t_ns: int) -> Clock:
 
 
 def joint_state(stamp: Time, names, position, velocity, effort=None) -> JointState:
-    msg = JointState(name=list(names), position=[float(v) for v in position],
-                     velocity=[float(v) for v in velocity])
+    msg = JointState(name=list(names), position=np.asarray(position, float).tolist(),
+                     velocity=np.asarray(velocity, float).tolist())
     msg.header.stamp, msg.header.frame_id = stamp, BASE_FRAME
     if effort is not None:
-        msg.effort = [float(v) for v in effort]
+        msg.effort = np.asarray(effort, float).tolist()
     return msg
 
 

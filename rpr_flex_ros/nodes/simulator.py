@@ -77,13 +77,20 @@ class SimulatorNode(Node):
             f"{m.name}: n = {m.n}, r = {m.r}, {self.rate:g} Hz, real-time factor "
             f"{self.rtf:g}, reference {self.source}, "
             + (f"until t = {self.last_k / self.rate:g} s" if self.last_k else "until stopped"))
-        if not self._wait_for_subscribers(stop):
+        if not self._wait_for_subscribers(topics.PLATFORM_POSE, self.subscribers, stop):
             return
+        if self.source == "topic":
+            # /clock at t = 0 first, once the trajectory node listens: one left at a later time
+            # by an earlier run sees the clock go back and sends the preview from t = 0 again.
+            if not self._wait_for_subscribers(topics.CLOCK, 1, stop):
+                return
+            self.pub[topics.CLOCK].publish(messages.clock(0))
         drive = self._drive(0, stop)
         if stop.requested:
             return
         sim = Simulation(m, drive0=drive)
         self._publish(0, current(sim))
+        self.get_logger().info("publishing from t = 0")
         wall0, k = time.monotonic(), 0
         while not stop.requested and (self.last_k is None or k < self.last_k):
             drive = self._drive(k + 1, stop)
@@ -98,12 +105,11 @@ class SimulatorNode(Node):
             f"stopped at t = {k / self.rate:g} s after {k + 1} samples in {wall:.3f} s wall: "
             f"real-time factor {k / self.rate / wall if wall > 0 else float('inf'):.3f}")
 
-    def _wait_for_subscribers(self, stop) -> bool:
-        pub = self.pub[topics.PLATFORM_POSE]
-        if pub.get_subscription_count() < self.subscribers:
-            self.get_logger().info(f"waiting for {self.subscribers} subscriber(s) of "
-                                   f"{topics.PLATFORM_POSE.name}")
-        while pub.get_subscription_count() < self.subscribers and not stop.requested:
+    def _wait_for_subscribers(self, topic, count: int, stop) -> bool:
+        pub = self.pub[topic]
+        if pub.get_subscription_count() < count:
+            self.get_logger().info(f"waiting for {count} subscriber(s) of {topic.name}")
+        while pub.get_subscription_count() < count and not stop.requested:
             time.sleep(POLL / 10)
         return not stop.requested
 
@@ -145,7 +151,8 @@ class SimulatorNode(Node):
         effort[d], effort[m.n + d] = act[0], act[1]  # force on rho_d (N), torque on theta_d
         modal = slice(lay.eta(0).start, lay.size)
         pub = self.pub
-        pub[topics.CLOCK].publish(messages.clock(t_ns))
+        if k or self.source == "internal":  # in topic runs clock 0 went out before the drive
+            pub[topics.CLOCK].publish(messages.clock(t_ns))
         pub[topics.JOINT_STATES].publish(messages.joint_state(
             stamp, self.names[topics.JOINT_STATES], x[joints], xd[joints], effort))
         pub[topics.MODAL_STATES].publish(messages.joint_state(

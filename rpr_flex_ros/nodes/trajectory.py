@@ -49,7 +49,7 @@ class TrajectoryNode(Node):
         self.next_reference = 0          # first sample whose reference pose is not yet sent
         self.preview_span = (0, -1)      # sample indices covered by the last preview
         self._send_preview(0)
-        self.get_clock().create_jump_callback(
+        self.jump_handle = self.get_clock().create_jump_callback(  # held: unregistered when freed
             JumpThreshold(min_forward=Duration(nanoseconds=1),
                           min_backward=Duration(nanoseconds=-1), on_clock_change=True),
             post_callback=self._on_clock)

@@ -1,0 +1,51 @@
+"""Test subscriber in its own process: records every message of the given topics as raw CDR.
+
+Usage: probe.py OUT.pkl TOPIC=COUNT ... ; the subscription to /rpr/platform_pose (which the
+simulator's wait_for_subscribers watches) is created last, after the others. Stops when every
+topic has its COUNT (0 = no limit) or on SIGTERM / SIGINT, then pickles
+{"messages": {topic: [bytes]}, "types": {topic: [type names]}} to OUT.pkl. Raw callbacks
+(no deserialisation) keep up with ~5 k messages/s here, several times what a deserialising
+subscriber does.
+"""
+import pickle
+import sys
+
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+
+from rpr_flex_ros import topics
+from rpr_flex_ros.nodes import messages, process, qos
+
+
+class Probe(Node):
+    def __init__(self, wanted: dict[str, int]) -> None:
+        super().__init__("probe")
+        self.wanted = wanted
+        self.got = {name: [] for name in wanted}
+        by_name = {t.name: t for t in topics.ALL}
+        order = sorted(wanted, key=lambda name: name == topics.PLATFORM_POSE.name)
+        for name in order:
+            t = by_name[name]
+            profile = qos.COMMAND_SUBSCRIPTION if t is topics.ACTUATOR_COMMAND else qos.STATE
+            self.create_subscription(messages.message_type(t), name, self.got[name].append,
+                                     profile, raw=True)
+
+    def done(self) -> bool:
+        return all(len(self.got[n]) >= c for n, c in self.wanted.items() if c)
+
+    def run(self, stop) -> None:
+        executor = SingleThreadedExecutor()
+        executor.add_node(self)
+        while not stop.requested and not self.done():
+            executor.spin_once(timeout_sec=0.1)
+
+    def close(self) -> None:
+        types = {n: list(t) for n, t in self.get_topic_names_and_types()}
+        with open(sys.argv[1], "wb") as f:
+            pickle.dump({"messages": self.got, "types": types}, f)
+        self.destroy_node()
+
+
+if __name__ == "__main__":
+    wanted = {name: int(count) for name, _, count in (a.rpartition("=") for a in sys.argv[2:])}
+    sys.exit(process.run("probe", lambda: Probe(wanted)))
