@@ -23,13 +23,14 @@ $(STAMP): requirements.txt setup.py
 	touch $(STAMP)
 
 demo: setup
-	$(BIN)/rpr-flex compare
+	$(BIN)/rpr-flex demo --output bags/
 
 test: setup
 	$(BIN)/python -m pytest -q test
 
 bench: setup
 	$(BIN)/python benchmarks/bench_solver.py
+	$(BIN)/python benchmarks/bench_recorder.py
 
 clean:
 	rm -rf $(VENV) build *.egg-info log

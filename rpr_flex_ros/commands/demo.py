@@ -29,12 +29,14 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-def ros_env() -> dict:
-    """Localhost-only DDS on a private domain unless ROS_DOMAIN_ID is set."""
-    env = dict(os.environ)
-    env.setdefault("ROS_DOMAIN_ID", str(random.randint(1, 232)))
-    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    env.setdefault("ROS_LOG_DIR", str(Path("log", "ros").resolve()))
+def ros_env(domain: int | None = None, log_dir=None) -> dict:
+    """Localhost-only DDS with fast discovery, on `domain` (default: ROS_DOMAIN_ID if set,
+    else a random private one), logs under log_dir (default ROS_LOG_DIR or log/ros)."""
+    from ..model.params import config_dir
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    env["ROS_DOMAIN_ID"] = str(domain or env.get("ROS_DOMAIN_ID") or random.randint(1, 232))
+    env.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE", str(config_dir() / "fast_announce.xml"))
+    env["ROS_LOG_DIR"] = str(log_dir or env.get("ROS_LOG_DIR") or Path("log", "ros").resolve())
     env.pop("RMW_IMPLEMENTATION", None)
     return env
 
@@ -100,7 +102,8 @@ def run(args) -> int:
     env = ros_env()
     start = time.monotonic()
     bags, offline = [], {}
-    with open(out / "demo.log", "w") as log:
+    Path("log").mkdir(exist_ok=True)
+    with open(Path("log", "demo.log"), "w") as log:
         for k, name in enumerate(params.MANIPULATORS, 1):
             m = params.load(name)
             window = m.study.window

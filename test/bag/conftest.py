@@ -1,5 +1,4 @@
 """Fixtures of the bag tests: a private localhost ROS domain and real node processes."""
-import os
 import random
 import signal
 import subprocess
@@ -7,6 +6,8 @@ import sys
 from pathlib import Path
 
 import pytest
+
+from rpr_flex_ros.commands import demo
 
 HERE = Path(__file__).parent
 ROOT = HERE.parents[1]
@@ -16,12 +17,8 @@ RECORDED = ["/clock", "/rpr/platform_pose", "/rpr/joint_states"]  # what publish
 
 @pytest.fixture
 def ros_env(tmp_path):
-    env = dict(os.environ, ROS_DOMAIN_ID=str(random.randint(1, 232)),
-               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               FASTRTPS_DEFAULT_PROFILES_FILE=str(ROOT / "msg_config" / "fast_announce.xml"),
-               ROS_LOG_DIR=str(tmp_path / "roslog"))
-    env.pop("RMW_IMPLEMENTATION", None)
-    return env
+    """A private domain per test (the demo's environment)."""
+    return demo.ros_env(random.randint(1, 232), tmp_path / "roslog")
 
 
 class Procs:
