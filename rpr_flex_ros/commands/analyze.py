@@ -28,7 +28,8 @@ def plain(value):
     return None if isinstance(value, float) and math.isnan(value) else value
 
 
-def report(runs, results, report_path, plots_dir, *, title, intro, offline=None) -> dict:
+def report(runs, results, report_path, plots_dir, *, title, intro, offline=None,
+           compare=None) -> dict:
     """Figures (plots_dir, default the report's folder) and the report; -> figure files."""
     from ..bag import analysis, report as md
     folder = Path(plots_dir or Path(report_path).parent)
@@ -36,7 +37,8 @@ def report(runs, results, report_path, plots_dir, *, title, intro, offline=None)
     if report_path:
         rel = Path(os.path.relpath(folder, Path(report_path).parent))
         md.write(report_path, md.markdown(results, {k: str(rel / v) for k, v in figs.items()},
-                                          title=title, intro=intro, offline=offline))
+                                          title=title, intro=intro, offline=offline,
+                                          compare=compare))
     return figs
 
 

@@ -116,18 +116,22 @@ def run(args) -> int:
                   f"offline model on the same {RATE:.0f} Hz grid ...", file=sys.stderr, flush=True)
             offline[name] = study.result_metrics(simulate(m, window, rate=RATE), window)
             bags.append(bag)
-    print("analysing the bags and writing the report ...", file=sys.stderr, flush=True)
+    print("analysing the bags, `rpr-flex compare` on its 10 kHz grid, writing the report ...",
+          file=sys.stderr, flush=True)
     runs, results = analysis.analyze(bags)
+    compare = study.run()
     report(runs, results, out / "report.md", out,
            title="rpr_flex_ros demo: the paper's study through the ROS pipeline",
            intro="Each row is one MCAP bag recorded by `recorder_node` while `simulator_node` "
                  "and `trajectory_node` ran the 30 mm / 10 Hz circle of Eq 22 "
                  f"(`rpr-flex demo --output {args.output}`). The bags carry the "
-                 f"{RATE:.0f} Hz samples; the offline columns are the model on the same grid "
-                 "(`rpr-flex compare` evaluates a 10 kHz grid, whose maxima lie a few "
-                 "micrometres higher). The paper's figures are beside them.",
-           offline=offline)
-    print(table(results, offline))
+                 f"{RATE:.0f} Hz samples; the offline columns are the model on the same grid, "
+                 "equal to the bags to the last digits. `rpr-flex compare` evaluates a 10 kHz "
+                 "grid (last column): a peak falls between two 1 kHz samples, so the 1 kHz "
+                 "maxima read a few to ~15 micrometres lower. The paper's figures are beside "
+                 "them; the platform torque and the closure residual are not on the topics.",
+           offline=offline, compare=compare)
+    print(table(results, offline, compare))
     wall = time.monotonic() - start
     print(f"wall time {wall:.1f} s; report: {out / 'report.md'}", file=sys.stderr)
     bad = [(n, r) for n, r in results.items() if r["samples_missing"]
