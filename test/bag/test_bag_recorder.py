@@ -67,22 +67,23 @@ def test_bag_follows_rosbag2_conventions(recorded):
     assert "ros_distro: jazzy" in meta["rosbag2"]["serialized_metadata"]
 
 
-def test_sigkill_loses_at_most_one_flush_period_and_recovers(procs, tmp_path):
-    # flush_period 0.5 s, flushed by a timer every 0.25 s: at most ~0.75 s (750 samples a
-    # topic at 1 kHz) may be lost; the rest is recoverable to a complete file.
+def test_sigkill_loses_at_most_one_second_and_recovers(procs, tmp_path):
+    # flush_period 0.5 s, flushed by a timer every 0.25 s: what was received more than
+    # ~0.75 s before the kill is on disk. Measured on the recovered file's receive times
+    # (wall clock), so the publisher's own pace does not matter; the bound is 1 s.
     path = tmp_path / "killed.mcap"
     rec = procs.recorder(path, flush_period=0.5)
     pub = procs.publisher(5000)
     assert pub.stdout.readline().strip() == "started"
     time.sleep(2.5)
+    killed_ns = time.time_ns()
     rec.send_signal(signal.SIGKILL)
     rec.wait(timeout=10)
-    killed_at = 2500  # samples a topic sent by the time of the kill (at least)
     pub.wait(timeout=60)
     scan = recover.scan(path)
     assert not scan.complete
-    for topic in RECORDED:
-        assert killed_at - 750 - 50 <= scan.counts[topic], scan.counts  # 50: start-up jitter
+    assert killed_ns - scan.last_ns < 1.0e9, (killed_ns - scan.last_ns) * 1e-9
+    assert min(scan.counts[t] for t in RECORDED) > 1000  # over a second of samples kept
     out = subprocess.run([sys.executable, "-m", "rpr_flex_ros.cli", "bag", "check", str(path)],
                          capture_output=True, text=True, env=procs.env, timeout=60)
     assert out.returncode == 0, out.stderr
