@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
-from mcap.writer import CompressionType, Writer
+from mcap.writer import CompressionType, IndexType, Writer
 
 from .. import __version__
 from ..errors import BagError
@@ -27,6 +27,9 @@ MIN_FREE_BYTES = 16 * 2 ** 20
 COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
                "none": CompressionType.NONE}
 INFINITE_NS = 9_223_372_036_854_775_807  # RMW_DURATION_INFINITE
+# No attachments are written, so no (empty) attachment index group: an empty group's summary
+# offset is flagged as an error by MCAP validators (`mcap doctor`).
+INDEXES = IndexType.CHUNK | IndexType.MESSAGE | IndexType.METADATA
 
 
 def _rmw_time(ns: int) -> dict:
@@ -106,7 +109,7 @@ class BagWriter:
         self._last_flush = time.monotonic()
         self._finished = False
         self._mcap = Writer(self._file, chunk_size=chunk_size,
-                            compression=COMPRESSION[compression])
+                            compression=COMPRESSION[compression], index_types=INDEXES)
         self._io(lambda: (self._mcap.start(profile="ros2", library=f"rpr_flex_ros {__version__}"),
                           self._file.flush()))
 

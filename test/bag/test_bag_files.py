@@ -120,6 +120,12 @@ def test_complete_bag_reads_back(tmp_path):
     assert got == [float(k) for k in range(300)]
     assert publish == [k * 1_000_000 for k in range(300)]  # publish_time = header stamp
     assert "rosbag2" in meta and "message_count: 300" in meta["rosbag2"]["serialized_metadata"]
+    # Every summary offset points to a non-empty group (validators flag empty ones).
+    from mcap.records import SummaryOffset
+    from mcap.stream_reader import StreamReader
+    with open(tmp_path / "a.mcap", "rb") as f:
+        offsets = [r for r in StreamReader(f).records if isinstance(r, SummaryOffset)]
+    assert len(offsets) >= 4 and all(o.group_length > 0 for o in offsets)
 
 
 @pytest.mark.parametrize("keep", [0.25, 0.5, 0.9])
