@@ -95,6 +95,20 @@ def drive_eval(dc, tau, out):
 
 
 @_jit
+def hermite(h, start, end, dc):
+    """Quintic per drive coordinate on [0, h] matching pos, vel, acc (rows of start and end,
+    each (3, 3)) at both ends, so the moving constraints are C2 across intervals: dc (3, 6)
+    of ascending powers of tau."""
+    for k in range(3):
+        p0, v0, a0 = start[0, k], start[1, k], start[2, k]
+        p1, v1, a1 = end[0, k], end[1, k], end[2, k]
+        dc[k, 0], dc[k, 1], dc[k, 2] = p0, v0, 0.5 * a0
+        dc[k, 3] = (20 * (p1 - p0) - (8 * v1 + 12 * v0) * h - (3 * a0 - a1) * h * h) / (2 * h ** 3)
+        dc[k, 4] = (30 * (p0 - p1) + (14 * v1 + 16 * v0) * h + (3 * a0 - 2 * a1) * h * h) / (2 * h ** 4)
+        dc[k, 5] = (12 * (p1 - p0) - 6 * (v1 + v0) * h - (a0 - a1) * h * h) / (2 * h ** 5)
+
+
+@_jit
 def constraints(q, drv, ipar, fpar, chains, modal, phi, jac):
     """Phi(q, t) into phi (2n+3) and Phi_q into jac (2n+3, N); drv rows = drive pos, vel, acc
     of (rho_d, theta_d, phi_p) at t."""

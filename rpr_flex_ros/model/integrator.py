@@ -1,8 +1,8 @@
 """Adaptive DOP853 over a grid of output times, with projection onto the constraints.
 
 One compiled call integrates any number of output intervals [t_k, t_k+1]; the moving
-constraints are a quintic polynomial per interval (pos, vel, acc matched at both ends, so
-the drive is C2). The batch API passes the whole grid, the stepping API one interval at a
+constraints are given as samples (pos, vel, acc) at the grid times and interpolated by a
+quintic per interval that matches them at both ends (so the drive is C2). The batch API passes the whole grid, the stepping API one interval at a
 time, carrying the step size: both give bit-identical results on the same grid.
 
 Step-size control and error norm follow scipy.integrate.DOP853 (Hairer's 5th/3rd-order
@@ -14,8 +14,8 @@ from __future__ import annotations
 import numpy as np
 
 from . import _dop853_tableau as tab
-from .dynamics import (_jit, accelerations, closure_residual, drive_eval, project, size_of,
-                       workspace_size)
+from .dynamics import (_jit, accelerations, closure_residual, drive_eval, hermite, project,
+                       size_of, workspace_size)
 
 OK, SINGULAR, STEP_UNDERFLOW, TOO_MANY_STEPS, STROKE, DRIFT = range(6)
 STATUS_TEXT = {
@@ -51,11 +51,11 @@ def _combine(out, base, h, weights, K, count):
 
 
 @_jit
-def run(y, h, t_grid, coeffs, ipar, fpar, chains, modal, rtol, atol, max_residual,
+def run(y, h, t_grid, drives, ipar, fpar, chains, modal, rtol, atol, max_residual,
         max_steps, out_y, out_lam, out_res, stats):
     """Integrate from t_grid[0] (state y, consistent) through every t_grid[k].
 
-    coeffs[k] (3, 6): drive polynomial on interval k in tau = t - t_grid[k].
+    drives[k] (3, 3): rows pos, vel, acc of (rho_d, theta_d, phi_p) at t_grid[k].
     Fills out_y[k], out_lam[k], out_res[k] for k = 1..K (row 0 = the start).
     stats: [accepted steps, rejected steps, rhs evaluations, offending chain].
     Returns (status, last completed grid index, step size to continue with)."""
@@ -72,11 +72,12 @@ def run(y, h, t_grid, coeffs, ipar, fpar, chains, modal, rtol, atol, max_residua
     err3 = np.empty(S2)
     zero = np.zeros(S2)
     drv = np.empty((3, 3))
+    dc = np.empty((3, 6))
     ws = np.empty(workspace_size(ipar))
     h_min = 1e-14 * max(1.0, abs(t_grid[-1]))
     for k in range(t_grid.shape[0] - 1):
         t0, t1 = t_grid[k], t_grid[k + 1]
-        dc = coeffs[k]
+        hermite(t1 - t0, drives[k], drives[k + 1], dc)
         tau = 0.0
         span = t1 - t0
         drive_eval(dc, 0.0, drv)

@@ -82,6 +82,11 @@ def natural_frequencies(m: Manipulator, pose=None) -> np.ndarray:
     """Natural frequencies (Hz, ascending) of the model linearised about rest at a platform
     pose (x_p, y_p, phi_p) with the driven coordinates locked (default: the trajectory's
     start). Rayleigh-Ritz: each is an upper bound that falls as r grows."""
+    return modal_analysis(m, pose)[0]
+
+
+def modal_analysis(m: Manipulator, pose=None) -> tuple[np.ndarray, np.ndarray]:
+    """(frequencies Hz, mode vectors in eta: columns, mass-normalised) at a pose."""
     from scipy.linalg import eigh
     pose = np.asarray(pose if pose is not None else _start_pose(m), float)
     rho, theta = rigid_ik(m, pose)
@@ -97,8 +102,8 @@ def natural_frequencies(m: Manipulator, pose=None) -> np.ndarray:
     x = coordinates_from_modes(m, drive, np.zeros((m.n, m.r)))
     g, mass, _, _ = reduced_matrices(m, x, np.zeros_like(x), 0.0, drv, packed)
     stiffness = np.diag(np.tile(packed.modal[3], m.n))
-    omega2 = eigh(stiffness, g.T @ mass @ g, eigvals_only=True)
-    return np.sqrt(np.maximum(omega2, 0.0)) / (2.0 * math.pi)
+    omega2, vectors = eigh(stiffness, g.T @ mass @ g)
+    return np.sqrt(np.maximum(omega2, 0.0)) / (2.0 * math.pi), vectors
 
 
 def _start_pose(m: Manipulator) -> np.ndarray:

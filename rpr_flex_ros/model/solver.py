@@ -24,26 +24,6 @@ MAX_STEPS_PER_INTERVAL = 200_000
 DriveSample = tuple  # (pos (3,), vel (3,), acc (3,)) of (rho_d, theta_d, phi_p)
 
 
-def hermite_coefficients(t0: float, t1: float, start: DriveSample, end: DriveSample) -> np.ndarray:
-    """Quintic per drive coordinate on [t0, t1] in tau = t - t0 matching pos, vel, acc at
-    both ends: rows (3, 6) of ascending powers."""
-    h = t1 - t0
-    p0, v0, a0 = (np.asarray(v, float) for v in start)
-    p1, v1, a1 = (np.asarray(v, float) for v in end)
-    c = np.empty((3, 6))
-    c[:, 0], c[:, 1], c[:, 2] = p0, v0, 0.5 * a0
-    c[:, 3] = (20 * (p1 - p0) - (8 * v1 + 12 * v0) * h - (3 * a0 - a1) * h * h) / (2 * h ** 3)
-    c[:, 4] = (30 * (p0 - p1) + (14 * v1 + 16 * v0) * h + (3 * a0 - 2 * a1) * h * h) / (2 * h ** 4)
-    c[:, 5] = (12 * (p1 - p0) - 6 * (v1 + v0) * h - (a0 - a1) * h * h) / (2 * h ** 5)
-    return c
-
-
-def _hermite_grid(t: np.ndarray, pos, vel, acc) -> np.ndarray:
-    return np.stack([hermite_coefficients(t[k], t[k + 1], (pos[k], vel[k], acc[k]),
-                                          (pos[k + 1], vel[k + 1], acc[k + 1]))
-                     for k in range(len(t) - 1)])
-
-
 def consistent_state(m: Manipulator, drive: DriveSample, eta=None, eta_dot=None) -> np.ndarray:
     """[X, X'] satisfying closure and the moving constraints at position and velocity level
     (Eqs 18, 19, 22), for given modal displacements and rates (default zero, the paper)."""
@@ -142,13 +122,13 @@ class Simulation:
         self.m = m
         self.packed = pack(m)
         self.t = float(t0)
-        self.drive = drive0 if drive0 is not None else self._builtin(self.t)
+        self.drive = np.array(drive0 if drive0 is not None else self._builtin(self.t), float)
         self.y = consistent_state(m, self.drive, eta0, eta_dot0)
         self.h = 1e-5
         self.stats = {"accepted": 0, "rejected": 0, "evaluations": 0}
         self.multipliers = np.empty(2 * m.n + 3)
-        integrator.state_derivative(self.y, self.t, np.array(self.drive, float),
-                                    *self.packed.args, self.multipliers)
+        integrator.state_derivative(self.y, self.t, self.drive, *self.packed.args,
+                                    self.multipliers)
 
     def _builtin(self, t: float) -> DriveSample:
         pos, vel, acc = driving(self.m, t)
@@ -156,24 +136,24 @@ class Simulation:
 
     def advance(self, t_next: float, drive: DriveSample | None = None) -> Result:
         """Integrate to t_next; returns a one-row Result at t_next."""
-        drive = drive if drive is not None else self._builtin(t_next)
+        drive = np.array(drive if drive is not None else self._builtin(t_next), float)
         t = np.array([self.t, t_next])
-        coeffs = hermite_coefficients(self.t, t_next, self.drive, drive)[None]
-        res = self._run(t, coeffs)
+        res = self._run(t, np.stack([self.drive, drive]))
         self.drive = drive
         return Result(self.m, t[1:], res[0][1:], res[1][1:], res[2][1:], res[3][1:],
-                      np.asarray(drive[0], float)[None], self.stats)
+                      drive[0][None], self.stats)
 
     def run_grid(self, t: np.ndarray, pos, vel, acc) -> Result:
         """Batch over a grid whose first time is the current time (same kernel, one call)."""
-        coeffs = _hermite_grid(t, pos, vel, acc)
         y0, lam0 = self.y.copy(), self.multipliers.copy()
-        ys, yds, lams, res = self._run(t, coeffs)
+        drives = np.ascontiguousarray(np.stack([pos, vel, acc], 1), dtype=float)
+        drives[0] = self.drive
+        ys, yds, lams, res = self._run(t, drives)
         ys[0], yds[0], lams[0], res[0] = y0[:len(y0) // 2], y0[len(y0) // 2:], lam0, 0.0
-        self.drive = (pos[-1], vel[-1], acc[-1])
-        return Result(self.m, t, ys, yds, lams, res, np.asarray(pos, float), self.stats)
+        self.drive = drives[-1]
+        return Result(self.m, t, ys, yds, lams, res, drives[:, 0], self.stats)
 
-    def _run(self, t, coeffs):
+    def _run(self, t, drives):
         m, p = self.m, self.packed
         size = 2 * Layout(m.n, m.r).size
         out_y = np.zeros((len(t), size))
@@ -182,7 +162,7 @@ class Simulation:
         stats = np.zeros(4, np.int64)
         y = self.y.copy()
         status, k, h = integrator.run(
-            y, self.h, t, coeffs, *p.args, m.solver.rtol, m.solver.atol,
+            y, self.h, t, drives, *p.args, m.solver.rtol, m.solver.atol,
             m.solver.max_constraint_residual, MAX_STEPS_PER_INTERVAL,
             out_y, out_lam, out_res, stats)
         for key, v in zip(("accepted", "rejected", "evaluations"), stats[:3]):

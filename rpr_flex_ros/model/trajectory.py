@@ -2,16 +2,20 @@
 
 The reference is the platform pose (x_p, y_p, phi_p) with its first two time derivatives;
 the driving coordinates (rho_d, theta_d, phi_p) of the driven chain follow from rigid inverse
-kinematics of that chain, with their derivatives in closed form.
+kinematics of that chain, with their derivatives in closed form. The loops are compiled, so
+a scalar call (the stepping API, every millisecond) costs microseconds, not numpy overhead.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from .params import Manipulator
+
+_jit = numba.njit(cache=True)
 
 
 @dataclass(frozen=True)
@@ -22,54 +26,93 @@ class PoseDerivatives:
     acc: np.ndarray
 
 
+@_jit
+def _circle(t, cx, cy, radius, omega, phi, out):
+    """out[k] = (pos, vel, acc) rows of P = c + R (cos wt, sin wt), phi_p constant."""
+    for k in range(t.shape[0]):
+        c, s = math.cos(omega * t[k]), math.sin(omega * t[k])
+        out[k, 0, 0], out[k, 0, 1], out[k, 0, 2] = cx + radius * c, cy + radius * s, phi
+        out[k, 1, 0], out[k, 1, 1], out[k, 1, 2] = -radius * omega * s, radius * omega * c, 0.0
+        out[k, 2, 0] = -radius * omega * omega * c
+        out[k, 2, 1] = -radius * omega * omega * s
+        out[k, 2, 2] = 0.0
+
+
+@_jit
+def _chain_ik(pose, ax, ay, phi_i, r_pc, length, out):
+    """Rigid IK of one chain for poses (K, 3 rows pos/vel/acc, 3): out[k] rows = (rho, theta)
+    and their first and second derivatives. C_i = P + r_PC e(phi_i + phi_p),
+    D = C_i - A_i = (rho + l) e(theta)."""
+    for k in range(pose.shape[0]):
+        phi = phi_i + pose[k, 0, 2]
+        dphi, ddphi = pose[k, 1, 2], pose[k, 2, 2]
+        ex, ey = math.cos(phi), math.sin(phi)
+        nx, ny = -ey, ex
+        dx = pose[k, 0, 0] + r_pc * ex - ax
+        dy = pose[k, 0, 1] + r_pc * ey - ay
+        vx = pose[k, 1, 0] + r_pc * dphi * nx
+        vy = pose[k, 1, 1] + r_pc * dphi * ny
+        wx = pose[k, 2, 0] + r_pc * ddphi * nx - r_pc * dphi * dphi * ex
+        wy = pose[k, 2, 1] + r_pc * ddphi * ny - r_pc * dphi * dphi * ey
+        d2 = dx * dx + dy * dy
+        d = math.sqrt(d2)
+        dot = dx * vx + dy * vy
+        cross = dx * vy - dy * vx
+        out[k, 0, 0] = d - length
+        out[k, 0, 1] = math.atan2(dy, dx)
+        out[k, 1, 0] = dot / d
+        out[k, 1, 1] = cross / d2
+        out[k, 2, 0] = (vx * vx + vy * vy + dx * wx + dy * wy) / d - dot * dot / (d2 * d)
+        out[k, 2, 1] = (dx * wy - dy * wx) / d2 - 2.0 * cross * dot / (d2 * d2)
+
+
+def _pose_rows(pose: PoseDerivatives) -> np.ndarray:
+    """(K, 3, 3) rows pos/vel/acc from PoseDerivatives of any leading shape."""
+    return np.ascontiguousarray(np.stack([np.reshape(pose.pos, (-1, 3)),
+                                          np.reshape(pose.vel, (-1, 3)),
+                                          np.reshape(pose.acc, (-1, 3))], 1), dtype=float)
+
+
+def _reference_rows(m: Manipulator, t: np.ndarray) -> np.ndarray:
+    tr = m.trajectory
+    cx, cy = tr.centre_xy
+    out = np.empty((t.size, 3, 3))
+    _circle(np.ascontiguousarray(t, dtype=float).ravel(), cx, cy, tr.radius,
+            2.0 * math.pi * tr.frequency, tr.orientation, out)
+    return out
+
+
 def reference(m: Manipulator, t) -> PoseDerivatives:
     """Eq (22): P = c + R (cos wt, sin wt), phi_p constant; t scalar or array (s)."""
-    tr = m.trajectory
     t = np.asarray(t, float)
-    w = 2.0 * math.pi * tr.frequency
-    cx, cy = tr.centre_xy
-    c, s = np.cos(w * t), np.sin(w * t)
-    zero = np.zeros_like(t)
-    pos = np.stack([cx + tr.radius * c, cy + tr.radius * s, zero + tr.orientation], -1)
-    vel = np.stack([-tr.radius * w * s, tr.radius * w * c, zero], -1)
-    acc = np.stack([-tr.radius * w * w * c, -tr.radius * w * w * s, zero], -1)
-    return PoseDerivatives(pos, vel, acc)
+    rows = _reference_rows(m, t)
+    shape = t.shape + (3,)
+    return PoseDerivatives(rows[:, 0].reshape(shape), rows[:, 1].reshape(shape),
+                           rows[:, 2].reshape(shape))
+
+
+def _ik_rows(m: Manipulator, chain: int, rows: np.ndarray) -> np.ndarray:
+    ch = m.chains[chain]
+    out = np.empty((rows.shape[0], 3, 2))
+    _chain_ik(rows, ch.base_joint[0], ch.base_joint[1], ch.attachment_angle,
+              m.platform.attachment_radius, m.link.length, out)
+    return out
 
 
 def chain_ik(m: Manipulator, chain: int, pose: PoseDerivatives):
-    """Rigid IK of one chain (0-based) with rates: (rho, theta) and their 1st/2nd derivatives.
-
-    C_i = P + r_PC e(phi_i + phi_p); D = C_i - A_i = (rho + l) e(theta).
-    """
-    ch = m.chains[chain]
-    r_pc = m.platform.attachment_radius
-    phi = ch.attachment_angle + pose.pos[..., 2]
-    dphi, ddphi = pose.vel[..., 2], pose.acc[..., 2]
-    e = np.stack([np.cos(phi), np.sin(phi)], -1)
-    nrm = np.stack([-np.sin(phi), np.cos(phi)], -1)
-    d = pose.pos[..., :2] + r_pc * e - np.asarray(ch.base_joint)
-    dd = pose.vel[..., :2] + r_pc * dphi[..., None] * nrm
-    ddd = (pose.acc[..., :2] + r_pc * ddphi[..., None] * nrm
-           - r_pc * (dphi ** 2)[..., None] * e)
-    dist2 = np.sum(d * d, -1)
-    dist = np.sqrt(dist2)
-    dot = np.sum(d * dd, -1)
-    cross = d[..., 0] * dd[..., 1] - d[..., 1] * dd[..., 0]
-    rho = dist - m.link.length
-    theta = np.arctan2(d[..., 1], d[..., 0])
-    rho_d = dot / dist
-    theta_d = cross / dist2
-    rho_dd = (np.sum(dd * dd, -1) + np.sum(d * ddd, -1)) / dist - dot ** 2 / dist ** 3
-    theta_dd = ((d[..., 0] * ddd[..., 1] - d[..., 1] * ddd[..., 0]) / dist2
-                - 2.0 * cross * dot / dist2 ** 2)
-    return (rho, theta), (rho_d, theta_d), (rho_dd, theta_dd)
+    """Rigid IK of one chain (0-based) with rates: (rho, theta) and their 1st/2nd derivatives,
+    each array of the pose's leading shape."""
+    shape = np.shape(pose.pos)[:-1]
+    out = _ik_rows(m, chain, _pose_rows(pose))
+    return tuple((out[:, d, 0].reshape(shape), out[:, d, 1].reshape(shape)) for d in range(3))
 
 
 def driving(m: Manipulator, t):
     """Driving coordinates (rho_d, theta_d, phi_p) of the driven chain at t: pos, vel, acc,
-    each of shape (..., 3). This is what /rpr/actuator_command carries."""
-    pose = reference(m, t)
-    (rho, th), (rho_d, th_d), (rho_dd, th_dd) = chain_ik(m, m.driven_chain - 1, pose)
-    stack = lambda a, b, c: np.stack([a, b, c], -1)
-    return (stack(rho, th, pose.pos[..., 2]), stack(rho_d, th_d, pose.vel[..., 2]),
-            stack(rho_dd, th_dd, pose.acc[..., 2]))
+    each of shape t.shape + (3,). This is what /rpr/actuator_command carries."""
+    t = np.asarray(t, float)
+    rows = _reference_rows(m, t)
+    ik = _ik_rows(m, m.driven_chain - 1, rows)
+    out = np.concatenate([ik, rows[:, :, 2:3]], axis=2)  # (K, 3, 3): rho, theta, phi_p
+    shape = t.shape + (3,)
+    return out[:, 0].reshape(shape), out[:, 1].reshape(shape), out[:, 2].reshape(shape)

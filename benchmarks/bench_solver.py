@@ -1,0 +1,146 @@
+"""Solver speed: batch and stepping real-time factors, the whole-process command, a baseline.
+
+    .venv/bin/python benchmarks/bench_solver.py [--repeat 3] [--exudyn PYTHON] [--quick]
+
+Prints, per manipulator (r = 3, default tolerances), the wall time and real-time factor of
+0.1 s and 1 s batch runs with their deviation error against an rtol = 1e-12 reference, and
+of the stepping API at dt = 1 ms; then `rpr-flex simulate --manipulator 3rpr --duration 0.5`
+as a whole process (best of --repeat) beside the Exudyn baseline run in the same session
+(benchmarks/exudyn_3rpr.py with the interpreter given by --exudyn or $EXUDYN_PYTHON; the
+issue's reference figure, 6.8 s, is shown when no Exudyn is installed); last, what the
+compiled kernel buys (NUMBA_DISABLE_JIT=1 on a short run) and its one-off compile time.
+Figures only: nothing here asserts a time.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+EXUDYN_REFERENCE_S = 6.8  # issue 2: Exudyn, 8 ANCF elements per link, 3-RPR, 0.5 s, whole process
+
+
+def best_of(fn, repeat: int) -> float:
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return min(times)
+
+
+def batch_figures(repeat: int, durations) -> list[dict]:
+    from rpr_flex_ros.model import params, solver
+    rows = []
+    for name in params.MANIPULATORS:
+        m = params.load(name)
+        ref = solver.simulate(params.load(name, {"solver.rtol": 1e-12, "solver.atol": 1e-14}),
+                              1.0, 1000.0)
+        for duration in durations:
+            res = solver.simulate(m, duration, 1000.0)
+            err = np.abs(res.deviation - ref.deviation[:len(res.t)]).max()
+            wall = best_of(lambda: solver.simulate(m, duration, 1000.0), repeat)
+            rows.append({"manipulator": name, "mode": "batch", "sim_s": duration, "wall_s": wall,
+                         "rtf": duration / wall, "deviation_error_m": float(err),
+                         "evaluations": res.stats["evaluations"]})
+        sim = solver.Simulation(m)
+        steps = 1000
+        t0 = time.perf_counter()
+        for k in range(1, steps + 1):
+            last = sim.advance(k * 1e-3)
+        wall = time.perf_counter() - t0
+        err = abs(last.deviation[0] - ref.deviation[steps])
+        rows.append({"manipulator": name, "mode": "stepping dt=1ms", "sim_s": 1.0, "wall_s": wall,
+                     "rtf": 1.0 / wall, "deviation_error_m": float(err),
+                     "evaluations": sim.stats["evaluations"]})
+    return rows
+
+
+def whole_process(cmd: list[str], repeat: int, env=None) -> float:
+    def run():
+        subprocess.run(cmd, check=True, capture_output=True, env=env, cwd=ROOT)
+    run()  # warm the disk cache (and, for numba, the compiled-kernel cache)
+    return best_of(run, repeat)
+
+
+def exudyn_baseline(python: str | None, repeat: int) -> dict:
+    script = ROOT / "benchmarks" / "exudyn_3rpr.py"
+    if not python or not script.exists():
+        return {"wall_s": EXUDYN_REFERENCE_S, "source": "issue figure (Exudyn not installed here)"}
+    out = subprocess.run([python, str(script), "--duration", "0.5"], capture_output=True,
+                         text=True, check=True).stdout.strip().splitlines()[-1]
+    figures = json.loads(out)
+    wall = whole_process([python, str(script), "--duration", "0.5"], repeat)
+    return {"wall_s": wall, "source": f"measured now ({python})", **{
+        k: v for k, v in figures.items() if k != "wall_s"}}
+
+
+def jit_figures() -> dict:
+    """Kernel speed-up over the same code interpreted, and the cold compile time."""
+    code = ("import time; from rpr_flex_ros.model import params, solver; "
+            "m = params.load('3rpr'); solver.simulate(m, 0.001, 1000.0); "
+            "t = time.perf_counter(); solver.simulate(m, 0.005, 1000.0); "
+            "print(time.perf_counter() - t)")
+    interp = float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                                  check=True, env={**os.environ, "NUMBA_DISABLE_JIT": "1"}).stdout)
+    jit = float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                               check=True).stdout)
+    cold_dir = tempfile.mkdtemp(prefix="numba-cold-")
+    try:
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-c", code], capture_output=True, check=True,
+                       env={**os.environ, "NUMBA_CACHE_DIR": cold_dir})
+        cold = time.perf_counter() - t0
+    finally:
+        shutil.rmtree(cold_dir, ignore_errors=True)
+    return {"interpreted_s_per_5ms": interp, "compiled_s_per_5ms": jit,
+            "speedup": interp / jit, "cold_compile_process_s": cold}
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--exudyn", default=os.environ.get("EXUDYN_PYTHON"),
+                    help="python interpreter with exudyn installed")
+    ap.add_argument("--quick", action="store_true", help="skip the 1 s runs and the jit figures")
+    ap.add_argument("--json", action="store_true", help="print the figures as JSON")
+    args = ap.parse_args()
+
+    durations = (0.1,) if args.quick else (0.1, 1.0)
+    rows = batch_figures(args.repeat, durations)
+    cli = [str(Path(sys.executable).with_name("rpr-flex")), "simulate", "--manipulator", "3rpr",
+           "--duration", "0.5"]
+    ours = whole_process(cli, args.repeat)
+    base = exudyn_baseline(args.exudyn, args.repeat)
+    jit = None if args.quick else jit_figures()
+    if args.json:
+        print(json.dumps({"runs": rows, "whole_process_s": ours, "baseline": base, "jit": jit},
+                         indent=2))
+        return 0
+    print(f"{'manipulator':<12}{'mode':<17}{'sim s':>6}{'wall s':>9}{'RTF':>8}"
+          f"{'dev. error m':>14}{'evaluations':>13}")
+    for r in rows:
+        print(f"{r['manipulator']:<12}{r['mode']:<17}{r['sim_s']:>6.1f}{r['wall_s']:>9.3f}"
+              f"{r['rtf']:>8.2f}{r['deviation_error_m']:>14.1e}{r['evaluations']:>13d}")
+    print(f"\nwhole process `{' '.join(['rpr-flex'] + cli[1:])}`: {ours:.2f} s (best of "
+          f"{args.repeat}); baseline Exudyn 3-RPR 0.5 s: {base['wall_s']:.2f} s [{base['source']}]"
+          f" -> {base['wall_s'] / ours:.1f}x faster")
+    if jit:
+        print(f"compiled kernel: {jit['speedup']:.0f}x faster than interpreted "
+              f"({jit['interpreted_s_per_5ms']:.2f} s vs {jit['compiled_s_per_5ms']:.4f} s for "
+              f"5 ms of 3-RPR); cold compile, whole process: {jit['cold_compile_process_s']:.1f} s "
+              f"(once per machine, cached in NUMBA_CACHE_DIR)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,91 @@
+"""The rpr-flex command line as a user runs it: files, JSON, and one-line errors (exit 2)."""
+import csv
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from rpr_flex_ros import study
+
+
+def rpr_flex(*args, timeout=300):
+    return subprocess.run([sys.executable, "-m", "rpr_flex_ros.cli", *args], capture_output=True,
+                          text=True, timeout=timeout)
+
+
+def test_simulate_writes_a_finite_csv_with_named_columns(tmp_path):
+    out = tmp_path / "run.csv"
+    p = rpr_flex("simulate", "--manipulator", "2rpr", "--duration", "0.05", "--output", str(out))
+    assert p.returncode == 0, p.stderr
+    rows = list(csv.reader(out.open()))
+    head = rows[0]
+    for name in ("t_s", "x_p_m", "deviation_m", "rho_2_m", "theta_1_rad", "w_2_l_m",
+                 "actuator_force_N", "actuator_torque_Nm", "platform_torque_Nm", "residual_m"):
+        assert name in head
+    data = np.array(rows[1:], float)
+    assert data.shape == (51, len(head))  # t = k / 1000 Hz for k = 0..50
+    assert np.all(np.isfinite(data))
+    np.testing.assert_allclose(data[:, 0], np.arange(51) / 1000.0, atol=1e-12)
+
+
+def test_compare_json_matches_the_library_study():
+    p = rpr_flex("compare", "--format", "json", "--duration", "0.02")
+    assert p.returncode == 0, p.stderr
+    got = json.loads(p.stdout)
+    assert set(got) == {"1rpr", "2rpr", "3rpr"}
+    ref = study.run(0.02)
+    for name in got:
+        for key in ("max_deviation_mm", "mean_deviation_mm", "max_tip_deflection_mm",
+                    "max_constraint_residual_m"):
+            assert got[name][key] == pytest.approx(ref[name][key], rel=1e-12, abs=1e-18)
+
+
+def test_workspace_plot(tmp_path):
+    png = tmp_path / "ws.png"
+    p = rpr_flex("workspace", "--manipulator", "3rpr", "--plot", str(png), "--resolution", "0.005")
+    assert p.returncode == 0, p.stderr
+    assert "R1 = 257.735 mm, R2 = 457.735 mm, R3 = 142.265 mm" in p.stdout
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--set", "link.diamter=0.01"], "unknown key 'link.diamter'"),
+    (["--set", "link.length=abc"], "link.length: expected a number, got 'abc'"),
+    (["--set", "link.youngs_modulus=0"], "link.youngs_modulus = 0.0 Pa is out of range"),
+    (["--modes", "9"], "model.modes = 9 is out of range: must be <= 6"),
+    (["--set", "trajectory.radius=0.25"], "trajectory leaves the workspace: chain "),
+    (["--manipulator", "/no/such.yaml"], "neither one of 1rpr, 2rpr, 3rpr nor an existing file"),
+])
+def test_bad_input_exits_2_with_one_line(args, message, tmp_path):
+    out = tmp_path / "never.csv"
+    p = rpr_flex("simulate", *args, "--duration", "0.01", "--output", str(out))
+    assert p.returncode == 2
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0] and "Traceback" not in p.stderr
+    assert not out.exists()
+
+
+def test_stroke_exit_during_the_run_exits_2(tmp_path):
+    # chain 2 of the 2-RPR placed 0.05 mm inside its stroke (see test_solver): the flexible
+    # run leaves it; nothing half-written is left behind.
+    from scipy.optimize import brentq
+
+    from rpr_flex_ros.model import params
+    from rpr_flex_ros.model.kinematics import rigid_ik
+    from rpr_flex_ros.model.trajectory import reference
+    t = np.linspace(0, 0.1, 2001)
+
+    def margin(dx):
+        m = params.load("2rpr", {"trajectory.centre": [-0.03 + dx, dx]})
+        return m.link.length - rigid_ik(m, reference(m, t).pos)[0][:, 1].max() - 5e-5
+    dx = brentq(margin, -0.2, 0.0)
+    out = tmp_path / "run.csv"
+    p = rpr_flex("simulate", "-m", "2rpr", "--set", f"trajectory.centre=[{-0.03 + dx!r}, {dx!r}]",
+                 "--output", str(out))
+    assert p.returncode == 2
+    assert len(p.stderr.strip().splitlines()) == 1 and "chain 2 left its stroke" in p.stderr
+    assert not out.exists() and not list(tmp_path.iterdir())
+    assert math.isfinite(dx)
