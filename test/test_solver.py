@@ -212,3 +212,24 @@ def test_passive_chain_leaving_its_stroke_stops_the_run():
                                                r"beyond the limit l = 0\.2 m"):
         solver.simulate(m, 0.1, 1000.0)
     assert base.n == 2
+
+
+def test_general_geometry_four_chains_driven_through_chain_2(tmp_path):
+    # n = 4 (square base, side 0.5 m) driven through chain 2: the closure holds, and the
+    # deviation is |w_2(l)| of the driven link (closure of the driven chain, Eqs 18-19).
+    import yaml
+    data = params.load("3rpr").to_dict()
+    c = 0.25
+    angles = [-math.pi / 4, math.pi / 4, 3 * math.pi / 4, 5 * math.pi / 4]
+    data["chains"] = [{"base_joint": [math.sqrt(2) * c * math.cos(a), math.sqrt(2) * c * math.sin(a)],
+                       "attachment_angle": a} for a in angles]
+    data["driven_chain"] = 2
+    data["name"] = "4-RPR"
+    path = tmp_path / "4rpr.yaml"
+    path.write_text(yaml.safe_dump(data))
+    m = params.load(str(path))
+    res = solver.simulate(m, 0.05, 2000.0)
+    assert m.n == 4 and res.residual.max() < 1e-9
+    np.testing.assert_allclose(res.deviation, np.abs(res.tip_deflection[:, 1]), rtol=1e-9,
+                               atol=1e-15)
+    assert res.deviation.max() > 1e-4  # the links do deflect (0.1 mm or more)
