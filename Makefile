@@ -28,8 +28,15 @@ demo: setup
 test: setup
 	$(BIN)/python -m pytest -q test
 
-bench: setup
-	$(BIN)/python benchmarks/bench_solver.py
+# The Exudyn baseline lives in its own venv (never mixed with the project's).
+EXU_VENV := .venv-exudyn
+$(EXU_VENV)/.installed: benchmarks/requirements-exudyn.txt
+	test -x $(EXU_VENV)/bin/python || $(PYTHON) -m venv $(EXU_VENV)
+	$(EXU_VENV)/bin/python -m pip install -q --disable-pip-version-check -r benchmarks/requirements-exudyn.txt
+	touch $@
+
+bench: setup $(EXU_VENV)/.installed
+	$(BIN)/python benchmarks/bench_solver.py --exudyn $(EXU_VENV)/bin/python
 
 clean:
-	rm -rf $(VENV) build *.egg-info log
+	rm -rf $(VENV) $(EXU_VENV) build *.egg-info log
