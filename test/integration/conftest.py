@@ -101,12 +101,14 @@ class Proc:
 def ros_args(**values) -> list[str]:
     out = ["--ros-args"]
     for key, value in values.items():
-        out += ["-p", f"{key}:={value}"]
+        text = "[" + ",".join(value) + "]" if isinstance(value, list) else value
+        out += ["-p", f"{key}:={text}"]
     return out
 
 
 class Launcher:
-    """start(exe, *args, **params) -> Proc on one domain; close() stops what is still up."""
+    """start(exe, *args, **params) -> Proc on one domain; close() stops what is still up.
+    args are the program's own arguments, params ROS parameters (a list: a string array)."""
 
     def __init__(self, log_dir: Path) -> None:
         self.env = ros_env(log_dir)

@@ -1,8 +1,9 @@
 """Test subscriber in its own process: records every message of the given topics as raw CDR.
 
-Usage: probe.py OUT.pkl TOPIC=COUNT ... ; the subscription to /rpr/platform_pose (which the
+Usage: probe.py OUT.pkl TOPIC=COUNT ... ; prints "probe: 100 messages on TOPIC" once. The subscription to /rpr/platform_pose (which the
 simulator's wait_for_subscribers watches) is created last, after the others. Stops when every
-topic has its COUNT (0 = no limit) or on SIGTERM / SIGINT, then pickles
+topic has its COUNT (0 = no limit) or on SIGTERM / SIGINT (after taking what is queued),
+then pickles
 {"messages": {topic: [bytes]}, "types": {topic: [type names]}} to OUT.pkl. Raw callbacks
 (no deserialisation) keep up with ~5 k messages/s here, several times what a deserialising
 subscriber does.
@@ -15,6 +16,10 @@ from rclpy.node import Node
 
 from rpr_flex_ros import topics
 from rpr_flex_ros.nodes import messages, process, qos
+
+
+MILESTONE = 100    # messages on a topic: reported once on stderr, a point tests can await
+DRAIN_IDLE = 0.5   # s without a message that ends the final draining
 
 
 class Probe(Node):
@@ -31,13 +36,26 @@ class Probe(Node):
                                      profile, raw=True)
 
     def done(self) -> bool:
-        return all(len(self.got[n]) >= c for n, c in self.wanted.items() if c)
+        limited = [(n, c) for n, c in self.wanted.items() if c]
+        return bool(limited) and all(len(self.got[n]) >= c for n, c in limited)
+
+    def total(self) -> int:
+        return sum(len(v) for v in self.got.values())
 
     def run(self, stop) -> None:
         executor = SingleThreadedExecutor()
         executor.add_node(self)
+        milestone = {name: False for name in self.got}
         while not stop.requested and not self.done():
             executor.spin_once(timeout_sec=0.1)
+            for name, reached in milestone.items():
+                if not reached and len(self.got[name]) >= MILESTONE:
+                    milestone[name] = True
+                    print(f"probe: {MILESTONE} messages on {name}", file=sys.stderr, flush=True)
+        before = -1
+        while before != self.total():  # stopped: take what is still queued, until idle
+            before = self.total()
+            executor.spin_once(timeout_sec=DRAIN_IDLE)
 
     def close(self) -> None:
         types = {n: list(t) for n, t in self.get_topic_names_and_types()}

@@ -1,0 +1,109 @@
+"""Start order, Ctrl-C / SIGTERM, and faults: exit codes and the one error line."""
+from __future__ import annotations
+
+import re
+import signal
+
+import numpy as np
+
+from rpr_flex_ros import topics
+from rpr_flex_ros.model import params, solver
+
+from .conftest import assert_clean_exit, read_probe, stamp_ns
+
+EXIT_ERROR = 2
+
+
+def error_lines(proc) -> list[str]:
+    return [line for line in proc.lines if "[ERROR]" in line]
+
+
+def test_simulator_started_first_waits_for_the_trajectory_node(launch):
+    sim = launch("simulator_node", manipulator="1rpr", duration=0.05, real_time_factor=0.0)
+    sim.wait_for_line(r"waiting for 1 subscriber\(s\) of /clock")
+    traj = launch("trajectory_node", manipulator="1rpr")
+    assert_clean_exit(sim)
+    assert "stopped at t = 0.05 s after 51 samples" in sim.stderr
+    traj.signal(signal.SIGTERM)
+    assert_clean_exit(traj)
+
+
+def test_a_trajectory_node_left_by_an_earlier_run_restarts_its_preview(launch):
+    # The second simulator starts at t = 0 while the trajectory node's clock is at 0.03 s.
+    traj = launch("trajectory_node", manipulator="1rpr")
+    for _ in range(2):
+        sim = launch("simulator_node", manipulator="1rpr", duration=0.03, real_time_factor=0.0)
+        assert_clean_exit(sim)
+    traj.signal()
+    assert_clean_exit(traj)
+
+
+def test_ctrl_c_stops_a_running_simulator_cleanly(launch, tmp_path):
+    # Internal reference, paced, until stopped: SIGINT mid-run ends it with exit 0, and what
+    # it published up to then is the model's run (start of the same trajectory, to 1e-9 m).
+    out = tmp_path / "probe.pkl"
+    probe = launch("probe", str(out), f"{topics.PLATFORM_POSE.name}=0")
+    sim = launch("simulator_node", manipulator="1rpr", reference_source="internal",
+                 real_time_factor=1.0, wait_for_subscribers=1)
+    probe.wait_for_line(f"probe: 100 messages on {topics.PLATFORM_POSE.name}")
+    sim.signal(signal.SIGINT)
+    assert_clean_exit(sim)
+    stopped = re.search(r"stopped at t = ([0-9.e-]+) s after (\d+) samples", sim.stderr)
+    assert stopped, sim.stderr
+    probe.signal(signal.SIGTERM)
+    assert_clean_exit(probe, timeout=20)
+    got, _ = read_probe(out)
+    poses = got[topics.PLATFORM_POSE.name]
+    assert len(poses) == int(stopped.group(2))  # all it published, up to the stop
+    assert [stamp_ns(p) for p in poses] == [k * 1_000_000 for k in range(len(poses))]
+    offline = solver.simulate(params.load("1rpr"), (len(poses) - 1) / 1000.0, 1000.0)
+    xy = np.array([[p.pose.position.x, p.pose.position.y] for p in poses])
+    assert np.max(np.hypot(*(xy - offline.pose[:, :2]).T)) < 1e-9
+
+
+def test_trajectory_outside_the_workspace_names_the_chain(launch):
+    # R = 0.3 m asks rho_1 beyond its stroke l = 0.2 m: refused before anything is sent.
+    traj = launch("trajectory_node", manipulator="3rpr", radius=0.3)
+    assert_clean_exit(traj, EXIT_ERROR)
+    (line,) = error_lines(traj)
+    assert "leaves the workspace: chain" in line and "stroke limit" in line
+
+
+def test_parameters_out_of_range_are_rejected_by_name(launch):
+    cases = [("publish_rate", "-5.0", "1..100000 Hz"), ("modes", "9", "0..6"),
+             ("reference_source", "bogus", "one of topic, internal"),
+             ("duration", "1", "a double")]
+    procs = [(launch("simulator_node", **{name: value}), name, hint)
+             for name, value, hint in cases]
+    for proc, name, hint in procs:
+        assert_clean_exit(proc, EXIT_ERROR)
+        (line,) = error_lines(proc)
+        assert f"parameter {name}" in line and hint in line, line
+
+
+def test_unknown_manipulator_and_bad_override_are_rejected(launch):
+    bad = [launch("simulator_node", manipulator="4rpr"),
+           launch("simulator_node", overrides=["link.length=-1.0"])]
+    for proc, text in zip(bad, ("manipulator '4rpr'", "link.length = -1.0 m is out of range")):
+        assert_clean_exit(proc, EXIT_ERROR)
+        (line,) = error_lines(proc)
+        assert text in line, line
+
+
+def test_integration_failure_exits_non_zero_with_time_and_cause(launch, tmp_path):
+    # A closure bound no step can meet makes the first step fail: one error line with the
+    # cause and the time, exit 2, and only the finite initial sample was published.
+    out = tmp_path / "probe.pkl"
+    probe = launch("probe", str(out), f"{topics.PLATFORM_POSE.name}=0",
+                   f"{topics.JOINT_STATES.name}=0")
+    sim = launch("simulator_node", overrides=["solver.max_constraint_residual=1e-300"],
+                 manipulator="1rpr", reference_source="internal", wait_for_subscribers=1)
+    assert_clean_exit(sim, EXIT_ERROR)
+    (line,) = error_lines(sim)
+    assert "integration stopped after t = " in line and "closure residual" in line, line
+    probe.signal(signal.SIGTERM)
+    assert_clean_exit(probe, timeout=20)
+    got, _ = read_probe(out)
+    js = got[topics.JOINT_STATES.name]
+    assert [stamp_ns(p) for p in got[topics.PLATFORM_POSE.name]] == [0]
+    assert all(np.all(np.isfinite(j.position + j.velocity + j.effort)) for j in js)
