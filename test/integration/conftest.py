@@ -1,31 +1,11 @@
-"""Real node processes on an isolated DDS domain per test (shared notes/ros2_wheels.md)."""
+"""Fixtures of the integration tests: warm kernels, one DDS domain per test (harness.py)."""
 from __future__ import annotations
 
-import itertools
-import os
-import pickle
-import queue
-import random
-import re
-import signal
-import subprocess
-import sys
-import threading
-from pathlib import Path
-
 import pytest
-from rclpy.serialization import deserialize_message
 
-from rpr_flex_ros import topics
 from rpr_flex_ros.model import params, solver
-from rpr_flex_ros.nodes import messages
 
-ROOT = Path(__file__).resolve().parents[2]
-BIN = Path(sys.executable).parent
-PROBE = Path(__file__).with_name("probe.py")
-START_TIMEOUT = 120.0  # s: covers a cold numba compile of the kernels in the node (~15 s)
-# Domain ids: a random start (another suite may run on this machine) stepped per test.
-_DOMAINS = itertools.count(random.SystemRandom().randrange(1, 233))
+from .harness import Launcher
 
 
 @pytest.fixture(scope="session", autouse=True)
@@ -35,122 +15,8 @@ def compiled_kernels():
     solver.simulate(params.load("1rpr"), 0.002, 1000.0)
 
 
-def ros_env(log_dir: Path) -> dict:
-    """Environment of one test's processes: a domain of their own, localhost only."""
-    env = dict(os.environ, ROS_DOMAIN_ID=str(next(_DOMAINS) % 232 + 1),
-               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               FASTRTPS_DEFAULT_PROFILES_FILE=str(ROOT / "msg_config" / "fast_announce.xml"),
-               ROS_LOG_DIR=str(log_dir), PYTHONUNBUFFERED="1")
-    env.pop("RMW_IMPLEMENTATION", None)
-    return env
-
-
-class Proc:
-    """A child process whose stderr is read by a thread, so lines can be awaited."""
-
-    def __init__(self, argv: list[str], env: dict) -> None:
-        self.argv = argv
-        self.popen = subprocess.Popen(argv, env=env, stdout=subprocess.DEVNULL,
-                                      stderr=subprocess.PIPE, text=True)
-        self.lines: list[str] = []
-        self._new: queue.Queue[str | None] = queue.Queue()
-        threading.Thread(target=self._read, daemon=True).start()
-
-    def _read(self) -> None:
-        for line in self.popen.stderr:
-            self.lines.append(line)
-            self._new.put(line)
-        self._new.put(None)
-
-    def wait_for_line(self, pattern: str, timeout: float = START_TIMEOUT) -> re.Match:
-        """Block until a stderr line matches pattern (seen lines included)."""
-        rx = re.compile(pattern)
-        seen = 0
-        while True:
-            for line in self.lines[seen:]:
-                if match := rx.search(line):
-                    return match
-            seen = len(self.lines)
-            try:
-                if self._new.get(timeout=timeout) is None and seen == len(self.lines):
-                    raise AssertionError(f"{self.argv[0]} exited without printing {pattern!r}:"
-                                         f"\n{self.stderr}")
-            except queue.Empty:
-                raise AssertionError(f"no {pattern!r} within {timeout} s:\n{self.stderr}")
-
-    def signal(self, sig: int = signal.SIGINT) -> None:
-        self.popen.send_signal(sig)
-
-    def wait(self, timeout: float = START_TIMEOUT) -> int:
-        return self.popen.wait(timeout=timeout)
-
-    @property
-    def stderr(self) -> str:
-        return "".join(self.lines)
-
-    def kill(self) -> None:
-        if self.popen.poll() is None:
-            self.popen.terminate()  # SIGTERM: a clean rclpy exit leaves no /dev/shm behind
-            try:
-                self.popen.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                self.popen.kill()
-                self.popen.wait()
-
-
-def ros_args(**values) -> list[str]:
-    out = ["--ros-args"]
-    for key, value in values.items():
-        text = "[" + ",".join(value) + "]" if isinstance(value, list) else value
-        out += ["-p", f"{key}:={text}"]
-    return out
-
-
-class Launcher:
-    """start(exe, *args, **params) -> Proc on one domain; close() stops what is still up.
-    args are the program's own arguments, params ROS parameters (a list: a string array)."""
-
-    def __init__(self, log_dir: Path) -> None:
-        self.env = ros_env(log_dir)
-        self.procs: list[Proc] = []
-
-    def start(self, exe: str, *extra: str, **values) -> Proc:
-        argv = [str(BIN / exe)] if exe != "probe" else [sys.executable, str(PROBE)]
-        proc = Proc(argv + list(extra) + (ros_args(**values) if values else []), self.env)
-        self.procs.append(proc)
-        return proc
-
-    def close(self) -> None:
-        for proc in self.procs:
-            proc.kill()
-
-
 @pytest.fixture
 def launch(tmp_path):
     launcher = Launcher(tmp_path / "roslog")
     yield launcher.start
     launcher.close()
-
-
-def stamp_ns(msg) -> int:
-    """Sim time of a stamped message or a Clock, ns."""
-    return messages.to_ns(msg.clock if hasattr(msg, "clock") else msg.header.stamp)
-
-
-def read_probe(path: Path) -> tuple[dict[str, list], dict[str, list[str]]]:
-    """Deserialised messages per topic and the graph's topic types seen by the probe."""
-    with open(path, "rb") as f:
-        data = pickle.load(f)
-    by_name = {t.name: t for t in topics.ALL}
-    decoded = {name: [deserialize_message(raw, messages.message_type(by_name[name]))
-                      for raw in raws] for name, raws in data["messages"].items()}
-    return decoded, data["types"]
-
-
-def assert_clean_exit(proc: Proc, code: int = 0, timeout: float = START_TIMEOUT) -> None:
-    try:
-        rc = proc.wait(timeout)
-    except subprocess.TimeoutExpired:
-        raise AssertionError(f"{proc.argv[0]} still running:\n{proc.stderr}") from None
-    assert rc == code, f"{proc.argv[0]} exited {rc}, expected {code}:\n{proc.stderr}"
-    assert "Traceback" not in proc.stderr, proc.stderr

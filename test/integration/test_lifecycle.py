@@ -9,7 +9,7 @@ import numpy as np
 from rpr_flex_ros import topics
 from rpr_flex_ros.model import params, solver
 
-from .conftest import assert_clean_exit, read_probe, stamp_ns
+from .harness import assert_clean_exit, read_probe, stamp_ns
 
 EXIT_ERROR = 2
 

@@ -9,7 +9,7 @@ from rpr_flex_ros.model import params, solver
 from rpr_flex_ros.model.trajectory import driving, reference
 from rpr_flex_ros.nodes import messages
 
-from .conftest import Launcher, assert_clean_exit, read_probe, stamp_ns
+from .harness import Launcher, assert_clean_exit, read_probe, stamp_ns
 
 MANIPULATOR = "3rpr"   # the most coupled case: two passive chains
 RATE = 1000.0          # Hz, the default publish rate

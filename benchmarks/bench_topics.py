@@ -1,0 +1,86 @@
+"""Topic throughput of the pipeline: real-time factor reached and messages lost per factor.
+
+For each requested real_time_factor (0 = as fast as possible) runs trajectory_node,
+simulator_node and a raw-counting subscriber in a third process (test/integration/probe.py,
+reliable QoS) on a fresh DDS domain, and counts, per simulator topic, how many of the
+published samples arrived. Reports the achieved factor of each run, the highest paced
+factor with no loss, and the unpaced factor. Not a test: numbers depend on the machine.
+
+    .venv/bin/python benchmarks/bench_topics.py [--manipulator 1rpr] [--duration 3]
+        [--factors 0.5 1 1.5 2 3 0]
+"""
+from __future__ import annotations
+
+import argparse
+import re
+import sys
+import tempfile
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))  # the test harness
+
+from rpr_flex_ros import topics  # noqa: E402
+from integration.harness import Launcher, assert_clean_exit, read_probe  # noqa: E402
+
+STATE = (topics.CLOCK, topics.JOINT_STATES, topics.MODAL_STATES, topics.TIP_DEFLECTION,
+         topics.PLATFORM_POSE)
+MARKER_EVERY = 20  # default marker_rate 50 Hz at 1 kHz
+
+
+def run_once(manipulator: str, duration: float, factor: float, rate: float, tmp: Path) -> dict:
+    samples = round(duration * rate) + 1
+    expect = {t.name: samples for t in STATE}
+    expect[topics.MARKERS.name] = (samples - 1) // MARKER_EVERY + 1
+    launcher = Launcher(tmp / "log")
+    out = tmp / "probe.pkl"
+    try:
+        traj = launcher.start("trajectory_node", manipulator=manipulator, publish_rate=rate)
+        probe = launcher.start("probe", str(out), *(f"{k}=0" for k in expect))
+        sim = launcher.start("simulator_node", manipulator=manipulator, duration=duration,
+                             real_time_factor=factor, publish_rate=rate, wait_for_subscribers=1)
+        assert_clean_exit(sim, timeout=600)
+        probe.signal()
+        assert_clean_exit(probe, timeout=60)
+        traj.signal()
+        assert_clean_exit(traj)
+    finally:
+        launcher.close()
+    got, _ = read_probe(out)
+    achieved = float(re.search(r"wall: real-time factor ([0-9.]+)", sim.stderr).group(1))
+    lost = {name: count - len(got[name]) for name, count in expect.items()}
+    return {"factor": factor, "achieved": achieved, "lost": lost,
+            "sent": sum(expect.values())}
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--manipulator", default="1rpr")
+    ap.add_argument("--duration", type=float, default=3.0, help="s of sim time per run")
+    ap.add_argument("--rate", type=float, default=1000.0, help="publish_rate, Hz")
+    ap.add_argument("--factors", type=float, nargs="+", default=[0.5, 1.0, 1.5, 2.0, 3.0, 0.0])
+    args = ap.parse_args()
+    rows = []
+    print(f"{args.manipulator}, {args.duration:g} s sim time at {args.rate:g} Hz, "
+          "subscriber in another process, reliable QoS")
+    print(f"{'asked':>6} {'achieved':>9} {'msgs':>7} {'lost':>6}  lost per topic")
+    for factor in args.factors:
+        with tempfile.TemporaryDirectory() as tmp:
+            r = run_once(args.manipulator, args.duration, factor, args.rate, Path(tmp))
+        rows.append(r)
+        per = ", ".join(f"{k}={v}" for k, v in r["lost"].items() if v)
+        print(f"{factor:6.2f} {r['achieved']:9.3f} {r['sent']:7d} {sum(r['lost'].values()):6d}"
+              f"  {per or '-'}", flush=True)
+    clean = [r for r in rows if r["factor"] > 0 and not any(r["lost"].values())]
+    if clean:
+        best = max(clean, key=lambda r: r["achieved"])
+        print(f"highest loss-free paced run: asked {best['factor']:g}, achieved "
+              f"{best['achieved']:.3f}")
+    for r in rows:
+        if r["factor"] == 0:
+            print(f"unpaced: real-time factor {r['achieved']:.3f}, "
+                  f"{sum(r['lost'].values())} of {r['sent']} messages lost")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
