@@ -15,6 +15,7 @@ from rclpy.parameter import Parameter
 
 from ..errors import ParameterError
 from ..model import params
+from ..model.kinematics import check_trajectory
 
 
 @dataclass(frozen=True)
@@ -118,3 +119,10 @@ def manipulator(values: dict[str, object], extra: dict[str, object] | None = Non
     overrides = dict(params.parse_override(text) for text in values["overrides"] or ())
     overrides.update(extra or {})
     return params.load(values["manipulator"], overrides, modes)
+
+
+def check_reachable(m: params.Manipulator) -> None:
+    """WorkspaceError unless the Eq 22 circle stays in every chain's stroke; the circle is
+    periodic, so one revolution (the start pose when f = 0) covers every later time."""
+    f = m.trajectory.frequency
+    check_trajectory(m, 1.0 / f if f > 0 else 0.0)

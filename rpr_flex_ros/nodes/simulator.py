@@ -17,7 +17,7 @@ from rclpy.node import Node
 
 from .. import topics
 from ..errors import IntegrationError, ParameterError
-from ..model.kinematics import check_trajectory, deformed_links, platform_corners
+from ..model.kinematics import deformed_links, platform_corners
 from ..model.solver import Result, Simulation
 from . import messages, parameters, process, qos
 from .preview import Preview
@@ -42,8 +42,7 @@ class SimulatorNode(Node):
         self.subscribers = v["wait_for_subscribers"]
         self.source = v["reference_source"]
         if self.source == "internal":
-            f = self.m.trajectory.frequency
-            check_trajectory(self.m, 1.0 / f if f > 0 else 0.0)
+            parameters.check_reachable(self.m)
         m = self.m
         self.names = {topics.JOINT_STATES: topics.joint_names(m.n),
                       topics.MODAL_STATES: topics.modal_names(m.n, m.r),

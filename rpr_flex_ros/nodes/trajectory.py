@@ -19,7 +19,6 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from .. import topics
-from ..model.kinematics import check_trajectory
 from ..model.trajectory import driving, reference
 from . import messages, parameters, process, qos
 from .simulator import POLL
@@ -37,8 +36,7 @@ class TrajectoryNode(Node):
             "trajectory.radius": v["radius"], "trajectory.frequency": v["frequency"],
             "trajectory.orientation": v["orientation"],
             "trajectory.centre": None if centre is None else list(centre)})
-        f = self.m.trajectory.frequency
-        check_trajectory(self.m, 1.0 / f if f > 0 else 0.0)
+        parameters.check_reachable(self.m)
         self.rate = v["publish_rate"]
         self.points = max(2, math.ceil(v["preview_horizon"] * self.rate) + 1)
         self.names = topics.drive_names(self.m.driven_chain)
