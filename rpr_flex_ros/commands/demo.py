@@ -41,13 +41,12 @@ def ros_env(domain: int | None = None, log_dir=None) -> dict:
     return env
 
 
-def node(module: str, env: dict, log, **params) -> subprocess.Popen:
-    """Start `python -m rpr_flex_ros.nodes.<module> --ros-args -p k:=v ...`."""
-    args = [sys.executable, "-m", f"rpr_flex_ros.nodes.{module}", "--ros-args"]
+def start(module: str, env: dict, log, *args: str, **params) -> subprocess.Popen:
+    """`python -m rpr_flex_ros.nodes.<module> ARGS --ros-args -p k:=v ...`."""
+    argv = [sys.executable, "-m", f"rpr_flex_ros.nodes.{module}", *args, "--ros-args"]
     for key, value in params.items():
-        text = str(value).lower() if isinstance(value, bool) else str(value)
-        args += ["-p", f"{key}:={text}"]
-    return subprocess.Popen(args, env=env, stdout=log, stderr=subprocess.STDOUT)
+        argv += ["-p", f"{key}:={str(value).lower() if isinstance(value, bool) else value}"]
+    return subprocess.Popen(argv, env=env, stdout=log, stderr=subprocess.STDOUT)
 
 
 def stop(proc: subprocess.Popen, name: str) -> str:
@@ -64,27 +63,25 @@ def stop(proc: subprocess.Popen, name: str) -> str:
 
 
 def record(name: str, bag: Path, window: float, rtf: float, env: dict, log) -> None:
-    """One run: recorder first; the simulator starts t = 0 once the recorder's gate opens."""
-    recorder = node("recorder", env, log, output=str(bag), manipulator=name, overwrite=True)
-    procs = [(recorder, "recorder_node")]
+    """One run: the recorder first, then the nodes' launcher (trajectory + simulator); the
+    simulator starts t = 0 once the recorder's gate opens (wait_for_subscribers = 1)."""
+    recorder = start("recorder", env, log, output=str(bag), manipulator=name, overwrite=True)
+    problems = []
     try:
-        procs.append((node("trajectory", env, log, manipulator=name, publish_rate=RATE),
-                      "trajectory_node"))
-        sim = node("simulator", env, log, manipulator=name, publish_rate=RATE, duration=window,
-                   real_time_factor=rtf, wait_for_subscribers=1)
+        pipeline = start("launcher", env, log, "--manipulator", name, publish_rate=RATE,
+                         duration=window, real_time_factor=rtf, wait_for_subscribers=1)
         try:
-            code = sim.wait(timeout=RUN_TIMEOUT)
+            code = pipeline.wait(timeout=RUN_TIMEOUT)
         except subprocess.TimeoutExpired:
-            sim.kill()
-            sim.wait()
-            raise RprFlexError(f"{name}: simulator_node did not finish in {RUN_TIMEOUT:.0f} s "
-                               f"(see {log.name})") from None
-        if code != 0:
-            raise RprFlexError(f"{name}: simulator_node exited with code {code} (see {log.name})")
+            problems.append(stop(pipeline, f"{name}: pipeline") or
+                            f"{name}: pipeline did not finish in {RUN_TIMEOUT:.0f} s")
+        else:
+            if code != 0:
+                problems.append(f"{name}: pipeline exited with code {code}")
         time.sleep(0.5)  # the last samples reach the recorder (reliable QoS)
     finally:
-        problems = [p for p in (stop(proc, f"{name}: {what}") for proc, what in reversed(procs))
-                    if p]  # every node is stopped, the recorder last: its bag is finished
+        problems.append(stop(recorder, f"{name}: recorder_node"))  # finishes the bag
+    problems = [p for p in problems if p]
     if problems:
         raise RprFlexError("; ".join(problems) + f" (see {log.name})")
 

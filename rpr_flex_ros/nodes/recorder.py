@@ -20,9 +20,8 @@ from ..bag.writer import COMPRESSION, PACKAGE_RECORD, BagWriter, package_metadat
 from ..errors import RprFlexError
 from . import parameters, process
 from .parameters import Spec
-from .simulator import POLL
-
 NAME = "recorder_node"
+POLL = 0.1        # s, longest spin without looking at the stop flag
 GATE_POLL = 0.05  # s
 
 
