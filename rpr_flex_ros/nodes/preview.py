@@ -12,7 +12,7 @@ import threading
 
 import numpy as np
 
-from ..model.solver import hermite_coefficients
+from ..model.dynamics import drive_eval, hermite
 from .messages import NS
 
 
@@ -58,11 +58,8 @@ class Preview:
             return self._samples[t_ns]
         j = bisect.bisect_right(self._times, t_ns)
         t0, t1 = self._times[j - 1], self._times[j]
-        c = hermite_coefficients(0.0, (t1 - t0) / NS, self._samples[t0], self._samples[t1])
-        tau = (t_ns - t0) / NS
-        powers = tau ** np.arange(6)
-        k = np.arange(6)
-        pos = c @ powers
-        vel = c[:, 1:] @ (k[1:] * powers[:-1])
-        acc = c[:, 2:] @ (k[2:] * (k[2:] - 1) * powers[:-2])
-        return pos, vel, acc
+        coefficients, out = np.empty((3, 6)), np.empty((3, 3))
+        hermite((t1 - t0) / NS, np.array(self._samples[t0]), np.array(self._samples[t1]),
+                coefficients)
+        drive_eval(coefficients, (t_ns - t0) / NS, out)
+        return out[0], out[1], out[2]
