@@ -8,7 +8,7 @@ import sys
 
 from .errors import RprFlexError
 
-COMMANDS = ("simulate", "compare", "workspace")
+COMMANDS = ("simulate", "compare", "workspace", "sweep", "sweep_report", "modes")  # module names
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,0 +1,102 @@
+"""Axis values of a sweep and their Cartesian product.
+
+An axis is a dotted parameter key with one of
+  [v1, v2, ...]                       the values as written (any YAML value)
+  {start: a, stop: b, step: h}        a, a + h, ..., b (inclusive, numbers)
+  {workspace_spacing: h}              trajectory.centre only: centres on an h-spaced grid
+                                      whose whole trajectory every manipulator reaches
+"""
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+
+import numpy as np
+
+from ..errors import ParameterError, WorkspaceError
+from ..model.kinematics import check_trajectory, reachable, workspace_grid
+from ..model.params import Manipulator
+from ..model.trajectory import reference
+
+CENTRE_KEY = "trajectory.centre"
+RANGE_KEYS = {"start", "stop", "step"}
+
+
+def _finite(value, what: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ParameterError(f"{what}: expected a finite number, got {value!r}")
+    return float(value)
+
+
+def number_range(key: str, raw: dict) -> list[float]:
+    """start, start + step, ..., stop; values rounded to 12 digits so 2 + 0.1 k prints as
+    written (the range must land on stop within 1e-9 of a step)."""
+    start, stop, step = (_finite(raw[k], f"axis '{key}' {k}") for k in ("start", "stop", "step"))
+    if step <= 0 or stop < start:
+        raise ParameterError(f"axis '{key}': need step > 0 and stop >= start, got "
+                             f"start {start:g}, stop {stop:g}, step {step:g}")
+    count = (stop - start) / step
+    if abs(count - round(count)) > 1e-9:
+        raise ParameterError(f"axis '{key}': (stop - start) / step = {count:g} is not a whole "
+                             f"number of steps")
+    return [round(start + k * step, 12) for k in range(int(round(count)) + 1)]
+
+
+def workspace_centres(key: str, spacing, bases: list[Manipulator],
+                      duration: float) -> list[list[float]]:
+    """Trajectory centres on a grid of the given spacing (m) such that every base manipulator
+    reaches its whole trajectory (the common workspace): a sampled pre-filter, then the
+    model's own check_trajectory on every survivor."""
+    if key != CENTRE_KEY:
+        raise ParameterError(f"axis '{key}': workspace_spacing applies to {CENTRE_KEY} only")
+    h = _finite(spacing, f"axis '{key}' workspace_spacing")
+    if h <= 0:
+        raise ParameterError(f"axis '{key}': workspace_spacing = {h:g} m must be > 0")
+    first = bases[0]
+    xs, _, _, _ = workspace_grid(first, first.trajectory.orientation, h)
+    gx, gy = np.meshgrid(xs, xs)
+    centres = np.stack([gx.ravel(), gy.ravel()], -1)
+    keep = np.ones(len(centres), bool)
+    for m in bases:  # the path translates with its centre: sample it once about (0, 0)
+        at_origin = _with_centre(m, (0.0, 0.0))
+        span = duration if not m.trajectory.frequency else min(duration, 1 / m.trajectory.frequency)
+        path = reference(at_origin, np.linspace(0.0, span, 181)).pos[:, :2]
+        keep &= np.all(reachable(m, centres[:, None, :] + path[None], m.trajectory.orientation), 1)
+    out = []
+    for c in centres[keep]:
+        centre = [round(float(v), 12) for v in c]
+        try:
+            for m in bases:
+                check_trajectory(_with_centre(m, tuple(centre)), duration)
+        except WorkspaceError:
+            continue
+        out.append(centre)
+    if not out:
+        raise ParameterError(f"axis '{key}': no centre on a {h:g} m grid keeps the trajectory "
+                             f"inside the common workspace")
+    return out
+
+
+def _with_centre(m: Manipulator, centre) -> Manipulator:
+    return m.replace(trajectory=dataclasses.replace(m.trajectory, centre=tuple(centre)))
+
+
+def axis_values(key: str, raw, bases: list[Manipulator], duration: float) -> list:
+    """The values of one axis (see the module docstring); never empty."""
+    if isinstance(raw, list):
+        if not raw:
+            raise ParameterError(f"axis '{key}' is empty: give at least one value")
+        return raw
+    if isinstance(raw, dict) and set(raw) == RANGE_KEYS:
+        return number_range(key, raw)
+    if isinstance(raw, dict) and set(raw) == {"workspace_spacing"}:
+        return workspace_centres(key, raw["workspace_spacing"], bases, duration)
+    raise ParameterError(f"axis '{key}': expected a list of values, {{start, stop, step}} or "
+                         f"{{workspace_spacing}}, got {raw!r}")
+
+
+def product(axes: dict[str, list]) -> list[dict]:
+    """Every combination of the axis values, the first axis varying slowest."""
+    keys = list(axes)
+    return [dict(zip(keys, combo)) for combo in itertools.product(*axes.values())]

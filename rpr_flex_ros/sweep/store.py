@@ -1,0 +1,131 @@
+"""Resumable columnar store of a sweep: one row per point, the full parameter set flattened to
+dotted columns (lists stay list columns), Parquet through pyarrow.
+
+DIR/parts/part-NNNNNN.parquet   rows as they finish, each file written whole (tmp + rename)
+DIR/results.parquet             all rows sorted by point, written when the sweep completes
+DIR/spec.yaml                   the SPEC as read (for the report)
+DIR/runs.jsonl                  one line per run: backend, points computed, time, throughput
+
+A killed sweep loses at most the rows not yet flushed; --resume reads every stored row and
+computes only the missing keys.
+"""
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import yaml
+
+from ..errors import RprFlexError
+from .spec import Point, Spec
+
+RESULTS = "results.parquet"
+PARTS = "parts"
+
+
+def flatten(tree: dict, prefix: str = "") -> dict:
+    """{'link': {'diameter': d}} -> {'link.diameter': d}; lists are kept as values."""
+    out = {}
+    for key, value in tree.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            out.update(flatten(value, name + "."))
+        else:
+            out[name] = value
+    return out
+
+
+def make_row(point: Point, outcome: dict) -> dict:
+    """Identity, outcome and metrics, the run settings, then every parameter."""
+    t = point.task
+    return {"point": point.index, "key": point.key, "manipulator": point.manipulator,
+            **outcome, "run.duration_s": t.duration, "run.rate_Hz": t.rate,
+            "run.window_s": t.window, **flatten(t.params)}
+
+
+def _pa():
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+    return pa, pq
+
+
+def _write(rows: list[dict], path: Path) -> None:
+    pa, pq = _pa()
+    tmp = path.with_name(path.name + ".tmp")
+    try:
+        pq.write_table(pa.Table.from_pylist(rows), tmp)
+        os.replace(tmp, path)
+    except OSError as exc:
+        raise RprFlexError(f"cannot write {path}: {exc.strerror}") from None
+
+
+def read_rows(directory: str | Path) -> list[dict]:
+    """Every stored row (consolidated table and parts, once per key), sorted by point."""
+    _, pq = _pa()
+    directory = Path(directory)
+    files = [directory / RESULTS] + sorted((directory / PARTS).glob("part-*.parquet"))
+    rows = {r["key"]: r for f in files if f.exists() for r in pq.read_table(f).to_pylist()}
+    return sorted(rows.values(), key=lambda r: r["point"])
+
+
+def read_table(directory: str | Path):
+    """The consolidated results of a finished sweep as a pyarrow Table."""
+    _, pq = _pa()
+    path = Path(directory) / RESULTS
+    if not path.exists():
+        raise RprFlexError(f"{path} not found: run the sweep to completion first "
+                           f"(rpr-flex sweep SPEC --output {directory} --resume)")
+    return pq.read_table(path)
+
+
+class Store:
+    """Rows of one sweep in DIR; refuses to mix sweeps or to overwrite without resume."""
+
+    def __init__(self, directory: str | Path, spec: Spec, resume: bool):
+        self.dir = Path(directory)
+        self.buffer: list[dict] = []
+        rows = read_rows(self.dir) if self.dir.exists() else []
+        if rows and not resume:
+            raise RprFlexError(f"{self.dir} already holds {len(rows)} sweep rows: pass --resume "
+                               f"to continue that sweep, or choose another --output")
+        keys = {p.key for p in spec.points}
+        foreign = [r for r in rows if r["key"] not in keys]
+        if foreign:
+            raise RprFlexError(f"{self.dir} holds points of another SPEC (e.g. point "
+                               f"{foreign[0]['point']}, {foreign[0]['manipulator']}): resume "
+                               f"needs the same SPEC and manipulator files")
+        self.done = {r["key"] for r in rows}
+        try:
+            (self.dir / PARTS).mkdir(parents=True, exist_ok=True)
+            (self.dir / "spec.yaml").write_text(yaml.safe_dump(spec.source, sort_keys=False))
+        except OSError as exc:
+            raise RprFlexError(f"cannot write to {self.dir}: {exc.strerror}") from None
+        self.next_part = len(list((self.dir / PARTS).glob("part-*.parquet")))
+
+    def add(self, row: dict) -> None:
+        self.buffer.append(row)
+        self.done.add(row["key"])
+
+    def flush(self) -> None:
+        """Write the buffered rows as one new part file."""
+        if not self.buffer:
+            return
+        while (path := self.dir / PARTS / f"part-{self.next_part:06d}.parquet").exists():
+            self.next_part += 1
+        _write(self.buffer, path)
+        self.buffer = []
+        self.next_part += 1
+
+    def finish(self) -> int:
+        """Flush, write results.parquet (all rows by point), drop the parts; rows written."""
+        self.flush()
+        rows = read_rows(self.dir)
+        _write(rows, self.dir / RESULTS)
+        for part in (self.dir / PARTS).glob("part-*.parquet"):
+            part.unlink()
+        return len(rows)
+
+    def log_run(self, record: dict) -> None:
+        with open(self.dir / "runs.jsonl", "a") as fh:
+            fh.write(json.dumps(record) + "\n")
