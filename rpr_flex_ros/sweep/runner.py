@@ -20,7 +20,7 @@ from .spec import Point, Spec
 from .store import Store, make_row
 from .task import evaluate, warm
 
-FLUSH_SECONDS = 2.0  # rows reach disk at least this often: a kill loses no more
+FLUSH_SECONDS = 1.0  # rows reach disk at least this often: a kill loses no more
 
 
 def default_workers() -> int:
