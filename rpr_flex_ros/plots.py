@@ -95,12 +95,14 @@ def ratio_figure(x, ratios: dict, crossings: dict, xlabel: str, path: str):
     ordering), < 1: parallel better; crossovers marked and labelled."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7.5, 4.5))
+    count = 0  # crossover labels are stacked so that close ones stay readable
     for k, (label, r) in enumerate(ratios.items()):
         ax.plot(x, _nan(r), "-o", ms=3, color=f"C{k + 1}", label=label)
         for xc in crossings.get(label, []):
             ax.axvline(xc, color=f"C{k + 1}", ls="--", lw=1)
-            ax.annotate(f"crossover {xc:.3g}", (xc, 1.0), xytext=(4, 8 + 12 * k),
+            ax.annotate(f"crossover {xc:.4g}", (xc, 1.0), xytext=(4, 8 + 12 * count),
                         textcoords="offset points", fontsize=8, color=f"C{k + 1}")
+            count += 1
     ax.axhline(1.0, color="k", lw=1)
     ax.set_xlabel(xlabel)
     ax.set_ylabel("max deviation ratio parallel / serial")
@@ -110,65 +112,74 @@ def ratio_figure(x, ratios: dict, crossings: dict, xlabel: str, path: str):
     save(fig, path)
 
 
+def _ratio_norm(arrays):
+    """Diverging colour scale with white at ratio 1 (red > 1: serial better)."""
+    from matplotlib.colors import TwoSlopeNorm
+    values = np.concatenate([np.ravel(a) for a in arrays] + [np.array([1.0])])
+    values = values[np.isfinite(values)]
+    return TwoSlopeNorm(1.0, min(values.min(), 1 - 1e-3), max(values.max(), 1 + 1e-3))
+
+
 def ratio_heatmap_figure(x, y, grids: dict, xlabel: str, ylabel: str, path: str):
-    """Ratio maps over two axes on a log2 diverging scale centred at 1, the crossover
-    (ratio = 1) drawn black; grey cells: a point failed."""
+    """Ratio maps over two axes, white at 1 and the crossover (ratio = 1) drawn black;
+    grey cells: a point failed."""
     plt = _pyplot()
     fig, axes = plt.subplots(1, len(grids), figsize=(5.6 * len(grids), 4.6), squeeze=False)
-    logs = {k: np.log2(v) for k, v in grids.items()}
-    span = max([np.nanmax(np.abs(v)) for v in logs.values() if np.isfinite(v).any()] + [0.1])
-    for ax, (title, v) in zip(axes[0], logs.items()):
+    norm = _ratio_norm(grids.values())
+    for ax, (title, v) in zip(axes[0], grids.items()):
         ax.set_facecolor("0.8")
-        mesh = ax.pcolormesh(x, y, v, cmap="RdBu_r", vmin=-span, vmax=span, shading="nearest")
-        if np.nanmin(v) < 0 < np.nanmax(v):
-            ax.contour(x, y, v, levels=[0.0], colors="k", linewidths=1.5)
+        mesh = ax.pcolormesh(x, y, v, cmap="RdBu_r", norm=norm, shading="nearest")
+        if np.nanmin(v) < 1 < np.nanmax(v):
+            ax.contour(x, y, v, levels=[1.0], colors="k", linewidths=1.5)
         ax.set_xlabel(xlabel)
         ax.set_ylabel(ylabel)
         ax.set_title(f"{title}\nblack: ratio 1; red: serial better; grey: failed", fontsize=9)
-        bar = fig.colorbar(mesh, ax=ax)
-        ticks = bar.get_ticks()
-        bar.set_ticks(ticks)
-        bar.set_ticklabels([f"{2 ** t:.2g}" for t in ticks])
+        fig.colorbar(mesh, ax=ax, label="ratio parallel / serial")
     save(fig, path)
 
 
 def workspace_accuracy_figure(centres, panels: dict, ratios: dict, outline, path: str,
-                              resolution: float = 0.002):
+                              highlight=None, resolution: float = 0.002):
     """Accuracy map: each trajectory centre (mm) coloured by a manipulator's max deviation
-    (mm, shared log scale) and by the parallel / serial ratio (log2, centred at 1), over the
-    reachable workspace outline of `outline` at its trajectory orientation."""
-    from matplotlib.colors import LogNorm
+    (mm, one scale, top row) and by the parallel / serial ratio (white at 1, bottom row),
+    over the reachable workspace outline of `outline` at its trajectory orientation; a star
+    marks the `highlight` centre (m), e.g. the paper's."""
+    from matplotlib.colors import Normalize
     from .model.kinematics import workspace_grid
     plt = _pyplot()
-    count = len(panels) + len(ratios)
-    fig, axes = plt.subplots(1, count, figsize=(4.6 * count, 4.4), squeeze=False)
+    cols = max(len(panels), len(ratios))
+    fig, axes = plt.subplots(2 if ratios else 1, cols, figsize=(5.2 * cols, 8.4 if ratios else 4.4),
+                             squeeze=False)
     xs, ys, exact, _ = workspace_grid(outline, outline.trajectory.orientation, resolution)
     c = np.asarray(centres, float) * 1e3
-    values = [v for vals in panels.values() for v in vals if v is not None]
-    norm = LogNorm(min(values), max(values)) if values else None
-    logs = {k: np.log2(_nan(v)) for k, v in ratios.items()}
-    span = max([np.nanmax(np.abs(v)) for v in logs.values() if np.isfinite(v).any()] + [0.1])
-    items = [(k, _nan(v), "viridis", norm) for k, v in panels.items()]
-    items += [(k, v, "RdBu_r", None) for k, v in logs.items()]
-    for ax, (title, v, cmap, nrm) in zip(axes[0], items):
-        ax.contour(xs * 1e3, ys * 1e3, exact.astype(float), levels=[0.5], colors="0.4",
-                   linewidths=0.8)
-        bad = np.isnan(v)
-        ax.scatter(c[bad, 0], c[bad, 1], marker="x", c="0.5", s=14)
-        kw = {"norm": nrm} if nrm else {"vmin": -span, "vmax": span}
-        sc = ax.scatter(c[~bad, 0], c[~bad, 1], c=v[~bad], cmap=cmap, marker="s", s=22, **kw)
-        bar = fig.colorbar(sc, ax=ax, shrink=0.8)
-        if nrm is None:
-            ticks = bar.get_ticks()
-            bar.set_ticks(ticks)
-            bar.set_ticklabels([f"{2 ** t:.2g}" for t in ticks])
-            title += " (ratio; red: serial better)"
-        else:
-            title += " (mm)"
-        ax.set_title(title, fontsize=9)
-        ax.set_aspect("equal")
-        ax.set_xlabel("circle centre x (mm)")
-        ax.set_ylabel("circle centre y (mm)")
-    fig.suptitle(f"Accuracy across the workspace (outline: {outline.name} reachable; "
-                 f"x: point failed)", fontsize=10)
+    values = np.concatenate([_nan(v) for v in panels.values()])
+    rows = [[(k, _nan(v), "viridis", Normalize(np.nanmin(values), np.nanmax(values)), "mm")
+             for k, v in panels.items()]]
+    if ratios:
+        norm = _ratio_norm([_nan(v) for v in ratios.values()])
+        rows.append([(k, _nan(v), "RdBu_r", norm, "ratio (red: serial better)")
+                     for k, v in ratios.items()])
+    for row_axes, items in zip(axes, rows):
+        for ax in row_axes[len(items):]:
+            ax.set_visible(False)
+        for ax, (title, v, cmap, norm, unit) in zip(row_axes, items):
+            ax.contour(xs * 1e3, ys * 1e3, exact.astype(float), levels=[0.5], colors="0.4",
+                       linewidths=0.8)
+            bad = np.isnan(v)
+            ax.scatter(c[bad, 0], c[bad, 1], marker="x", c="0.3", s=16)
+            sc = ax.scatter(c[~bad, 0], c[~bad, 1], c=v[~bad], cmap=cmap, norm=norm,
+                            marker="s", s=28)
+            if highlight is not None:
+                ax.plot(highlight[0] * 1e3, highlight[1] * 1e3, "*", color="w", mec="k", ms=12,
+                        label="paper's centre")
+                ax.legend(loc="lower right", fontsize=7)
+            fig.colorbar(sc, ax=ax, shrink=0.8, label=unit)
+            ax.set_title(title, fontsize=9)
+            ax.set_aspect("equal")
+            ax.set_xlim(c[:, 0].min() - 45, c[:, 0].max() + 45)
+            ax.set_ylim(c[:, 1].min() - 45, c[:, 1].max() + 45)
+            ax.set_xlabel("circle centre x (mm)")
+            ax.set_ylabel("circle centre y (mm)")
+    fig.suptitle(f"Accuracy across the workspace (grey outline: {outline.name} reachable "
+                 f"positions; x: point failed)", fontsize=10)
     save(fig, path)

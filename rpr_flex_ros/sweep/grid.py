@@ -54,17 +54,24 @@ def workspace_centres(key: str, spacing, bases: list[Manipulator],
     if h <= 0:
         raise ParameterError(f"axis '{key}': workspace_spacing = {h:g} m must be > 0")
     first = bases[0]
-    xs, _, _, _ = workspace_grid(first, first.trajectory.orientation, h)
-    gx, gy = np.meshgrid(xs, xs)
+    extent, _, _, _ = workspace_grid(first, first.trajectory.orientation, h)
+    cx, cy = first.trajectory.centre_xy  # the grid runs through the manipulators' own centre
+    xs = cx + h * np.arange(np.ceil((extent[0] - cx) / h), np.floor((extent[-1] - cx) / h) + 1)
+    ys = cy + h * np.arange(np.ceil((extent[0] - cy) / h), np.floor((extent[-1] - cy) / h) + 1)
+    gx, gy = np.meshgrid(xs, ys)
     centres = np.stack([gx.ravel(), gy.ravel()], -1)
-    keep = np.ones(len(centres), bool)
-    for m in bases:  # the path translates with its centre: sample it once about (0, 0)
-        at_origin = _with_centre(m, (0.0, 0.0))
-        span = duration if not m.trajectory.frequency else min(duration, 1 / m.trajectory.frequency)
-        path = reference(at_origin, np.linspace(0.0, span, 181)).pos[:, :2]
-        keep &= np.all(reachable(m, centres[:, None, :] + path[None], m.trajectory.orientation), 1)
+    # Necessary conditions first, cheapest first: a few then many samples of the path (it
+    # translates with its centre, so it is sampled once about (0, 0)), most chains first.
+    for samples in (12, 181):
+        for m in sorted(bases, key=lambda b: -b.n):
+            f = m.trajectory.frequency
+            span = duration if not f else min(duration, 1 / f)
+            path = reference(_with_centre(m, (0.0, 0.0)), np.linspace(0.0, span, samples))
+            inside = reachable(m, centres[:, None, :] + path.pos[None, :, :2],
+                               m.trajectory.orientation)
+            centres = centres[np.all(inside, 1)]
     out = []
-    for c in centres[keep]:
+    for c in centres:
         centre = [round(float(v), 12) for v in c]
         try:
             for m in bases:

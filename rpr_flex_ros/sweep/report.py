@@ -60,12 +60,20 @@ class Sweep:
         """The axis value nearest the manipulators' own parameter (the paper's design), else
         the first value: other axes are held there in line plots and maps."""
         values = list(dict.fromkeys(_hashable(r[key]) for r in self.rows))
-        name = next((m for m in self.manipulators if m in params.MANIPULATORS), None)
-        own = flatten(params.load(name, self.source.get("set") or {}).to_dict()).get(key) \
-            if name else None
-        if own is None or not all(isinstance(v, (int, float)) for v in values):
+        own = self.own(key)
+        if own is None:
             return values[0]
-        return min(values, key=lambda v: abs(v - own))
+        return min(values, key=lambda v: float(np.linalg.norm(np.subtract(v, own))))
+
+    def own(self, key):
+        """The value of `key` in the first named manipulator's own parameters (None when the
+        sweep has no named manipulator or the value is not numeric)."""
+        name = next((m for m in self.manipulators if m in params.MANIPULATORS), None)
+        if name is None:
+            return None
+        m = params.load(name, self.source.get("set") or {})
+        own = m.trajectory.centre_xy if key == CENTRE_KEY else flatten(m.to_dict()).get(key)
+        return own if isinstance(own, (int, float, tuple)) and not isinstance(own, bool) else None
 
     def value(self, cond, manipulator, metric=METRIC):
         row = self.by.get((cond, manipulator))
@@ -181,7 +189,8 @@ def _figures(sw: Sweep, target: Path) -> list[str]:
         outline = params.load(sw.manipulators[-1] if sw.manipulators[-1] in params.MANIPULATORS
                               else "3rpr", sw.source.get("set") or {})
         plots.workspace_accuracy_figure(centres, panels, ratios, outline,
-                                        str(target / "workspace_accuracy.png"))
+                                        str(target / "workspace_accuracy.png"),
+                                        highlight=sw.own(CENTRE_KEY))
         files.append("workspace_accuracy.png")
     return files
 
@@ -224,6 +233,7 @@ def summary_markdown(sw: Sweep, figures: list[str]) -> str:
             o = order[p]
             lines.append(f"| {p} / {ser} | {len(o['holds'])} | {len(o['flips'])} | "
                          f"{len(o['undecided'])} |")
+        lines.append("")
         for p in sw.parallel:
             ratios = [v for v in (sw.ratio(c, p, ser) for c in sw.conditions) if v is not None]
             if ratios:
@@ -245,7 +255,7 @@ def summary_markdown(sw: Sweep, figures: list[str]) -> str:
             for p in sw.parallel:
                 cross = crossovers(x, [sw.ratio(c, p, ser) for c in conds])
                 lines.append(f"- crossover of {p} / {ser} along {key} (other axes nominal): "
-                             + (", ".join(f"{v:.3g}" for v in cross) if cross else "none"))
+                             + (", ".join(f"{v:.4g}" for v in cross) if cross else "none"))
     failed = [r for r in sw.rows if r["status"] != "ok"]
     if failed:
         lines += ["", "## Failed points", ""]
