@@ -1,0 +1,44 @@
+"""Sweep throughput (simulations per second) on this machine: the same 48-point sweep (1-, 2-,
+3-RPR x 2..17 Hz, the paper's 0.1 s window at the study's 10 kHz) on the local pool of N
+workers and on a Dask LocalCluster of N single-threaded worker processes on loopback.
+
+    .venv/bin/python benchmarks/bench_sweep.py [--workers 2]
+
+Throughput counts from the first submission to the last result (kernels already loaded);
+the tables of the two backends are checked to be identical.
+"""
+from __future__ import annotations
+
+import argparse
+import tempfile
+from pathlib import Path
+
+from rpr_flex_ros.sweep import runner, spec
+from rpr_flex_ros.sweep.store import read_table
+
+SPEC = {"name": "bench", "manipulators": ["1rpr", "2rpr", "3rpr"], "duration": 0.1,
+        "rate": 10000, "axes": {"trajectory.frequency": {"start": 2, "stop": 17, "step": 1}},
+        "metrics": ["max_deviation_mm", "mean_deviation_mm", "first_natural_frequency_Hz"]}
+
+
+def main() -> None:
+    from distributed import LocalCluster
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--workers", type=int, default=2)
+    args = parser.parse_args()
+    s = spec.from_dict(SPEC, "bench")
+    with tempfile.TemporaryDirectory() as tmp:
+        local = runner.run(s, Path(tmp) / "pool", workers=args.workers, progress=False)
+        with LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True,
+                          host="127.0.0.1", dashboard_address=None) as cluster:
+            dask = runner.run(s, Path(tmp) / "dask", scheduler=cluster.scheduler_address,
+                              progress=False)
+        same = read_table(Path(tmp) / "pool").equals(read_table(Path(tmp) / "dask"))
+    for r in (local, dask):
+        print(f"{r['backend']:<32} {r['computed']} points in {r['seconds']:6.2f} s = "
+              f"{r['points_per_s']:6.2f} simulations/s")
+    print(f"tables identical: {same}")
+
+
+if __name__ == "__main__":
+    main()
