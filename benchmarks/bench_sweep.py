@@ -4,7 +4,8 @@ workers and on a Dask LocalCluster of N single-threaded worker processes on loop
 
     .venv/bin/python benchmarks/bench_sweep.py [--workers 2]
 
-Throughput counts from the first submission to the last result (kernels already loaded);
+Throughput counts from the first submission to the last result; setup (kernels loaded,
+cluster reached, workers warmed) is timed apart;
 the tables of the two backends are checked to be identical.
 """
 from __future__ import annotations
@@ -36,7 +37,7 @@ def main() -> None:
         same = read_table(Path(tmp) / "pool").equals(read_table(Path(tmp) / "dask"))
     for r in (local, dask):
         print(f"{r['backend']:<32} {r['computed']} points in {r['seconds']:6.2f} s = "
-              f"{r['points_per_s']:6.2f} simulations/s")
+              f"{r['points_per_s']:6.2f} simulations/s (setup {r['setup_s']:.2f} s)")
     print(f"tables identical: {same}")
 
 

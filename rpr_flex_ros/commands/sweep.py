@@ -30,7 +30,7 @@ def run(args) -> int:
           file=sys.stderr)
     s = runner.run(spec, output, args.workers, args.scheduler, args.resume, not args.quiet)
     print(f"{spec.name}: {s['computed']} computed ({s['failed']} failed), {s['stored_before']} "
-          f"already stored; {s['seconds']:.1f} s on {s['backend']}, "
+          f"already stored; {s['seconds']:.1f} s on {s['backend']} (+{s['setup_s']:.1f} s setup), "
           f"{s['points_per_s']:.2f} simulations/s; {s['rows']} rows in {output}/results.parquet",
           file=sys.stderr)
     if args.report is not None:

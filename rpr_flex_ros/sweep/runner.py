@@ -27,7 +27,11 @@ def default_workers() -> int:
     return len(os.sched_getaffinity(0))
 
 
+# Each backend is a generator: it first yields None once set up (kernels loaded, cluster
+# reached), then (point, outcome) per finished point, so setup and throughput are timed apart.
+
 def _inline(points: list[Point]):
+    yield None
     for p in points:
         yield p, evaluate(p.task)
 
@@ -35,6 +39,7 @@ def _inline(points: list[Point]):
 def _pool(points: list[Point], workers: int):
     warm(points[0].task)
     with ProcessPoolExecutor(workers, mp_context=get_context("fork")) as pool:
+        yield None
         futures = {pool.submit(evaluate, p.task): p for p in points}
         try:
             for fut in as_completed(futures):
@@ -54,6 +59,7 @@ def _dask(points: list[Point], address: str):
         raise RprFlexError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
     with client:
         client.run(warm, points[0].task)
+        yield None
         futures = {client.submit(evaluate, p.task, key=f"rpr-flex-point-{p.key}", pure=False): p
                    for p in points}
         try:
@@ -66,7 +72,8 @@ def _dask(points: list[Point], address: str):
 def run(spec: Spec, output: str | Path, workers: int | None = None,
         scheduler: str | None = None, resume: bool = False, progress: bool = True) -> dict:
     """Compute every point not yet in the store at `output`; returns a summary with the keys
-    computed in this run, counts, wall time and throughput (points per second)."""
+    computed in this run, counts, setup time (kernels, cluster), compute wall time and
+    throughput (points per second of compute wall time)."""
     from tqdm import tqdm
     if workers is not None and workers < 1:
         raise RprFlexError(f"--workers = {workers} must be >= 1")
@@ -77,11 +84,14 @@ def run(spec: Spec, output: str | Path, workers: int | None = None,
                "in-process" if workers == 1 or len(pending) == 1 else f"pool of {workers}")
     summary = {"spec": spec.name, "points": len(spec.points),
                "stored_before": len(spec.points) - len(pending), "backend": backend,
-               "computed": 0, "failed": 0, "computed_keys": []}
+               "computed": 0, "failed": 0, "computed_keys": [], "setup_s": 0.0}
     start = time.perf_counter()
     if pending:
         source = (_dask(pending, scheduler) if scheduler else
                   _inline(pending) if backend == "in-process" else _pool(pending, workers))
+        next(source)
+        summary["setup_s"] = time.perf_counter() - start
+        start = time.perf_counter()
         bar = tqdm(total=len(pending), unit="pt", desc=spec.name, file=sys.stderr,
                    disable=not progress, smoothing=0.1)
         flushed = time.monotonic()
