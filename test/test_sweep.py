@@ -13,7 +13,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from rpr_flex_ros import cli
-from rpr_flex_ros.errors import ParameterError, WorkspaceError
+from rpr_flex_ros.errors import ParameterError, RprFlexError, WorkspaceError
 from rpr_flex_ros.model import params
 from rpr_flex_ros.model.solver import simulate
 from rpr_flex_ros.study import result_metrics
@@ -136,10 +136,10 @@ def test_failed_point_is_recorded_and_the_sweep_goes_on(tmp_path):
 def test_existing_results_need_resume(tmp_path):
     spec = spec_mod.load(write_spec(tmp_path, {**GRID, "axes": {"trajectory.frequency": [4]}}))
     runner.run(spec, tmp_path / "out", workers=1, progress=False)
-    with pytest.raises(Exception, match="already holds 1 sweep rows: pass --resume"):
+    with pytest.raises(RprFlexError, match="already holds 1 sweep rows: pass --resume"):
         runner.run(spec, tmp_path / "out", workers=1, progress=False)
     other = spec_mod.load(write_spec(tmp_path, {**GRID, "axes": {"trajectory.frequency": [5]}}))
-    with pytest.raises(Exception, match="holds points of another SPEC"):
+    with pytest.raises(RprFlexError, match="holds points of another SPEC"):
         runner.run(other, tmp_path / "out", workers=1, resume=True, progress=False)
 
 
