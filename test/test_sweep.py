@@ -70,9 +70,10 @@ def test_dask_local_cluster_equals_local_pool(tmp_path):
 
 
 def test_killed_sweep_resumes_without_recomputing(tmp_path):
-    # 40 points in one process (~0.1 s each); SIGKILL as soon as the first rows are on disk.
-    data = {**GRID, "name": "kill", "duration": 0.1, "rate": 5000, "manipulators": ["1rpr"],
-            "axes": {"trajectory.frequency": {"start": 1, "stop": 20, "step": 0.5}}}
+    # 77 points in one process (~0.05 s each, ~4 s in all); SIGKILL as soon as the first
+    # rows are on disk (after runner.FLUSH_SECONDS = 1 s), so most points are still to do.
+    data = {**GRID, "name": "kill", "duration": 0.2, "rate": 5000, "manipulators": ["1rpr"],
+            "axes": {"trajectory.frequency": {"start": 1, "stop": 20, "step": 0.25}}}
     path = write_spec(tmp_path, data)
     out = tmp_path / "out"
     proc = subprocess.Popen([sys.executable, "-m", "rpr_flex_ros.cli", "sweep", str(path),
@@ -88,15 +89,15 @@ def test_killed_sweep_resumes_without_recomputing(tmp_path):
     spec = spec_mod.load(path)
     before = {r["key"]: r for f in (out / "parts").glob("part-*.parquet")
               for r in pq.read_table(f).to_pylist()}
-    assert 0 < len(before) < len(spec.points) == 39
+    assert 0 < len(before) < len(spec.points) == 77
     resumed = runner.run(spec, out, workers=1, resume=True, progress=False)
     assert set(resumed["computed_keys"]).isdisjoint(before)
     assert resumed["computed"] == len(spec.points) - len(before)
     fresh = runner.run(spec, tmp_path / "fresh", workers=1, progress=False)
-    assert fresh["computed"] == 39
+    assert fresh["computed"] == 77
     assert read_table(out).equals(read_table(tmp_path / "fresh"))
     again = runner.run(spec, out, workers=1, resume=True, progress=False)
-    assert again["computed"] == 0 and again["rows"] == 39
+    assert again["computed"] == 0 and again["rows"] == 77
 
 
 @pytest.mark.parametrize("change, error, words", [
