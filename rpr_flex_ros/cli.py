@@ -8,7 +8,8 @@ import sys
 
 from .errors import RprFlexError
 
-COMMANDS = ("simulate", "compare", "workspace", "analyze", "replay", "bag", "demo")
+COMMANDS = ("simulate", "compare", "workspace", "sweep", "sweep_report", "modes",  # module names
+            "analyze", "replay", "bag", "demo")
 
 
 def main(argv: list[str] | None = None) -> int:
