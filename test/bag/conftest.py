@@ -10,7 +10,6 @@ import pytest
 from rpr_flex_ros.commands import demo
 
 HERE = Path(__file__).parent
-ROOT = HERE.parents[1]
 PUBLISHER = HERE / "publisher.py"
 RECORDED = ["/clock", "/rpr/platform_pose", "/rpr/joint_states"]  # what publisher.py sends
 

@@ -1,10 +1,7 @@
 """Bag files without a ROS graph: schema texts, stamps, writer safety, truncation and
 recovery, and the analysis of a bag written from an offline model run."""
 import math
-import os
-import shutil
 
-import numpy as np
 import pytest
 from mcap.reader import make_reader
 from mcap_ros2._dynamic import generate_dynamic
