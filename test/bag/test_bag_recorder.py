@@ -96,9 +96,11 @@ def test_sigkill_loses_at_most_one_second_and_recovers(procs, tmp_path):
 
 
 def test_replayed_bag_rerecorded_has_equal_payloads(procs, recorded, tmp_path):
+    # At --rate 0.5 the 1 s of recorded receive times replays in about 2 s (slower, so the
+    # recorder's own throughput does not stretch the times).
     again = tmp_path / "again.mcap"
     rec = procs.recorder(again)
-    rep = procs.start("-m", "rpr_flex_ros.cli", "replay", recorded, "--rate", "1",
+    rep = procs.start("-m", "rpr_flex_ros.cli", "replay", recorded, "--rate", "0.5",
                       "--wait-for-subscribers", "1")
     _, err = rep.communicate(timeout=60)
     assert rep.returncode == 0, err
@@ -107,6 +109,9 @@ def test_replayed_bag_rerecorded_has_equal_payloads(procs, recorded, tmp_path):
     with Bag(recorded) as a, Bag(again) as b:
         for topic in RECORDED:
             assert [r.data for r in a.raw([topic])] == [r.data for r in b.raw([topic])], topic
+        spans = [(s.statistics.message_end_time - s.statistics.message_start_time) * 1e-9
+                 for s in (a.summary, b.summary)]
+    assert spans[1] == pytest.approx(spans[0] / 0.5, abs=0.1), spans  # 0.1 s: jitter
 
 
 def test_unwritable_output_is_a_clear_startup_error(procs, tmp_path):
