@@ -15,6 +15,7 @@ setup(
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/msg_config", glob("msg_config/*.yaml") + glob("msg_config/*.xml")),
         (f"share/{PACKAGE}/msg_config/manipulators", glob("msg_config/manipulators/*.yaml")),
+        (f"share/{PACKAGE}/msg_config/studies", glob("msg_config/studies/*.yaml")),
     ],
     install_requires=["setuptools"],
     zip_safe=False,

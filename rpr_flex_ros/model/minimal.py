@@ -93,7 +93,8 @@ def modal_analysis(m: Manipulator, pose=None) -> tuple[np.ndarray, np.ndarray]:
     bad = np.flatnonzero((rho < 0) | (rho > m.link.length))
     if bad.size:
         i = bad[0]
-        raise WorkspaceError(f"pose {tuple(pose)} is outside the workspace: chain {i + 1} needs "
+        raise WorkspaceError(f"pose {tuple(float(v) for v in pose)} is outside the workspace: "
+                             f"chain {i + 1} needs "
                              f"rho_{i + 1} = {rho[i]:.6g} m, stroke 0..{m.link.length:g} m")
     d = m.driven_chain - 1
     drive = np.array([rho[d], theta[d], pose[2]])

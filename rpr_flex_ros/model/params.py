@@ -6,7 +6,9 @@ so validation, error messages and documentation come from one place.
 """
 from __future__ import annotations
 
+import copy
 import dataclasses
+import functools
 import math
 import os
 import sys
@@ -286,6 +288,17 @@ def config_dir() -> Path:
 
 
 def _read_yaml(path: Path) -> dict:
+    """The file's mapping; parsed once per (path, mtime, size), callers get a deep copy."""
+    try:
+        st = path.stat()
+    except OSError as exc:
+        raise ParameterError(f"cannot read manipulator file {path}: {exc.strerror}") from None
+    return copy.deepcopy(_parse_yaml(str(path.resolve()), st.st_mtime_ns, st.st_size))
+
+
+@functools.lru_cache(maxsize=64)
+def _parse_yaml(path_text: str, mtime_ns: int, size: int) -> dict:
+    path = Path(path_text)
     try:
         text = path.read_text()
     except OSError as exc:
@@ -313,7 +326,7 @@ def parse_override(text: str) -> tuple[str, object]:
 
 def apply_overrides(data: dict, overrides: dict[str, object]) -> dict:
     """Set dotted keys in a nested dict; the key must exist (or be optional in the schema)."""
-    data = yaml.safe_load(yaml.safe_dump(data))  # deep copy of plain data
+    data = copy.deepcopy(data)
     for dotted, value in overrides.items():
         parts = dotted.split(".")
         node, cls = data, Manipulator
