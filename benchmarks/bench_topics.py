@@ -7,7 +7,7 @@ published samples arrived. Reports the achieved factor of each run, the highest 
 factor with no loss, and the unpaced factor. Not a test: numbers depend on the machine.
 
     .venv/bin/python benchmarks/bench_topics.py [--manipulator 1rpr] [--duration 3]
-        [--factors 0.5 1 1.5 2 3 0]
+        [--modes 1] [--factors 0.5 1 1.5 2 3 0]
 """
 from __future__ import annotations
 
@@ -27,7 +27,8 @@ STATE = (topics.CLOCK, topics.JOINT_STATES, topics.MODAL_STATES, topics.TIP_DEFL
 MARKER_EVERY = 20  # default marker_rate 50 Hz at 1 kHz
 
 
-def run_once(manipulator: str, duration: float, factor: float, rate: float, tmp: Path) -> dict:
+def run_once(manipulator: str, modes: int, duration: float, factor: float, rate: float,
+             tmp: Path) -> dict:
     samples = round(duration * rate) + 1
     expect = {t.name: samples for t in STATE}
     expect[topics.MARKERS.name] = (samples - 1) // MARKER_EVERY + 1
@@ -37,7 +38,8 @@ def run_once(manipulator: str, duration: float, factor: float, rate: float, tmp:
         traj = launcher.start("trajectory_node", manipulator=manipulator, publish_rate=rate)
         probe = launcher.start("probe", str(out), *(f"{k}=0" for k in expect))
         sim = launcher.start("simulator_node", manipulator=manipulator, duration=duration,
-                             real_time_factor=factor, publish_rate=rate, wait_for_subscribers=1)
+                             real_time_factor=factor, publish_rate=rate, wait_for_subscribers=1,
+                             modes=modes)
         assert_clean_exit(sim, timeout=600)
         probe.signal()
         assert_clean_exit(probe, timeout=60)
@@ -55,17 +57,19 @@ def run_once(manipulator: str, duration: float, factor: float, rate: float, tmp:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--manipulator", default="1rpr")
+    ap.add_argument("--modes", type=int, default=0, help="modes per link (0 = file's, 3); "
+                    "1 makes the model fast enough to find where the subscriber loses")
     ap.add_argument("--duration", type=float, default=3.0, help="s of sim time per run")
     ap.add_argument("--rate", type=float, default=1000.0, help="publish_rate, Hz")
     ap.add_argument("--factors", type=float, nargs="+", default=[0.5, 1.0, 1.5, 2.0, 3.0, 0.0])
     args = ap.parse_args()
     rows = []
-    print(f"{args.manipulator}, {args.duration:g} s sim time at {args.rate:g} Hz, "
+    print(f"{args.manipulator} (modes {args.modes or 'of the file'}), {args.duration:g} s sim time at {args.rate:g} Hz, "
           "subscriber in another process, reliable QoS")
     print(f"{'asked':>6} {'achieved':>9} {'msgs':>7} {'lost':>6}  lost per topic")
     for factor in args.factors:
         with tempfile.TemporaryDirectory() as tmp:
-            r = run_once(args.manipulator, args.duration, factor, args.rate, Path(tmp))
+            r = run_once(args.manipulator, args.modes, args.duration, factor, args.rate, Path(tmp))
         rows.append(r)
         per = ", ".join(f"{k}={v}" for k, v in r["lost"].items() if v)
         print(f"{factor:6.2f} {r['achieved']:9.3f} {r['sent']:7d} {sum(r['lost'].values()):6d}"
