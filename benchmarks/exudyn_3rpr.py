@@ -163,7 +163,7 @@ class Manipulator:
 
 def build(mbs, man: Manipulator, n_el: int):
     """Add the model to mbs; return the platform node and the per-chain items."""
-    l, le = man.l, man.l / n_el
+    le = man.l / n_el
     ground = mbs.AddNode(NodePointGround(referenceCoordinates=[0.0, 0.0, 0.0]))
     mg = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=ground, coordinate=0))
 

@@ -97,7 +97,7 @@ def check_trajectory(m: Manipulator, duration: float, samples_per_period: int = 
         bad = np.flatnonzero((rho[:, i] < lo) | (rho[:, i] > hi))
         if bad.size:
             k = bad[0]
-            limit = f"0 m" if rho[k, i] < lo else f"l = {hi:g} m"
+            limit = "0 m" if rho[k, i] < lo else f"l = {hi:g} m"
             raise WorkspaceError(
                 f"trajectory leaves the workspace: chain {i + 1} needs rho_{i + 1} = "
                 f"{rho[k, i]:.6g} m at t = {t[k]:.6g} s, beyond the stroke limit {limit}")

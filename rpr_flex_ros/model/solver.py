@@ -14,7 +14,7 @@ import numpy as np
 
 from ..errors import IntegrationError
 from . import integrator
-from .dynamics import constraints, energy, pack
+from .dynamics import closure_residual, constraints, energy, pack
 from .kinematics import Layout, check_trajectory, coordinates_from_modes
 from .modes import modal_integrals
 from .params import Manipulator
@@ -133,6 +133,14 @@ class Simulation:
     def _builtin(self, t: float) -> DriveSample:
         pos, vel, acc = driving(self.m, t)
         return pos, vel, acc
+
+    def current(self) -> Result:
+        """The current state (at self.t) as a one-row Result, like `advance` returns."""
+        half = len(self.y) // 2
+        residual = closure_residual(self.y, self.drive, *self.packed.args)
+        return Result(self.m, np.array([self.t]), self.y[None, :half].copy(),
+                      self.y[None, half:].copy(), self.multipliers[None].copy(),
+                      np.array([residual]), self.drive[0][None].copy(), self.stats)
 
     def advance(self, t_next: float, drive: DriveSample | None = None) -> Result:
         """Integrate to t_next; returns a one-row Result at t_next."""

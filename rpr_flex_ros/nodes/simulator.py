@@ -88,7 +88,7 @@ class SimulatorNode(Node):
         if stop.requested:
             return
         sim = Simulation(m, drive0=drive)
-        self._publish(0, current(sim))
+        self._publish(0, sim.current())
         self.get_logger().info("publishing from t = 0")
         wall0, k = time.monotonic(), 0
         while not stop.requested and (self.last_k is None or k < self.last_k):
@@ -167,13 +167,6 @@ class SimulatorNode(Node):
         self.executor_.shutdown(timeout_sec=1.0)
         self.spinner.join(timeout=1.0)
         self.destroy_node()
-
-
-def current(sim: Simulation) -> Result:
-    """The stepper's current state (t = its time) as a one-row Result, like advance returns."""
-    half = len(sim.y) // 2
-    return Result(sim.m, np.array([sim.t]), sim.y[None, :half], sim.y[None, half:],
-                  sim.multipliers[None], np.zeros(1), np.asarray(sim.drive[0], float)[None])
 
 
 def main(args=None) -> int:
