@@ -11,7 +11,7 @@ import importlib
 import sys
 import time
 
-import rclpy
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -136,8 +136,10 @@ class Recorder(Node):
 
     def run(self, stop) -> None:
         """Record until SIGINT / SIGTERM; a write error (full disk...) propagates: exit 2."""
+        executor = SingleThreadedExecutor()  # one executor: rclpy.spin_once(node) would
+        executor.add_node(self)              # add and remove the node at every message
         while not stop.requested:
-            rclpy.spin_once(self, timeout_sec=POLL)
+            executor.spin_once(timeout_sec=POLL)
 
     def close(self) -> None:
         """Finish the bag (summary, indexes, rosbag2 record), also after an error."""
