@@ -105,13 +105,16 @@ def run(args) -> int:
             m = params.load(name)
             window = m.study.window
             bag = out / f"{name}.mcap"
-            print(f"[{k}/3] {name}: recording {window * 1e3:.0f} ms of the pipeline "
-                  f"(recorder, trajectory, simulator) to {bag} ...", file=sys.stderr, flush=True)
+            # The offline run first: it also compiles the model kernels into the numba cache
+            # that the simulator node then loads, so the bag does not open with a long gap.
+            print(f"[{k}/3] {name}: offline model on the {RATE:.0f} Hz grid; recording "
+                  f"{window * 1e3:.0f} ms of the pipeline (recorder, trajectory, simulator) "
+                  f"to {bag} ...", file=sys.stderr, flush=True)
+            offline[name] = study.result_metrics(simulate(m, window, rate=RATE), window)
             t0 = time.monotonic()
             record(name, bag, window, args.real_time_factor, env, log)
-            print(f"      done in {time.monotonic() - t0:.1f} s ({bag.stat().st_size} bytes); "
-                  f"offline model on the same {RATE:.0f} Hz grid ...", file=sys.stderr, flush=True)
-            offline[name] = study.result_metrics(simulate(m, window, rate=RATE), window)
+            print(f"      recorded in {time.monotonic() - t0:.1f} s ({bag.stat().st_size} "
+                  f"bytes)", file=sys.stderr, flush=True)
             bags.append(bag)
     print("analysing the bags, `rpr-flex compare` on its 10 kHz grid, writing the report ...",
           file=sys.stderr, flush=True)
