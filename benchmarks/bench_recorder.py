@@ -6,7 +6,6 @@ is counted. R rises until messages are missing. Run: .venv/bin/python benchmarks
 """
 from __future__ import annotations
 
-import os
 import random
 import signal
 import subprocess
@@ -18,6 +17,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 from rpr_flex_ros.bag.reader import Bag  # noqa: E402
+from rpr_flex_ros.ros_env import ros_env  # noqa: E402
 
 PUBLISHER = ROOT / "test" / "bag" / "publisher.py"
 SECONDS = 4.0
@@ -26,10 +26,7 @@ RATES = (1000, 2000, 3000, 4000, 5000, 6000)  # samples/s; 3 messages each
 
 def trial(rate: int, folder: Path) -> tuple[int, int, float]:
     """(messages sent, messages recorded, publishing wall time s) at `rate` samples/s."""
-    env = dict(os.environ, ROS_DOMAIN_ID=str(random.randint(1, 232)),
-               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               FASTRTPS_DEFAULT_PROFILES_FILE=str(ROOT / "msg_config" / "fast_announce.xml"),
-               ROS_LOG_DIR=str(folder / "roslog"))
+    env = ros_env(random.randint(1, 232), folder / "roslog")
     bag = folder / f"bench_{rate}.mcap"
     count = int(rate * SECONDS)
     rec = subprocess.Popen([sys.executable, "-m", "rpr_flex_ros.nodes.recorder", "--ros-args",

@@ -3,8 +3,6 @@ runs recorder, trajectory and simulator as processes, writes DIR/<name>.mcap, an
 bags, checks them against the offline model on the same grid, and writes DIR/report.md."""
 from __future__ import annotations
 
-import os
-import random
 import signal
 import subprocess
 import sys
@@ -12,6 +10,7 @@ import time
 from pathlib import Path
 
 from ..errors import RprFlexError
+from ..ros_env import ros_env
 
 RATE = 1000.0           # Hz: publish_rate of the pipeline (the nodes' default)
 TOLERANCE = 1e-6        # m: bag figures vs the offline model on the same grid
@@ -27,18 +26,6 @@ def register(sub) -> None:
     p.add_argument("--real-time-factor", type=float, default=1.0,
                    help="simulator pacing (sim s per wall s; 0 = unpaced)")
     p.set_defaults(func=run)
-
-
-def ros_env(domain: int | None = None, log_dir=None) -> dict:
-    """Localhost-only DDS with fast discovery, on `domain` (default: ROS_DOMAIN_ID if set,
-    else a random private one), logs under log_dir (default ROS_LOG_DIR or log/ros)."""
-    from ..model.params import config_dir
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    env["ROS_DOMAIN_ID"] = str(domain or env.get("ROS_DOMAIN_ID") or random.randint(1, 232))
-    env.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE", str(config_dir() / "fast_announce.xml"))
-    env["ROS_LOG_DIR"] = str(log_dir or env.get("ROS_LOG_DIR") or Path("log", "ros").resolve())
-    env.pop("RMW_IMPLEMENTATION", None)
-    return env
 
 
 def start(module: str, env: dict, log, *args: str, **params) -> subprocess.Popen:

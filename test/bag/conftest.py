@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from rpr_flex_ros.commands import demo
+from rpr_flex_ros.ros_env import ros_env as environment
 
 HERE = Path(__file__).parent
 PUBLISHER = HERE / "publisher.py"
@@ -17,7 +17,7 @@ RECORDED = ["/clock", "/rpr/platform_pose", "/rpr/joint_states"]  # what publish
 @pytest.fixture
 def ros_env(tmp_path):
     """A private domain per test (the demo's environment)."""
-    return demo.ros_env(random.randint(1, 232), tmp_path / "roslog")
+    return environment(random.randint(1, 232), tmp_path / "roslog")
 
 
 class Procs:

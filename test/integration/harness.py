@@ -3,7 +3,6 @@ await their log lines, read what the probe recorded. Used by the tests and the b
 from __future__ import annotations
 
 import itertools
-import os
 import pickle
 import queue
 import random
@@ -18,6 +17,7 @@ from rclpy.serialization import deserialize_message
 
 from rpr_flex_ros import topics
 from rpr_flex_ros.nodes import messages
+from rpr_flex_ros.ros_env import ros_env
 
 ROOT = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
@@ -27,14 +27,9 @@ START_TIMEOUT = 120.0  # s: covers a cold numba compile of the kernels in the no
 _DOMAINS = itertools.count(random.SystemRandom().randrange(1, 233))
 
 
-def ros_env(log_dir: Path) -> dict:
+def process_env(log_dir: Path) -> dict:
     """Environment of one test's processes: a domain of their own, localhost only."""
-    env = dict(os.environ, ROS_DOMAIN_ID=str(next(_DOMAINS) % 232 + 1),
-               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               FASTRTPS_DEFAULT_PROFILES_FILE=str(ROOT / "msg_config" / "fast_announce.xml"),
-               ROS_LOG_DIR=str(log_dir), PYTHONUNBUFFERED="1")
-    env.pop("RMW_IMPLEMENTATION", None)
-    return env
+    return ros_env(next(_DOMAINS) % 232 + 1, log_dir)
 
 
 class Proc:
@@ -103,7 +98,7 @@ class Launcher:
     args are the program's own arguments, params ROS parameters (a list: a string array)."""
 
     def __init__(self, log_dir: Path) -> None:
-        self.env = ros_env(log_dir)
+        self.env = process_env(log_dir)
         self.procs: list[Proc] = []
 
     def start(self, exe: str, *extra: str, **values) -> Proc:
