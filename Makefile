@@ -8,14 +8,14 @@ STAMP := $(VENV)/.installed
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export FASTRTPS_DEFAULT_PROFILES_FILE := $(CURDIR)/msg_config/fast_announce.xml
 export ROS_LOG_DIR ?= $(CURDIR)/log/ros
-export NUMBA_CACHE_DIR ?= $(CURDIR)/.venv/numba_cache
 unexport RMW_IMPLEMENTATION
 
 .PHONY: setup demo test bench clean
 
 setup: $(STAMP)
 
-$(STAMP): requirements.txt setup.py
+# pip install -e . also compiles the C kernel (rpr_flex_ros/model/kernel.c) in place.
+$(STAMP): requirements.txt setup.py rpr_flex_ros/model/kernel.c
 	@$(PYTHON) -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11) and "Python 3.11 is required, found " + sys.version.split()[0])'
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --disable-pip-version-check -r requirements.txt
@@ -32,4 +32,4 @@ bench: setup
 	$(BIN)/python benchmarks/bench_solver.py
 
 clean:
-	rm -rf $(VENV) build *.egg-info log
+	rm -rf $(VENV) build *.egg-info log rpr_flex_ros/model/_kernel*.so

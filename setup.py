@@ -1,15 +1,30 @@
 """ament_python package: `colcon build` installs executables under lib/rpr_flex_ros/ (for
-`ros2 run`), and `pip install -e .` gives the same entry points in a plain venv."""
+`ros2 run`), and `pip install -e .` gives the same entry points in a plain venv.
+
+The compiled kernel rpr_flex_ros/model/kernel.c (plain C99, no Python API, loaded with
+ctypes) is built as the shared object rpr_flex_ros/model/_kernel<EXT_SUFFIX>: in place by
+`pip install -e .` (`make setup`), into site-packages by `pip install .` and colcon. Flags:
+portable baseline (no -march=native), no -ffast-math and no FP contraction (FMA), so the
+results do not depend on the CPU model's instruction set."""
 from glob import glob
 
-from setuptools import find_packages, setup
+from setuptools import Extension, find_packages, setup
 
 PACKAGE = "rpr_flex_ros"
+
+KERNEL = Extension(
+    f"{PACKAGE}.model._kernel",
+    sources=[f"{PACKAGE}/model/kernel.c"],
+    extra_compile_args=["-std=c99", "-O2", "-fno-fast-math", "-ffp-contract=off",
+                        "-fno-strict-aliasing", "-Wall", "-Wextra"],
+    libraries=["m"],
+)
 
 setup(
     name=PACKAGE,
     version="0.1.0",
     packages=find_packages(exclude=["test", "test.*", "benchmarks"]),
+    ext_modules=[KERNEL],
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),

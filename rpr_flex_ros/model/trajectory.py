@@ -2,20 +2,22 @@
 
 The reference is the platform pose (x_p, y_p, phi_p) with its first two time derivatives;
 the driving coordinates (rho_d, theta_d, phi_p) of the driven chain follow from rigid inverse
-kinematics of that chain, with their derivatives in closed form. The loops are compiled, so
-a scalar call (the stepping API, every millisecond) costs microseconds, not numpy overhead.
+kinematics of that chain, with their derivatives in closed form. The loops are compiled C
+(kernel.c), so a scalar call (the stepping API, every millisecond) costs microseconds.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
+from . import _clib as C
 from .params import Manipulator
 
-_jit = numba.njit(cache=True)
+_F, _FW, _D, _L = C.F64, C.F64W, C.DBL, C.LONG
+_circle_c = C.declare("rpr_circle", None, _F, _L, _D, _D, _D, _D, _D, _FW)
+_chain_ik_c = C.declare("rpr_chain_ik", None, _F, _L, _D, _D, _D, _D, _D, _FW)
 
 
 @dataclass(frozen=True)
@@ -26,44 +28,24 @@ class PoseDerivatives:
     acc: np.ndarray
 
 
-@_jit
 def _circle(t, cx, cy, radius, omega, phi, out):
     """out[k] = (pos, vel, acc) rows of P = c + R (cos wt, sin wt), phi_p constant."""
-    for k in range(t.shape[0]):
-        c, s = math.cos(omega * t[k]), math.sin(omega * t[k])
-        out[k, 0, 0], out[k, 0, 1], out[k, 0, 2] = cx + radius * c, cy + radius * s, phi
-        out[k, 1, 0], out[k, 1, 1], out[k, 1, 2] = -radius * omega * s, radius * omega * c, 0.0
-        out[k, 2, 0] = -radius * omega * omega * c
-        out[k, 2, 1] = -radius * omega * omega * s
-        out[k, 2, 2] = 0.0
+    t = C.arg_in(t, "t")
+    if t.ndim != 1:
+        raise ValueError(f"t: expected a vector, got shape {t.shape}")
+    _circle_c(t, t.shape[0], float(cx), float(cy), float(radius), float(omega), float(phi),
+              C.arg_out(out, "out", shape=(t.shape[0], 3, 3)))
 
 
-@_jit
 def _chain_ik(pose, ax, ay, phi_i, r_pc, length, out):
     """Rigid IK of one chain for poses (K, 3 rows pos/vel/acc, 3): out[k] rows = (rho, theta)
     and their first and second derivatives. C_i = P + r_PC e(phi_i + phi_p),
     D = C_i - A_i = (rho + l) e(theta)."""
-    for k in range(pose.shape[0]):
-        phi = phi_i + pose[k, 0, 2]
-        dphi, ddphi = pose[k, 1, 2], pose[k, 2, 2]
-        ex, ey = math.cos(phi), math.sin(phi)
-        nx, ny = -ey, ex
-        dx = pose[k, 0, 0] + r_pc * ex - ax
-        dy = pose[k, 0, 1] + r_pc * ey - ay
-        vx = pose[k, 1, 0] + r_pc * dphi * nx
-        vy = pose[k, 1, 1] + r_pc * dphi * ny
-        wx = pose[k, 2, 0] + r_pc * ddphi * nx - r_pc * dphi * dphi * ex
-        wy = pose[k, 2, 1] + r_pc * ddphi * ny - r_pc * dphi * dphi * ey
-        d2 = dx * dx + dy * dy
-        d = math.sqrt(d2)
-        dot = dx * vx + dy * vy
-        cross = dx * vy - dy * vx
-        out[k, 0, 0] = d - length
-        out[k, 0, 1] = math.atan2(dy, dx)
-        out[k, 1, 0] = dot / d
-        out[k, 1, 1] = cross / d2
-        out[k, 2, 0] = (vx * vx + vy * vy + dx * wx + dy * wy) / d - dot * dot / (d2 * d)
-        out[k, 2, 1] = (dx * wy - dy * wx) / d2 - 2.0 * cross * dot / (d2 * d2)
+    pose = C.arg_in(pose, "pose")
+    if pose.ndim != 3 or pose.shape[1:] != (3, 3):
+        raise ValueError(f"pose: expected shape (K, 3, 3), got {pose.shape}")
+    _chain_ik_c(pose, pose.shape[0], float(ax), float(ay), float(phi_i), float(r_pc),
+                float(length), C.arg_out(out, "out", shape=(pose.shape[0], 3, 2)))
 
 
 def _pose_rows(pose: PoseDerivatives) -> np.ndarray:
