@@ -7,19 +7,18 @@ Prints, per manipulator (r = 3, default tolerances), the wall time and real-time
 of the stepping API at dt = 1 ms; then `rpr-flex simulate --manipulator 3rpr --duration 0.5`
 as a whole process (best of --repeat) beside the Exudyn baseline run in the same session
 (benchmarks/exudyn_3rpr.py with the interpreter given by --exudyn or $EXUDYN_PYTHON; the
-issue's reference figure, 6.8 s, is shown when no Exudyn is installed); last, what the
-compiled kernel buys (NUMBA_DISABLE_JIT=1 on a short run) and its one-off compile time.
-Figures only: nothing here asserts a time.
+issue's reference figure, 6.8 s, is shown when no Exudyn is installed); last, the start-up
+cost of a process (bare interpreter, numpy, the model package) and the wall time per
+right-hand-side evaluation of the compiled C kernel in a batch run. Figures only: nothing
+here asserts a time.
 """
 from __future__ import annotations
 
 import argparse
 import json
 import os
-import shutil
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -68,7 +67,7 @@ def batch_figures(repeat: int, durations) -> list[dict]:
 def whole_process(cmd: list[str], repeat: int, env=None) -> float:
     def run():
         subprocess.run(cmd, check=True, capture_output=True, env=env, cwd=ROOT)
-    run()  # warm the disk cache (and, for numba, the compiled-kernel cache)
+    run()  # warm the disk cache
     return best_of(run, repeat)
 
 
@@ -84,26 +83,21 @@ def exudyn_baseline(python: str | None, repeat: int) -> dict:
         k: v for k, v in figures.items() if k != "wall_s"}}
 
 
-def jit_figures() -> dict:
-    """Kernel speed-up over the same code interpreted, and the cold compile time."""
-    code = ("import time; from rpr_flex_ros.model import params, solver; "
-            "m = params.load('3rpr'); solver.simulate(m, 0.001, 1000.0); "
-            "t = time.perf_counter(); solver.simulate(m, 0.005, 1000.0); "
-            "print(time.perf_counter() - t)")
-    interp = float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                                  check=True, env={**os.environ, "NUMBA_DISABLE_JIT": "1"}).stdout)
-    jit = float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                               check=True).stdout)
-    cold_dir = tempfile.mkdtemp(prefix="numba-cold-")
-    try:
-        t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-c", code], capture_output=True, check=True,
-                       env={**os.environ, "NUMBA_CACHE_DIR": cold_dir})
-        cold = time.perf_counter() - t0
-    finally:
-        shutil.rmtree(cold_dir, ignore_errors=True)
-    return {"interpreted_s_per_5ms": interp, "compiled_s_per_5ms": jit,
-            "speedup": interp / jit, "cold_compile_process_s": cold}
+def startup_figures(repeat: int, rows: list[dict]) -> dict:
+    """Whole-process start-up (best of repeat): bare interpreter, + numpy, + the model package
+    (numpy, the ctypes-loaded C kernel, YAML); and the kernel's wall time per right-hand-side
+    evaluation (DOP853 stage: M, Q, Phi_q, gamma, Schur solve), from the 0.1 s batch runs."""
+    py = sys.executable
+    figures = {
+        "python_s": whole_process([py, "-c", "pass"], repeat),
+        "numpy_s": whole_process([py, "-c", "import numpy"], repeat),
+        "model_s": whole_process([py, "-c", "from rpr_flex_ros.model import params, solver"],
+                                 repeat),
+    }
+    figures["per_evaluation_us"] = {
+        r["manipulator"]: 1e6 * r["wall_s"] / r["evaluations"]
+        for r in rows if r["mode"] == "batch" and r["sim_s"] == 0.1}
+    return figures
 
 
 def main() -> int:
@@ -111,7 +105,7 @@ def main() -> int:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--exudyn", default=os.environ.get("EXUDYN_PYTHON"),
                     help="python interpreter with exudyn installed")
-    ap.add_argument("--quick", action="store_true", help="skip the 1 s runs and the jit figures")
+    ap.add_argument("--quick", action="store_true", help="skip the 1 s runs")
     ap.add_argument("--json", action="store_true", help="print the figures as JSON")
     args = ap.parse_args()
 
@@ -121,9 +115,10 @@ def main() -> int:
            "--duration", "0.5"]
     ours = whole_process(cli, args.repeat)
     base = exudyn_baseline(args.exudyn, args.repeat)
-    jit = None if args.quick else jit_figures()
+    startup = startup_figures(args.repeat, rows)
     if args.json:
-        print(json.dumps({"runs": rows, "whole_process_s": ours, "baseline": base, "jit": jit},
+        print(json.dumps({"runs": rows, "whole_process_s": ours, "baseline": base,
+                          "startup": startup},
                          indent=2))
         return 0
     print(f"{'manipulator':<12}{'mode':<17}{'sim s':>6}{'wall s':>9}{'RTF':>8}"
@@ -134,11 +129,10 @@ def main() -> int:
     print(f"\nwhole process `{' '.join(['rpr-flex'] + cli[1:])}`: {ours:.2f} s (best of "
           f"{args.repeat}); baseline Exudyn 3-RPR 0.5 s: {base['wall_s']:.2f} s [{base['source']}]"
           f" -> {base['wall_s'] / ours:.1f}x faster")
-    if jit:
-        print(f"compiled kernel: {jit['speedup']:.0f}x faster than interpreted "
-              f"({jit['interpreted_s_per_5ms']:.2f} s vs {jit['compiled_s_per_5ms']:.4f} s for "
-              f"5 ms of 3-RPR); cold compile, whole process: {jit['cold_compile_process_s']:.1f} s "
-              f"(once per machine, cached in NUMBA_CACHE_DIR)")
+    per_eval = ", ".join(f"{k} {v:.1f} us" for k, v in startup["per_evaluation_us"].items())
+    print(f"start-up, whole process: python {startup['python_s']:.3f} s, + numpy "
+          f"{startup['numpy_s']:.3f} s, + rpr_flex_ros.model {startup['model_s']:.3f} s; "
+          f"C kernel per rhs evaluation (batch 0.1 s): {per_eval}")
     return 0
 
 
