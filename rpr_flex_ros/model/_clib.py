@@ -35,6 +35,17 @@ F64W = ndpointer(np.float64, flags="C_CONTIGUOUS,WRITEABLE")
 I64W = ndpointer(np.int64, flags="C_CONTIGUOUS,WRITEABLE")
 DBL, LONG, INT = ctypes.c_double, ctypes.c_int64, ctypes.c_int
 LONGP, DBLP = ctypes.POINTER(ctypes.c_int64), ctypes.POINTER(ctypes.c_double)
+VOIDP = ctypes.c_void_p
+
+
+def addr(a: np.ndarray) -> int:
+    """Data address of an array already checked by arg_in / arg_out, for a c_void_p argument
+    of the per-interval calls (~1 us, where ndpointer's from_param costs ~3-5 us). The
+    caller keeps the array referenced through the C call."""
+    try:
+        return ctypes.addressof(ctypes.c_char.from_buffer(a))
+    except (TypeError, ValueError):  # read-only or empty: the slower general route
+        return a.ctypes.data
 
 
 def declare(name: str, restype, *argtypes):

@@ -29,15 +29,22 @@ STATUS_TEXT = {
 _S = tab.N_STAGES
 if _S != 12 or tab.A.shape != (_S, _S):
     raise ImportError("kernel.c is written for the 12-stage DOP853 tableau")
-# the tableau is passed to the C kernel on every call (C-contiguous float64 copies)
+# the tableau is passed to the C kernel on every call: C-contiguous float64 copies, kept alive
+# here, with their addresses looked up once
 _A, _B, _C, _E3, _E5 = (np.ascontiguousarray(a, np.float64)
                         for a in (tab.A, tab.B, tab.C, tab.E3, tab.E5))
+_TABLEAU = tuple(a.ctypes.data for a in (_A, _B, _C, _E3, _E5))
 _PROJECTION_ITERATIONS = 3  # Gauss-Newton from an O(tol) drift: converged after 2
 
 _F, _I, _FW, _D, _L = C.F64, C.I64, C.F64W, C.DBL, C.LONG
 _combine_c = C.declare("rpr_combine", None, _FW, _F, _L, _D, _F, _F, _L)
-_run = C.declare("rpr_run", _L, _FW, C.DBLP, _F, _L, _F, _I, _F, _F, _F, _D, _D, _D, _L, _L,
-                 _FW, _FW, _FW, C.I64W, _F, _F, _F, _F, _F, C.LONGP)
+# run is the per-interval call of the stepping API (every millisecond of the simulator node):
+# its 16 arrays go as plain addresses (C.addr; ndpointer's own check would cost more than the
+# kernel's work on an interval), each one checked by C.arg_in / C.arg_out first, as
+# ndpointer would (plus the shape).
+_P = C.VOIDP
+_run = C.declare("rpr_run", _L, _P, C.DBLP, _P, _L, _P, _P, _P, _P, _P, _D, _D, _D, _L, _L,
+                 _P, _P, _P, _P, _P, _P, _P, _P, _P, C.LONGP)
 
 
 def _combine(out, base, h, weights, K, count):
@@ -67,15 +74,18 @@ def run(y, h, t_grid, drives, ipar, fpar, chains, modal, rtol, atol, max_residua
     if t_grid.ndim != 1 or K < 1:
         raise ValueError(f"t_grid: expected a non-empty vector, got shape {t_grid.shape}")
     h_io, k_out = C.DBL(float(h)), C.LONG(0)
-    status = _run(C.arg_out(y, "y", shape=(2 * N,)), h_io, t_grid, K,
-                  C.arg_in(drives, "drives", shape=(K, 3, 3)), ipar, fpar, chains, modal,
-                  float(rtol), float(atol), float(max_residual), int(max_steps),
-                  _PROJECTION_ITERATIONS,
-                  C.arg_out(out_y, "out_y", shape=(K, 2 * N)),
-                  C.arg_out(out_lam, "out_lam", shape=(K, mc)),
-                  C.arg_out(out_res, "out_res", shape=(K,)),
-                  C.arg_out(stats, "stats", shape=(4,), dtype=np.int64),
-                  _A, _B, _C, _E3, _E5, k_out)
+    arrays = (C.arg_out(y, "y", shape=(2 * N,)), t_grid,
+              C.arg_in(drives, "drives", shape=(K, 3, 3)), ipar, fpar, chains, modal,
+              C.arg_out(out_y, "out_y", shape=(K, 2 * N)),
+              C.arg_out(out_lam, "out_lam", shape=(K, mc)),
+              C.arg_out(out_res, "out_res", shape=(K,)),
+              C.arg_out(stats, "stats", shape=(4,), dtype=np.int64))
+    (y, t_grid, drives, ipar, fpar, chains, modal, out_y, out_lam, out_res,
+     stats) = (C.addr(a) for a in arrays)
+    status = _run(y, h_io, t_grid, K, drives, ipar, fpar, chains, modal, float(rtol),
+                  float(atol), float(max_residual), int(max_steps), _PROJECTION_ITERATIONS,
+                  out_y, out_lam, out_res, stats, *_TABLEAU, k_out)
+    del arrays  # the arrays (and any checked copies) stayed alive through the call
     return int(status), int(k_out.value), float(h_io.value)
 
 

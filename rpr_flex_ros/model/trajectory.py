@@ -15,9 +15,10 @@ import numpy as np
 from . import _clib as C
 from .params import Manipulator
 
-_F, _FW, _D, _L = C.F64, C.F64W, C.DBL, C.LONG
-_circle_c = C.declare("rpr_circle", None, _F, _L, _D, _D, _D, _D, _D, _FW)
-_chain_ik_c = C.declare("rpr_chain_ik", None, _F, _L, _D, _D, _D, _D, _D, _FW)
+# called on every interval of the stepping API: arrays checked here, passed as addresses
+_P, _D, _L = C.VOIDP, C.DBL, C.LONG
+_circle_c = C.declare("rpr_circle", None, _P, _L, _D, _D, _D, _D, _D, _P)
+_chain_ik_c = C.declare("rpr_chain_ik", None, _P, _L, _D, _D, _D, _D, _D, _P)
 
 
 @dataclass(frozen=True)
@@ -33,8 +34,9 @@ def _circle(t, cx, cy, radius, omega, phi, out):
     t = C.arg_in(t, "t")
     if t.ndim != 1:
         raise ValueError(f"t: expected a vector, got shape {t.shape}")
-    _circle_c(t, t.shape[0], float(cx), float(cy), float(radius), float(omega), float(phi),
-              C.arg_out(out, "out", shape=(t.shape[0], 3, 3)))
+    out = C.arg_out(out, "out", shape=(t.shape[0], 3, 3))
+    _circle_c(C.addr(t), t.shape[0], float(cx), float(cy), float(radius), float(omega),
+              float(phi), C.addr(out))
 
 
 def _chain_ik(pose, ax, ay, phi_i, r_pc, length, out):
@@ -44,8 +46,9 @@ def _chain_ik(pose, ax, ay, phi_i, r_pc, length, out):
     pose = C.arg_in(pose, "pose")
     if pose.ndim != 3 or pose.shape[1:] != (3, 3):
         raise ValueError(f"pose: expected shape (K, 3, 3), got {pose.shape}")
-    _chain_ik_c(pose, pose.shape[0], float(ax), float(ay), float(phi_i), float(r_pc),
-                float(length), C.arg_out(out, "out", shape=(pose.shape[0], 3, 2)))
+    out = C.arg_out(out, "out", shape=(pose.shape[0], 3, 2))
+    _chain_ik_c(C.addr(pose), pose.shape[0], float(ax), float(ay), float(phi_i), float(r_pc),
+                float(length), C.addr(out))
 
 
 def _pose_rows(pose: PoseDerivatives) -> np.ndarray:
