@@ -134,8 +134,10 @@ def lu_solve(a, b):
 
     Small dense systems (< 40 unknowns): faster here than a LAPACK call, and it keeps
     scipy's LAPACK out of the start-up path."""
-    n = a.shape[0] if isinstance(a, np.ndarray) and a.ndim == 2 else -1
-    a = C.arg_out(a, "a", shape=(n, n))
+    a = C.arg_out(a, "a")
+    n = a.shape[0]
+    if a.shape != (n, n):
+        raise ValueError(f"a: expected a square matrix, got shape {a.shape}")
     return bool(_lu_solve(a, C.arg_out(b, "b", n), n))
 
 
