@@ -30,6 +30,8 @@ setup(
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/msg_config", glob("msg_config/*.yaml") + glob("msg_config/*.xml")),
         (f"share/{PACKAGE}/msg_config/manipulators", glob("msg_config/manipulators/*.yaml")),
+        (f"share/{PACKAGE}/msg_config/studies", glob("msg_config/studies/*.yaml")),
+        (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
     ],
     install_requires=["setuptools"],
     zip_safe=False,
@@ -40,6 +42,8 @@ setup(
     entry_points={
         "console_scripts": [
             "rpr-flex = rpr_flex_ros.cli:main",
+            "simulator_node = rpr_flex_ros.nodes.simulator:main",
+            "trajectory_node = rpr_flex_ros.nodes.trajectory:main",
         ],
     },
 )

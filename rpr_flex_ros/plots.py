@@ -55,3 +55,131 @@ def workspace_figure(manipulators, orientation: float, path: str, resolution: fl
     ax.legend(loc="upper right", fontsize=7)
     ax.grid(alpha=0.3)
     save(fig, path)
+
+
+def _nan(values) -> np.ndarray:
+    return np.array([np.nan if v is None else v for v in values], float)
+
+
+def sweep_lines_figure(x, series: dict, marks: dict, xlabel: str, path: str):
+    """Deviation (mm, log) along one sweep axis per manipulator: max solid, mean dashed;
+    failed points as crosses on the axis; first natural frequencies as dotted verticals."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7.5, 4.8))
+    x = np.asarray(x, float)
+    for k, (name, metrics) in enumerate(series.items()):
+        c = f"C{k}"
+        for metric, style in (("max_deviation_mm", "-o"), ("mean_deviation_mm", "--")):
+            if metric in metrics:
+                ax.plot(x, _nan(metrics[metric]), style, color=c, ms=3,
+                        label=f"{name} {metric.split('_')[0]}")
+        failed = x[np.isnan(_nan(metrics["max_deviation_mm"]))]
+        ax.plot(failed, np.full(failed.shape, 0.02 + 0.03 * k), "x", color=c, ms=7,
+                transform=ax.get_xaxis_transform(), clip_on=False,
+                label=f"{name} failed" if failed.size else None)
+        if name in marks:
+            ax.axvline(marks[name], color=c, ls=":", lw=1)
+            ax.text(marks[name], 0.98, f" f1 {name}", color=c, rotation=90, va="top",
+                    fontsize=7, transform=ax.get_xaxis_transform())
+    ax.set_yscale("log")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("deviation |P - P_des| (mm)")
+    ax.set_title("Tracking deviation along the sweep (x: point failed)")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7, ncol=2)
+    save(fig, path)
+
+
+def ratio_figure(x, ratios: dict, crossings: dict, xlabel: str, path: str):
+    """Parallel / serial max deviation along one axis; > 1: serial better (the paper's
+    ordering), < 1: parallel better; crossovers marked and labelled."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7.5, 4.5))
+    count = 0  # crossover labels are stacked so that close ones stay readable
+    for k, (label, r) in enumerate(ratios.items()):
+        ax.plot(x, _nan(r), "-o", ms=3, color=f"C{k + 1}", label=label)
+        for xc in crossings.get(label, []):
+            ax.axvline(xc, color=f"C{k + 1}", ls="--", lw=1)
+            ax.annotate(f"crossover {xc:.4g}", (xc, 1.0), xytext=(4, 8 + 12 * count),
+                        textcoords="offset points", fontsize=8, color=f"C{k + 1}")
+            count += 1
+    ax.axhline(1.0, color="k", lw=1)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("max deviation ratio parallel / serial")
+    ax.set_title("> 1: serial tracks better (paper's ordering); < 1: it flips")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    save(fig, path)
+
+
+def _ratio_norm(arrays):
+    """Diverging colour scale with white at ratio 1 (red > 1: serial better)."""
+    from matplotlib.colors import TwoSlopeNorm
+    values = np.concatenate([np.ravel(a) for a in arrays] + [np.array([1.0])])
+    values = values[np.isfinite(values)]
+    return TwoSlopeNorm(1.0, min(values.min(), 1 - 1e-3), max(values.max(), 1 + 1e-3))
+
+
+def ratio_heatmap_figure(x, y, grids: dict, xlabel: str, ylabel: str, path: str):
+    """Ratio maps over two axes, white at 1 and the crossover (ratio = 1) drawn black;
+    grey cells: a point failed."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, len(grids), figsize=(5.6 * len(grids), 4.6), squeeze=False)
+    norm = _ratio_norm(grids.values())
+    for ax, (title, v) in zip(axes[0], grids.items()):
+        ax.set_facecolor("0.8")
+        mesh = ax.pcolormesh(x, y, v, cmap="RdBu_r", norm=norm, shading="nearest")
+        if np.nanmin(v) < 1 < np.nanmax(v):
+            ax.contour(x, y, v, levels=[1.0], colors="k", linewidths=1.5)
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel(ylabel)
+        ax.set_title(f"{title}\nblack: ratio 1; red: serial better; grey: failed", fontsize=9)
+        fig.colorbar(mesh, ax=ax, label="ratio parallel / serial")
+    save(fig, path)
+
+
+def workspace_accuracy_figure(centres, panels: dict, ratios: dict, outline, path: str,
+                              highlight=None, resolution: float = 0.002):
+    """Accuracy map: each trajectory centre (mm) coloured by a manipulator's max deviation
+    (mm, one scale, top row) and by the parallel / serial ratio (white at 1, bottom row),
+    over the reachable workspace outline of `outline` at its trajectory orientation; a star
+    marks the `highlight` centre (m), e.g. the paper's."""
+    from matplotlib.colors import Normalize
+    from .model.kinematics import workspace_grid
+    plt = _pyplot()
+    cols = max(len(panels), len(ratios))
+    fig, axes = plt.subplots(2 if ratios else 1, cols, figsize=(5.2 * cols, 8.4 if ratios else 4.4),
+                             squeeze=False)
+    xs, ys, exact, _ = workspace_grid(outline, outline.trajectory.orientation, resolution)
+    c = np.asarray(centres, float) * 1e3
+    values = np.concatenate([_nan(v) for v in panels.values()])
+    rows = [[(k, _nan(v), "viridis", Normalize(np.nanmin(values), np.nanmax(values)), "mm")
+             for k, v in panels.items()]]
+    if ratios:
+        norm = _ratio_norm([_nan(v) for v in ratios.values()])
+        rows.append([(k, _nan(v), "RdBu_r", norm, "ratio (red: serial better)")
+                     for k, v in ratios.items()])
+    for row_axes, items in zip(axes, rows):
+        for ax in row_axes[len(items):]:
+            ax.set_visible(False)
+        for ax, (title, v, cmap, norm, unit) in zip(row_axes, items):
+            ax.contour(xs * 1e3, ys * 1e3, exact.astype(float), levels=[0.5], colors="0.4",
+                       linewidths=0.8)
+            bad = np.isnan(v)
+            ax.scatter(c[bad, 0], c[bad, 1], marker="x", c="0.3", s=16)
+            sc = ax.scatter(c[~bad, 0], c[~bad, 1], c=v[~bad], cmap=cmap, norm=norm,
+                            marker="s", s=28)
+            if highlight is not None:
+                ax.plot(highlight[0] * 1e3, highlight[1] * 1e3, "*", color="w", mec="k", ms=12,
+                        label="paper's centre")
+                ax.legend(loc="lower right", fontsize=7)
+            fig.colorbar(sc, ax=ax, shrink=0.8, label=unit)
+            ax.set_title(title, fontsize=9)
+            ax.set_aspect("equal")
+            ax.set_xlim(c[:, 0].min() - 45, c[:, 0].max() + 45)
+            ax.set_ylim(c[:, 1].min() - 45, c[:, 1].max() + 45)
+            ax.set_xlabel("circle centre x (mm)")
+            ax.set_ylabel("circle centre y (mm)")
+    fig.suptitle(f"Accuracy across the workspace (grey outline: {outline.name} reachable "
+                 f"positions; x: point failed)", fontsize=10)
+    save(fig, path)
