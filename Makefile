@@ -23,7 +23,7 @@ $(STAMP): requirements.txt setup.py rpr_flex_ros/model/kernel.c
 	touch $(STAMP)
 
 demo: setup
-	$(BIN)/rpr-flex compare
+	$(BIN)/rpr-flex demo --output bags/
 
 test: setup
 	$(BIN)/python -m pytest -q test
@@ -37,6 +37,7 @@ $(EXU_VENV)/.installed: benchmarks/requirements-exudyn.txt
 
 bench: setup $(EXU_VENV)/.installed
 	$(BIN)/python benchmarks/bench_solver.py --exudyn $(EXU_VENV)/bin/python
+	$(BIN)/python benchmarks/bench_recorder.py
 
 clean:
 	rm -rf $(VENV) $(EXU_VENV) build *.egg-info log rpr_flex_ros/model/_kernel*.so

@@ -44,6 +44,7 @@ setup(
             "rpr-flex = rpr_flex_ros.cli:main",
             "simulator_node = rpr_flex_ros.nodes.simulator:main",
             "trajectory_node = rpr_flex_ros.nodes.trajectory:main",
+            "recorder_node = rpr_flex_ros.nodes.recorder:main",
         ],
     },
 )

@@ -1,0 +1,143 @@
+"""rpr-flex demo: the paper's study through the real ROS pipeline. For 1-, 2- and 3-RPR it
+runs recorder, trajectory and simulator as processes, writes DIR/<name>.mcap, analyses the
+bags, checks them against the offline model on the same grid, and writes DIR/report.md."""
+from __future__ import annotations
+
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from ..errors import RprFlexError
+
+RATE = 1000.0           # Hz: publish_rate of the pipeline (the nodes' default)
+TOLERANCE = 1e-6        # m: bag figures vs the offline model on the same grid
+STOP_TIMEOUT = 20.0     # s for a node to finish after SIGINT
+RUN_TIMEOUT = 120.0     # s for one simulated run of 100 ms (the model compiles once, ~15 s)
+
+
+def register(sub) -> None:
+    p = sub.add_parser("demo", help="the study through the ROS pipeline: bags, report, table")
+    p.add_argument("--output", "-o", default="bags", metavar="DIR",
+                   help="folder for 1rpr/2rpr/3rpr.mcap, report.md and figures (its bags are "
+                        "replaced)")
+    p.add_argument("--real-time-factor", type=float, default=1.0,
+                   help="simulator pacing (sim s per wall s; 0 = unpaced)")
+    p.set_defaults(func=run)
+
+
+def ros_env(domain: int | None = None, log_dir=None) -> dict:
+    """Localhost-only DDS with fast discovery, on `domain` (default: ROS_DOMAIN_ID if set,
+    else a random private one), logs under log_dir (default ROS_LOG_DIR or log/ros)."""
+    from ..model.params import config_dir
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    env["ROS_DOMAIN_ID"] = str(domain or env.get("ROS_DOMAIN_ID") or random.randint(1, 232))
+    env.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE", str(config_dir() / "fast_announce.xml"))
+    env["ROS_LOG_DIR"] = str(log_dir or env.get("ROS_LOG_DIR") or Path("log", "ros").resolve())
+    env.pop("RMW_IMPLEMENTATION", None)
+    return env
+
+
+def start(module: str, env: dict, log, *args: str, **params) -> subprocess.Popen:
+    """`python -m rpr_flex_ros.nodes.<module> ARGS --ros-args -p k:=v ...`."""
+    argv = [sys.executable, "-m", f"rpr_flex_ros.nodes.{module}", *args, "--ros-args"]
+    for key, value in params.items():
+        argv += ["-p", f"{key}:={str(value).lower() if isinstance(value, bool) else value}"]
+    return subprocess.Popen(argv, env=env, stdout=log, stderr=subprocess.STDOUT)
+
+
+def stop(proc: subprocess.Popen, name: str) -> str:
+    """SIGINT (SIGKILL after STOP_TIMEOUT); -> '' or what went wrong."""
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+    try:
+        code = proc.wait(timeout=STOP_TIMEOUT)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+        return f"{name} did not stop within {STOP_TIMEOUT:.0f} s"
+    return f"{name} exited with code {code}" if code != 0 else ""
+
+
+def record(name: str, bag: Path, window: float, rtf: float, env: dict, log) -> None:
+    """One run: the recorder first, then the nodes' launcher (trajectory + simulator); the
+    simulator starts t = 0 once the recorder's gate opens (wait_for_subscribers = 1)."""
+    recorder = start("recorder", env, log, output=str(bag), manipulator=name, overwrite=True)
+    problems = []
+    try:
+        pipeline = start("launcher", env, log, "--manipulator", name, publish_rate=RATE,
+                         duration=window, real_time_factor=rtf, wait_for_subscribers=1)
+        try:
+            code = pipeline.wait(timeout=RUN_TIMEOUT)
+        except subprocess.TimeoutExpired:
+            problems.append(stop(pipeline, f"{name}: pipeline") or
+                            f"{name}: pipeline did not finish in {RUN_TIMEOUT:.0f} s")
+        else:
+            if code != 0:
+                problems.append(f"{name}: pipeline exited with code {code}")
+        time.sleep(0.5)  # the last samples reach the recorder (reliable QoS)
+    finally:
+        problems.append(stop(recorder, f"{name}: recorder_node"))  # finishes the bag
+    problems = [p for p in problems if p]
+    if problems:
+        raise RprFlexError("; ".join(problems) + f" (see {log.name})")
+
+
+def run(args) -> int:
+    from .. import study
+    from ..bag import analysis
+    from ..bag.report import table
+    from ..model import params
+    from ..model.solver import simulate
+    from .analyze import report
+
+    out = Path(args.output)
+    out.mkdir(parents=True, exist_ok=True)
+    env = ros_env()
+    start = time.monotonic()
+    bags, offline = [], {}
+    Path("log").mkdir(exist_ok=True)
+    with open(Path("log", "demo.log"), "w") as log:
+        for k, name in enumerate(params.MANIPULATORS, 1):
+            m = params.load(name)
+            window = m.study.window
+            bag = out / f"{name}.mcap"
+            # The offline run first: it also compiles the model kernels into the numba cache
+            # that the simulator node then loads, so the bag does not open with a long gap.
+            print(f"[{k}/3] {name}: offline model on the {RATE:.0f} Hz grid; recording "
+                  f"{window * 1e3:.0f} ms of the pipeline (recorder, trajectory, simulator) "
+                  f"to {bag} ...", file=sys.stderr, flush=True)
+            offline[name] = study.result_metrics(simulate(m, window, rate=RATE), window)
+            t0 = time.monotonic()
+            record(name, bag, window, args.real_time_factor, env, log)
+            print(f"      recorded in {time.monotonic() - t0:.1f} s ({bag.stat().st_size} "
+                  f"bytes)", file=sys.stderr, flush=True)
+            bags.append(bag)
+    print("analysing the bags, `rpr-flex compare` on its 10 kHz grid, writing the report ...",
+          file=sys.stderr, flush=True)
+    runs, results = analysis.analyze(bags)
+    compare = study.run()
+    report(runs, results, out / "report.md", out,
+           title="rpr_flex_ros demo: the paper's study through the ROS pipeline",
+           intro="Each row is one MCAP bag recorded by `recorder_node` while `simulator_node` "
+                 "and `trajectory_node` ran the 30 mm / 10 Hz circle of Eq 22 "
+                 f"(`rpr-flex demo --output {args.output}`). The bags carry the "
+                 f"{RATE:.0f} Hz samples; the offline columns are the model on the same grid, "
+                 "equal to the bags to the last digits. `rpr-flex compare` evaluates a 10 kHz "
+                 "grid (last column): a peak falls between two 1 kHz samples, so the 1 kHz "
+                 "maxima read a few to ~15 micrometres lower. The paper's figures are beside "
+                 "them; the platform torque and the closure residual are not on the topics.",
+           offline=offline, compare=compare)
+    print(table(results, offline, compare))
+    wall = time.monotonic() - start
+    print(f"wall time {wall:.1f} s; report: {out / 'report.md'}", file=sys.stderr)
+    bad = [(n, r) for n, r in results.items() if r["samples_missing"]
+           or max(abs(r[q] - offline[n][q]) for q in ("max_deviation_mm", "mean_deviation_mm"))
+           * 1e-3 > TOLERANCE]
+    if bad:
+        raise RprFlexError("bag figures differ from the offline model by more than "
+                           f"{TOLERANCE:g} m or miss samples: {', '.join(n for n, _ in bad)}")
+    return 0

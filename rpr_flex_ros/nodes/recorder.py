@@ -1,0 +1,160 @@
+"""recorder_node: raw (CDR) subscriptions to a topic list, written to one MCAP bag per run.
+
+Each topic is subscribed once it has a publisher, with the type and a QoS adapted to the
+publishers' offers (as rosbag2 does), and registered in the bag with those offers. The gate topic (/rpr/platform_pose) is subscribed last, once every other recorded topic has
+a matched publisher: a simulator started with wait_for_subscribers >= 1 then begins only when
+nothing can be missed. SIGINT/SIGTERM finish the bag; a SIGKILL loses at most flush_period.
+"""
+from __future__ import annotations
+
+import importlib
+import sys
+import time
+
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from .. import topics
+from ..bag.writer import COMPRESSION, PACKAGE_RECORD, BagWriter, package_metadata, qos_yaml
+from ..errors import RprFlexError
+from . import parameters, process
+from .parameters import Spec
+NAME = "recorder_node"
+POLL = 0.1        # s, longest spin without looking at the stop flag
+GATE_POLL = 0.05  # s
+
+
+def message_class(type_name: str):
+    """'sensor_msgs/msg/JointState' -> the generated Python class."""
+    pkg, kind, name = type_name.split("/")
+    try:
+        return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
+    except (ImportError, AttributeError):
+        raise RprFlexError(f"message type {type_name} is not installed") from None
+
+
+def qos_dict(qos) -> dict:
+    """Plain dict of an rclpy QoSProfile, as bag.writer.qos_yaml takes it."""
+    return {"history": qos.history.name.lower(), "depth": qos.depth,
+            "reliability": qos.reliability.name.lower(),
+            "durability": qos.durability.name.lower(),
+            "deadline_ns": qos.deadline.nanoseconds, "lifespan_ns": qos.lifespan.nanoseconds,
+            "liveliness": qos.liveliness.name.lower(),
+            "liveliness_lease_duration_ns": qos.liveliness_lease_duration.nanoseconds,
+            "avoid_ros_namespace_conventions": qos.avoid_ros_namespace_conventions}
+
+
+RECORDER = (
+    Spec("output", "", "-", "bag file (.mcap); '' = rpr_<date>-<time>.mcap here"),
+    Spec("topics", [t.name for t in topics.ALL], "-",
+         "topics to record (default: every /rpr/* topic and /clock)"),
+    Spec("overwrite", False, "-", "replace an existing output file"),
+    Spec("compression", "zstd", "-", "chunk compression", choices=tuple(COMPRESSION)),
+    Spec("flush_period", 0.5, "s", "longest time data stays unwritten (loss on SIGKILL)",
+         0.01, 10.0),
+    Spec("chunk_size", 2 ** 20, "bytes", "messages per chunk at most", 1024, 2 ** 30),
+    Spec("queue_depth", 1000, "-", "subscription queue depth (KEEP_LAST)", 1, 100_000),
+    Spec("manipulator", "", "-", "1rpr | 2rpr | 3rpr | YAML path whose parameters are "
+         "recorded as metadata ('' = none)"),
+    next(s for s in parameters.SHARED if s.name == "overrides"),
+    next(s for s in parameters.SIMULATOR if s.name == "modes"),
+    Spec("gate_topic", topics.PLATFORM_POSE.name, "-", "subscribed last, once every other "
+         "topic has a matched publisher ('' = no gate)"),
+    Spec("gate_timeout", 30.0, "s", "open the gate anyway after this long", 0.0, 3600.0),
+)
+
+
+class Recorder(Node):
+    def __init__(self):
+        super().__init__(NAME)
+        p = parameters.declare(self, RECORDER)
+        package = package_metadata(p["manipulator"], parameters.manipulator(
+            p, modes=p["modes"] or None).to_dict()) if p["manipulator"] else package_metadata()
+        output = p["output"] or time.strftime("rpr_%Y%m%d-%H%M%S.mcap")
+        self.bag = BagWriter(output, overwrite=p["overwrite"], compression=p["compression"],
+                             chunk_size=p["chunk_size"], flush_period=p["flush_period"])
+        self.bag.add_metadata(PACKAGE_RECORD, package)
+        self.depth = p["queue_depth"]
+        self.wanted = list(dict.fromkeys(p["topics"]))
+        self.gate = p["gate_topic"] if p["gate_topic"] in self.wanted else ""
+        self.gate_deadline = time.monotonic() + p["gate_timeout"]
+        self.subs = {}
+        self.types = {}
+        self.channels = {}
+        self.create_timer(GATE_POLL, self._connect)
+        self.create_timer(p["flush_period"] / 2, self._flush)  # unwritten data < 1.5 periods
+        self._connect()
+
+    def _connect(self) -> None:
+        """Subscribe to each topic once it has a publisher (type and QoS from its offers, as
+        rosbag2 does); the gate topic last, once every other topic has a matched publisher."""
+        for name in self.wanted:
+            if name not in self.subs and name != self.gate:
+                self._subscribe(name)
+        if self.gate and self.gate not in self.subs:
+            missing = [n for n in self.wanted if n != self.gate and
+                       (n not in self.subs or self.subs[n].get_publisher_count() == 0)]
+            late = time.monotonic() > self.gate_deadline
+            if (not missing or late) and self._subscribe(self.gate):
+                if missing:
+                    self.get_logger().warning(f"no publisher yet on {', '.join(missing)}; "
+                                              f"recording anyway")
+                self.get_logger().info(f"recording {len(self.subs)} topics to {self.bag.path}")
+
+    def _subscribe(self, name: str) -> bool:
+        offers = self.get_publishers_info_by_topic(name)
+        if not offers:
+            return False
+        self.types[name] = offers[0].topic_type
+        every = [o.qos_profile for o in offers]
+        qos = QoSProfile(
+            depth=self.depth, history=HistoryPolicy.KEEP_LAST,
+            reliability=ReliabilityPolicy.RELIABLE
+            if all(q.reliability == ReliabilityPolicy.RELIABLE for q in every)
+            else ReliabilityPolicy.BEST_EFFORT,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL
+            if all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in every)
+            else DurabilityPolicy.VOLATILE)
+        self.subs[name] = self.create_subscription(
+            message_class(self.types[name]), name,
+            lambda data, n=name: self._on_message(n, data), qos, raw=True)
+        return True
+
+    def _on_message(self, topic: str, data: bytes) -> None:
+        """A write error (full disk...) propagates out of spin: main reports it, exits 2."""
+        received = time.time_ns()
+        ch = self.channels.get(topic)
+        if ch is None:
+            offers = [qos_dict(i.qos_profile) for i in self.get_publishers_info_by_topic(topic)]
+            ch = self.channels[topic] = self.bag.add_topic(topic, self.types[topic],
+                                                           qos_yaml(offers))
+        self.bag.write(ch, data, received)
+
+    def _flush(self) -> None:
+        self.bag.flush_if_due()
+
+    def run(self, stop) -> None:
+        """Record until SIGINT / SIGTERM; a write error (full disk...) propagates: exit 2."""
+        executor = SingleThreadedExecutor()  # one executor: rclpy.spin_once(node) would
+        executor.add_node(self)              # add and remove the node at every message
+        while not stop.requested:
+            executor.spin_once(timeout_sec=POLL)
+
+    def close(self) -> None:
+        """Finish the bag (summary, indexes, rosbag2 record), also after an error."""
+        try:
+            self.bag.finish()
+        finally:
+            counts = ", ".join(f"{t} {c.count}" for t, c in self.channels.items())
+            print(f"[INFO] [{NAME}]: wrote {self.bag.path}: {self.bag.message_count} messages"
+                  f" ({counts or 'none'})", file=sys.stderr)
+            self.destroy_node()
+
+
+def main(args=None) -> int:
+    return process.run(NAME, Recorder, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
