@@ -5,7 +5,7 @@ workers and on a Dask LocalCluster of N single-threaded worker processes on loop
     .venv/bin/python benchmarks/bench_sweep.py [--workers 2]
 
 Throughput counts from the first submission to the last result; setup (kernels loaded,
-cluster reached, workers warmed) is timed apart;
+cluster reached) is timed apart;
 the tables of the two backends are checked to be identical.
 """
 from __future__ import annotations

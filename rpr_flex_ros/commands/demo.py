@@ -92,8 +92,7 @@ def run(args) -> int:
             m = params.load(name)
             window = m.study.window
             bag = out / f"{name}.mcap"
-            # The offline run first: it also compiles the model kernels into the numba cache
-            # that the simulator node then loads, so the bag does not open with a long gap.
+            # The offline run on the same grid: the figures the bag must reproduce.
             print(f"[{k}/3] {name}: offline model on the {RATE:.0f} Hz grid; recording "
                   f"{window * 1e3:.0f} ms of the pipeline (recorder, trajectory, simulator) "
                   f"to {bag} ...", file=sys.stderr, flush=True)

@@ -2,9 +2,8 @@
 Dask distributed cluster (--scheduler). The same task function computes every point on
 every backend, so the tables agree to the last digit.
 
-Kernels are loaded once in this process before fanning out: the pool's forked workers
-inherit them, and Dask workers load them from the same NUMBA_CACHE_DIR (the environment
-passes to a LocalCluster's processes) instead of each compiling.
+The model's compiled kernel is a shared library loaded at import, so workers need no
+warm-up; setup time is the pool's start or the cluster connection.
 """
 from __future__ import annotations
 
@@ -18,7 +17,7 @@ from pathlib import Path
 from ..errors import RprFlexError
 from .spec import Point, Spec
 from .store import Store, make_row
-from .task import evaluate, warm
+from .task import evaluate
 
 FLUSH_SECONDS = 1.0  # rows reach disk at least this often: a kill loses no more
 
@@ -27,7 +26,7 @@ def default_workers() -> int:
     return len(os.sched_getaffinity(0))
 
 
-# Each backend is a generator: it first yields None once set up (kernels loaded, cluster
+# Each backend is a generator: it first yields None once set up (pool started, cluster
 # reached), then (point, outcome) per finished point, so setup and throughput are timed apart.
 
 def _inline(points: list[Point]):
@@ -37,7 +36,6 @@ def _inline(points: list[Point]):
 
 
 def _pool(points: list[Point], workers: int):
-    warm(points[0].task)
     with ProcessPoolExecutor(workers, mp_context=get_context("fork")) as pool:
         yield None
         futures = {pool.submit(evaluate, p.task): p for p in points}
@@ -52,13 +50,11 @@ def _pool(points: list[Point], workers: int):
 def _dask(points: list[Point], address: str):
     from distributed import Client
     from distributed import as_completed as dask_completed
-    warm(points[0].task)
     try:
         client = Client(address, timeout="20s")
     except (OSError, TimeoutError) as exc:
         raise RprFlexError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
     with client:
-        client.run(warm, points[0].task)
         yield None
         futures = {client.submit(evaluate, p.task, key=f"rpr-flex-point-{p.key}", pure=False): p
                    for p in points}
@@ -72,7 +68,7 @@ def _dask(points: list[Point], address: str):
 def run(spec: Spec, output: str | Path, workers: int | None = None,
         scheduler: str | None = None, resume: bool = False, progress: bool = True) -> dict:
     """Compute every point not yet in the store at `output`; returns a summary with the keys
-    computed in this run, counts, setup time (kernels, cluster), compute wall time and
+    computed in this run, counts, setup time (pool, cluster), compute wall time and
     throughput (points per second of compute wall time)."""
     from tqdm import tqdm
     if workers is not None and workers < 1:

@@ -58,8 +58,3 @@ def evaluate(task: Task) -> dict:
     return out
 
 
-def warm(task: Task) -> None:
-    """Load the compiled kernels (from NUMBA_CACHE_DIR) with a one-sample run, so the first
-    real point of each process is not slower than the rest."""
-    from ..model.solver import simulate
-    simulate(params.from_dict(task.params), 1.0 / task.rate, task.rate)

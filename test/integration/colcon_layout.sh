@@ -13,7 +13,7 @@ trap 'rm -rf "$WS"' EXIT
 mkdir -p "$WS/src/rpr_flex_ros"
 git -C "$ROOT" ls-files -z | tar -C "$ROOT" --null -T - -cf - | tar -C "$WS/src/rpr_flex_ros" -xf -
 export AMENT_PREFIX_PATH=$VENV ROS_LOG_DIR=$WS/log ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
-export ROS_DOMAIN_ID=$((RANDOM % 232 + 1)) NUMBA_CACHE_DIR=${NUMBA_CACHE_DIR:-$VENV/numba_cache}
+export ROS_DOMAIN_ID=$((RANDOM % 232 + 1))
 unset RMW_IMPLEMENTATION
 cd "$WS"
 "$VENV/bin/colcon" build --event-handlers console_cohesion- >/dev/null

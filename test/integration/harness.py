@@ -22,7 +22,7 @@ from rpr_flex_ros.ros_env import ros_env
 ROOT = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
 PROBE = Path(__file__).with_name("probe.py")
-START_TIMEOUT = 120.0  # s: covers a cold numba compile of the kernels in the node (~15 s)
+START_TIMEOUT = 60.0  # s: node start-up (~1 s) with generous room for a loaded 2-core machine
 # Domain ids: a random start (another suite may run on this machine) stepped per test.
 _DOMAINS = itertools.count(random.SystemRandom().randrange(1, 233))
 
