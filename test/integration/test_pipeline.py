@@ -27,7 +27,7 @@ def offline():
 
 
 @pytest.fixture(scope="module")
-def run(tmp_path_factory, compiled_kernels):
+def run(tmp_path_factory):
     """One topic-driven run, trajectory node first; the probe expects every sample."""
     tmp = tmp_path_factory.mktemp("pipeline")
     launcher = Launcher(tmp / "log")
