@@ -137,15 +137,20 @@ def _axis_label(key: str) -> str:
     return f"{key} ({unit})" if unit else key
 
 
+def _main_line(sw: Sweep):
+    """The axis that line plots and crossovers run along (the frequency when it is swept),
+    its conditions with the other axes nominal, and their x values."""
+    key = "trajectory.frequency" if "trajectory.frequency" in sw.scalar_axes else sw.scalar_axes[0]
+    i = sw.axes.index(key)
+    conds = sw.line(key)
+    return key, conds, [c[i] for c in conds]
+
+
 def _figures(sw: Sweep, target: Path) -> list[str]:
     files = []
     ser = sw.serial[0] if sw.serial else None
     if sw.scalar_axes:
-        key = "trajectory.frequency" if "trajectory.frequency" in sw.scalar_axes \
-            else sw.scalar_axes[0]
-        i = sw.axes.index(key)
-        conds = sw.line(key)
-        x = [c[i] for c in conds]
+        key, conds, x = _main_line(sw)
         series = {m: {metric: [sw.value(c, m, metric) for c in conds]
                       for metric in (METRIC, ALSO) if metric in sw.rows[0]}
                   for m in sw.manipulators}
@@ -247,11 +252,7 @@ def summary_markdown(sw: Sweep, figures: list[str]) -> str:
                 more = f"; and {len(flips) - 12} more" if len(flips) > 12 else ""
                 lines.append(f"- **flips** ({p} tracks better than {ser}) at: {shown}{more}")
         if sw.scalar_axes:
-            key = "trajectory.frequency" if "trajectory.frequency" in sw.scalar_axes \
-                else sw.scalar_axes[0]
-            i = sw.axes.index(key)
-            conds = sw.line(key)
-            x = [c[i] for c in conds]
+            key, conds, x = _main_line(sw)
             for p in sw.parallel:
                 cross = crossovers(x, [sw.ratio(c, p, ser) for c in conds])
                 lines.append(f"- crossover of {p} / {ser} along {key} (other axes nominal): "
