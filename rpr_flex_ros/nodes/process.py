@@ -45,8 +45,6 @@ def run(name: str, make_node, args=None) -> int:
     try:
         node = make_node()
         node.run(stop)
-        for pub in node.publishers:
-            pub.wait_for_all_acked(ACK_TIMEOUT)
         return 0
     except RprFlexError as exc:
         logger = node.get_logger() if node is not None else rclpy.logging.get_logger(name)
@@ -54,5 +52,9 @@ def run(name: str, make_node, args=None) -> int:
         return EXIT_ERROR
     finally:
         if node is not None:
+            # deliver what was published, after a fault as after a clean stop: a fast failure
+            # right after the t = 0 sample must not take that sample with it
+            for pub in node.publishers:
+                pub.wait_for_all_acked(ACK_TIMEOUT)
             node.close()
         rclpy.try_shutdown()
