@@ -8,12 +8,13 @@
   ros__parameters:
     manipulator: 3rpr          # 1rpr | 2rpr | 3rpr or a manipulator YAML path
     publish_rate: 1000.0       # Hz of sim time; samples and preview points at k / rate
+    wait_for_subscribers: 0    # first wait for this many subscribers of /rpr/platform_pose
+                               # (simulator) and /rpr/reference_pose (trajectory node)
     # simulator_node
     modes: 0                   # assumed modes per link; 0 = the manipulator file's (3)
     real_time_factor: 1.0      # 1 = paced to the wall clock; 0 = as fast as possible
     duration: 0.1              # s; the paper's window. 0 = until stopped
     reference_source: topic    # topic (/rpr/actuator_command) | internal
-    wait_for_subscribers: 0    # wait for this many /rpr/platform_pose subscribers first
     marker_rate: 50.0          # Hz of sim time; 0 = no /rpr/markers
     # trajectory_node
     radius: 0.03               # m, Eq 22

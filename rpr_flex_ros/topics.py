@@ -36,7 +36,9 @@ MARKERS = Topic("/rpr/markers", "visualization_msgs/msg/MarkerArray",
                 "deformed links (line strips) and platform (triangle) for RViz / Foxglove")
 
 SIMULATOR_TOPICS = (CLOCK, JOINT_STATES, MODAL_STATES, TIP_DEFLECTION, PLATFORM_POSE, MARKERS)
-TRAJECTORY_TOPICS = (REFERENCE_POSE, ACTUATOR_COMMAND)
+# The trajectory node's gate topic (/rpr/reference_pose) last, as the simulator's: a recorder
+# subscribes in this order, so a gate matched means the other topics are matched too.
+TRAJECTORY_TOPICS = (ACTUATOR_COMMAND, REFERENCE_POSE)
 ALL = SIMULATOR_TOPICS + TRAJECTORY_TOPICS
 
 

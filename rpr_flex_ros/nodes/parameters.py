@@ -61,6 +61,9 @@ SHARED = (
          array_type=Parameter.Type.STRING_ARRAY),
     Spec("publish_rate", 1000.0, "Hz", "samples per second of simulation time; samples and "
          "preview points lie at t_k = k / publish_rate", 1.0, 100_000.0),
+    Spec("wait_for_subscribers", 0, "-", "before t = 0, wait until the node's gate topic "
+         "(simulator: /rpr/platform_pose, trajectory: /rpr/reference_pose) has this many "
+         "subscribers, so that a recorder or a test misses no sample", 0, 1000),
 )
 
 SIMULATOR = SHARED + (
@@ -72,8 +75,6 @@ SIMULATOR = SHARED + (
     Spec("reference_source", "topic", "-", "drive from /rpr/actuator_command (topic) or from "
          "the manipulator file's built-in Eq 22 reference (internal)",
          choices=("topic", "internal")),
-    Spec("wait_for_subscribers", 0, "-", "before t = 0, wait until /rpr/platform_pose has this "
-         "many subscribers, so that a recorder or a test misses no sample", 0, 1000),
     Spec("marker_rate", 50.0, "Hz", "/rpr/markers per second of simulation time, on every "
          "round(publish_rate / marker_rate)-th sample; 0 = no markers", 0.0, 100_000.0),
 )

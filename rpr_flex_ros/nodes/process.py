@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import signal
 import sys
+import time
 
 import rclpy
 from rclpy.duration import Duration
@@ -18,6 +19,7 @@ from rclpy.signals import SignalHandlerOptions
 from ..errors import RprFlexError
 
 EXIT_ERROR = 2
+POLL = 0.01  # s between two looks at a publisher's subscription count
 ACK_TIMEOUT = Duration(seconds=5.0)  # for the last samples to reach their subscribers
 
 
@@ -31,6 +33,16 @@ class Stop:
 
     def _handler(self, signum, frame) -> None:
         self.requested = True
+
+
+def wait_for_subscribers(node, pub, count: int, stop: Stop) -> bool:
+    """Block until pub has count matched subscriptions (counted on the writer's side, so a
+    reliable sample published then reaches them); False if a stop came first."""
+    if pub.get_subscription_count() < count:
+        node.get_logger().info(f"waiting for {count} subscriber(s) of {pub.topic_name}")
+    while pub.get_subscription_count() < count and not stop.requested:
+        time.sleep(POLL)
+    return not stop.requested
 
 
 def run(name: str, make_node, args=None) -> int:

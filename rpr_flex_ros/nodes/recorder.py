@@ -1,9 +1,13 @@
 """recorder_node: raw (CDR) subscriptions to a topic list, written to one MCAP bag per run.
 
 Each topic is subscribed once it has a publisher, with the type and a QoS adapted to the
-publishers' offers (as rosbag2 does), and registered in the bag with those offers. The gate topic (/rpr/platform_pose) is subscribed last, once every other recorded topic has
-a matched publisher: a simulator started with wait_for_subscribers >= 1 then begins only when
-nothing can be missed. SIGINT/SIGTERM finish the bag; a SIGKILL loses at most flush_period.
+publishers' offers (as rosbag2 does), and registered in the bag with those offers, in the
+order of the topic list. The gate topic (/rpr/platform_pose) is subscribed last, once every
+other recorded topic has a matched publisher: a simulator started with wait_for_subscribers
+>= 1 then begins only when nothing can be missed. The trajectory node's publisher is matched
+separately (a reader that sees a writer is not yet known to it): that node waits for its own
+gate, /rpr/reference_pose, listed after /rpr/actuator_command. SIGINT/SIGTERM finish the
+bag; a SIGKILL loses at most 1.5 flush_period.
 """
 from __future__ import annotations
 

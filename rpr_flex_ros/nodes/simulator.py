@@ -76,12 +76,13 @@ class SimulatorNode(Node):
             f"{m.name}: n = {m.n}, r = {m.r}, {self.rate:g} Hz, real-time factor "
             f"{self.rtf:g}, reference {self.source}, "
             + (f"until t = {self.last_k / self.rate:g} s" if self.last_k else "until stopped"))
-        if not self._wait_for_subscribers(topics.PLATFORM_POSE, self.subscribers, stop):
+        if not process.wait_for_subscribers(self, self.pub[topics.PLATFORM_POSE],
+                                            self.subscribers, stop):
             return
         if self.source == "topic":
             # /clock at t = 0 first, once the trajectory node listens: one left at a later time
             # by an earlier run sees the clock go back and sends the preview from t = 0 again.
-            if not self._wait_for_subscribers(topics.CLOCK, 1, stop):
+            if not process.wait_for_subscribers(self, self.pub[topics.CLOCK], 1, stop):
                 return
             self.pub[topics.CLOCK].publish(messages.clock(0))
         drive = self._drive(0, stop)
@@ -103,14 +104,6 @@ class SimulatorNode(Node):
         self.get_logger().info(
             f"stopped at t = {k / self.rate:g} s after {k + 1} samples in {wall:.3f} s wall: "
             f"real-time factor {k / self.rate / wall if wall > 0 else float('inf'):.3f}")
-
-    def _wait_for_subscribers(self, topic, count: int, stop) -> bool:
-        pub = self.pub[topic]
-        if pub.get_subscription_count() < count:
-            self.get_logger().info(f"waiting for {count} subscriber(s) of {topic.name}")
-        while pub.get_subscription_count() < count and not stop.requested:
-            time.sleep(POLL / 10)
-        return not stop.requested
 
     def _drive(self, k: int, stop):
         """(pos, vel, acc) of the moving constraints at t_k: None = built-in reference."""

@@ -5,7 +5,9 @@ chain, exit 2), then sends /rpr/actuator_command previews of the moving constrai
 (rho_d, theta_d, phi_p; model.trajectory.driving) at the simulator's sample times
 t_k = k / publish_rate, one at start (sim time 0, latched for a simulator that starts
 later) and a new one each half horizon of sim time; /rpr/reference_pose carries the desired
-pose at every sample time the clock has passed, each once.
+pose at every sample time the clock has passed, each once. With wait_for_subscribers = N the
+first preview waits until /rpr/reference_pose has N matched subscribers: the simulator,
+waiting for that preview, cannot start t = 0 before a recorder hears the reference too.
 """
 from __future__ import annotations
 
@@ -40,13 +42,16 @@ class TrajectoryNode(Node):
         self.rate = v["publish_rate"]
         self.points = max(2, math.ceil(v["preview_horizon"] * self.rate) + 1)
         self.names = topics.drive_names(self.m.driven_chain)
-        self.ref_pub = self.create_publisher(messages.message_type(topics.REFERENCE_POSE),
-                                             topics.REFERENCE_POSE.name, qos.STATE)
+        # the gate topic's publisher last: a recorder that sees it has seen the other one
         self.cmd_pub = self.create_publisher(messages.message_type(topics.ACTUATOR_COMMAND),
                                              topics.ACTUATOR_COMMAND.name, qos.COMMAND)
+        self.ref_pub = self.create_publisher(messages.message_type(topics.REFERENCE_POSE),
+                                             topics.REFERENCE_POSE.name, qos.STATE)
         self.next_reference = 0          # first sample whose reference pose is not yet sent
         self.preview_span = (0, -1)      # sample indices covered by the last preview
-        self._send_preview(0)
+        self.subscribers = v["wait_for_subscribers"]
+        if not self.subscribers:
+            self._send_preview(0)
         self.jump_handle = self.get_clock().create_jump_callback(  # held: unregistered when freed
             JumpThreshold(min_forward=Duration(nanoseconds=1),
                           min_backward=Duration(nanoseconds=-1), on_clock_change=True),
@@ -79,6 +84,10 @@ class TrajectoryNode(Node):
             f"{self.m.name}: circle R = {self.m.trajectory.radius:g} m about "
             f"({c[0]:g}, {c[1]:g}) m at {self.m.trajectory.frequency:g} Hz, phi_p = "
             f"{self.m.trajectory.orientation:g} rad; previews of {self.points} points")
+        if self.subscribers:
+            if not process.wait_for_subscribers(self, self.ref_pub, self.subscribers, stop):
+                return
+            self._send_preview(0)
         executor = SingleThreadedExecutor()
         executor.add_node(self)
         while not stop.requested:

@@ -8,6 +8,7 @@ from rpr_flex_ros.bag.reader import Bag
 from rpr_flex_ros.commands import demo
 from rpr_flex_ros.model import params
 from rpr_flex_ros.model.solver import simulate
+from rpr_flex_ros.nodes import messages
 
 
 def test_recorded_run_equals_offline_model(ros_env, tmp_path):
@@ -22,7 +23,11 @@ def test_recorded_run_equals_offline_model(ros_env, tmp_path):
     for t in (topics.CLOCK, topics.JOINT_STATES, topics.MODAL_STATES, topics.TIP_DEFLECTION,
               topics.PLATFORM_POSE, topics.REFERENCE_POSE):
         assert counts[t.name] == samples, (t.name, counts)  # the gate: no sample missed
-    assert counts[topics.ACTUATOR_COMMAND.name] >= 1  # the latched preview covering t = 0
+    with Bag(bag) as b:  # the previews: none missed, from t = 0 to the end of the run
+        spans = [messages.command_samples(msg)[0][[0, -1]]
+                 for _, msg in b.decoded([topics.ACTUATOR_COMMAND.name])]
+    assert spans[0][0] == 0 and spans[-1][1] >= messages.sample_ns(samples - 1, demo.RATE)
+    assert all(nxt[0] <= prev[1] for prev, nxt in zip(spans, spans[1:])), spans
     _, results = analysis.analyze([bag])
     got = results["1rpr"]
     want = study.result_metrics(simulate(m, window, rate=demo.RATE), window)

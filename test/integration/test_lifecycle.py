@@ -8,6 +8,7 @@ import numpy as np
 
 from rpr_flex_ros import topics
 from rpr_flex_ros.model import params, solver
+from rpr_flex_ros.nodes import messages
 
 from .harness import assert_clean_exit, read_probe, stamp_ns
 
@@ -36,6 +37,26 @@ def test_a_trajectory_node_left_by_an_earlier_run_restarts_its_preview(launch):
         assert_clean_exit(sim)
     traj.signal()
     assert_clean_exit(traj)
+
+
+def test_trajectory_node_holds_the_run_until_its_reference_is_heard(launch, tmp_path):
+    # A subscriber matched late would miss the first reference samples of an unpaced run
+    # (the simulator's own gate says nothing about the trajectory node's publisher). With
+    # the trajectory node's wait_for_subscribers the simulator cannot pass t = 0 before the
+    # probe is matched, so the probe hears every sample from t = 0, each once.
+    out = tmp_path / "probe.pkl"
+    traj = launch("trajectory_node", manipulator="1rpr", wait_for_subscribers=1)
+    sim = launch("simulator_node", manipulator="1rpr", duration=0.05, real_time_factor=0.0)
+    sim.wait_for_line(r"waiting for /rpr/actuator_command to reach t = 0 s")
+    probe = launch("probe", str(out), f"{topics.REFERENCE_POSE.name}=0")
+    assert_clean_exit(sim)
+    traj.signal()
+    assert_clean_exit(traj)  # after its last reference was acknowledged
+    probe.signal()
+    assert_clean_exit(probe)
+    got, _ = read_probe(out)
+    assert [stamp_ns(m) for m in got[topics.REFERENCE_POSE.name]] == \
+        [messages.sample_ns(k, 1000.0) for k in range(51)]
 
 
 def test_ctrl_c_stops_a_running_simulator_cleanly(launch, tmp_path):
