@@ -42,8 +42,8 @@ class Layout:
 
 def tip_deflections(m: Manipulator, x: np.ndarray) -> np.ndarray:
     """w_i(l) = sum_j eta_ij psi_j(1) for every link; x of shape (..., size)."""
-    lay, tip = Layout(m.n, m.r), modal_integrals(m.r).tip
-    return np.stack([x[..., lay.eta(i)] @ tip for i in range(m.n)], -1)
+    eta = x[..., Layout(m.n, m.r).eta(0).start:]  # the eta_ij, link by link, at the end of X
+    return eta.reshape(*eta.shape[:-1], m.n, m.r) @ modal_integrals(m.r).tip
 
 
 def rigid_ik(m: Manipulator, pose: np.ndarray):

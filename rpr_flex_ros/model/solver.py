@@ -15,8 +15,7 @@ import numpy as np
 from ..errors import IntegrationError
 from . import integrator
 from .dynamics import closure_residual, constraints, energy, pack
-from .kinematics import Layout, check_trajectory, coordinates_from_modes
-from .modes import modal_integrals
+from .kinematics import Layout, check_trajectory, coordinates_from_modes, tip_deflections
 from .params import Manipulator
 from .trajectory import driving
 
@@ -60,18 +59,14 @@ class Result:
     def layout(self) -> Layout:
         return Layout(self.manipulator.n, self.manipulator.r)
 
-    def _tips(self, x):
-        tip = modal_integrals(self.manipulator.r).tip
-        return np.stack([x[:, self.layout.eta(i)] @ tip for i in range(self.manipulator.n)], -1)
-
     @property
     def tip_deflection(self) -> np.ndarray:
         """w_i(l) per link (m)."""
-        return self._tips(self.x)
+        return tip_deflections(self.manipulator, self.x)
 
     @property
     def tip_rate(self) -> np.ndarray:
-        return self._tips(self.xd)
+        return tip_deflections(self.manipulator, self.xd)
 
     @property
     def pose(self) -> np.ndarray:

@@ -5,6 +5,7 @@ so stamps are exact multiples of the publish period whatever the float rounding 
 """
 from __future__ import annotations
 
+import array
 import importlib
 import math
 
@@ -49,23 +50,43 @@ def to_ns(stamp) -> int:
     return stamp.sec * NS + stamp.nanosec
 
 
-def clock(t_ns: int) -> Clock:
-    return Clock(clock=time_msg(t_ns))
-
-
-def joint_state(stamp: Time, names, position, velocity, effort=None) -> JointState:
-    msg = JointState(name=list(names), position=np.asarray(position, float).tolist(),
-                     velocity=np.asarray(velocity, float).tolist())
-    msg.header.stamp, msg.header.frame_id = stamp, BASE_FRAME
-    if effort is not None:
-        msg.effort = np.asarray(effort, float).tolist()
+def new(topic, names=()):
+    """An empty message of a topics.Topic, frame base, joint names set: made once per topic
+    and refilled by the set_* functions for every sample, because building a rosidl message
+    costs about as much as publishing it (rclpy serialises at publish, so reuse is safe)."""
+    msg = message_type(topic)()
+    if hasattr(msg, "header"):
+        msg.header.frame_id = BASE_FRAME
+    if names:
+        msg.name = list(names)
     return msg
 
 
-def pose(stamp: Time, x: float, y: float, phi: float) -> PoseStamped:
-    """Planar pose as PoseStamped in the base frame: z = 0, yaw quaternion about z."""
-    msg = PoseStamped()
-    msg.header.stamp, msg.header.frame_id = stamp, BASE_FRAME
+def _stamp(stamp: Time, t_ns: int) -> None:
+    stamp.sec, stamp.nanosec = t_ns // NS, t_ns % NS
+
+
+def _doubles(values) -> array.array:
+    """float64[] field value: an array('d') is taken as is by the generated setters."""
+    return array.array("d", np.ascontiguousarray(values, float).tobytes())
+
+
+def set_clock(msg: Clock, t_ns: int) -> Clock:
+    _stamp(msg.clock, t_ns)
+    return msg
+
+
+def set_joint_state(msg: JointState, t_ns: int, position, velocity, effort=None) -> JointState:
+    _stamp(msg.header.stamp, t_ns)
+    msg.position, msg.velocity = _doubles(position), _doubles(velocity)
+    if effort is not None:
+        msg.effort = _doubles(effort)
+    return msg
+
+
+def set_pose(msg: PoseStamped, t_ns: int, x: float, y: float, phi: float) -> PoseStamped:
+    """Planar pose in the base frame: z = 0, yaw quaternion about z."""
+    _stamp(msg.header.stamp, t_ns)
     msg.pose.position.x, msg.pose.position.y = float(x), float(y)
     msg.pose.orientation.z, msg.pose.orientation.w = math.sin(phi / 2), math.cos(phi / 2)
     return msg

@@ -14,6 +14,7 @@ import time
 
 import rclpy
 from rclpy.duration import Duration
+from rclpy.experimental import EventsExecutor
 from rclpy.signals import SignalHandlerOptions
 
 from ..errors import RprFlexError
@@ -43,6 +44,15 @@ def wait_for_subscribers(node, pub, count: int, stop: Stop) -> bool:
     while pub.get_subscription_count() < count and not stop.requested:
         time.sleep(POLL)
     return not stop.requested
+
+
+def executor(node):
+    """rclpy's events executor (C++ dispatch, in Jazzy since rclpy 7.1.4) with node added,
+    for a node loop of spin_once(timeout): profiled, SingleThreadedExecutor spent more than
+    half of the trajectory node's time collecting ready callbacks, one /clock at a time."""
+    ex = EventsExecutor()
+    ex.add_node(node)
+    return ex
 
 
 def run(name: str, make_node, args=None) -> int:

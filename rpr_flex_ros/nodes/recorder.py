@@ -15,7 +15,6 @@ import importlib
 import sys
 import time
 
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -140,8 +139,8 @@ class Recorder(Node):
 
     def run(self, stop) -> None:
         """Record until SIGINT / SIGTERM; a write error (full disk...) propagates: exit 2."""
-        executor = SingleThreadedExecutor()  # one executor: rclpy.spin_once(node) would
-        executor.add_node(self)              # add and remove the node at every message
+        executor = process.executor(self)  # one: rclpy.spin_once(node) would add and
+                                           # remove the node at every message
         while not stop.requested:
             executor.spin_once(timeout_sec=POLL)
 

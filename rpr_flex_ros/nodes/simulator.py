@@ -49,6 +49,8 @@ class SimulatorNode(Node):
                       topics.TIP_DEFLECTION: topics.link_names(m.n)}
         self.pub = {t: self.create_publisher(messages.message_type(t), t.name, qos.STATE)
                     for t in topics.SIMULATOR_TOPICS}
+        self.msg = {t: messages.new(t, self.names.get(t, ())) for t in topics.SIMULATOR_TOPICS
+                    if t is not topics.MARKERS}  # refilled for every sample
         self.preview = Preview()
         if self.source == "topic":
             self.drive_names = topics.drive_names(m.driven_chain)
@@ -84,7 +86,7 @@ class SimulatorNode(Node):
             # by an earlier run sees the clock go back and sends the preview from t = 0 again.
             if not process.wait_for_subscribers(self, self.pub[topics.CLOCK], 1, stop):
                 return
-            self.pub[topics.CLOCK].publish(messages.clock(0))
+            self.pub[topics.CLOCK].publish(messages.set_clock(self.msg[topics.CLOCK], 0))
         drive = self._drive(0, stop)
         if stop.requested:
             return
@@ -131,30 +133,28 @@ class SimulatorNode(Node):
 
     def _publish(self, k: int, res: Result) -> None:
         x, xd, act = res.x[0], res.xd[0], res.actuator[0]
-        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(xd)) and np.all(np.isfinite(act))):
+        if not np.isfinite(x.sum() + xd.sum() + act.sum()):  # a NaN or inf anywhere
             raise IntegrationError(f"non-finite state at t = {k / self.rate:g} s; nothing "
                                    "published for it")
-        m, lay = self.m, res.layout
+        m, lay, pub, msg = self.m, res.layout, self.pub, self.msg
         t_ns = messages.sample_ns(k, self.rate)
-        stamp = messages.time_msg(t_ns)
         joints = [lay.rho(i) for i in range(m.n)] + [lay.theta(i) for i in range(m.n)]
         effort = np.zeros(2 * m.n)
         d = m.driven_chain - 1
         effort[d], effort[m.n + d] = act[0], act[1]  # force on rho_d (N), torque on theta_d
         modal = slice(lay.eta(0).start, lay.size)
-        pub = self.pub
         if k or self.source == "internal":  # in topic runs clock 0 went out before the drive
-            pub[topics.CLOCK].publish(messages.clock(t_ns))
-        pub[topics.JOINT_STATES].publish(messages.joint_state(
-            stamp, self.names[topics.JOINT_STATES], x[joints], xd[joints], effort))
-        pub[topics.MODAL_STATES].publish(messages.joint_state(
-            stamp, self.names[topics.MODAL_STATES], x[modal], xd[modal]))
-        pub[topics.TIP_DEFLECTION].publish(messages.joint_state(
-            stamp, self.names[topics.TIP_DEFLECTION], res.tip_deflection[0], res.tip_rate[0]))
-        pub[topics.PLATFORM_POSE].publish(messages.pose(stamp, *res.pose[0]))
+            pub[topics.CLOCK].publish(messages.set_clock(msg[topics.CLOCK], t_ns))
+        for topic, *values in (
+                (topics.JOINT_STATES, x[joints], xd[joints], effort),
+                (topics.MODAL_STATES, x[modal], xd[modal]),
+                (topics.TIP_DEFLECTION, res.tip_deflection[0], res.tip_rate[0])):
+            pub[topic].publish(messages.set_joint_state(msg[topic], t_ns, *values))
+        pub[topics.PLATFORM_POSE].publish(messages.set_pose(msg[topics.PLATFORM_POSE], t_ns,
+                                                            *res.pose[0]))
         if self.marker_every and k % self.marker_every == 0:
             pub[topics.MARKERS].publish(messages.markers(
-                stamp, deformed_links(m, x), platform_corners(m, x)))
+                messages.time_msg(t_ns), deformed_links(m, x), platform_corners(m, x)))
 
     def close(self) -> None:
         self.executor_.shutdown(timeout_sec=1.0)

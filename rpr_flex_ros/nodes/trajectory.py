@@ -16,7 +16,6 @@ import sys
 
 from rclpy.clock import JumpThreshold
 from rclpy.duration import Duration
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -47,6 +46,7 @@ class TrajectoryNode(Node):
                                              topics.ACTUATOR_COMMAND.name, qos.COMMAND)
         self.ref_pub = self.create_publisher(messages.message_type(topics.REFERENCE_POSE),
                                              topics.REFERENCE_POSE.name, qos.STATE)
+        self.ref_msg = messages.new(topics.REFERENCE_POSE)  # refilled for every sample
         self.next_reference = 0          # first sample whose reference pose is not yet sent
         self.preview_span = (0, -1)      # sample indices covered by the last preview
         self.subscribers = v["wait_for_subscribers"]
@@ -64,7 +64,7 @@ class TrajectoryNode(Node):
         for j in range(self.next_reference, k + 1):
             t_ns = messages.sample_ns(j, self.rate)
             p = reference(self.m, j / self.rate).pos
-            self.ref_pub.publish(messages.pose(messages.time_msg(t_ns), *p))
+            self.ref_pub.publish(messages.set_pose(self.ref_msg, t_ns, *p))
         self.next_reference = max(self.next_reference, k + 1)
         first, last = self.preview_span
         if k < first or k + self.points // 2 >= last:
@@ -88,8 +88,7 @@ class TrajectoryNode(Node):
             if not process.wait_for_subscribers(self, self.ref_pub, self.subscribers, stop):
                 return
             self._send_preview(0)
-        executor = SingleThreadedExecutor()
-        executor.add_node(self)
+        executor = process.executor(self)
         while not stop.requested:
             executor.spin_once(timeout_sec=POLL)
 

@@ -11,7 +11,6 @@ subscriber does.
 import pickle
 import sys
 
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
 from rpr_flex_ros import topics
@@ -43,8 +42,7 @@ class Probe(Node):
         return sum(len(v) for v in self.got.values())
 
     def run(self, stop) -> None:
-        executor = SingleThreadedExecutor()
-        executor.add_node(self)
+        executor = process.executor(self)
         milestone = {name: False for name in self.got}
         while not stop.requested and not self.done():
             executor.spin_once(timeout_sec=0.1)
