@@ -42,9 +42,9 @@ setup(
     entry_points={
         "console_scripts": [
             "rpr-flex = rpr_flex_ros.cli:main",
-            "simulator_node = rpr_flex_ros.nodes.simulator:main",
-            "trajectory_node = rpr_flex_ros.nodes.trajectory:main",
-            "recorder_node = rpr_flex_ros.nodes.recorder:main",
+            "simulator_node = rpr_flex_ros.nodes.start:simulator",
+            "trajectory_node = rpr_flex_ros.nodes.start:trajectory",
+            "recorder_node = rpr_flex_ros.nodes.start:recorder",
         ],
     },
 )

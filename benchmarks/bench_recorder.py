@@ -29,7 +29,8 @@ def trial(rate: int, folder: Path) -> tuple[int, int, float]:
     env = ros_env(random.randint(1, 232), folder / "roslog")
     bag = folder / f"bench_{rate}.mcap"
     count = int(rate * SECONDS)
-    rec = subprocess.Popen([sys.executable, "-m", "rpr_flex_ros.nodes.recorder", "--ros-args",
+    rec = subprocess.Popen([sys.executable, "-m", "rpr_flex_ros.nodes.start", "recorder",
+                            "--ros-args",
                             "-p", f"output:={bag}",
                             "-p", "topics:=[/clock,/rpr/platform_pose,/rpr/joint_states]"],
                            env=env, stderr=subprocess.DEVNULL)

@@ -52,7 +52,8 @@ def stop(proc: subprocess.Popen, name: str) -> str:
 def record(name: str, bag: Path, window: float, rtf: float, env: dict, log) -> None:
     """One run: the recorder first, then the nodes' launcher (trajectory + simulator); the
     simulator starts t = 0 once the recorder's gate opens (wait_for_subscribers = 1)."""
-    recorder = start("recorder", env, log, output=str(bag), manipulator=name, overwrite=True)
+    recorder = start("start", env, log, "recorder", output=str(bag), manipulator=name,
+                     overwrite=True)
     problems = []
     try:
         pipeline = start("launcher", env, log, "--manipulator", name, publish_rate=RATE,

@@ -17,7 +17,7 @@ import sys
 
 from ..model.params import config_dir
 
-NODES = ("rpr_flex_ros.nodes.trajectory", "rpr_flex_ros.nodes.simulator")
+NODES = ("trajectory", "simulator")  # python -m rpr_flex_ros.nodes.start NODE
 STOP_TIMEOUT = 10.0  # s for a node to exit after SIGINT
 
 
@@ -35,7 +35,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.manipulator:
         ros += ["-p", f"manipulator:={args.manipulator}"]
     ros += argv[split + 1:]
-    procs = [subprocess.Popen([sys.executable, "-m", module, *ros]) for module in NODES]
+    procs = [subprocess.Popen([sys.executable, "-m", "rpr_flex_ros.nodes.start", node, *ros])
+             for node in NODES]
     trajectory, simulator = procs
 
     def forward(signum, frame):

@@ -8,7 +8,6 @@ line and exits 2, as the `rpr-flex` command does.
 """
 from __future__ import annotations
 
-import signal
 import sys
 import time
 
@@ -18,22 +17,11 @@ from rclpy.experimental import EventsExecutor
 from rclpy.signals import SignalHandlerOptions
 
 from ..errors import RprFlexError
+from .stop import Stop
 
 EXIT_ERROR = 2
 POLL = 0.01  # s between two looks at a publisher's subscription count
 ACK_TIMEOUT = Duration(seconds=5.0)  # for the last samples to reach their subscribers
-
-
-class Stop:
-    """Set by SIGINT / SIGTERM; polled by the node loops."""
-
-    def __init__(self) -> None:
-        self.requested = False
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(sig, self._handler)
-
-    def _handler(self, signum, frame) -> None:
-        self.requested = True
 
 
 def wait_for_subscribers(node, pub, count: int, stop: Stop) -> bool:
@@ -55,14 +43,17 @@ def executor(node):
     return ex
 
 
-def run(name: str, make_node, args=None) -> int:
-    """Build the node with make_node(), call its run(stop), shut down; returns the exit code."""
+def run(name: str, make_node, args=None, stop: Stop | None = None) -> int:
+    """Build the node with make_node(), call its run(stop), shut down; returns the exit code.
+    stop: the flag made before the imports (nodes.start); a stop already requested exits 0."""
+    stop = stop or Stop()
+    if stop.requested:
+        return 0
     try:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     except Exception as exc:  # rcl rejects malformed --ros-args before any node exists
         print(f"[ERROR] [{name}]: {exc}", file=sys.stderr)
         return EXIT_ERROR
-    stop = Stop()
     node = None
     try:
         node = make_node()

@@ -155,9 +155,6 @@ class Recorder(Node):
             self.destroy_node()
 
 
-def main(args=None) -> int:
-    return process.run(NAME, Recorder, args)
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+def main(args=None, stop=None) -> int:
+    """Run the node (console script: nodes.start.recorder, which makes stop first)."""
+    return process.run(NAME, Recorder, args, stop)

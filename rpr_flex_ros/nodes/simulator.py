@@ -7,7 +7,6 @@ real_time_factor (or as fast as the model runs). The node holds no physics.
 """
 from __future__ import annotations
 
-import sys
 import threading
 import time
 
@@ -21,6 +20,7 @@ from ..model.kinematics import deformed_links, platform_corners
 from ..model.solver import Result, Simulation
 from . import messages, parameters, process, qos
 from .preview import Preview
+from .stop import Stop
 
 NAME = "simulator_node"
 POLL = 0.1          # s, longest a wait goes without looking at the stop flag
@@ -72,7 +72,7 @@ class SimulatorNode(Node):
 
     # ------------------------------------------------------------------ main loop
 
-    def run(self, stop: process.Stop) -> None:
+    def run(self, stop: Stop) -> None:
         m = self.m
         self.get_logger().info(
             f"{m.name}: n = {m.n}, r = {m.r}, {self.rate:g} Hz, real-time factor "
@@ -162,9 +162,6 @@ class SimulatorNode(Node):
         self.destroy_node()
 
 
-def main(args=None) -> int:
-    return process.run(NAME, SimulatorNode, args)
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+def main(args=None, stop=None) -> int:
+    """Run the node (console script: nodes.start.simulator, which makes stop first)."""
+    return process.run(NAME, SimulatorNode, args, stop)

@@ -12,7 +12,6 @@ waiting for that preview, cannot start t = 0 before a recorder hears the referen
 from __future__ import annotations
 
 import math
-import sys
 
 from rclpy.clock import JumpThreshold
 from rclpy.duration import Duration
@@ -23,6 +22,7 @@ from .. import topics
 from ..model.trajectory import driving, reference
 from . import messages, parameters, process, qos
 from .simulator import POLL
+from .stop import Stop
 
 NAME = "trajectory_node"
 
@@ -78,7 +78,7 @@ class TrajectoryNode(Node):
         self.cmd_pub.publish(messages.command(t0, offsets, self.names, pos, vel, acc))
         self.preview_span = (k0, ks[-1])
 
-    def run(self, stop: process.Stop) -> None:
+    def run(self, stop: Stop) -> None:
         c = self.m.trajectory.centre_xy
         self.get_logger().info(
             f"{self.m.name}: circle R = {self.m.trajectory.radius:g} m about "
@@ -96,9 +96,6 @@ class TrajectoryNode(Node):
         self.destroy_node()
 
 
-def main(args=None) -> int:
-    return process.run(NAME, TrajectoryNode, args)
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+def main(args=None, stop=None) -> int:
+    """Run the node (console script: nodes.start.trajectory, which makes stop first)."""
+    return process.run(NAME, TrajectoryNode, args, stop)

@@ -33,7 +33,7 @@ class Procs:
         return p
 
     def recorder(self, output, topics=RECORDED, **params):
-        args = ["-m", "rpr_flex_ros.nodes.recorder", "--ros-args", "-p", f"output:={output}",
+        args = ["-m", "rpr_flex_ros.nodes.start", "recorder", "--ros-args", "-p", f"output:={output}",
                 "-p", f"topics:=[{','.join(topics)}]"]
         for k, v in params.items():
             args += ["-p", f"{k}:={v}"]

@@ -3,8 +3,11 @@ from __future__ import annotations
 
 import re
 import signal
+import time
+from pathlib import Path
 
 import numpy as np
+import pytest
 
 from rpr_flex_ros import topics
 from rpr_flex_ros.model import params, solver
@@ -57,6 +60,32 @@ def test_trajectory_node_holds_the_run_until_its_reference_is_heard(launch, tmp_
     got, _ = read_probe(out)
     assert [stamp_ns(m) for m in got[topics.REFERENCE_POSE.name]] == \
         [messages.sample_ns(k, 1000.0) for k in range(51)]
+
+
+def _stop_flag_up(pid: int, exe: str) -> bool:
+    """The process runs exe (exec done) and catches SIGTERM: nodes.stop.Stop is installed
+    (Python itself catches only SIGINT)."""
+    proc = Path(f"/proc/{pid}")
+    caught = next(int(line.split()[1], 16) for line in (proc / "status").read_text().splitlines()
+                  if line.startswith("SigCgt:"))
+    return exe in (proc / "cmdline").read_bytes().decode() and bool(caught >> (signal.SIGTERM - 1) & 1)
+
+
+@pytest.mark.parametrize("exe", ["simulator_node", "trajectory_node", "recorder_node"])
+def test_ctrl_c_during_start_up_exits_cleanly(launch, tmp_path, exe):
+    # The stop flag must be up before rclpy is even loaded (~0.4 s of imports), so that a
+    # Ctrl-C at any time of start-up exits 0 without a KeyboardInterrupt traceback.
+    proc = launch(exe, output=str(tmp_path / "run.mcap")) if exe == "recorder_node" \
+        else launch(exe)
+    pid = proc.popen.pid
+    while not _stop_flag_up(pid, exe):
+        assert proc.popen.poll() is None, proc.stderr
+        time.sleep(0.0002)
+    rclpy_loaded = "_rclpy_pybind11" in Path(f"/proc/{pid}/maps").read_text()
+    proc.signal(signal.SIGINT)
+    assert_clean_exit(proc)
+    assert not rclpy_loaded
+    assert not (tmp_path / "run.mcap").exists()  # stopped before it started
 
 
 def test_ctrl_c_stops_a_running_simulator_cleanly(launch, tmp_path):

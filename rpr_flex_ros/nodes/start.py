@@ -1,0 +1,39 @@
+"""Entry points of the node processes: the stop flag first, then the heavy imports.
+
+Importing rclpy, numpy and the model takes ~0.4 s; a Ctrl-C in that time would otherwise
+print a KeyboardInterrupt traceback (a SIGTERM kill the process). The console scripts
+(simulator_node, trajectory_node, recorder_node) and `python -m rpr_flex_ros.nodes.start
+NODE [--ros-args ...]` install the SIGINT/SIGTERM handlers before importing anything else,
+and a node whose stop came during start-up exits 0 without starting.
+"""
+from __future__ import annotations
+
+import importlib
+import sys
+
+from .stop import Stop
+
+NODES = ("simulator", "trajectory", "recorder")
+
+
+def _main(node: str, args=None) -> int:
+    stop = Stop()
+    return importlib.import_module(f"{__package__}.{node}").main(args, stop)
+
+
+def simulator() -> int:
+    return _main("simulator")
+
+
+def trajectory() -> int:
+    return _main("trajectory")
+
+
+def recorder() -> int:
+    return _main("recorder")
+
+
+if __name__ == "__main__":
+    if len(sys.argv) < 2 or sys.argv[1] not in NODES:
+        sys.exit(f"usage: python -m {__spec__.name} {{{','.join(NODES)}}} [--ros-args ...]")
+    sys.exit(_main(sys.argv.pop(1)))

@@ -1,0 +1,16 @@
+"""The stop flag of the node processes, importable before rclpy (no heavy imports here)."""
+from __future__ import annotations
+
+import signal
+
+
+class Stop:
+    """Set by SIGINT / SIGTERM (handlers installed on creation); polled by the node loops."""
+
+    def __init__(self) -> None:
+        self.requested = False
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self._handler)
+
+    def _handler(self, signum, frame) -> None:
+        self.requested = True
