@@ -18,8 +18,9 @@ class Topic:
 
 CLOCK = Topic("/clock", "rosgraph_msgs/msg/Clock", "simulation time")
 JOINT_STATES = Topic("/rpr/joint_states", "sensor_msgs/msg/JointState",
-                     "rho_i (m, m/s) and theta_i (rad, rad/s); effort = actuator force (N) / "
-                     "torque (N m) on the driven rho_d, theta_d, 0 elsewhere")
+                     "rho_i (m, m/s), theta_i and the platform angle phi_p (rad, rad/s); "
+                     "effort = the driving multipliers: force (N) on rho_d, torque (N m) on "
+                     "theta_d and the torque (N m) holding phi_p, 0 on passive joints")
 MODAL_STATES = Topic("/rpr/modal_states", "sensor_msgs/msg/JointState",
                      "eta_i_j (m) and rates (m/s) of every link mode")
 TIP_DEFLECTION = Topic("/rpr/tip_deflection", "sensor_msgs/msg/JointState",
@@ -42,9 +43,13 @@ TRAJECTORY_TOPICS = (ACTUATOR_COMMAND, REFERENCE_POSE)
 ALL = SIMULATOR_TOPICS + TRAJECTORY_TOPICS
 
 
+PLATFORM_JOINT = "phi_p"  # the platform angle, driven by Eq (25)
+
+
 def joint_names(n: int) -> list[str]:
-    """Names in /rpr/joint_states: rho_1..rho_n, theta_1..theta_n."""
-    return [f"rho_{i}" for i in range(1, n + 1)] + [f"theta_{i}" for i in range(1, n + 1)]
+    """Names in /rpr/joint_states: rho_1..rho_n, theta_1..theta_n, phi_p."""
+    return ([f"rho_{i}" for i in range(1, n + 1)] + [f"theta_{i}" for i in range(1, n + 1)]
+            + [PLATFORM_JOINT])
 
 
 def modal_names(n: int, r: int) -> list[str]:
@@ -57,4 +62,4 @@ def link_names(n: int) -> list[str]:
 
 def drive_names(driven_chain: int) -> list[str]:
     """Joint names of /rpr/actuator_command: the moving constraints of Eqs (23)-(25)."""
-    return [f"rho_{driven_chain}", f"theta_{driven_chain}", "phi_p"]
+    return [f"rho_{driven_chain}", f"theta_{driven_chain}", PLATFORM_JOINT]

@@ -36,7 +36,7 @@ class Run:
     reference: np.ndarray     # (N, 3) desired
     tip: np.ndarray           # (N, n) w_i(l) (m); NaN where not recorded
     joints: dict              # name -> (N,) position (m or rad)
-    actuator: np.ndarray      # (N, 3) force (N), torque (N m), platform torque (N m; NaN: not on the topics)
+    actuator: np.ndarray      # (N, 3) force (N), torque (N m), platform torque (N m); NaN: not recorded
     missing: int              # grid samples absent between the first and the last pose
 
     @property
@@ -106,9 +106,9 @@ def load(path) -> Run:
                                                or [np.nan] * len(joints[s].name))))
                   if s in joints else {} for s in stamps]
     nan2 = (np.nan, np.nan)
-    drive = [f"rho_{driven}", f"theta_{driven}"]
-    actuator = np.array([[row.get(drive[0], nan2)[1], row.get(drive[1], nan2)[1], np.nan]
-                         for row in joint_rows], float)
+    drive = topics.drive_names(driven)
+    actuator = np.array([[row.get(name, nan2)[1] for name in drive] for row in joint_rows],
+                        float)
     grid = np.diff(stamps)
     step = int(np.median(grid)) if len(grid) else 0
     missing = int(round((stamps[-1] - stamps[0]) / step)) + 1 - len(stamps) if step else 0

@@ -19,7 +19,8 @@ def table(results: dict[str, dict], offline: dict[str, dict] | None = None,
     difference of max/mean deviation (m); with `compare`, `rpr-flex compare`'s maximum on
     its 10 kHz grid."""
     head = ["manipulator", "max dev (mm)", "paper", "mean dev (mm)", "paper", "RMS dev (mm)",
-            "max w1(l) (mm)", "peak force (N)", "peak torque (N m)", "samples", "missing"]
+            "max w1(l) (mm)", "peak force (N)", "peak torque (N m)",
+            "peak phi_p torque (N m)", "samples", "missing"]
     if offline:
         head += ["offline max (mm)", "offline mean (mm)", "largest bag - offline (m)"]
     if compare:
@@ -31,7 +32,8 @@ def table(results: dict[str, dict], offline: dict[str, dict] | None = None,
                  _mm(r["mean_deviation_mm"]), _mm(paper.get("mean_deviation_mm"), 2),
                  _mm(r["rms_deviation_mm"]), _mm(r["max_tip_deflection_mm"], 4),
                  _mm(r["peak_actuator_force_N"], 3), _mm(r["peak_actuator_torque_Nm"], 4),
-                 str(r["samples"]), str(r["samples_missing"])]
+                 _mm(r["peak_platform_torque_Nm"], 4), str(r["samples"]),
+                 str(r["samples_missing"])]
         if offline:
             o = offline[key]
             diff = max(abs(r[k] - o[k]) for k in ("max_deviation_mm", "mean_deviation_mm")) * 1e-3

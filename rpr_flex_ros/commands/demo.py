@@ -116,7 +116,7 @@ def run(args) -> int:
                  "equal to the bags to the last digits. `rpr-flex compare` evaluates a 10 kHz "
                  "grid (last column): a peak falls between two 1 kHz samples, so the 1 kHz "
                  "maxima read a few to ~15 micrometres lower. The paper's figures are beside "
-                 "them; the platform torque and the closure residual are not on the topics.",
+                 "them; the closure residual is not on the topics.",
            offline=offline, compare=compare)
     print(table(results, offline, compare))
     wall = time.monotonic() - start

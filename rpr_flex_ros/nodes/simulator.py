@@ -138,10 +138,12 @@ class SimulatorNode(Node):
                                    "published for it")
         m, lay, pub, msg = self.m, res.layout, self.pub, self.msg
         t_ns = messages.sample_ns(k, self.rate)
-        joints = [lay.rho(i) for i in range(m.n)] + [lay.theta(i) for i in range(m.n)]
-        effort = np.zeros(2 * m.n)
+        joints = ([lay.rho(i) for i in range(m.n)] + [lay.theta(i) for i in range(m.n)]
+                  + [lay.platform.stop - 1])  # phi_p
+        effort = np.zeros(2 * m.n + 1)
         d = m.driven_chain - 1
-        effort[d], effort[m.n + d] = act[0], act[1]  # force on rho_d (N), torque on theta_d
+        # force on rho_d (N), torque on theta_d (N m), torque holding phi_p (N m)
+        effort[d], effort[m.n + d], effort[-1] = act
         modal = slice(lay.eta(0).start, lay.size)
         if k or self.source == "internal":  # in topic runs clock 0 went out before the drive
             pub[topics.CLOCK].publish(messages.set_clock(msg[topics.CLOCK], t_ns))

@@ -36,5 +36,5 @@ def test_recorded_run_equals_offline_model(ros_env, tmp_path):
     for key in ("max_deviation_mm", "mean_deviation_mm", "rms_deviation_mm",
                 "max_tip_deflection_mm"):
         assert got[key] * 1e-3 == pytest.approx(want[key] * 1e-3, abs=1e-9), key
-    for key in ("peak_actuator_force_N", "peak_actuator_torque_Nm"):
+    for key in ("peak_actuator_force_N", "peak_actuator_torque_Nm", "peak_platform_torque_Nm"):
         assert got[key] == pytest.approx(want[key], rel=1e-9), key

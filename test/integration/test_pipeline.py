@@ -103,11 +103,16 @@ def test_efforts_are_the_finite_driving_multipliers(run, offline):
     effort = np.array([j.effort for j in js])
     assert np.all(np.isfinite(effort))
     n = params.load(MANIPULATOR).n
-    # Only rho_1 and theta_1 are driven; the passive joints carry no actuator effort.
-    passive = [i for i in range(2 * n) if i not in (0, n)]
-    assert np.all(effort[:, passive] == 0.0)
-    assert np.max(np.abs(effort[:, [0, n]] - offline.actuator[:, :2])) < 1e-6 * np.max(
-        np.abs(offline.actuator[:, :2]))
+    # rho_1, theta_1 and phi_p are driven (Eqs 23-25); passive joints carry no effort.
+    driven = [0, n, 2 * n]
+    assert np.all(np.delete(effort, driven, axis=1) == 0.0)
+    assert np.all(np.abs(effort[:, driven] - offline.actuator) <= 1e-6 * np.max(
+        np.abs(offline.actuator), axis=0))
+    # and the joint positions are the model's coordinates (phi_p: the platform angle)
+    positions = np.array([j.position for j in js])
+    lay = offline.layout
+    assert np.max(np.abs(positions[:, -1] - offline.pose[:, 2])) < 1e-9
+    assert np.max(np.abs(positions[:, :n] - offline.x[:, [lay.rho(i) for i in range(n)]])) < 1e-9
 
 
 def test_tip_deflection_and_modes_match_the_model(run, offline):
