@@ -2,11 +2,17 @@
 
 A publisher process (test/bag/publisher.py) sends /clock, /rpr/platform_pose and
 /rpr/joint_states at R samples/s (3 R messages/s, reliable, depth 1000) for SECONDS; the bag
-is counted. R rises until messages are missing. Run: .venv/bin/python benchmarks/bench_recorder.py
+is counted. R rises until messages are missing. Then the real thing: the demo's recording
+(recorder, trajectory and simulator processes) of the 3-RPR paced at real time for
+--pipeline seconds of sim time (default 10), every topic counted against the samples run.
+
+    .venv/bin/python benchmarks/bench_recorder.py [--pipeline 10]
 """
 from __future__ import annotations
 
+import argparse
 import random
+import re
 import signal
 import subprocess
 import sys
@@ -17,6 +23,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 from rpr_flex_ros.bag.reader import Bag  # noqa: E402
+from rpr_flex_ros.commands import demo  # noqa: E402
 from rpr_flex_ros.ros_env import ros_env  # noqa: E402
 
 PUBLISHER = ROOT / "test" / "bag" / "publisher.py"
@@ -48,7 +55,29 @@ def trial(rate: int, folder: Path) -> tuple[int, int, float]:
     return 3 * count, got, wall
 
 
+def pipeline(seconds: float, folder: Path) -> None:
+    """Record the 3-RPR pipeline at real_time_factor 1 and count what the bag holds."""
+    bag, log_path = folder / "pipeline.mcap", folder / "pipeline.log"
+    with open(log_path, "w") as log:
+        demo.record("3rpr", bag, seconds, 1.0, ros_env(random.randint(1, 232),
+                                                       folder / "roslog"), log)
+    achieved = re.search(r"wall: real-time factor ([0-9.]+)", log_path.read_text()).group(1)
+    samples = round(seconds * demo.RATE) + 1
+    with Bag(bag) as b:
+        counts = b.counts
+    print(f"3-RPR pipeline recorded for {seconds:g} s of sim time at real-time factor 1 "
+          f"(achieved {achieved}): {sum(counts.values())} messages")
+    for topic, count in counts.items():
+        expected = samples if topic not in ("/rpr/markers", "/rpr/actuator_command") else None
+        lost = "" if expected is None else f"  lost {expected - count}"
+        print(f"  {topic:24s}{count:>8}{lost}")
+
+
 def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--pipeline", type=float, default=10.0,
+                    help="s of sim time of the recorded 3-RPR pipeline run (0 = skip)")
+    args = ap.parse_args()
     best = 0.0
     with tempfile.TemporaryDirectory() as tmp:
         print(f"{'samples/s':>10}{'sent msg':>10}{'recorded':>10}{'lost':>7}{'msg/s':>9}")
@@ -61,6 +90,9 @@ def main() -> int:
             best = max(best, achieved)
     print(f"recorder throughput without loss: {best:.0f} messages/s sustained over "
           f"{SECONDS:.0f} s (3 topics, 2 cores shared with the publisher)")
+    if args.pipeline > 0:
+        with tempfile.TemporaryDirectory() as tmp:
+            pipeline(args.pipeline, Path(tmp))
     return 0
 
 
