@@ -59,6 +59,30 @@ def _combine(out, base, h, weights, K, count):
                C.arg_in(weights, "weights", count), K, count)
 
 
+def _arrays(y, t_grid, drives, ipar, fpar, chains, modal, out_y, out_lam, out_res, stats):
+    """The 11 arrays of rpr_run, checked (shape, dtype, contiguity) -> (arrays, K, h_io ...)."""
+    ipar, fpar, chains, modal, n, r, N, mc = C.params(ipar, fpar, chains, modal)
+    t_grid = C.arg_in(t_grid, "t_grid")
+    K = t_grid.shape[0]
+    if t_grid.ndim != 1 or K < 1:
+        raise ValueError(f"t_grid: expected a non-empty vector, got shape {t_grid.shape}")
+    return (C.arg_out(y, "y", shape=(2 * N,)), t_grid,
+            C.arg_in(drives, "drives", shape=(K, 3, 3)), ipar, fpar, chains, modal,
+            C.arg_out(out_y, "out_y", shape=(K, 2 * N)),
+            C.arg_out(out_lam, "out_lam", shape=(K, mc)),
+            C.arg_out(out_res, "out_res", shape=(K,)),
+            C.arg_out(stats, "stats", shape=(4,), dtype=np.int64))
+
+
+def _call(addresses, K, h, rtol, atol, max_residual, max_steps):
+    h_io, k_out = C.DBL(float(h)), C.LONG(0)
+    y, t_grid, drives, ipar, fpar, chains, modal, out_y, out_lam, out_res, stats = addresses
+    status = _run(y, h_io, t_grid, K, drives, ipar, fpar, chains, modal, float(rtol),
+                  float(atol), float(max_residual), int(max_steps), _PROJECTION_ITERATIONS,
+                  out_y, out_lam, out_res, stats, *_TABLEAU, k_out)
+    return int(status), int(k_out.value), float(h_io.value)
+
+
 def run(y, h, t_grid, drives, ipar, fpar, chains, modal, rtol, atol, max_residual,
         max_steps, out_y, out_lam, out_res, stats):
     """Integrate from t_grid[0] (state y, consistent) through every t_grid[k].
@@ -68,25 +92,34 @@ def run(y, h, t_grid, drives, ipar, fpar, chains, modal, rtol, atol, max_residua
     place to the last state reached.
     stats: [accepted steps, rejected steps, rhs evaluations, offending chain].
     Returns (status, last completed grid index, step size to continue with)."""
-    ipar, fpar, chains, modal, n, r, N, mc = C.params(ipar, fpar, chains, modal)
-    t_grid = C.arg_in(t_grid, "t_grid")
-    K = t_grid.shape[0]
-    if t_grid.ndim != 1 or K < 1:
-        raise ValueError(f"t_grid: expected a non-empty vector, got shape {t_grid.shape}")
-    h_io, k_out = C.DBL(float(h)), C.LONG(0)
-    arrays = (C.arg_out(y, "y", shape=(2 * N,)), t_grid,
-              C.arg_in(drives, "drives", shape=(K, 3, 3)), ipar, fpar, chains, modal,
-              C.arg_out(out_y, "out_y", shape=(K, 2 * N)),
-              C.arg_out(out_lam, "out_lam", shape=(K, mc)),
-              C.arg_out(out_res, "out_res", shape=(K,)),
-              C.arg_out(stats, "stats", shape=(4,), dtype=np.int64))
-    (y, t_grid, drives, ipar, fpar, chains, modal, out_y, out_lam, out_res,
-     stats) = (C.addr(a) for a in arrays)
-    status = _run(y, h_io, t_grid, K, drives, ipar, fpar, chains, modal, float(rtol),
-                  float(atol), float(max_residual), int(max_steps), _PROJECTION_ITERATIONS,
-                  out_y, out_lam, out_res, stats, *_TABLEAU, k_out)
-    del arrays  # the arrays (and any checked copies) stayed alive through the call
-    return int(status), int(k_out.value), float(h_io.value)
+    arrays = _arrays(y, t_grid, drives, ipar, fpar, chains, modal, out_y, out_lam, out_res,
+                     stats)
+    # the arrays (and any checked copies) stay referenced here through the C call
+    return _call(tuple(C.addr(a) for a in arrays), len(arrays[1]), h, rtol, atol,
+                 max_residual, max_steps)
+
+
+class Stepper:
+    """`run` over one interval at a time into buffers made and checked once: the stepping
+    API's per-millisecond call, where checking and converting 11 arrays per call cost about
+    a third of the kernel's own work on the 1-RPR. Same kernel call, same numbers."""
+
+    def __init__(self, size, mc, ipar, fpar, chains, modal, rtol, atol, max_residual,
+                 max_steps):
+        arrays = _arrays(np.zeros(size), np.zeros(2), np.zeros((2, 3, 3)), ipar, fpar, chains,
+                         modal, np.zeros((2, size)), np.zeros((2, mc)), np.zeros(2),
+                         np.zeros(4, np.int64))
+        (self.y, self.t, self.drives, *self._params, self.out_y, self.out_lam, self.out_res,
+         self.stats) = arrays  # kept: the addresses below point into them
+        self._addresses = tuple(C.addr(a) for a in arrays)
+        self._tolerances = (rtol, atol, max_residual, max_steps)
+
+    def step(self, y, h, t0, t1, drive0, drive1):
+        """From (t0, y) to t1; results in out_y[1], out_lam[1], out_res[1], stats, and y is
+        left in self.y. Returns run's (status, k, h)."""
+        self.y[:], self.t[:], self.stats[:] = y, (t0, t1), 0
+        self.drives[0], self.drives[1] = drive0, drive1
+        return _call(self._addresses, 2, h, *self._tolerances)
 
 
 def state_derivative(y, t, drv, ipar, fpar, chains, modal, lam):

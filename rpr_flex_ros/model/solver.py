@@ -124,6 +124,9 @@ class Simulation:
         self.multipliers = np.empty(2 * m.n + 3)
         integrator.state_derivative(self.y, self.t, self.drive, *self.packed.args,
                                     self.multipliers)
+        self.stepper = integrator.Stepper(
+            len(self.y), len(self.multipliers), *self.packed.args, m.solver.rtol,
+            m.solver.atol, m.solver.max_constraint_residual, MAX_STEPS_PER_INTERVAL)
 
     def _builtin(self, t: float) -> DriveSample:
         pos, vel, acc = driving(self.m, t)
@@ -140,11 +143,13 @@ class Simulation:
     def advance(self, t_next: float, drive: DriveSample | None = None) -> Result:
         """Integrate to t_next; returns a one-row Result at t_next."""
         drive = np.array(drive if drive is not None else self._builtin(t_next), float)
-        t = np.array([self.t, t_next])
-        res = self._run(t, np.stack([self.drive, drive]))
+        st = self.stepper
+        status, k, h = st.step(self.y, self.h, self.t, t_next, self.drive, drive)
+        ys, yds, lams, res = self._finish(status, k, h, st.t, st.y, st.out_y, st.out_lam,
+                                          st.out_res, st.stats)
         self.drive = drive
-        return Result(self.m, t[1:], res[0][1:], res[1][1:], res[2][1:], res[3][1:],
-                      drive[0][None], self.stats)
+        return Result(self.m, np.array([self.t]), ys[1:].copy(), yds[1:].copy(),
+                      lams[1:].copy(), res[1:].copy(), drive[0][None], self.stats)
 
     def run_grid(self, t: np.ndarray, pos, vel, acc) -> Result:
         """Batch over a grid whose first time is the current time (same kernel, one call)."""
@@ -157,24 +162,29 @@ class Simulation:
         return Result(self.m, t, ys, yds, lams, res, drives[:, 0], self.stats)
 
     def _run(self, t, drives):
-        m, p = self.m, self.packed
-        size = 2 * Layout(m.n, m.r).size
+        m = self.m
+        size = len(self.y)
         out_y = np.zeros((len(t), size))
-        out_lam = np.zeros((len(t), 2 * m.n + 3))
+        out_lam = np.zeros((len(t), len(self.multipliers)))
         out_res = np.zeros(len(t))
         stats = np.zeros(4, np.int64)
         y = self.y.copy()
         status, k, h = integrator.run(
-            y, self.h, t, drives, *p.args, m.solver.rtol, m.solver.atol,
+            y, self.h, t, drives, *self.packed.args, m.solver.rtol, m.solver.atol,
             m.solver.max_constraint_residual, MAX_STEPS_PER_INTERVAL,
             out_y, out_lam, out_res, stats)
+        return self._finish(status, k, h, t, y, out_y, out_lam, out_res, stats)
+
+    def _finish(self, status, k, h, t, y, out_y, out_lam, out_res, stats):
+        """Book a kernel call: statistics, failure -> IntegrationError, else the new state
+        (copied: y may be a buffer reused by the next call); -> (x, xd, lambda, residual)."""
         for key, v in zip(("accepted", "rejected", "evaluations"), stats[:3]):
             self.stats[key] += int(v)
         if status != integrator.OK:
             raise IntegrationError(self._failure(status, t[k], out_y[k + 1], stats, out_res[k + 1]))
-        self.y, self.h, self.t = y, h, float(t[-1])
+        self.y, self.h, self.t = y.copy(), h, float(t[-1])
         self.multipliers = out_lam[-1].copy()
-        half = size // 2
+        half = len(y) // 2
         return out_y[:, :half], out_y[:, half:], out_lam, out_res
 
     def _failure(self, status, t, y, stats, residual) -> str:
