@@ -23,8 +23,9 @@ def pose(t, x, y, phi) -> PoseStamped:
     return p
 
 
-def write(path, res, name: str, skip=()) -> None:
-    """Bag of a solver Result; topics named in `skip` are left out."""
+def write(path, res, name: str, skip=(), platform_joint=True) -> None:
+    """Bag of a solver Result; topics named in `skip` are left out; platform_joint=False
+    writes /rpr/joint_states as before phi_p joined it (rho_i, theta_i only)."""
     m = res.manipulator
     lay = res.layout
     with BagWriter(path) as bag:
@@ -33,9 +34,13 @@ def write(path, res, name: str, skip=()) -> None:
                  (topics.PLATFORM_POSE, topics.REFERENCE_POSE, topics.TIP_DEFLECTION,
                   topics.JOINT_STATES) if t.name not in skip}
         d = m.driven_chain - 1
+        joints = len(topics.joint_names(m.n)) - (0 if platform_joint else 1)
         for k, t in enumerate(res.t):
-            effort = [0.0] * (2 * m.n)
-            effort[d], effort[m.n + d] = res.actuator[k, 0], res.actuator[k, 1]
+            effort = [0.0] * (2 * m.n + 1)
+            effort[d], effort[m.n + d], effort[-1] = res.actuator[k]
+            position = ([float(res.x[k, lay.rho(i)]) for i in range(m.n)]
+                        + [float(res.x[k, lay.theta(i)]) for i in range(m.n)]
+                        + [float(res.pose[k, 2])])
             msgs = {
                 topics.PLATFORM_POSE.name: pose(t, *res.pose[k]),
                 topics.REFERENCE_POSE.name: pose(t, *res.reference[k]),
@@ -43,10 +48,8 @@ def write(path, res, name: str, skip=()) -> None:
                     header=pose(t, 0, 0, 0).header, name=topics.link_names(m.n),
                     position=list(res.tip_deflection[k]), velocity=list(res.tip_rate[k])),
                 topics.JOINT_STATES.name: JointState(
-                    header=pose(t, 0, 0, 0).header, name=topics.joint_names(m.n),
-                    position=[float(res.x[k, lay.rho(i)]) for i in range(m.n)]
-                    + [float(res.x[k, lay.theta(i)]) for i in range(m.n)],
-                    effort=[float(e) for e in effort]),
+                    header=pose(t, 0, 0, 0).header, name=topics.joint_names(m.n)[:joints],
+                    position=position[:joints], effort=[float(e) for e in effort[:joints]]),
             }
             for topic, ch in chans.items():
                 bag.write(ch, serialize_message(msgs[topic]), log_time=10**18 + k)

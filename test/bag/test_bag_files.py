@@ -172,10 +172,21 @@ def test_analysis_equals_the_model_figures(tmp_path, offline_1rpr):
     got = results["1rpr"]
     want = study.result_metrics(offline_1rpr, 0.1)
     for key in ("max_deviation_mm", "mean_deviation_mm", "rms_deviation_mm",
-                "max_tip_deflection_mm", "peak_actuator_force_N", "peak_actuator_torque_Nm"):
+                "max_tip_deflection_mm", "peak_actuator_force_N", "peak_actuator_torque_Nm",
+                "peak_platform_torque_Nm"):
         assert got[key] == pytest.approx(want[key], rel=1e-9, abs=1e-12), key
     assert got["samples"] == want["samples"] == 101 and got["samples_missing"] == 0
-    assert math.isnan(got["peak_platform_torque_Nm"])  # not carried by the topics
+
+
+def test_bags_without_the_phi_p_joint_still_analyse(tmp_path, offline_1rpr):
+    # Bags recorded before phi_p joined /rpr/joint_states: the platform torque is unknown
+    # (NaN, "n/a" in the report), every other figure is the model's.
+    synthetic.write(tmp_path / "1rpr.mcap", offline_1rpr, "1rpr", platform_joint=False)
+    got = analysis.analyze([tmp_path / "1rpr.mcap"])[1]["1rpr"]
+    want = study.result_metrics(offline_1rpr, 0.1)
+    assert math.isnan(got["peak_platform_torque_Nm"])
+    assert got["peak_actuator_torque_Nm"] == pytest.approx(want["peak_actuator_torque_Nm"],
+                                                           rel=1e-9)
 
 
 def test_analysis_without_reference_is_a_clear_error(tmp_path, offline_1rpr):
@@ -195,13 +206,13 @@ def test_analyze_command_writes_json_report_and_figures(tmp_path, offline_1rpr, 
     import json
     from rpr_flex_ros import cli
     bag = tmp_path / "1rpr.mcap"
-    synthetic.write(bag, offline_1rpr, "1rpr")
+    synthetic.write(bag, offline_1rpr, "1rpr", platform_joint=False)  # an older bag
     report = tmp_path / "out" / "report.md"
     assert cli.main(["analyze", str(bag), "--format", "json", "--report", str(report)]) == 0
     got = json.loads(capsys.readouterr().out)["1rpr"]
     want = study.result_metrics(offline_1rpr, 0.1)
     assert got["max_deviation_mm"] == pytest.approx(want["max_deviation_mm"], rel=1e-9)
-    assert got["peak_platform_torque_Nm"] is None  # NaN -> null: valid JSON
+    assert got["peak_platform_torque_Nm"] is None  # unknown: NaN -> null, valid JSON
     text = report.read_text()
     assert "| 1rpr |" in text and "8.474" in text  # measured beside the paper's 8.474 mm
     pngs = sorted(p.name for p in report.parent.glob("*.png"))
