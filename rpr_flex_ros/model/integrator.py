@@ -60,7 +60,7 @@ def _combine(out, base, h, weights, K, count):
 
 
 def _arrays(y, t_grid, drives, ipar, fpar, chains, modal, out_y, out_lam, out_res, stats):
-    """The 11 arrays of rpr_run, checked (shape, dtype, contiguity) -> (arrays, K, h_io ...)."""
+    """The 11 arrays of rpr_run in its order, checked (shape, dtype, contiguity)."""
     ipar, fpar, chains, modal, n, r, N, mc = C.params(ipar, fpar, chains, modal)
     t_grid = C.arg_in(t_grid, "t_grid")
     K = t_grid.shape[0]

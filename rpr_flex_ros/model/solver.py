@@ -145,8 +145,8 @@ class Simulation:
         drive = np.array(drive if drive is not None else self._builtin(t_next), float)
         st = self.stepper
         status, k, h = st.step(self.y, self.h, self.t, t_next, self.drive, drive)
-        ys, yds, lams, res = self._finish(status, k, h, st.t, st.y, st.out_y, st.out_lam,
-                                          st.out_res, st.stats)
+        ys, yds, lams, res = self._finish(status, k, h, st.t, st.y.copy(), st.out_y,
+                                          st.out_lam, st.out_res, st.stats)
         self.drive = drive
         return Result(self.m, np.array([self.t]), ys[1:].copy(), yds[1:].copy(),
                       lams[1:].copy(), res[1:].copy(), drive[0][None], self.stats)
@@ -176,13 +176,14 @@ class Simulation:
         return self._finish(status, k, h, t, y, out_y, out_lam, out_res, stats)
 
     def _finish(self, status, k, h, t, y, out_y, out_lam, out_res, stats):
-        """Book a kernel call: statistics, failure -> IntegrationError, else the new state
-        (copied: y may be a buffer reused by the next call); -> (x, xd, lambda, residual)."""
+        """Book a kernel call: statistics, failure -> IntegrationError, else y (a copy of
+        the caller's, never a buffer reused by the next call) is the new state;
+        -> (x, xd, lambda, residual)."""
         for key, v in zip(("accepted", "rejected", "evaluations"), stats[:3]):
             self.stats[key] += int(v)
         if status != integrator.OK:
             raise IntegrationError(self._failure(status, t[k], out_y[k + 1], stats, out_res[k + 1]))
-        self.y, self.h, self.t = y.copy(), h, float(t[-1])
+        self.y, self.h, self.t = y, h, float(t[-1])
         self.multipliers = out_lam[-1].copy()
         half = len(y) // 2
         return out_y[:, :half], out_y[:, half:], out_lam, out_res

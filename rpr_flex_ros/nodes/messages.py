@@ -42,7 +42,9 @@ def sample_index(t_ns: int, rate: float) -> int:
 
 
 def time_msg(t_ns: int) -> Time:
-    return Time(sec=t_ns // NS, nanosec=t_ns % NS)
+    stamp = Time()
+    _stamp(stamp, t_ns)
+    return stamp
 
 
 def to_ns(stamp) -> int:

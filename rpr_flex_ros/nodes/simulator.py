@@ -16,7 +16,7 @@ from rclpy.node import Node
 
 from .. import topics
 from ..errors import IntegrationError, ParameterError
-from ..model.kinematics import deformed_links, platform_corners
+from ..model.kinematics import Layout, deformed_links, platform_corners
 from ..model.solver import Result, Simulation
 from . import messages, parameters, process, qos
 from .preview import Preview
@@ -44,13 +44,17 @@ class SimulatorNode(Node):
         if self.source == "internal":
             parameters.check_reachable(self.m)
         m = self.m
-        self.names = {topics.JOINT_STATES: topics.joint_names(m.n),
-                      topics.MODAL_STATES: topics.modal_names(m.n, m.r),
-                      topics.TIP_DEFLECTION: topics.link_names(m.n)}
+        names = {topics.JOINT_STATES: topics.joint_names(m.n),
+                 topics.MODAL_STATES: topics.modal_names(m.n, m.r),
+                 topics.TIP_DEFLECTION: topics.link_names(m.n)}
         self.pub = {t: self.create_publisher(messages.message_type(t), t.name, qos.STATE)
                     for t in topics.SIMULATOR_TOPICS}
-        self.msg = {t: messages.new(t, self.names.get(t, ())) for t in topics.SIMULATOR_TOPICS
+        self.msg = {t: messages.new(t, names.get(t, ())) for t in topics.SIMULATOR_TOPICS
                     if t is not topics.MARKERS}  # refilled for every sample
+        lay = Layout(m.n, m.r)  # where each published joint sits in X, found once
+        self.joints = np.array([lay.rho(i) for i in range(m.n)] +
+                               [lay.theta(i) for i in range(m.n)] + [lay.platform.stop - 1])
+        self.modal = slice(lay.eta(0).start, lay.size)
         self.preview = Preview()
         if self.source == "topic":
             self.drive_names = topics.drive_names(m.driven_chain)
@@ -136,15 +140,12 @@ class SimulatorNode(Node):
         if not np.isfinite(x.sum() + xd.sum() + act.sum()):  # a NaN or inf anywhere
             raise IntegrationError(f"non-finite state at t = {k / self.rate:g} s; nothing "
                                    "published for it")
-        m, lay, pub, msg = self.m, res.layout, self.pub, self.msg
+        m, pub, msg, joints, modal = self.m, self.pub, self.msg, self.joints, self.modal
         t_ns = messages.sample_ns(k, self.rate)
-        joints = ([lay.rho(i) for i in range(m.n)] + [lay.theta(i) for i in range(m.n)]
-                  + [lay.platform.stop - 1])  # phi_p
-        effort = np.zeros(2 * m.n + 1)
+        effort = np.zeros(len(joints))
         d = m.driven_chain - 1
         # force on rho_d (N), torque on theta_d (N m), torque holding phi_p (N m)
         effort[d], effort[m.n + d], effort[-1] = act
-        modal = slice(lay.eta(0).start, lay.size)
         if k or self.source == "internal":  # in topic runs clock 0 went out before the drive
             pub[topics.CLOCK].publish(messages.set_clock(msg[topics.CLOCK], t_ns))
         for topic, *values in (
