@@ -80,30 +80,16 @@ def pack(m: Manipulator) -> Packed:
 
 _F, _I, _FW, _D, _L = C.F64, C.I64, C.F64W, C.DBL, C.LONG
 _PAR = (_I, _F, _F, _F)  # ipar, fpar, chains, modal
-_size_of = C.declare("rpr_size_of", None, _I, C.I64W)
 _drive_eval = C.declare("rpr_drive_eval", None, _F, _D, _FW)
 _hermite = C.declare("rpr_hermite", None, _D, _F, _F, _FW)
 _constraints = C.declare("rpr_constraints", _L, _F, _F, *_PAR, _FW, _FW)
-_lu_solve = C.declare("rpr_lu_solve", C.INT, _FW, _FW, _L)
-_chain_terms = C.declare("rpr_chain_terms", None, _F, _F, _D, _I, _F, _F, _FW, _FW, _FW, _FW)
 _mass_and_forces = C.declare("rpr_mass_and_forces", C.INT, _F, _F, _D, _I, _F, _F, _FW, _FW)
-_mass_solve_c = C.declare("rpr_mass_solve", None, _F, _FW, _I, _F, _F, _F, _F)
 _gamma = C.declare("rpr_gamma", None, _F, _F, _F, *_PAR, _FW)
 _workspace_size = C.declare("rpr_workspace_size", _L, _I)
 _accelerations = C.declare("rpr_accelerations", C.INT, _F, _D, _F, *_PAR, _FW, _FW, _FW)
-_gram_c = C.declare("rpr_gram", None, _F, _L, _L, _FW)
-_matvec_c = C.declare("rpr_matvec", None, _F, _L, _L, _F, _FW, C.INT)
 _project = C.declare("rpr_project", _D, _FW, _F, *_PAR, _L)
 _closure_residual = C.declare("rpr_closure_residual", _D, _F, _F, *_PAR)
 _energy = C.declare("rpr_energy", _D, _F, _I, _F, _F)
-
-
-def size_of(ipar):
-    """(N, 2n+3): number of coordinates and of constraints."""
-    ipar = C.arg_in(ipar, "ipar", shape=(4,), dtype=np.int64)
-    out = np.empty(2, np.int64)
-    _size_of(ipar, out)
-    return int(out[0]), int(out[1])
 
 
 def drive_eval(dc, tau, out):
@@ -128,28 +114,6 @@ def constraints(q, drv, ipar, fpar, chains, modal, phi, jac):
                             C.arg_out(jac, "jac", shape=(mc, N))))
 
 
-def lu_solve(a, b):
-    """Solve a x = b in place (b becomes x) by LU with partial pivoting; a (square) is
-    destroyed. Returns False if a is singular.
-
-    Small dense systems (< 40 unknowns): faster here than a LAPACK call, and it keeps
-    scipy's LAPACK out of the start-up path."""
-    a = C.arg_out(a, "a")
-    n = a.shape[0]
-    if a.shape != (n, n):
-        raise ValueError(f"a: expected a square matrix, got shape {a.shape}")
-    return bool(_lu_solve(a, C.arg_out(b, "b", n), n))
-
-
-def chain_terms(q, qd, t, ipar, fpar, modal, mu, mtt, cpl, force):
-    """The state-dependent entries of M (per chain: mu = M_rho_theta, mtt = M_theta_theta,
-    cpl[i, j] = M_theta_eta_j; the rest of M is constant) and Q(q, qd, t) into force (N)."""
-    ipar, fpar, _, modal, n, r, N, mc = C.params(ipar, fpar, None, modal)
-    _chain_terms(C.arg_in(q, "q", N), C.arg_in(qd, "qd", N), float(t), ipar, fpar, modal,
-                 C.arg_out(mu, "mu", n), C.arg_out(mtt, "mtt", n),
-                 C.arg_out(cpl, "cpl", shape=(n, r)), C.arg_out(force, "force", N))
-
-
 def mass_and_forces(q, qd, t, ipar, fpar, modal, mass, force):
     """Dense M(q) into mass (N, N) and Q(q, qd, t) into force (N)."""
     ipar, fpar, _, modal, n, r, N, mc = C.params(ipar, fpar, None, modal)
@@ -157,15 +121,6 @@ def mass_and_forces(q, qd, t, ipar, fpar, modal, mass, force):
                             modal, C.arg_out(mass, "mass", shape=(N, N)),
                             C.arg_out(force, "force", N)):
         raise MemoryError("mass_and_forces: out of memory")
-
-
-def _mass_solve(x, out, ipar, fpar, mu, mtt, cpl):
-    """out = M^-1 x in O(N): each chain block [rho, theta, eta] is an arrow matrix (only theta
-    couples), eliminated in closed form through its theta Schur complement; the platform
-    block is diagonal."""
-    ipar, fpar, _, _, n, r, N, mc = C.params(ipar, fpar)
-    _mass_solve_c(C.arg_in(x, "x", N), C.arg_out(out, "out", N), ipar, fpar,
-                  C.arg_in(mu, "mu", n), C.arg_in(mtt, "mtt", n), C.arg_in(cpl, "cpl", shape=(n, r)))
 
 
 def gamma(q, qd, drv, ipar, fpar, chains, modal, out):
@@ -190,28 +145,6 @@ def accelerations(y, t, drv, ipar, fpar, chains, modal, ydot, lam, ws):
         C.arg_in(y, "y", 2 * N), float(t), C.arg_in(drv, "drv", shape=(3, 3)), ipar, fpar, chains,
         modal, C.arg_out(ydot, "ydot", 2 * N), C.arg_out(lam, "lam", mc),
         C.arg_out(ws, "ws", int(_workspace_size(ipar)))))
-
-
-def _gram(jac):
-    """jac jac^T (explicit loops)."""
-    jac = C.arg_in(jac, "jac")
-    if jac.ndim != 2:
-        raise ValueError(f"jac: expected a matrix, got shape {jac.shape}")
-    mc, N = jac.shape
-    g = np.empty((mc, mc))
-    _gram_c(jac, mc, N, g)
-    return g
-
-
-def _matvec(a, x, out, transpose):
-    """out = a x, or a^T x when transpose."""
-    a = C.arg_in(a, "a")
-    if a.ndim != 2:
-        raise ValueError(f"a: expected a matrix, got shape {a.shape}")
-    rows, cols = a.shape
-    size_x, size_out = (rows, cols) if transpose else (cols, rows)
-    _matvec_c(a, rows, cols, C.arg_in(x, "x", size_x), C.arg_out(out, "out", size_out),
-              int(bool(transpose)))
 
 
 def project(y, drv, ipar, fpar, chains, modal, iterations):

@@ -36,8 +36,7 @@ _A, _B, _C, _E3, _E5 = (np.ascontiguousarray(a, np.float64)
 _TABLEAU = tuple(a.ctypes.data for a in (_A, _B, _C, _E3, _E5))
 _PROJECTION_ITERATIONS = 3  # Gauss-Newton from an O(tol) drift: converged after 2
 
-_F, _I, _FW, _D, _L = C.F64, C.I64, C.F64W, C.DBL, C.LONG
-_combine_c = C.declare("rpr_combine", None, _FW, _F, _L, _D, _F, _F, _L)
+_D, _L = C.DBL, C.LONG
 # run is the per-interval call of the stepping API (every millisecond of the simulator node):
 # its 16 arrays go as plain addresses (C.addr; ndpointer's own check would cost more than the
 # kernel's work on an interval), each one checked by C.arg_in / C.arg_out first, as
@@ -45,18 +44,6 @@ _combine_c = C.declare("rpr_combine", None, _FW, _F, _L, _D, _F, _F, _L)
 _P = C.VOIDP
 _run = C.declare("rpr_run", _L, _P, C.DBLP, _P, _L, _P, _P, _P, _P, _P, _D, _D, _D, _L, _L,
                  _P, _P, _P, _P, _P, _P, _P, _P, _P, C.LONGP)
-
-
-def _combine(out, base, h, weights, K, count):
-    """out = base + h * sum_j weights[j] K[j] over j < count (contiguous inner loop)."""
-    out = C.arg_out(out, "out")
-    size = out.size
-    K = C.arg_in(K, "K")
-    count = int(count)
-    if K.ndim != 2 or K.shape[1] != size or not 0 <= count <= K.shape[0]:
-        raise ValueError(f"K: expected at least {count} rows of {size}, got shape {K.shape}")
-    _combine_c(out, C.arg_in(base, "base", shape=(size,)), size, float(h),
-               C.arg_in(weights, "weights", count), K, count)
 
 
 def _arrays(y, t_grid, drives, ipar, fpar, chains, modal, out_y, out_lam, out_res, stats):

@@ -15,7 +15,7 @@ import math
 import numpy as np
 
 from ..errors import WorkspaceError
-from .dynamics import constraints, gamma, mass_and_forces, pack
+from .dynamics import M_STIFF, constraints, gamma, mass_and_forces, pack
 from .kinematics import Layout, coordinates_from_modes, rigid_ik
 from .params import Manipulator
 from .trajectory import driving
@@ -102,7 +102,7 @@ def modal_analysis(m: Manipulator, pose=None) -> tuple[np.ndarray, np.ndarray]:
     drv = np.array([drive, np.zeros(3), np.zeros(3)])
     x = coordinates_from_modes(m, drive, np.zeros((m.n, m.r)))
     g, mass, _, _ = reduced_matrices(m, x, np.zeros_like(x), 0.0, drv, packed)
-    stiffness = np.diag(np.tile(packed.modal[3], m.n))
+    stiffness = np.diag(np.tile(packed.modal[M_STIFF], m.n))
     omega2, vectors = eigh(stiffness, g.T @ mass @ g)
     return np.sqrt(np.maximum(omega2, 0.0)) / (2.0 * math.pi), vectors
 
