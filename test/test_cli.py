@@ -1,7 +1,6 @@
 """The rpr-flex command line as a user runs it: files, JSON, and one-line errors (exit 2)."""
 import csv
 import json
-import math
 import subprocess
 import sys
 
@@ -68,24 +67,13 @@ def test_bad_input_exits_2_with_one_line(args, message, tmp_path):
     assert not out.exists()
 
 
-def test_stroke_exit_during_the_run_exits_2(tmp_path):
+def test_stroke_exit_during_the_run_exits_2(tmp_path, stroke_exit_centre):
     # chain 2 of the 2-RPR placed 0.05 mm inside its stroke (see test_solver): the flexible
     # run leaves it; nothing half-written is left behind.
-    from scipy.optimize import brentq
-
-    from rpr_flex_ros.model import params
-    from rpr_flex_ros.model.kinematics import rigid_ik
-    from rpr_flex_ros.model.trajectory import reference
-    t = np.linspace(0, 0.1, 2001)
-
-    def margin(dx):
-        m = params.load("2rpr", {"trajectory.centre": [-0.03 + dx, dx]})
-        return m.link.length - rigid_ik(m, reference(m, t).pos)[0][:, 1].max() - 5e-5
-    dx = brentq(margin, -0.2, 0.0)
+    x, y = stroke_exit_centre
     out = tmp_path / "run.csv"
-    p = rpr_flex("simulate", "-m", "2rpr", "--set", f"trajectory.centre=[{-0.03 + dx!r}, {dx!r}]",
+    p = rpr_flex("simulate", "-m", "2rpr", "--set", f"trajectory.centre=[{x!r}, {y!r}]",
                  "--output", str(out))
     assert p.returncode == 2
     assert len(p.stderr.strip().splitlines()) == 1 and "chain 2 left its stroke" in p.stderr
     assert not out.exists() and not list(tmp_path.iterdir())
-    assert math.isfinite(dx)

@@ -195,23 +195,13 @@ def test_harmonic_load_work_equals_energy_change():
     assert np.abs(e - work).max() < 1e-4 * np.abs(e).max()
 
 
-def test_passive_chain_leaving_its_stroke_stops_the_run():
-    # Move the circle until chain 2 is within 0.05 mm of rho = l (rigid IK still inside):
+def test_passive_chain_leaving_its_stroke_stops_the_run(stroke_exit_centre):
+    # The circle moved until chain 2 is within 0.05 mm of rho = l (rigid IK still inside):
     # the flexible motion pushes it over. The error names the chain, the time and the limit.
-    from rpr_flex_ros.model.kinematics import rigid_ik
-    from rpr_flex_ros.model.trajectory import reference
-    base = params.load("2rpr")
-    t = np.linspace(0, 0.1, 2001)
-
-    def rho2_margin(dx):
-        m = params.load("2rpr", {"trajectory.centre": [-0.03 + dx, dx]})
-        return m.link.length - rigid_ik(m, reference(m, t).pos)[0][:, 1].max() - 5e-5
-    dx = brentq(rho2_margin, -0.2, 0.0)
-    m = params.load("2rpr", {"trajectory.centre": [-0.03 + dx, dx]})
+    m = params.load("2rpr", {"trajectory.centre": stroke_exit_centre})
     with pytest.raises(IntegrationError, match=r"chain 2 left its stroke, rho_2 = 0\.2\d* m "
                                                r"beyond the limit l = 0\.2 m"):
         solver.simulate(m, 0.1, 1000.0)
-    assert base.n == 2
 
 
 def test_general_geometry_four_chains_driven_through_chain_2(tmp_path):

@@ -214,7 +214,9 @@ def test_analyze_command_writes_json_report_and_figures(tmp_path, offline_1rpr, 
     assert got["max_deviation_mm"] == pytest.approx(want["max_deviation_mm"], rel=1e-9)
     assert got["peak_platform_torque_Nm"] is None  # unknown: NaN -> null, valid JSON
     text = report.read_text()
-    assert "| 1rpr |" in text and "8.474" in text  # measured beside the paper's 8.474 mm
+    row = next(line for line in text.splitlines() if line.startswith("| 1rpr |"))
+    # the measured maximum (4 decimals) beside the paper's 8.474 mm, in the same row
+    assert f"| {got['max_deviation_mm']:.4f} | 8.474 |" in row
     pngs = sorted(p.name for p in report.parent.glob("*.png"))
     assert pngs == ["fig04_workspace.png", "fig07_rho1.png", "fig08_theta1.png",
                     "fig09_tip1.png", "fig10_path.png", "fig11_deviation.png"]

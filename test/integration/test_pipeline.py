@@ -118,6 +118,11 @@ def test_efforts_are_the_finite_driving_multipliers(run, offline):
 def test_tip_deflection_and_modes_match_the_model(run, offline):
     tips = np.array([t.position for t in run["got"][topics.TIP_DEFLECTION.name]])
     assert np.max(np.abs(tips - offline.tip_deflection)) < 1e-9
+    # the modal coordinates themselves, eta_ij (m) and rates (m/s): the same run to rounding
+    modal = run["got"][topics.MODAL_STATES.name]
+    eta = slice(offline.layout.eta(0).start, None)
+    assert np.max(np.abs(np.array([j.position for j in modal]) - offline.x[:, eta])) < 1e-9
+    assert np.max(np.abs(np.array([j.velocity for j in modal]) - offline.xd[:, eta])) < 1e-9
 
 
 def test_markers_draw_the_closed_mechanism(run):
