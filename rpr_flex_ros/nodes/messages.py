@@ -18,6 +18,7 @@ from std_msgs.msg import ColorRGBA
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from visualization_msgs.msg import Marker, MarkerArray
 
+from ..errors import RprFlexError
 from ..topics import BASE_FRAME
 
 NS = 1_000_000_000
@@ -26,10 +27,26 @@ LINK_COLOUR = ColorRGBA(r=0.15, g=0.45, b=0.9, a=1.0)
 PLATFORM_COLOUR = ColorRGBA(r=0.9, g=0.4, b=0.1, a=0.8)
 
 
+def message_class(type_name: str):
+    """'sensor_msgs/msg/JointState' -> the generated Python class."""
+    pkg, kind, name = type_name.split("/")
+    try:
+        return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
+    except (ImportError, AttributeError):
+        raise RprFlexError(f"message type {type_name} is not installed") from None
+
+
 def message_type(topic):
-    """The message class of a topics.Topic ('pkg/msg/Type')."""
-    pkg, _, name = topic.type.split("/")
-    return getattr(importlib.import_module(f"{pkg}.msg"), name)
+    """The message class of a topics.Topic."""
+    return message_class(topic.type)
+
+
+def joint_indices(layout) -> list[int]:
+    """Where the /rpr/joint_states joints (topics.joint_names order: rho_i, theta_i, phi_p)
+    sit in the coordinates X of a model.kinematics.Layout."""
+    n = layout.n
+    return ([layout.rho(i) for i in range(n)] + [layout.theta(i) for i in range(n)]
+            + [layout.platform.stop - 1])
 
 
 def sample_ns(k: int, rate: float) -> int:

@@ -11,7 +11,6 @@ bag; a SIGKILL loses at most 1.5 flush_period.
 """
 from __future__ import annotations
 
-import importlib
 import sys
 import time
 
@@ -20,21 +19,12 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from .. import topics
 from ..bag.writer import COMPRESSION, PACKAGE_RECORD, BagWriter, package_metadata, qos_yaml
-from ..errors import RprFlexError
 from . import parameters, process
+from .messages import message_class
 from .parameters import Spec
 NAME = "recorder_node"
 POLL = 0.1        # s, longest spin without looking at the stop flag
 GATE_POLL = 0.05  # s
-
-
-def message_class(type_name: str):
-    """'sensor_msgs/msg/JointState' -> the generated Python class."""
-    pkg, kind, name = type_name.split("/")
-    try:
-        return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
-    except (ImportError, AttributeError):
-        raise RprFlexError(f"message type {type_name} is not installed") from None
 
 
 def qos_dict(qos) -> dict:

@@ -5,11 +5,11 @@ from __future__ import annotations
 import time
 
 import rclpy
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from ..bag.reader import Bag
 from ..errors import RprFlexError
-from .recorder import message_class
+from . import qos
+from .messages import message_class
 
 WAIT_TIMEOUT = 30.0  # s for subscribers to appear
 
@@ -40,9 +40,7 @@ def replay(path, rate: float = 1.0, topics=None, loop: bool = False,
     node = rclpy.create_node("replay", context=context)
     sent = 0
     try:
-        qos = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST,
-                         reliability=ReliabilityPolicy.RELIABLE)
-        pubs = {t: node.create_publisher(message_class(types[t]), t, qos) for t in chosen}
+        pubs = {t: node.create_publisher(message_class(types[t]), t, qos.STATE) for t in chosen}
         deadline = time.monotonic() + WAIT_TIMEOUT
         while context.ok() and any(p.get_subscription_count() < wait_for_subscribers
                                    for p in pubs.values()):

@@ -52,8 +52,7 @@ class SimulatorNode(Node):
         self.msg = {t: messages.new(t, names.get(t, ())) for t in topics.SIMULATOR_TOPICS
                     if t is not topics.MARKERS}  # refilled for every sample
         lay = Layout(m.n, m.r)  # where each published joint sits in X, found once
-        self.joints = np.array([lay.rho(i) for i in range(m.n)] +
-                               [lay.theta(i) for i in range(m.n)] + [lay.platform.stop - 1])
+        self.joints = np.array(messages.joint_indices(lay))
         self.modal = slice(lay.eta(0).start, lay.size)
         self.preview = Preview()
         if self.source == "topic":

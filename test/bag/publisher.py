@@ -6,21 +6,20 @@ import time
 
 import rclpy
 from geometry_msgs.msg import PoseStamped
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from rpr_flex_ros import topics
+from rpr_flex_ros.nodes import qos
 
 
 def main():
     count, rate = int(sys.argv[1]), float(sys.argv[2])
     rclpy.init()
     node = rclpy.create_node("test_publisher")
-    qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
-    clock = node.create_publisher(Clock, topics.CLOCK.name, qos)
-    pose = node.create_publisher(PoseStamped, topics.PLATFORM_POSE.name, qos)
-    joints = node.create_publisher(JointState, topics.JOINT_STATES.name, qos)
+    clock = node.create_publisher(Clock, topics.CLOCK.name, qos.STATE)
+    pose = node.create_publisher(PoseStamped, topics.PLATFORM_POSE.name, qos.STATE)
+    joints = node.create_publisher(JointState, topics.JOINT_STATES.name, qos.STATE)
     deadline = time.monotonic() + 30
     while pose.get_subscription_count() == 0:
         if time.monotonic() > deadline:
