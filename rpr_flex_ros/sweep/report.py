@@ -266,16 +266,14 @@ def summary_markdown(sw: Sweep, figures: list[str]) -> str:
                 lines.append(f"- {m}: {len(mine)} failed, first at {_describe(sw, sw.condition(mine[0]))}: "
                              f"{mine[0]['reason']}")
     if sw.scalar_axes and sw.serial:
-        key = "trajectory.frequency" if "trajectory.frequency" in sw.scalar_axes \
-            else sw.scalar_axes[0]
-        i = sw.axes.index(key)
+        key, conds, x = _main_line(sw)
         lines += ["", f"## {METRIC} along {key} (other axes nominal)", "",
                   f"| {key} | " + " | ".join(sw.manipulators) + " |",
                   "|---|" + "---|" * len(sw.manipulators)]
-        for c in sw.line(key):
+        for c, xc in zip(conds, x):
             cells = [sw.value(c, m) for m in sw.manipulators]
-            lines.append(f"| {c[i]:g} | " + " | ".join("failed" if v is None else f"{v:.3f}"
-                                                      for v in cells) + " |")
+            lines.append(f"| {xc:g} | " + " | ".join("failed" if v is None else f"{v:.3f}"
+                                                     for v in cells) + " |")
     lines += ["", "## Figures", ""] + [f"![{f}]({f})" for f in figures]
     return "\n".join(lines) + "\n"
 
