@@ -69,27 +69,48 @@ def test_dask_local_cluster_equals_local_pool(tmp_path):
     assert read_table(tmp_path / "dask").equals(read_table(tmp_path / "pool"))
 
 
+# The kill window is made, not hoped for: in the sweep process, every finished row is flushed
+# at once (FLUSH_SECONDS = 0) and the point after the first KILL_AFTER blocks until it is killed,
+# so the kill always lands mid-sweep however fast the machine computes.
+KILL_AFTER = 10
+BLOCKING_SWEEP = f"""
+import sys, time
+from rpr_flex_ros import cli
+from rpr_flex_ros.sweep import runner
+real, done = runner.evaluate, []
+def evaluate(task):
+    while len(done) == {KILL_AFTER}:
+        time.sleep(1)
+    done.append(task)
+    return real(task)
+runner.evaluate, runner.FLUSH_SECONDS = evaluate, 0.0
+sys.exit(cli.main(sys.argv[1:]))
+"""
+
+
+def _stored_rows(parts: Path) -> dict:
+    # parts are written whole and renamed into place, so any file that matches is complete
+    return {r["key"]: r for f in parts.glob("part-*.parquet") for r in pq.read_table(f).to_pylist()}
+
+
 def test_killed_sweep_resumes_without_recomputing(tmp_path):
-    # 77 points in one process (~0.05 s each, ~4 s in all); SIGKILL as soon as the first
-    # rows are on disk (after runner.FLUSH_SECONDS = 1 s), so most points are still to do.
     data = {**GRID, "name": "kill", "duration": 0.2, "rate": 5000, "manipulators": ["1rpr"],
             "axes": {"trajectory.frequency": {"start": 1, "stop": 20, "step": 0.25}}}
     path = write_spec(tmp_path, data)
     out = tmp_path / "out"
-    proc = subprocess.Popen([sys.executable, "-m", "rpr_flex_ros.cli", "sweep", str(path),
+    proc = subprocess.Popen([sys.executable, "-c", BLOCKING_SWEEP, "sweep", str(path),
                              "--output", str(out), "--workers", "1", "--quiet"],
                             start_new_session=True, stderr=subprocess.DEVNULL)
     deadline = time.monotonic() + 120
-    while not list((out / "parts").glob("part-*.parquet")) and time.monotonic() < deadline:
+    while len(_stored_rows(out / "parts")) < KILL_AFTER and time.monotonic() < deadline:
+        assert proc.poll() is None, "the sweep process ended before it was killed"
         time.sleep(0.05)
-    assert proc.poll() is None, "the sweep finished before it could be killed"
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
     assert not (out / RESULTS).exists()
     spec = spec_mod.load(path)
-    before = {r["key"]: r for f in (out / "parts").glob("part-*.parquet")
-              for r in pq.read_table(f).to_pylist()}
-    assert 0 < len(before) < len(spec.points) == 77
+    before = _stored_rows(out / "parts")
+    assert len(before) == KILL_AFTER and len(spec.points) == 77
     resumed = runner.run(spec, out, workers=1, resume=True, progress=False)
     assert set(resumed["computed_keys"]).isdisjoint(before)
     assert resumed["computed"] == len(spec.points) - len(before)
