@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 from .errors import RprFlexError
@@ -12,21 +13,39 @@ COMMANDS = ("simulate", "compare", "workspace", "sweep", "sweep_report", "modes"
             "analyze", "replay", "bag", "demo")
 
 
+class Parser(argparse.ArgumentParser):
+    """Usage errors in one line (the standard of the package), exit 2; subparsers inherit it."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def _stdout_closed() -> int:
+    """A reader that stopped early (`| head`): quiet, like other Unix tools (128 + SIGPIPE)."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())  # the interpreter's final flush must not fail again
+    return 141
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="rpr-flex", description="Flexible-link n-RPR manipulators: simulate, compare, analyse.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in COMMANDS:
         importlib.import_module(f"rpr_flex_ros.commands.{name}").register(sub)
     args = parser.parse_args(argv)
     try:
-        return int(args.func(args) or 0)
+        code = int(args.func(args) or 0)
+        sys.stdout.flush()  # here, so a closed pipe is caught below, not at interpreter exit
+        return code
     except RprFlexError as exc:
         print(f"rpr-flex {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"rpr-flex {args.command}: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        return _stdout_closed()
 
 
 if __name__ == "__main__":

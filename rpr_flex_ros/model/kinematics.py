@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import WorkspaceError
+from ..errors import ParameterError, WorkspaceError
 from .modes import modal_integrals
 from .params import Manipulator
 from .trajectory import PoseDerivatives, chain_ik, reference
@@ -105,6 +105,8 @@ def check_trajectory(m: Manipulator, duration: float, samples_per_period: int = 
 
 # ---------------------------------------------------------------- workspace
 
+MAX_GRID_CELLS = 4_000_000  # sampled workspace points (a 2000 x 2000 grid, ~0.5 GB of masks)
+
 def geometric_radii(m: Manipulator) -> dict[str, float]:
     """Eqs (1)-(5): R1 = l + b/sqrt3, R2 = 2l + b/sqrt3, R3 = l - b/sqrt3 (m)."""
     l, r_pc = m.link.length, m.platform.attachment_radius
@@ -136,6 +138,12 @@ def workspace_grid(m: Manipulator, orientation: float, resolution: float = 0.002
     """Sampled workspace on a square grid: (xs, ys, mask_exact, mask_geometric), m."""
     half = extent or (np.max(np.abs(np.array([c.base_joint for c in m.chains]))) +
                       2 * m.link.length + m.platform.attachment_radius)
+    if not (math.isfinite(resolution) and resolution > 0):
+        raise ParameterError(f"workspace resolution = {resolution} m must be a finite number > 0")
+    cells = (2 * half / resolution + 1) ** 2
+    if cells > MAX_GRID_CELLS:
+        raise ParameterError(f"workspace resolution {resolution:g} m over +-{half:g} m is "
+                             f"{cells:.3g} grid points, above the limit of {MAX_GRID_CELLS:g}")
     xs = np.arange(-half, half + resolution / 2, resolution)
     gx, gy = np.meshgrid(xs, xs)
     pts = np.stack([gx, gy], -1)

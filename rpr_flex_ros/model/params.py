@@ -260,11 +260,44 @@ def _build(cls, data, prefix: str):
     return cls(**kwargs)
 
 
+# Derived quantities the model can represent. Each input may be in its own range and the
+# combination still overflow, underflow or leave the integrator nothing to resolve (which
+# ends in "KKT system became singular"); checked at load time, naming the inputs.
+MAX_MODE_FREQUENCY = 1e6  # Hz: highest assumed bending mode of a link (explicit integrator)
+MAX_MASS_RATIO = 1e9      # platform mass / link mass and back: the mass matrix stays solvable
+
+
+def _check_physics(m: Manipulator) -> None:
+    from .modes import alpha_root
+    link = m.link
+    inputs = (f"link.length = {link.length:g} m, link.diameter = {link.diameter:g} m, "
+              f"link.density = {link.density:g} kg/m^3")
+    mass, ei = link.mass, link.bending_stiffness
+    if not (math.isfinite(mass) and mass > 0 and mass >= sys.float_info.min):
+        raise ParameterError(f"link mass = {mass:g} kg is not representable (from {inputs})")
+    if not (math.isfinite(ei) and ei >= sys.float_info.min):
+        raise ParameterError(f"link bending stiffness EI = {ei:g} N m^2 is not representable "
+                             f"(from link.youngs_modulus = {link.youngs_modulus:g} Pa, "
+                             f"link.diameter = {link.diameter:g} m)")
+    ratio = m.platform.mass / mass
+    if not 1 / MAX_MASS_RATIO <= ratio <= MAX_MASS_RATIO:
+        raise ParameterError(f"platform.mass = {m.platform.mass:g} kg is {ratio:.3g} times the "
+                             f"link mass {mass:g} kg ({inputs}): outside 1/{MAX_MASS_RATIO:g}.."
+                             f"{MAX_MASS_RATIO:g}, the mass matrix would be singular")
+    top = alpha_root(m.r) ** 2 / (2 * math.pi) * math.sqrt(ei / link.mass_per_length) \
+        / link.length ** 2
+    if not top <= MAX_MODE_FREQUENCY:
+        raise ParameterError(f"link bending mode {m.r} at {top:.3g} Hz exceeds the limit "
+                             f"{MAX_MODE_FREQUENCY:g} Hz (from link.youngs_modulus = "
+                             f"{link.youngs_modulus:g} Pa, {inputs})")
+
+
 def _check_manipulator(m: Manipulator) -> Manipulator:
     if m.n < 1:
         raise ParameterError("chains: at least one chain is needed")
     if not 1 <= m.driven_chain <= m.n:
         raise ParameterError(f"driven_chain = {m.driven_chain} is out of range: must be 1..{m.n}")
+    _check_physics(m)
     return m
 
 

@@ -20,6 +20,7 @@ from .params import Manipulator
 from .trajectory import driving
 
 MAX_STEPS_PER_INTERVAL = 200_000
+MAX_SAMPLES = 1_000_000  # output times of one batch run held in memory (~0.6 GB for the 3-RPR)
 DriveSample = tuple  # (pos (3,), vel (3,), acc (3,)) of (rho_d, theta_d, phi_p)
 
 
@@ -206,9 +207,21 @@ class Simulation:
         return float(energy(self.y, self.packed.ipar, self.packed.fpar, self.packed.modal))
 
 
+def check_samples(duration: float, rate: float) -> float:
+    """duration * rate output samples, refused above MAX_SAMPLES (O(1), before allocating)."""
+    if not (math.isfinite(rate) and rate > 0):
+        raise IntegrationError(f"rate = {rate} Hz must be a finite number > 0")
+    samples = duration * rate  # checked as a float, before anything is allocated
+    if samples > MAX_SAMPLES:
+        raise IntegrationError(f"duration {duration:g} s at {rate:g} Hz is {samples:.3g} output "
+                               f"samples, above the limit of {MAX_SAMPLES:g} held in memory "
+                               f"(shorten the duration or lower the rate)")
+    return samples
+
+
 def time_grid(duration: float, rate: float) -> np.ndarray:
     """t_k = k / rate for k = 0..round(duration * rate) (exact multiples, as the node uses)."""
-    count = int(round(duration * rate))
+    count = int(round(check_samples(duration, rate)))
     if count < 1:
         raise IntegrationError(f"duration {duration:g} s holds no sample at {rate:g} Hz")
     return np.arange(count + 1) / rate

@@ -21,6 +21,7 @@ from ..model.trajectory import reference
 
 CENTRE_KEY = "trajectory.centre"
 RANGE_KEYS = {"start", "stop", "step"}
+MAX_POINTS = 100_000  # points of one sweep, all manipulators (checked before expanding)
 
 
 def _finite(value, what: str) -> float:
@@ -37,6 +38,9 @@ def number_range(key: str, raw: dict) -> list[float]:
         raise ParameterError(f"axis '{key}': need step > 0 and stop >= start, got "
                              f"start {start:g}, stop {stop:g}, step {step:g}")
     count = (stop - start) / step
+    if count + 1 > MAX_POINTS:
+        raise ParameterError(f"axis '{key}': {count + 1:.3g} values exceed the limit of "
+                             f"{MAX_POINTS} points of a sweep")
     if abs(count - round(count)) > 1e-9:
         raise ParameterError(f"axis '{key}': (stop - start) / step = {count:g} is not a whole "
                              f"number of steps")
@@ -101,6 +105,16 @@ def axis_values(key: str, raw, bases: list[Manipulator], duration: float) -> lis
         return workspace_centres(key, raw["workspace_spacing"], bases, duration)
     raise ParameterError(f"axis '{key}': expected a list of values, {{start, stop, step}} or "
                          f"{{workspace_spacing}}, got {raw!r}")
+
+
+def check_size(manipulators: int, axes: dict[str, list]) -> int:
+    """The number of points, refused above MAX_POINTS before anything is expanded."""
+    size = manipulators * math.prod(len(v) for v in axes.values())
+    if size > MAX_POINTS:
+        shape = " x ".join([str(manipulators)] + [str(len(v)) for v in axes.values()])
+        raise ParameterError(f"the sweep has {shape} = {size} points, above the limit of "
+                             f"{MAX_POINTS}")
+    return size
 
 
 def product(axes: dict[str, list]) -> list[dict]:

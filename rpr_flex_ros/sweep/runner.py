@@ -26,6 +26,19 @@ def default_workers() -> int:
     return len(os.sched_getaffinity(0))
 
 
+def max_workers() -> int:
+    """More processes than 4 per usable core only cost memory and start-up time."""
+    return 4 * default_workers()
+
+
+def check_workers(workers: int | None) -> int:
+    """The pool size: the default, or a requested one within 1..max_workers()."""
+    if workers is not None and not 1 <= workers <= max_workers():
+        raise RprFlexError(f"--workers = {workers} is out of range: must be 1..{max_workers()} "
+                           f"(4 per usable core)")
+    return workers or default_workers()
+
+
 # Each backend is a generator: it first yields None once set up (pool started, cluster
 # reached), then (point, outcome) per finished point, so setup and throughput are timed apart.
 
@@ -52,7 +65,7 @@ def _dask(points: list[Point], address: str):
     from distributed import as_completed as dask_completed
     try:
         client = Client(address, timeout="20s")
-    except (OSError, TimeoutError) as exc:
+    except (OSError, TimeoutError, ValueError, TypeError) as exc:
         raise RprFlexError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
     with client:
         yield None
@@ -71,9 +84,7 @@ def run(spec: Spec, output: str | Path, workers: int | None = None,
     computed in this run, counts, setup time (pool, cluster), compute wall time and
     throughput (points per second of compute wall time)."""
     from tqdm import tqdm
-    if workers is not None and workers < 1:
-        raise RprFlexError(f"--workers = {workers} must be >= 1")
-    workers = workers or default_workers()
+    workers = check_workers(workers)
     store = Store(output, spec, resume)
     pending = [p for p in spec.points if p.key not in store.done]
     backend = (f"dask {scheduler}" if scheduler else
@@ -84,7 +95,7 @@ def run(spec: Spec, output: str | Path, workers: int | None = None,
     start = time.perf_counter()
     if pending:
         source = (_dask(pending, scheduler) if scheduler else
-                  _inline(pending) if backend == "in-process" else _pool(pending, workers))
+                  _inline(pending) if backend == "in-process" else _pool(pending, min(workers, len(pending))))
         next(source)
         summary["setup_s"] = time.perf_counter() - start
         start = time.perf_counter()

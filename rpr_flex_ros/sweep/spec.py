@@ -28,12 +28,12 @@ import yaml
 from ..errors import ParameterError, RprFlexError
 from ..model import params
 from ..model.kinematics import check_trajectory
+from ..model.solver import MAX_SAMPLES
 from . import grid
 from .task import METRICS, Task
 
 KEYS = {"name", "description", "manipulators", "duration", "rate", "window", "set", "axes",
         "metrics"}
-MAX_SAMPLES = 10_000_000  # per point: a typo in rate or duration, not a study
 
 
 @dataclass(frozen=True)
@@ -104,7 +104,7 @@ def from_dict(data, where: str = "SPEC", base_dir: Path | None = None) -> Spec:
         raise ParameterError(f"{where}: window = {window:g} s exceeds duration = {duration:g} s")
     if duration * rate > MAX_SAMPLES:
         raise ParameterError(f"{where}: duration x rate = {duration * rate:g} samples per point "
-                             f"exceeds {MAX_SAMPLES:g}")
+                             f"exceeds the limit of {MAX_SAMPLES:g} held in memory")
     if round(duration * rate) < 1:
         raise ParameterError(f"{where}: duration = {duration:g} s holds no sample at {rate:g} Hz")
     fixed = data.get("set") or {}
@@ -126,6 +126,10 @@ def from_dict(data, where: str = "SPEC", base_dir: Path | None = None) -> Spec:
     except RprFlexError as exc:
         raise type(exc)(f"{where}: set: {exc}") from None
     axes = {key: grid.axis_values(key, raw, bases, duration) for key, raw in axes_raw.items()}
+    try:
+        grid.check_size(len(names), axes)
+    except ParameterError as exc:
+        raise ParameterError(f"{where}: {exc}") from None
     points, seen = [], {}
     for name in names:
         for values in grid.product(axes):

@@ -60,23 +60,35 @@ def _write(rows: list[dict], path: Path) -> None:
         raise RprFlexError(f"cannot write {path}: {exc.strerror}") from None
 
 
+def _read(path: Path):
+    """One Parquet file as a Table; a damaged or foreign file is named, never a traceback."""
+    pa, pq = _pa()
+    try:
+        table = pq.read_table(path)
+    except (pa.ArrowException, OSError) as exc:
+        raise RprFlexError(f"{path}: not a readable Parquet file ({str(exc)[:120]}); move it "
+                           f"away to recompute its rows") from None
+    missing = {"point", "key"} - set(table.column_names)
+    if missing:
+        raise RprFlexError(f"{path}: not a sweep result (no column {sorted(missing)[0]!r})")
+    return table
+
+
 def read_rows(directory: str | Path) -> list[dict]:
     """Every stored row (consolidated table and parts, once per key), sorted by point."""
-    _, pq = _pa()
     directory = Path(directory)
     files = [directory / RESULTS] + sorted((directory / PARTS).glob("part-*.parquet"))
-    rows = {r["key"]: r for f in files if f.exists() for r in pq.read_table(f).to_pylist()}
+    rows = {r["key"]: r for f in files if f.exists() for r in _read(f).to_pylist()}
     return sorted(rows.values(), key=lambda r: r["point"])
 
 
 def read_table(directory: str | Path):
     """The consolidated results of a finished sweep as a pyarrow Table."""
-    _, pq = _pa()
     path = Path(directory) / RESULTS
     if not path.exists():
         raise RprFlexError(f"{path} not found: run the sweep to completion first "
                            f"(rpr-flex sweep SPEC --output {directory} --resume)")
-    return pq.read_table(path)
+    return _read(path)
 
 
 class Store:
