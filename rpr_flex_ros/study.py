@@ -1,6 +1,7 @@
 """The paper's study: 1-RPR, 2-RPR, 3-RPR on the Eq (22) circle, side by side with its figures."""
 from __future__ import annotations
 
+from .errors import RprFlexError
 from .metrics import run_metrics
 from .model import params
 from .model.solver import Result, simulate
@@ -19,29 +20,53 @@ def result_metrics(result: Result, window: float) -> dict:
                        result.residual, window)
 
 
+def paper_figures(name: str, m: params.Manipulator, window: float) -> dict:
+    """The paper's figures for `name` if m runs the paper's study (the default trajectory of
+    that manipulator over its default window), else {}: other figures have no paper value."""
+    if name not in PAPER:
+        return {}
+    ref = params.load(name)
+    return PAPER[name] if (m.trajectory == ref.trajectory and window == ref.study.window) else {}
+
+
+def describe_trajectory(m: params.Manipulator) -> str:
+    """'circle R = 30 mm at 10 Hz about (-30, 0) mm, phi_p = 0.7854 rad' (the actual one)."""
+    tr = m.trajectory
+    cx, cy = tr.centre_xy
+    return (f"circle R = {tr.radius * 1e3:g} mm at {tr.frequency:g} Hz about "
+            f"({cx * 1e3:g}, {cy * 1e3:g}) mm, phi_p = {tr.orientation:.4f} rad")
+
+
 def run(duration: float | None = None, rate: float = STUDY_RATE, overrides=None,
         modes: int | None = None, progress=None) -> dict[str, dict]:
-    """Metrics per manipulator (keys 1rpr, 2rpr, 3rpr) over each manipulator's study window."""
+    """Metrics per manipulator (keys 1rpr, 2rpr, 3rpr) over each manipulator's study window.
+    Errors name the manipulator they come from."""
     out = {}
     for name in params.MANIPULATORS:
-        m = params.load(name, overrides, modes)
-        span = duration if duration is not None else m.study.window
-        res = simulate(m, span, rate)
+        try:
+            m = params.load(name, overrides, modes)
+            span = duration if duration is not None else m.study.window
+            res = simulate(m, span, rate)
+        except RprFlexError as exc:
+            raise type(exc)(f"{name}: {exc}") from None
         out[name] = result_metrics(res, min(span, m.study.window) if duration is None else span)
         if progress:
             progress(name, out[name])
     return out
 
 
-def table(results: dict[str, dict]) -> str:
-    """Plain-text table of the measured figures beside the paper's."""
+def table(results: dict[str, dict], papers: dict[str, dict]) -> str:
+    """Plain-text table of the measured figures beside the paper's (`papers`, see
+    paper_figures; '-' where the paper has no figure for this run)."""
     head = (f"{'manipulator':<12}{'max dev mm':>12}{'paper':>9}{'mean dev mm':>13}{'paper':>8}"
             f"{'max w1(l) mm':>14}{'residual m':>12}")
     lines = [head, "-" * len(head)]
     for name, r in results.items():
-        p = PAPER.get(name, {})
+        p = papers.get(name, {})
+        paper_max = f"{p['max_deviation_mm']:.3f}" if p else "-"
+        paper_mean = f"{p['mean_deviation_mm']:.2f}" if p else "-"
         lines.append(
-            f"{name:<12}{r['max_deviation_mm']:>12.4f}{p.get('max_deviation_mm', float('nan')):>9.3f}"
-            f"{r['mean_deviation_mm']:>13.3f}{p.get('mean_deviation_mm', float('nan')):>8.2f}"
+            f"{name:<12}{r['max_deviation_mm']:>12.4f}{paper_max:>9}"
+            f"{r['mean_deviation_mm']:>13.3f}{paper_mean:>8}"
             f"{r['max_tip_deflection_mm']:>14.4f}{r['max_constraint_residual_m']:>12.1e}")
     return "\n".join(lines)

@@ -38,6 +38,7 @@ class Run:
     joints: dict              # name -> (N,) position (m or rad)
     actuator: np.ndarray      # (N, 3) force (N), torque (N m), platform torque (N m); NaN: not recorded
     missing: int              # grid samples absent between the first and the last pose
+    step: float = 0.0         # s between samples (median stamp difference; 0: one sample)
 
     @property
     def deviation(self) -> np.ndarray:
@@ -46,10 +47,9 @@ class Run:
 
     @property
     def window(self) -> float:
-        """The study window of the recorded parameters (the paper: the first 100 ms)."""
-        study = self.parameters.get("study", {})
-        freq = self.parameters.get("trajectory", {}).get("frequency")
-        return float(study.get("window") or (1.0 / freq if freq else self.t[-1]))
+        """The study window of the recorded parameters, else the default one (the paper's
+        first 100 ms, params.Study)."""
+        return float(self.parameters.get("study", {}).get("window", params.Study().window))
 
     def manipulator(self) -> params.Manipulator:
         if not self.parameters:
@@ -58,12 +58,22 @@ class Run:
         return params.from_dict(self.parameters)
 
     def metrics(self, window: float | None = None) -> dict:
+        """Figures over [0, window]; an explicit window must lie inside the recording, the
+        default one counts the samples it lacks after the last one as missing."""
         w = self.window if window is None else window
+        if not (math.isfinite(w) and w > 0):
+            raise BagError(f"{self.bag}: window = {w} s must be a finite number > 0")
+        end = float(self.t[-1])
+        beyond = w - end
+        if window is not None and beyond > 0.5 * self.step + 1e-9:
+            raise BagError(f"{self.bag}: --window {w:g} s exceeds the recording, which ends "
+                           f"at t = {end:g} s")
+        tail = int(round(beyond / self.step)) if self.step and beyond > 0.5 * self.step else 0
         out = run_metrics(self.t, self.deviation, self.tip, self.actuator,
                           np.full(len(self.t), np.nan), w)
         out.pop("max_constraint_residual_m")  # the closure residual is not on the topics
         return {"bag": str(self.bag), "manipulator": self.key, **out,
-                "samples_missing": self.missing}
+                "samples_missing": self.missing + tail}
 
 
 def _series(bag: Bag, topic: str) -> dict[int, object]:
@@ -118,7 +128,7 @@ def load(path) -> Run:
                reference=np.array([pose_row(refs[s]) for s in stamps]), tip=tip,
                joints={nm: np.array([row.get(nm, nan2)[0] for row in joint_rows])
                        for nm in names},
-               actuator=actuator, missing=missing)
+               actuator=actuator, missing=missing, step=step * 1e-9)
 
 
 def analyze(paths, window: float | None = None) -> tuple[list[Run], dict[str, dict]]:

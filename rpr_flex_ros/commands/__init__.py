@@ -6,6 +6,13 @@ import argparse
 from ..model import params
 
 
+def examples(*commands: str) -> dict:
+    """add_parser keywords for an 'examples:' epilog printed as written by --help (each one
+    is run by test/robustness/test_examples.py, from a folder with msg_config/ and bags/)."""
+    return {"epilog": "examples:\n" + "\n".join(f"  {c}" for c in commands),
+            "formatter_class": argparse.RawDescriptionHelpFormatter}
+
+
 def add_model_args(parser: argparse.ArgumentParser, manipulator: bool = True) -> None:
     """--manipulator, --modes, --set KEY=VALUE (dotted keys of the manipulator YAML)."""
     if manipulator:
@@ -13,7 +20,7 @@ def add_model_args(parser: argparse.ArgumentParser, manipulator: bool = True) ->
                             help="1rpr | 2rpr | 3rpr or a path to a manipulator YAML file")
     parser.add_argument("--modes", type=int, default=None, help="assumed modes per link r (1..6)")
     parser.add_argument("--set", dest="overrides", action="append", default=[],
-                        metavar="KEY=VALUE", help="override a parameter, e.g. link.diameter=0.006")
+                        metavar="KEY=VALUE", help="override a parameter, e.g. trajectory.frequency=5")
 
 
 def overrides_from_args(args) -> dict:

@@ -6,15 +6,20 @@ import math
 import os
 from pathlib import Path
 
+from . import examples
+from .argtypes import number, path
+
 
 def register(sub) -> None:
-    p = sub.add_parser("analyze", help="error analysis of recorded bags (no ROS needed)")
+    p = sub.add_parser("analyze", help="error analysis of recorded bags (no ROS needed)",
+                       **examples("rpr-flex analyze bags/1rpr.mcap bags/3rpr.mcap --format json",
+                                  "rpr-flex analyze bags/3rpr.mcap --report out/analysis/report.md"))
     p.add_argument("bags", nargs="+", metavar="BAG", help="MCAP bags of the pipeline")
     p.add_argument("--format", choices=("table", "json"), default="table")
-    p.add_argument("--window", type=float, default=None,
+    p.add_argument("--window", type=number(0.0, lo_open=True, unit="s"), default=None,
                    help="s from t = 0 (default: each run's study window, the paper's 100 ms)")
-    p.add_argument("--plots", default=None, metavar="DIR", help="write the PNG figures here")
-    p.add_argument("--report", default=None, metavar="FILE.md",
+    p.add_argument("--plots", type=path, default=None, metavar="DIR", help="write the PNG figures here")
+    p.add_argument("--report", type=path, default=None, metavar="FILE.md",
                    help="write a Markdown report (figures beside it unless --plots)")
     p.set_defaults(func=run)
 

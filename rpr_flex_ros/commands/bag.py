@@ -6,14 +6,18 @@ import json
 from pathlib import Path
 
 from ..errors import BagError
+from . import examples
+from .argtypes import path as path_arg
 
 
 def register(sub) -> None:
     p = sub.add_parser("bag", help="inspect and recover MCAP bags")
     verbs = p.add_subparsers(dest="verb", required=True, metavar="VERB")
-    c = verbs.add_parser("check", help="report a bag's contents; recover a truncated one")
+    c = verbs.add_parser("check", help="report a bag's contents; recover a truncated one",
+                         **examples("rpr-flex bag check bags/3rpr.mcap",
+                                    "rpr-flex bag check bags/1rpr.mcap --format json"))
     c.add_argument("file", metavar="FILE")
-    c.add_argument("--output", "-o", default=None,
+    c.add_argument("--output", "-o", type=path_arg, default=None,
                    help="recovered file (default: FILE's stem + .recovered.mcap)")
     c.add_argument("--no-recover", action="store_true", help="only report")
     c.add_argument("--force", action="store_true", help="replace an existing --output")

@@ -4,10 +4,16 @@ from __future__ import annotations
 import json
 import sys
 
+from ..errors import RprFlexError
+from . import examples
+from .argtypes import number
+
 
 def register(sub) -> None:
-    p = sub.add_parser("compare", help="the paper's study: 1-, 2-, 3-RPR side by side")
-    p.add_argument("--duration", type=float, default=None,
+    p = sub.add_parser("compare", help="the paper's study: 1-, 2-, 3-RPR side by side",
+                       **examples("rpr-flex compare",
+                                  "rpr-flex compare --set trajectory.frequency=5 --format json"))
+    p.add_argument("--duration", type=number(0.0, lo_open=True, unit="s"), default=None,
                    help="window, s (default: each manipulator's study.window, 0.1 s)")
     p.add_argument("--format", choices=("table", "json"), default="table")
     p.add_argument("--modes", type=int, default=None, help="assumed modes per link r (1..6)")
@@ -18,17 +24,30 @@ def register(sub) -> None:
 
 def run(args) -> int:
     from .. import study
+    from ..model import params
+    from ..model.solver import check_samples
     from . import overrides_from_args
 
     def progress(name, figures):
         print(f"  {name}: max deviation {figures['max_deviation_mm']:.4f} mm", file=sys.stderr)
 
-    print("simulating the paper's study (Eq 22 circle, 30 mm at 10 Hz) ...", file=sys.stderr)
-    results = study.run(args.duration, overrides=overrides_from_args(args), modes=args.modes,
-                        progress=progress)
+    overrides = overrides_from_args(args)
+    papers, plan = {}, []
+    for name in params.MANIPULATORS:  # every request checked before the first line is printed
+        try:
+            m = params.load(name, overrides, args.modes)
+            window = args.duration if args.duration is not None else m.study.window
+            check_samples(window, study.STUDY_RATE)
+        except RprFlexError as exc:
+            raise type(exc)(f"{name}: {exc}") from None
+        papers[name] = study.paper_figures(name, m, window)
+        plan.append(f"{name}: {study.describe_trajectory(m)}, {window * 1e3:g} ms"
+                    + (" (the paper's trajectory and window)" if papers[name] else ""))
+    print("\n".join(plan), file=sys.stderr)
+    results = study.run(args.duration, overrides=overrides, modes=args.modes, progress=progress)
     if args.format == "json":
         json.dump(results, sys.stdout, indent=2)
         print()
     else:
-        print(study.table(results))
+        print(study.table(results, papers))
     return 0

@@ -11,19 +11,24 @@ from pathlib import Path
 
 from ..errors import RprFlexError
 from ..ros_env import ros_env
+from . import examples
+from .argtypes import number, path
 
 RATE = 1000.0           # Hz: publish_rate of the pipeline (the nodes' default)
 TOLERANCE = 1e-6        # m: bag figures vs the offline model on the same grid
 STOP_TIMEOUT = 20.0     # s for a node to finish after SIGINT
+DEFAULT_OUTPUT = "out/demo"  # untracked (.gitignore): a demo never rewrites the committed bags/
 RUN_TIMEOUT = 120.0     # s for one simulated run of 100 ms (the model compiles once, ~15 s)
 
 
 def register(sub) -> None:
-    p = sub.add_parser("demo", help="the study through the ROS pipeline: bags, report, table")
-    p.add_argument("--output", "-o", default="bags", metavar="DIR",
-                   help="folder for 1rpr/2rpr/3rpr.mcap, report.md and figures (its bags are "
-                        "replaced)")
-    p.add_argument("--real-time-factor", type=float, default=1.0,
+    p = sub.add_parser("demo", help="the study through the ROS pipeline: bags, report, table",
+                       **examples("rpr-flex demo --output out/demo"))
+    p.add_argument("--output", "-o", type=path, default=DEFAULT_OUTPUT, metavar="DIR",
+                   help=f"folder for 1rpr/2rpr/3rpr.mcap, report.md and figures (default "
+                        f"{DEFAULT_OUTPUT}, untracked; its bags are replaced; the committed "
+                        f"reference bags are in bags/)")
+    p.add_argument("--real-time-factor", type=number(0.0), default=1.0,
                    help="simulator pacing (sim s per wall s; 0 = unpaced)")
     p.set_defaults(func=run)
 
@@ -83,7 +88,13 @@ def run(args) -> int:
     from .analyze import report
 
     out = Path(args.output)
-    out.mkdir(parents=True, exist_ok=True)
+    if out.exists() and not out.is_dir():
+        raise RprFlexError(f"--output {out}: exists and is not a directory (the demo writes "
+                           f"three bags, figures and report.md into a folder)")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise RprFlexError(f"--output {out}: cannot create the folder: {exc.strerror}") from None
     env = ros_env()
     start = time.monotonic()
     bags, offline = [], {}

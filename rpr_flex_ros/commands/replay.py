@@ -3,14 +3,19 @@ from __future__ import annotations
 
 import sys
 
+from . import examples
+from .argtypes import integer, number
+
 
 def register(sub) -> None:
-    p = sub.add_parser("replay", help="republish a bag's messages (and its /clock) over ROS")
+    p = sub.add_parser("replay", help="republish a bag's messages (and its /clock) over ROS",
+                       **examples("rpr-flex replay bags/3rpr.mcap --rate 2 "
+                                  "--topics /rpr/platform_pose /clock"))
     p.add_argument("bag", metavar="BAG")
-    p.add_argument("--rate", type=float, default=1.0, help="speed factor k (2 = twice as fast)")
+    p.add_argument("--rate", type=number(0.0, lo_open=True), default=1.0, help="speed factor k (2 = twice as fast)")
     p.add_argument("--topics", nargs="+", default=None, help="only these topics")
     p.add_argument("--loop", action="store_true", help="start again at the end")
-    p.add_argument("--wait-for-subscribers", type=int, default=0, metavar="N",
+    p.add_argument("--wait-for-subscribers", type=integer(0), default=0, metavar="N",
                    help="start once every topic has N subscribers (default 0: at once)")
     p.set_defaults(func=run)
 

@@ -8,15 +8,21 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import RprFlexError
-from . import add_model_args, model_from_args
+from . import add_model_args, examples, model_from_args
+from .argtypes import number, path
 
 
 def register(sub) -> None:
-    p = sub.add_parser("simulate", help="simulate one manipulator and write a CSV time series")
+    p = sub.add_parser("simulate", help="simulate one manipulator and write a CSV time series",
+                       **examples("rpr-flex simulate -m 1rpr --duration 0.05 -o run.csv",
+                                  "rpr-flex simulate -m 2rpr --set link.diameter=0.012 "
+                                  "--set trajectory.frequency=5"))
     add_model_args(p)
-    p.add_argument("--duration", type=float, default=0.1, help="simulated time, s (default 0.1)")
-    p.add_argument("--rate", type=float, default=1000.0, help="output samples per second (Hz)")
-    p.add_argument("--output", "-o", default=None, help="CSV file (default: stdout summary only)")
+    p.add_argument("--duration", type=number(0.0, lo_open=True, unit="s"), default=0.1, help="simulated time, s (default 0.1)")
+    p.add_argument("--rate", type=number(0.0, lo_open=True, unit="Hz"), default=1000.0, help="output samples per second (Hz)")
+    p.add_argument("--output", "-o", type=path, default=None,
+                   help="CSV file (default: none); the one-line summary goes to stdout, or to "
+                        "stderr when a CSV is written")
     p.set_defaults(func=run)
 
 
@@ -55,8 +61,6 @@ def run(args) -> int:
     from ..model.solver import simulate
     from ..study import result_metrics
     m = model_from_args(args)
-    if not args.rate > 0:
-        raise RprFlexError(f"--rate = {args.rate} Hz must be > 0")
     res = simulate(m, args.duration, args.rate)
     if args.output:
         write_csv(args.output, res)
@@ -64,5 +68,6 @@ def run(args) -> int:
     print(f"{m.name}: {len(res.t)} samples over {args.duration:g} s; max deviation "
           f"{f['max_deviation_mm']:.4f} mm, mean {f['mean_deviation_mm']:.4f} mm, "
           f"max closure residual {f['max_constraint_residual_m']:.1e} m"
-          + (f"; wrote {args.output}" if args.output else ""), file=sys.stderr)
+          + (f"; wrote {args.output}" if args.output else ""),
+          file=sys.stderr if args.output else sys.stdout)
     return 0

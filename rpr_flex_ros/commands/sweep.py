@@ -3,15 +3,20 @@ from __future__ import annotations
 
 import sys
 
+from . import examples
+from .argtypes import integer, path, scheduler
+
 
 def register(sub) -> None:
-    p = sub.add_parser("sweep", help="run a parameter sweep from a SPEC YAML (local pool or Dask)")
+    p = sub.add_parser("sweep", help="run a parameter sweep from a SPEC YAML (local pool or Dask)",
+                       **examples("rpr-flex sweep msg_config/studies/quick.yaml --report",
+                                  "rpr-flex sweep msg_config/studies/quick.yaml --resume"))
     p.add_argument("spec", metavar="SPEC.yaml", help="sweep specification (msg_config/studies/)")
-    p.add_argument("--workers", type=int, default=None,
+    p.add_argument("--workers", type=integer(1), default=None,
                    help="local worker processes (default: the usable cores; 1 = in-process)")
-    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+    p.add_argument("--scheduler", type=scheduler, default=None, metavar="ADDRESS",
                    help="Dask distributed scheduler, e.g. tcp://127.0.0.1:8786 (default: local)")
-    p.add_argument("--output", "-o", default=None, metavar="DIR",
+    p.add_argument("--output", "-o", type=path, default=None, metavar="DIR",
                    help="result directory (default: out/sweeps/<spec name>)")
     p.add_argument("--resume", action="store_true",
                    help="continue a sweep in DIR, computing only the points not stored")
@@ -24,6 +29,7 @@ def register(sub) -> None:
 def run(args) -> int:
     from ..sweep import runner, spec as spec_mod
     spec = spec_mod.load(args.spec)
+    runner.check_workers(args.workers)
     output = args.output or f"out/sweeps/{spec.name}"
     print(f"{spec.name}: {len(spec.points)} points ({', '.join(spec.manipulators)}; "
           f"{len(spec.axes)} axes), {spec.duration:g} s at {spec.rate:g} Hz each -> {output}",

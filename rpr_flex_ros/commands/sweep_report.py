@@ -3,11 +3,15 @@ from __future__ import annotations
 
 import sys
 
+from . import examples
+from .argtypes import path
+
 
 def register(sub) -> None:
-    p = sub.add_parser("sweep-report", help="PNG figures and summary.md of a finished sweep")
-    p.add_argument("directory", metavar="DIR", help="the sweep's --output directory")
-    p.add_argument("--output", "-o", default=None, metavar="REPORT_DIR",
+    p = sub.add_parser("sweep-report", help="PNG figures and summary.md of a finished sweep",
+                       **examples("rpr-flex sweep-report out/sweeps/quick"))
+    p.add_argument("directory", type=path, metavar="DIR", help="the sweep's --output directory")
+    p.add_argument("--output", "-o", type=path, default=None, metavar="REPORT_DIR",
                    help="where to write the report (default: DIR/report)")
     p.set_defaults(func=run)
 

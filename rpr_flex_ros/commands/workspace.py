@@ -5,16 +5,19 @@ import json
 
 import numpy as np
 
-from . import add_model_args, model_from_args
+from . import add_model_args, examples, model_from_args
+from .argtypes import image, number
 
 
 def register(sub) -> None:
-    p = sub.add_parser("workspace", help="reachable workspace of a manipulator (Figs 4, 5)")
+    p = sub.add_parser("workspace", help="reachable workspace of a manipulator (Figs 4, 5)",
+                       **examples("rpr-flex workspace -m 3rpr --plot workspace.png",
+                                  "rpr-flex workspace -m 1rpr --orientation 0 --format json"))
     add_model_args(p)
-    p.add_argument("--orientation", type=float, default=None,
+    p.add_argument("--orientation", type=number(unit="rad"), default=None,
                    help="platform angle phi_p, rad (default: the trajectory's)")
-    p.add_argument("--resolution", type=float, default=0.002, help="grid spacing, m")
-    p.add_argument("--plot", default=None, metavar="FILE.png", help="write a PNG like Figs 4-5")
+    p.add_argument("--resolution", type=number(0.0, lo_open=True, unit="m"), default=0.002, help="grid spacing, m")
+    p.add_argument("--plot", type=image, default=None, metavar="FILE.png", help="write a PNG like Figs 4-5")
     p.add_argument("--format", choices=("table", "json"), default="table")
     p.set_defaults(func=run)
 
@@ -31,7 +34,7 @@ def summary(m, orientation: float, resolution: float) -> dict:
         "manipulator": m.name,
         "orientation_rad": orientation,
         "radii_mm": {k: v * 1e3 for k, v in geometric_radii(m).items()},
-        "area_exact_m2": float(exact.sum() * cell),
+        "area_sampled_m2": float(exact.sum() * cell),
         "area_geometric_m2": float(geometric.sum() * cell),
         "trajectory_inside": circle_ok,
     }
@@ -47,7 +50,7 @@ def run(args) -> int:
         r = s["radii_mm"]
         print(f"{s['manipulator']}: R1 = {r['R1']:.3f} mm, R2 = {r['R2']:.3f} mm, "
               f"R3 = {r['R3']:.3f} mm (Eqs 1-5)")
-        print(f"reachable area at phi_p = {phi:.4f} rad: {s['area_exact_m2'] * 1e4:.2f} cm^2 "
+        print(f"reachable area at phi_p = {phi:.4f} rad: {s['area_sampled_m2'] * 1e4:.2f} cm^2 "
               f"(sampled), paper's circles: {s['area_geometric_m2'] * 1e4:.2f} cm^2; "
               f"study circle inside: {'yes' if s['trajectory_inside'] else 'NO'}")
     if args.plot:

@@ -88,7 +88,7 @@ def natural_frequencies(m: Manipulator, pose=None) -> np.ndarray:
 def modal_analysis(m: Manipulator, pose=None) -> tuple[np.ndarray, np.ndarray]:
     """(frequencies Hz, mode vectors in eta: columns, mass-normalised) at a pose."""
     from scipy.linalg import eigh
-    pose = np.asarray(pose if pose is not None else _start_pose(m), float)
+    pose = np.asarray(pose if pose is not None else start_pose(m), float)
     rho, theta = rigid_ik(m, pose)
     bad = np.flatnonzero((rho < 0) | (rho > m.link.length))
     if bad.size:
@@ -107,6 +107,7 @@ def modal_analysis(m: Manipulator, pose=None) -> tuple[np.ndarray, np.ndarray]:
     return np.sqrt(np.maximum(omega2, 0.0)) / (2.0 * math.pi), vectors
 
 
-def _start_pose(m: Manipulator) -> np.ndarray:
+def start_pose(m: Manipulator) -> np.ndarray:
+    """(x_p, y_p, phi_p) of the trajectory at t = 0: the default pose of the modal analysis."""
     from .trajectory import reference
     return reference(m, 0.0).pos
