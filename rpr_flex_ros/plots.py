@@ -1,9 +1,21 @@
 """Figures (matplotlib, headless Agg backend): workspaces (Figs 4-5) and run plots."""
 from __future__ import annotations
 
+import re
+
 import numpy as np
 
 from .errors import RprFlexError
+
+_MANIPULATOR = re.compile(r"^\s*([1-9])\s*-?\s*rpr", re.IGNORECASE)
+
+
+def colour(label: str, fallback: int = 0) -> str:
+    """One colour per manipulator in every figure: the n-RPR is C(n-1) (1-RPR blue, 2-RPR
+    orange, 3-RPR green), whatever the order of the runs; a ratio 'A / B' takes A's. Other
+    labels get C3, C4, ... by `fallback`."""
+    match = _MANIPULATOR.match(str(label))
+    return f"C{int(match.group(1)) - 1}" if match else f"C{3 + fallback}"
 
 
 def _pyplot():
@@ -29,10 +41,9 @@ def workspace_figure(manipulators, orientation: float, path: str, resolution: fl
     from .model.trajectory import reference
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6.5, 6.5))
-    colours = ["tab:blue", "tab:orange", "tab:green", "tab:red"]
     for k, m in enumerate(manipulators):
         xs, ys, exact, _ = workspace_grid(m, orientation, resolution)
-        c = colours[k % len(colours)]
+        c = colour(m.name, k)
         ax.contourf(xs * 1e3, ys * 1e3, exact.astype(float), levels=[0.5, 1.5], colors=[c],
                     alpha=0.25)
         ax.contour(xs * 1e3, ys * 1e3, exact.astype(float), levels=[0.5], colors=[c])
@@ -61,8 +72,9 @@ def time_figure(curves, ylabel: str, title: str, path: str, scale: float = 1.0):
     """One line per (label, t (s), y (SI)) against time in ms; y shown times `scale`."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7, 4))
-    for label, t, y in curves:
-        ax.plot(np.asarray(t) * 1e3, np.asarray(y) * scale, label=label, lw=1.4)
+    for k, (label, t, y) in enumerate(curves):
+        ax.plot(np.asarray(t) * 1e3, np.asarray(y) * scale, label=label, lw=1.4,
+                color=colour(label, k))
     ax.set_xlabel("t (ms)")
     ax.set_ylabel(ylabel)
     ax.set_title(title)
@@ -75,10 +87,11 @@ def path_figure(paths, path: str):
     """Fig 10: desired (dashed) and actual end-effector path (mm), one panel per run of
     (label, desired xy (m), actual xy (m))."""
     plt = _pyplot()
-    fig, axes = plt.subplots(1, len(paths), figsize=(4.2 * len(paths), 4.4), squeeze=False)
-    for ax, (label, desired, actual) in zip(axes[0], paths):
+    fig, axes = plt.subplots(1, len(paths), figsize=(4.4 * len(paths), 4.6), squeeze=False,
+                             layout="constrained")  # room for every panel's y-label
+    for k, (ax, (label, desired, actual)) in enumerate(zip(axes[0], paths)):
         ax.plot(*(np.asarray(desired) * 1e3).T, "k--", lw=1.2, label="desired")
-        ax.plot(*(np.asarray(actual) * 1e3).T, "tab:red", lw=1.2, label="actual")
+        ax.plot(*(np.asarray(actual) * 1e3).T, color=colour(label, k), lw=1.2, label="actual")
         ax.set_aspect("equal")
         ax.set_xlabel("x (mm)")
         ax.set_ylabel("y (mm)")
@@ -100,7 +113,7 @@ def sweep_lines_figure(x, series: dict, marks: dict, xlabel: str, path: str):
     fig, ax = plt.subplots(figsize=(7.5, 4.8))
     x = np.asarray(x, float)
     for k, (name, metrics) in enumerate(series.items()):
-        c = f"C{k}"
+        c = colour(name, k)
         for metric, style in (("max_deviation_mm", "-o"), ("mean_deviation_mm", "--")):
             if metric in metrics:
                 ax.plot(x, _nan(metrics[metric]), style, color=c, ms=3,
@@ -129,11 +142,12 @@ def ratio_figure(x, ratios: dict, crossings: dict, xlabel: str, path: str):
     fig, ax = plt.subplots(figsize=(7.5, 4.5))
     count = 0  # crossover labels are stacked so that close ones stay readable
     for k, (label, r) in enumerate(ratios.items()):
-        ax.plot(x, _nan(r), "-o", ms=3, color=f"C{k + 1}", label=label)
+        c = colour(label, k)
+        ax.plot(x, _nan(r), "-o", ms=3, color=c, label=label)
         for xc in crossings.get(label, []):
-            ax.axvline(xc, color=f"C{k + 1}", ls="--", lw=1)
+            ax.axvline(xc, color=c, ls="--", lw=1)
             ax.annotate(f"crossover {xc:.4g}", (xc, 1.0), xytext=(4, 8 + 12 * count),
-                        textcoords="offset points", fontsize=8, color=f"C{k + 1}")
+                        textcoords="offset points", fontsize=8, color=c)
             count += 1
     ax.axhline(1.0, color="k", lw=1)
     ax.set_xlabel(xlabel)
@@ -152,20 +166,49 @@ def _ratio_norm(arrays):
     return TwoSlopeNorm(1.0, min(values.min(), 1 - 1e-3), max(values.max(), 1 + 1e-3))
 
 
+def _cell_edges(centres) -> np.ndarray:
+    """Edges of the 'nearest' cells around sorted centres (half a step beyond the ends)."""
+    c = np.asarray(centres, float)
+    if len(c) == 1:
+        return np.array([c[0] - 0.5, c[0] + 0.5])
+    mid = 0.5 * (c[1:] + c[:-1])
+    return np.concatenate([[2 * c[0] - mid[0]], mid, [2 * c[-1] - mid[-1]]])
+
+
+def crossover_segments(x, y, v, level: float = 1.0) -> list:
+    """The outline of the cells below `level` (ratio < 1: the ordering flipped), on every
+    side where the neighbour is not below (above, failed, or the map's edge): visible even
+    for a single cell, where a contour of the centres shrinks to a dot.
+    -> [((x0, y0), (x1, y1)), ...]"""
+    v = np.asarray(v, float)
+    xe, ye = _cell_edges(x), _cell_edges(y)
+    below = np.pad(v < level, 1)  # NaN < level is False; the pad is the outside
+    segments = []
+    flip = below[1:-1, 1:] != below[1:-1, :-1]
+    for i, j in zip(*np.nonzero(flip)):  # left edge of column j of row i
+        segments.append(((xe[j], ye[i]), (xe[j], ye[i + 1])))
+    flip = below[1:, 1:-1] != below[:-1, 1:-1]
+    for i, j in zip(*np.nonzero(flip)):  # lower edge of row i of column j
+        segments.append(((xe[j], ye[i]), (xe[j + 1], ye[i])))
+    return segments
+
+
 def ratio_heatmap_figure(x, y, grids: dict, xlabel: str, ylabel: str, path: str):
-    """Ratio maps over two axes, white at 1 and the crossover (ratio = 1) drawn black;
-    grey cells: a point failed."""
+    """Ratio maps over two axes, white at 1, the cells below 1 (the ordering flipped)
+    outlined black; grey cells: a point failed."""
+    from matplotlib.collections import LineCollection
     plt = _pyplot()
-    fig, axes = plt.subplots(1, len(grids), figsize=(5.6 * len(grids), 4.6), squeeze=False)
+    fig, axes = plt.subplots(1, len(grids), figsize=(5.6 * len(grids), 4.6), squeeze=False,
+                             layout="constrained")
     norm = _ratio_norm(grids.values())
     for ax, (title, v) in zip(axes[0], grids.items()):
         ax.set_facecolor("0.8")
         mesh = ax.pcolormesh(x, y, v, cmap="RdBu_r", norm=norm, shading="nearest")
-        if np.nanmin(v) < 1 < np.nanmax(v):
-            ax.contour(x, y, v, levels=[1.0], colors="k", linewidths=1.5)
+        ax.add_collection(LineCollection(crossover_segments(x, y, v), colors="k",
+                                         linewidths=2.0))
         ax.set_xlabel(xlabel)
         ax.set_ylabel(ylabel)
-        ax.set_title(f"{title}\nblack: ratio 1; red: serial better; grey: failed", fontsize=9)
+        ax.set_title(f"{title}\nblack outline: ratio < 1; red: serial better; grey: failed", fontsize=9)
         fig.colorbar(mesh, ax=ax, label="ratio parallel / serial")
     save(fig, path)
 
@@ -180,8 +223,9 @@ def workspace_accuracy_figure(centres, panels: dict, ratios: dict, outline, path
     from .model.kinematics import workspace_grid
     plt = _pyplot()
     cols = max(len(panels), len(ratios))
-    fig, axes = plt.subplots(2 if ratios else 1, cols, figsize=(5.2 * cols, 8.4 if ratios else 4.4),
-                             squeeze=False)
+    fig, axes = plt.subplots(2 if ratios else 1, cols, figsize=(5.4 * cols, 8.8 if ratios else 4.6),
+                             squeeze=False, layout="constrained")  # colour bars beside their axes
+    fig.get_layout_engine().set(wspace=0.06)  # and a gap before the next panel's y-label
     xs, ys, exact, _ = workspace_grid(outline, outline.trajectory.orientation, resolution)
     c = np.asarray(centres, float) * 1e3
     values = np.concatenate([_nan(v) for v in panels.values()])
@@ -189,7 +233,7 @@ def workspace_accuracy_figure(centres, panels: dict, ratios: dict, outline, path
              for k, v in panels.items()]]
     if ratios:
         norm = _ratio_norm([_nan(v) for v in ratios.values()])
-        rows.append([(k, _nan(v), "RdBu_r", norm, "ratio (red: serial better)")
+        rows.append([(f"{k} (red: serial better)", _nan(v), "RdBu_r", norm, "ratio")
                      for k, v in ratios.items()])
     for row_axes, items in zip(axes, rows):
         for ax in row_axes[len(items):]:
