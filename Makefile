@@ -22,8 +22,9 @@ $(STAMP): requirements.txt setup.py rpr_flex_ros/model/kernel.c
 	$(BIN)/python -m pip install -q --disable-pip-version-check --no-deps -e .
 	touch $(STAMP)
 
+# Into out/demo/ (untracked): the committed reference bags in bags/ stay as they are.
 demo: setup
-	$(BIN)/rpr-flex demo --output bags/
+	$(BIN)/rpr-flex demo --output out/demo
 
 test: setup
 	$(BIN)/python -m pytest -q test
