@@ -1,6 +1,7 @@
 """Start order, Ctrl-C / SIGTERM, and faults: exit codes and the one error line."""
 from __future__ import annotations
 
+import os
 import re
 import signal
 import time
@@ -71,18 +72,34 @@ def _stop_flag_up(pid: int, exe: str) -> bool:
     return exe in (proc / "cmdline").read_bytes().decode() and bool(caught >> (signal.SIGTERM - 1) & 1)
 
 
+def _freeze(pid: int) -> None:
+    """SIGSTOP, returning once the kernel reports the process stopped (state T; Z or X:
+    it exited, which the caller's poll() reports)."""
+    os.kill(pid, signal.SIGSTOP)
+    while Path(f"/proc/{pid}/stat").read_text().rpartition(")")[2].split()[0] not in "TtZX":
+        time.sleep(0.0001)
+
+
 @pytest.mark.parametrize("exe", ["simulator_node", "trajectory_node", "recorder_node"])
 def test_ctrl_c_during_start_up_exits_cleanly(launch, tmp_path, exe):
     # The stop flag must be up before rclpy is even loaded (~0.4 s of imports), so that a
     # Ctrl-C at any time of start-up exits 0 without a KeyboardInterrupt traceback.
     proc = launch(exe, output=str(tmp_path / "run.mcap")) if exe == "recorder_node" \
         else launch(exe)
+    # Observed on a frozen process (SIGSTOP), so what is seen is still true when SIGINT
+    # arrives: without the freeze a loaded machine could let the node run on into rclpy
+    # between the look and the signal. Stepped until the flag is up.
     pid = proc.popen.pid
-    while not _stop_flag_up(pid, exe):
+    while True:
+        _freeze(pid)
+        if _stop_flag_up(pid, exe):
+            break
+        os.kill(pid, signal.SIGCONT)
         assert proc.popen.poll() is None, proc.stderr
         time.sleep(0.0002)
     rclpy_loaded = "_rclpy_pybind11" in Path(f"/proc/{pid}/maps").read_text()
     proc.signal(signal.SIGINT)
+    os.kill(pid, signal.SIGCONT)
     assert_clean_exit(proc)
     assert not rclpy_loaded
     assert not (tmp_path / "run.mcap").exists()  # stopped before it started
