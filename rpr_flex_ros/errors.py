@@ -19,3 +19,22 @@ class IntegrationError(RprFlexError):
 
 class BagError(RprFlexError):
     """A bag cannot be written, read or analysed: names the file and what is wrong."""
+
+
+class OutputError(RprFlexError):
+    """An output file cannot be written: names the path and the reason."""
+
+
+QUOTE_CHARS = 80  # at most this much of a value is quoted in a message
+
+
+def quote(value) -> str:
+    """repr of a value for an error message, bounded in time and length: a hostile file's
+    value (a YAML alias bomb, a megabyte string) is quoted by its first QUOTE_CHARS."""
+    import reprlib
+    r = reprlib.Repr()
+    r.maxlevel, r.maxdict = 3, 4
+    r.maxlist = r.maxtuple = r.maxset = r.maxfrozenset = r.maxdeque = r.maxarray = 6
+    r.maxlong = r.maxstring = r.maxother = QUOTE_CHARS
+    text = r.repr(value)
+    return text if len(text) <= QUOTE_CHARS else text[:QUOTE_CHARS - 3] + "..."

@@ -16,9 +16,8 @@ import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import yaml
-
-from ..errors import ParameterError
+from .. import inputs
+from ..errors import ParameterError, quote
 
 MANIPULATORS = ("1rpr", "2rpr", "3rpr")
 
@@ -188,9 +187,9 @@ def _number(value, key: str) -> float:
         except ValueError:
             pass
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ParameterError(f"{key}: expected a number, got {value!r}")
+        raise ParameterError(f"{key}: expected a number, got {quote(value)}")
     if not math.isfinite(value):
-        raise ParameterError(f"{key}: expected a finite number, got {value!r}")
+        raise ParameterError(f"{key}: expected a finite number, got {quote(value)}")
     return float(value)
 
 
@@ -204,7 +203,7 @@ def _convert(tp, value, key: str):
     if origin is tuple:
         args = typing.get_args(tp)
         if not isinstance(value, (list, tuple)):
-            raise ParameterError(f"{key}: expected a list, got {value!r}")
+            raise ParameterError(f"{key}: expected a list, got {quote(value)}")
         if len(args) == 2 and args[1] is Ellipsis:
             return tuple(_convert(args[0], v, f"{key}[{i}]") for i, v in enumerate(value))
         if len(value) != len(args):
@@ -214,15 +213,15 @@ def _convert(tp, value, key: str):
         return _number(value, key)
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
-            raise ParameterError(f"{key}: expected an integer, got {value!r}")
+            raise ParameterError(f"{key}: expected an integer, got {quote(value)}")
         return value
     if tp is bool:
         if not isinstance(value, bool):
-            raise ParameterError(f"{key}: expected true or false, got {value!r}")
+            raise ParameterError(f"{key}: expected true or false, got {quote(value)}")
         return value
     if tp is str:
         if not isinstance(value, str):
-            raise ParameterError(f"{key}: expected a string, got {value!r}")
+            raise ParameterError(f"{key}: expected a string, got {quote(value)}")
         return value
     raise TypeError(f"unsupported parameter type {_type_name(tp)}")  # programming error
 
@@ -239,13 +238,14 @@ def _check_range(value, meta: dict, key: str) -> None:
 
 def _build(cls, data, prefix: str):
     if not isinstance(data, dict):
-        raise ParameterError(f"{prefix or 'manipulator'}: expected a mapping, got {data!r}")
+        raise ParameterError(f"{prefix or 'manipulator'}: expected a mapping, got {quote(data)}")
     hints = typing.get_type_hints(cls)
     names = {f.name for f in dataclasses.fields(cls)}
     for key in data:
         if key not in names:
             where = f"{prefix}.{key}" if prefix else str(key)
-            raise ParameterError(f"unknown key '{where}' (known: {', '.join(sorted(names))})")
+            raise ParameterError(f"unknown key {quote(where)} "
+                                 f"(known: {', '.join(sorted(names))})")
     kwargs = {}
     for f in dataclasses.fields(cls):
         key = f"{prefix}.{f.name}" if prefix else f.name
@@ -298,17 +298,10 @@ def _read_yaml(path: Path) -> dict:
 
 @functools.lru_cache(maxsize=64)
 def _parse_yaml(path_text: str, mtime_ns: int, size: int) -> dict:
-    path = Path(path_text)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise ParameterError(f"cannot read manipulator file {path}: {exc.strerror}") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ParameterError(f"{path}: not valid YAML ({exc.__class__.__name__})") from None
+    data = inputs.load_yaml(path_text, "manipulator file")
     if not isinstance(data, dict):
-        raise ParameterError(f"{path}: expected a mapping at the top level")
+        raise ParameterError(f"manipulator file {path_text}: expected a mapping at the top "
+                             f"level, got {quote(data)}")
     return data
 
 
@@ -317,30 +310,33 @@ def parse_override(text: str) -> tuple[str, object]:
     key, sep, raw = text.partition("=")
     if not sep or not key.strip():
         raise ParameterError(f"override '{text}': expected KEY=VALUE, e.g. link.diameter=0.006")
-    try:
-        value = yaml.safe_load(raw)
-    except yaml.YAMLError:
-        raise ParameterError(f"override '{text}': value is not valid YAML") from None
-    return key.strip(), value
+    return key.strip(), inputs.parse_yaml(raw, f"override {quote(text)}")
 
 
 def apply_overrides(data: dict, overrides: dict[str, object]) -> dict:
     """Set dotted keys in a nested dict; the key must exist (or be optional in the schema)."""
     data = copy.deepcopy(data)
     for dotted, value in overrides.items():
+        if not isinstance(dotted, str):
+            raise ParameterError(f"override key {quote(dotted)}: expected a dotted name, "
+                                 f"e.g. link.diameter")
         parts = dotted.split(".")
         node, cls = data, Manipulator
         for depth, part in enumerate(parts):
             names = {f.name: f for f in dataclasses.fields(cls)} if cls else {}
             if part not in names:
-                raise ParameterError(f"unknown key '{dotted}' in override")
+                raise ParameterError(f"unknown key {quote(dotted)} in override")
             if depth == len(parts) - 1:
                 node[part] = value
                 break
             hint = typing.get_type_hints(cls)[part]
             if not dataclasses.is_dataclass(hint):
-                raise ParameterError(f"unknown key '{dotted}' in override")
+                raise ParameterError(f"unknown key {quote(dotted)} in override")
             node = node.setdefault(part, {})
+            if not isinstance(node, dict):
+                where = ".".join(parts[:depth + 1])
+                raise ParameterError(f"override {quote(dotted)}: '{where}' is {quote(node)} "
+                                     f"in the file, not a mapping of its keys")
             cls = hint
     return data
 
@@ -352,7 +348,8 @@ def load(manipulator: str | os.PathLike, overrides: dict[str, object] | None = N
     path = config_dir() / "manipulators" / f"{name}.yaml" if name in MANIPULATORS else Path(name)
     if name not in MANIPULATORS and not path.exists():
         raise ParameterError(
-            f"manipulator '{name}': neither one of {', '.join(MANIPULATORS)} nor an existing file")
+            f"manipulator {quote(name)}: neither one of {', '.join(MANIPULATORS)} nor an "
+            f"existing file")
     data = _read_yaml(path)
     overrides = dict(overrides or {})
     if modes is not None:

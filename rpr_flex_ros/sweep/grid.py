@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from ..errors import ParameterError, WorkspaceError
+from ..errors import ParameterError, WorkspaceError, quote
 from ..model.kinematics import check_trajectory, reachable, workspace_grid
 from ..model.params import Manipulator
 from ..model.trajectory import reference
@@ -25,7 +25,7 @@ RANGE_KEYS = {"start", "stop", "step"}
 
 def _finite(value, what: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ParameterError(f"{what}: expected a finite number, got {value!r}")
+        raise ParameterError(f"{what}: expected a finite number, got {quote(value)}")
     return float(value)
 
 
@@ -100,7 +100,7 @@ def axis_values(key: str, raw, bases: list[Manipulator], duration: float) -> lis
     if isinstance(raw, dict) and set(raw) == {"workspace_spacing"}:
         return workspace_centres(key, raw["workspace_spacing"], bases, duration)
     raise ParameterError(f"axis '{key}': expected a list of values, {{start, stop, step}} or "
-                         f"{{workspace_spacing}}, got {raw!r}")
+                         f"{{workspace_spacing}}, got {quote(raw)}")
 
 
 def product(axes: dict[str, list]) -> list[dict]:

@@ -23,9 +23,8 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-import yaml
-
-from ..errors import ParameterError, RprFlexError
+from .. import inputs
+from ..errors import ParameterError, RprFlexError, quote
 from ..model import params
 from ..model.kinematics import check_trajectory
 from . import grid
@@ -66,7 +65,7 @@ def _positive(data: dict, key: str, where: str, unit: str) -> float:
     value = data.get(key)
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
             or value <= 0:
-        raise ParameterError(f"{where}: '{key}' must be a number > 0 {unit}, got {value!r}")
+        raise ParameterError(f"{where}: '{key}' must be a number > 0 {unit}, got {quote(value)}")
     return float(value)
 
 
@@ -88,9 +87,13 @@ def from_dict(data, where: str = "SPEC", base_dir: Path | None = None) -> Spec:
     """Validated Spec with every point expanded and checked (ParameterError/WorkspaceError)."""
     if not isinstance(data, dict):
         raise ParameterError(f"{where}: expected a mapping at the top level")
-    unknown = sorted(set(data) - KEYS)
+    unknown = [key for key in data if key not in KEYS]
     if unknown:
-        raise ParameterError(f"{where}: unknown key '{unknown[0]}' (known: {', '.join(sorted(KEYS))})")
+        raise ParameterError(f"{where}: unknown key {quote(unknown[0])} "
+                             f"(known: {', '.join(sorted(KEYS))})")
+    for key in ("name", "description"):
+        if not isinstance(data.get(key, ""), str):
+            raise ParameterError(f"{where}: '{key}' must be a string, got {quote(data[key])}")
     names = data.get("manipulators")
     if not isinstance(names, list) or not names or not all(isinstance(n, str) for n in names):
         raise ParameterError(f"{where}: 'manipulators' must be a non-empty list of names or paths")
@@ -117,10 +120,11 @@ def from_dict(data, where: str = "SPEC", base_dir: Path | None = None) -> Spec:
         raise ParameterError(f"{where}: 'metrics' must be a non-empty list")
     for name in metrics:
         if name not in METRICS:
-            raise ParameterError(f"{where}: unknown metric '{name}' (known: {', '.join(METRICS)})")
-    overlap = sorted(set(fixed) & set(axes_raw))
+            raise ParameterError(f"{where}: unknown metric {quote(name)} "
+                                 f"(known: {', '.join(METRICS)})")
+    overlap = [key for key in fixed if key in axes_raw]
     if overlap:
-        raise ParameterError(f"{where}: '{overlap[0]}' is both in 'set' and in 'axes'")
+        raise ParameterError(f"{where}: {quote(overlap[0])} is both in 'set' and in 'axes'")
     try:
         bases = [params.load(n, fixed) for n in names]
     except RprFlexError as exc:
@@ -150,12 +154,7 @@ def from_dict(data, where: str = "SPEC", base_dir: Path | None = None) -> Spec:
 def load(path: str | Path) -> Spec:
     """Read and validate a SPEC YAML file (name defaults to the file's stem)."""
     path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise ParameterError(f"cannot read SPEC {path}: {exc.strerror}") from None
-    except yaml.YAMLError as exc:
-        raise ParameterError(f"{path}: not valid YAML ({exc.__class__.__name__})") from None
+    data = inputs.load_yaml(path, "SPEC")
     if isinstance(data, dict):
         data.setdefault("name", path.stem)
     return from_dict(data, str(path), path.parent)
