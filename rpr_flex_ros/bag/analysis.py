@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import topics
-from ..errors import BagError
+from ..errors import BagError, ParameterError, quote
 from ..metrics import run_metrics
 from ..model import params
 from .reader import Bag
@@ -66,6 +66,9 @@ class Run:
                 "samples_missing": self.missing}
 
 
+READ = (topics.PLATFORM_POSE, topics.REFERENCE_POSE, topics.TIP_DEFLECTION, topics.JOINT_STATES)
+
+
 def _series(bag: Bag, topic: str) -> dict[int, object]:
     return {_ns(ros.header.stamp): ros for _, ros in bag.decoded([topic])}
 
@@ -80,7 +83,18 @@ def load(path) -> Run:
                 raise BagError(f"{path}: no messages on {need.name} ({need.type}); the "
                                f"deviation needs both {topics.PLATFORM_POSE.name} and "
                                f"{topics.REFERENCE_POSE.name}")
+        for topic in READ:
+            found = bag.topics.get(topic.name, topic.type)
+            if found != topic.type:
+                raise BagError(f"{path}: {topic.name} has type {quote(found)}, expected "
+                               f"{topic.type}")
         pkg = bag.package()
+        if pkg["parameters"]:
+            try:
+                params.from_dict(pkg["parameters"])
+            except ParameterError as exc:
+                raise BagError(f"{path}: recorded manipulator parameters (metadata record "
+                               f"rpr_flex_ros) are invalid: {exc}") from None
         poses = _series(bag, topics.PLATFORM_POSE.name)
         refs = _series(bag, topics.REFERENCE_POSE.name)
         tips = _series(bag, topics.TIP_DEFLECTION.name)

@@ -1,24 +1,26 @@
-"""Read a complete MCAP bag (no rclpy): topics, counts, metadata, raw and decoded messages.
+"""Read a complete, verified ROS 2 MCAP bag (no rclpy): topics, counts, metadata, raw and
+decoded messages.
 
-A file without its summary (a killed recorder) is refused with a pointer to `rpr-flex bag
-check`, which reports what it holds and recovers it (bag/recover.py).
+The whole file is verified first (bag/verify.py: every chunk CRC, the data section and
+summary CRCs) and must be a ROS 2 bag (profile ros2, cdr messages, ros2msg schemas). A file
+without its summary (a killed recorder) or with a damaged chunk is refused with a pointer to
+`rpr-flex bag check`, which reports what it holds and recovers the verified part.
 """
 from __future__ import annotations
 
-import json
-import struct
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterator
 
-from mcap.exceptions import McapError
 from mcap.reader import SeekingReader
 from mcap_ros2.decoder import DecoderFactory
 
-from ..errors import BagError
+from .. import inputs
+from ..errors import BagError, quote
+from .verify import CHUNK_ERRORS, reason, scan
 from .writer import PACKAGE_RECORD
 
-READ_ERRORS = (McapError, struct.error, EOFError, ValueError, OSError)
+READ_ERRORS = CHUNK_ERRORS + (IndexError, KeyError, NotImplementedError)  # + CDR decoding
 
 
 @dataclass(frozen=True)
@@ -35,20 +37,34 @@ class Bag:
 
     def __init__(self, path):
         self.path = Path(path)
+        check = scan(self.path)
+        if not check.mcap:
+            raise BagError(f"{self.path}: {check.error}")
+        if check.damage:
+            raise BagError(f"{self.path} is damaged: {check.damage}; run `rpr-flex bag check "
+                           f"{self.path}` to recover the verified chunks")
+        if not check.complete or check.error:
+            raise BagError(f"{self.path} is not a complete MCAP file ("
+                           f"{check.error or 'no summary'}: the recorder was killed or the file "
+                           f"is truncated); run `rpr-flex bag check {self.path}` to see what it "
+                           f"holds and recover it")
+        _check_ros2(self.path, check)
         try:
             self._file = open(self.path, "rb")
         except OSError as exc:
             raise BagError(f"cannot open {self.path}: {exc.strerror}") from None
-        self._reader = SeekingReader(self._file, decoder_factories=[DecoderFactory()])
         try:
+            self._reader = SeekingReader(self._file, validate_crcs=True,
+                                         decoder_factories=[DecoderFactory()],
+                                         record_size_limit=check.size)
             self.summary = self._reader.get_summary()
-        except READ_ERRORS:
-            self.summary = None
+        except READ_ERRORS as exc:
+            self.close()
+            raise BagError(f"{self.path}: unreadable summary ({reason(exc)})") from None
         if self.summary is None:
             self.close()
-            raise BagError(f"{self.path} is not a complete MCAP file (no summary: the recorder "
-                           f"was killed or the file is truncated); run `rpr-flex bag check "
-                           f"{self.path}` to see what it holds and recover it")
+            raise BagError(f"{self.path}: no summary section; run `rpr-flex bag check "
+                           f"{self.path}` to recover it")
 
     def close(self) -> None:
         self._file.close()
@@ -73,15 +89,22 @@ class Bag:
         return {ch.topic: stats.get(cid, 0) for cid, ch in s.channels.items()}
 
     def metadata(self) -> dict[str, dict[str, str]]:
-        return {m.name: dict(m.metadata) for m in self._reader.iter_metadata()}
+        try:
+            return {m.name: dict(m.metadata) for m in self._reader.iter_metadata()}
+        except READ_ERRORS as exc:
+            raise BagError(f"{self.path}: unreadable metadata record ({exc})") from None
 
     def package(self) -> dict:
         """The rpr_flex_ros record: package_version, manipulator, parameters (dict)."""
         rec = self.metadata().get(PACKAGE_RECORD, {})
         params = rec.get("parameters")
+        where = f"{self.path}: metadata record {PACKAGE_RECORD}, parameters"
+        parameters = inputs.parse_json(params, where, BagError) if params else {}
+        if not isinstance(parameters, dict):
+            raise BagError(f"{where}: expected a JSON object, got {quote(parameters)}")
         return {"package_version": rec.get("package_version", ""),
                 "manipulator": rec.get("manipulator", ""),
-                "parameters": json.loads(params) if params else {}}
+                "parameters": parameters}
 
     def raw(self, topics: list[str] | None = None) -> Iterator[Raw]:
         """Messages in log-time order."""
@@ -90,7 +113,7 @@ class Bag:
                 yield Raw(ch.topic, sch.name if sch else "", msg.log_time, msg.publish_time,
                           bytes(msg.data))
         except READ_ERRORS as exc:
-            raise BagError(f"{self.path}: unreadable record ({exc})") from None
+            raise BagError(f"{self.path}: unreadable record ({reason(exc)})") from None
 
     def decoded(self, topics: list[str] | None = None) -> Iterator[tuple[Raw, object]]:
         """(raw, decoded message) in log-time order, decoded from the bag's own schemas."""
@@ -100,4 +123,16 @@ class Bag:
                 yield (Raw(ch.topic, sch.name if sch else "", msg.log_time, msg.publish_time,
                            bytes(msg.data)), ros)
         except READ_ERRORS as exc:
-            raise BagError(f"{self.path}: cannot decode ({exc})") from None
+            raise BagError(f"{self.path}: cannot decode a message ({reason(exc)})") from None
+
+
+def _check_ros2(path: Path, check) -> None:
+    """A ROS 2 bag: profile ros2, every channel cdr with a ros2msg schema."""
+    if not check.header or check.profile != "ros2":
+        raise BagError(f"{path}: MCAP profile {quote(check.profile)} (written by "
+                       f"{quote(check.library)}), not a ROS 2 bag (profile 'ros2')")
+    for ch in check.channels.values():
+        sch = check.schemas.get(ch.schema_id)
+        if ch.message_encoding != "cdr" or sch is None or sch.encoding != "ros2msg":
+            raise BagError(f"{path}: topic {quote(ch.topic)} is not cdr with a ros2msg schema "
+                           f"(message encoding {quote(ch.message_encoding)}): not a ROS 2 bag")

@@ -8,6 +8,7 @@ flush_period seconds; finish() writes the summary and indexes.
 from __future__ import annotations
 
 import os
+import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -15,8 +16,8 @@ from pathlib import Path
 import yaml
 from mcap.writer import CompressionType, IndexType, Writer
 
-from .. import __version__
-from ..errors import BagError
+from .. import __version__, output
+from ..errors import BagError, RprFlexError
 from . import schema
 
 ROS_DISTRO = "jazzy"
@@ -59,14 +60,21 @@ def qos_yaml(profiles: list[dict]) -> str:
     return yaml.safe_dump(out, sort_keys=False) if out else ""
 
 
-def check_writable(path: Path, overwrite: bool, min_free_bytes: int) -> None:
-    """Clear start-up errors: existing file, missing or unwritable folder, full disk."""
-    if path.exists() and not overwrite:
+def check_writable(path: Path, overwrite: bool, min_free_bytes: int) -> output.Target:
+    """Where the bag goes (bag rules of output.target) and clear start-up errors: a
+    directory, an existing file, a missing or unwritable folder, a full disk."""
+    try:
+        where = output.target(path)
+    except RprFlexError as exc:
+        raise BagError(str(exc)) from None
+    if where.kind == "stdout":
+        raise BagError("a bag cannot be written to standard output '-' (give a file name)")
+    if where.kind == "stream":
+        return where
+    if where.exists and not overwrite:
         raise BagError(f"{path} already exists; refusing to overwrite it (ask for it with "
                        "overwrite / --force, or choose another name)")
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise BagError(f"cannot write {path}: folder {folder} does not exist")
+    folder = where.path.parent
     if not os.access(folder, os.W_OK):
         raise BagError(f"cannot write {path}: folder {folder} is not writable")
     st = os.statvfs(folder)
@@ -74,6 +82,26 @@ def check_writable(path: Path, overwrite: bool, min_free_bytes: int) -> None:
     if free < min_free_bytes:
         raise BagError(f"cannot record to {path}: only {free / 2 ** 20:.1f} MiB free on its "
                        f"file system, at least {min_free_bytes / 2 ** 20:.1f} MiB needed")
+    return where
+
+
+class _Counted:
+    """A write-only file that counts what it was given: mcap's Writer asks tell() for
+    offsets, which a pipe or device cannot answer."""
+
+    def __init__(self, fh):
+        self.fh, self.count = fh, 0
+
+    def write(self, data) -> int:
+        self.fh.write(data)
+        self.count += len(data)
+        return len(data)
+
+    def tell(self) -> int:
+        return self.count
+
+    def flush(self) -> None:
+        self.fh.flush()
 
 
 @dataclass
@@ -88,19 +116,41 @@ class Channel:
 
 
 class BagWriter:
-    """One MCAP file; never replaces an existing file unless overwrite=True."""
+    """One MCAP file; never replaces an existing file unless overwrite=True, and even then
+    the old file stays whole until the new one is finished.
+
+    A new file is streamed to its path (a killed recorder leaves what it wrote there, for
+    `bag check`); a file that replaces an existing one, and every file with atomic=True
+    (recovery output), is written to PATH.<random>.part beside it and renamed over PATH by
+    finish(). A device or FIFO is streamed to; a symlink is written through to its target;
+    a directory is refused. On a write error nothing is left that holds no message, nor any
+    .part of an atomic file (abort())."""
 
     def __init__(self, path, *, overwrite: bool = False, compression: str = "zstd",
                  chunk_size: int = 2 ** 20, flush_period: float = 0.5,
-                 min_free_bytes: int = MIN_FREE_BYTES):
+                 min_free_bytes: int = MIN_FREE_BYTES, atomic: bool = False):
         self.path = Path(path)
         if compression not in COMPRESSION:
             raise BagError(f"compression '{compression}': expected one of {', '.join(COMPRESSION)}")
-        check_writable(self.path, overwrite, min_free_bytes)
+        where = check_writable(self.path, overwrite, min_free_bytes)
+        self._atomic = atomic
+        self._target = where.path       # the file renamed over at finish() (tmp files)
+        self._created = None            # a regular file this writer made (removed on abort)
         try:
-            self._file = open(self.path, "wb" if overwrite else "xb")
+            if where.kind == "stream":
+                raw = open(self.path, "ab")
+            elif atomic or where.exists:
+                fd, tmp = tempfile.mkstemp(prefix=f"{where.path.name}.", suffix=".part",
+                                           dir=where.path.parent)
+                self._created = Path(tmp)
+                raw = os.fdopen(fd, "wb")
+            else:
+                raw = open(where.path, "xb")
+                self._created = where.path
         except OSError as exc:
             raise BagError(f"cannot create {self.path}: {exc.strerror}") from None
+        self._file = raw
+        self._failed = False
         self.compression = compression
         self.flush_period = float(flush_period)
         self.channels: dict[str, Channel] = {}
@@ -108,16 +158,39 @@ class BagWriter:
         self._times: list[int] = []  # [first, last] log time
         self._last_flush = time.monotonic()
         self._finished = False
-        self._mcap = Writer(self._file, chunk_size=chunk_size,
-                            compression=COMPRESSION[compression], index_types=INDEXES)
-        self._io(lambda: (self._mcap.start(profile="ros2", library=f"rpr_flex_ros {__version__}"),
-                          self._file.flush()))
+        self._mcap = Writer(_Counted(self._file), chunk_size=chunk_size,
+                            compression=COMPRESSION[compression], index_types=INDEXES,
+                            enable_data_crcs=True)
+        try:
+            self._io(lambda: (self._mcap.start(profile="ros2",
+                                               library=f"rpr_flex_ros {__version__}"),
+                              self._file.flush()))
+        except BaseException:
+            self.abort()
+            raise
 
     def _io(self, action):
+        if self._failed:
+            raise BagError(f"writing {self.path} failed earlier; nothing more is written")
         try:
             return action()
         except OSError as exc:
-            raise BagError(f"writing {self.path} failed: {exc.strerror or exc}") from None
+            self._failed = True
+            raise BagError(f"writing {self.path} failed: {exc.strerror or exc}"
+                           + self._kept()) from None
+        except BaseException:
+            self._failed = True
+            raise
+
+    @property
+    def partial(self) -> Path | None:
+        """The unfinished file that holds what was written (None: nothing kept)."""
+        return self._created
+
+    def _kept(self) -> str:
+        if self._created is not None and not self._atomic and self.message_count:
+            return f"; what was recorded is in {self._created} (rpr-flex bag check recovers it)"
+        return ""
 
     def add_metadata(self, name: str, data: dict[str, str]) -> None:
         self._io(lambda: (self._mcap.add_metadata(name, {k: str(v) for k, v in data.items()}),
@@ -197,26 +270,60 @@ class BagWriter:
         return yaml.safe_dump(meta, sort_keys=False)
 
     def finish(self) -> None:
-        """Write the rosbag2 record, summary and indexes, and close the file (idempotent)."""
+        """Write the rosbag2 record, summary and indexes, and close the file (idempotent);
+        after a write error, abort() instead (the error was raised already)."""
         if self._finished:
+            return
+        if self._failed:
+            self.abort()
             return
         self._finished = True
         try:
             self._io(lambda: self._mcap.add_metadata(
                 ROSBAG2_RECORD, {"serialized_metadata": self.rosbag2_metadata()}))
             self._io(self._mcap.finish)
-            self._io(self._file.flush)
-        finally:
+            self._io(lambda: (self._file.flush(), self._fsync()))
+            self._close()
+            if self._created is not None and self._created != self._target:
+                self._io(lambda: os.replace(self._created, self._target))
+            self._created = None
+        except BaseException:
+            self._finished = False
+            self.abort()
+            raise
+
+    def _fsync(self) -> None:
+        if self._created is not None:
+            os.fsync(self._file.fileno())
+
+    def _close(self) -> None:
+        try:
+            self._file.close()
+        except OSError:
+            pass
+
+    def abort(self) -> None:
+        """Close after a failure: remove the file this writer made unless it holds recorded
+        messages of a streamed (non-atomic) recording, which `bag check` recovers."""
+        if self._finished:
+            return
+        self._finished = True
+        self._close()
+        if self._created is not None and (self._atomic or not self.message_count):
             try:
-                self._file.close()
+                self._created.unlink()
             except OSError:
                 pass
+            self._created = None
 
     def __enter__(self):
         return self
 
-    def __exit__(self, *exc):
-        self.finish()
+    def __exit__(self, kind, *exc):
+        if kind is None:
+            self.finish()
+        else:
+            self.abort()
 
 
 def package_metadata(manipulator: str = "", parameters: dict | None = None) -> dict[str, str]:

@@ -5,13 +5,14 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from ..errors import BagError
+from ..errors import BagError, quote
 
 
 def register(sub) -> None:
     p = sub.add_parser("bag", help="inspect and recover MCAP bags")
     verbs = p.add_subparsers(dest="verb", required=True, metavar="VERB")
-    c = verbs.add_parser("check", help="report a bag's contents; recover a truncated one")
+    c = verbs.add_parser("check", help="report a bag's contents and verify its CRCs; recover "
+                         "a truncated or damaged one (verified chunks only)")
     c.add_argument("file", metavar="FILE")
     c.add_argument("--output", "-o", default=None,
                    help="recovered file (default: FILE's stem + .recovered.mcap)")
@@ -22,14 +23,22 @@ def register(sub) -> None:
 
 
 def describe(info: dict) -> str:
-    state = "complete (summary and indexes present)" if info["complete"] else \
-        f"TRUNCATED: {info['error'] or 'no footer'}"
+    if info["intact"]:
+        state = f"complete (summary and indexes present), {info['chunks']} chunks, CRCs verified"
+    elif info["complete"] and not info["error"]:
+        state = f"DAMAGED: {info['damage']}"
+    else:
+        state = f"TRUNCATED: {info['error'] or 'no footer'}" + \
+            (f"; DAMAGED: {info['damage']}" if info["damage"] else "")
     lines = [f"{info['path']}: {info['bytes']} bytes, {state}",
              f"  profile {info['profile'] or '-'}, written by {info['library'] or '-'}; "
              f"metadata records: {', '.join(info['metadata']) or 'none'}",
              f"  {info['messages']} messages over {info['duration_s']:.3f} s (receive time)"]
     lines += [f"  {topic:<26} {t['type']:<38} {t['messages']:>8}"
               for topic, t in info["topics"].items()]
+    lines += [f"  damaged: chunk at byte {f['offset']} (log time {f['start_ns']}..{f['end_ns']} "
+              f"ns) {f['problem']}; its messages are not counted"
+              for f in info["damaged_chunks"][1:]]
     return "\n".join(lines)
 
 
@@ -37,10 +46,16 @@ def check(args) -> int:
     from ..bag import recover
     path = Path(args.file)
     result = recover.scan(path)
+    if not result.mcap:
+        raise BagError(f"{path}: {result.error}")
+    if result.header and result.profile != "ros2":
+        raise BagError(f"{path}: MCAP profile {quote(result.profile)} (written by "
+                       f"{quote(result.library)}), not a ROS 2 bag (profile 'ros2')")
     info = result.as_dict()
-    if not result.complete and not args.no_recover:
+    if not result.intact and not args.no_recover:
         if result.messages == 0:
-            raise BagError(f"{path}: nothing to recover ({result.error or 'no messages'})")
+            why = result.error or result.damage or "no messages"
+            raise BagError(f"{path}: nothing to recover ({why})")
         out = Path(args.output or path.with_name(path.stem + ".recovered.mcap"))
         recover.recover(path, out, overwrite=args.force)
         info["recovered_to"] = str(out)
