@@ -1,9 +1,11 @@
 """Figures (matplotlib, headless Agg backend): workspaces (Figs 4-5) and run plots."""
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
-from .errors import RprFlexError
+from . import output
 
 
 def _pyplot():
@@ -14,10 +16,10 @@ def _pyplot():
 
 
 def save(fig, path: str) -> None:
+    """Through output.open_output (atomic, never over a directory); format from the suffix."""
     try:
-        fig.savefig(path, dpi=130, bbox_inches="tight")
-    except OSError as exc:
-        raise RprFlexError(f"cannot write {path}: {exc.strerror}") from None
+        with output.open_output(path, "wb") as fh:
+            fig.savefig(fh, dpi=130, bbox_inches="tight", format=Path(path).suffix[1:] or "png")
     finally:
         _pyplot().close(fig)
 

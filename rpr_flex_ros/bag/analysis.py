@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import topics
+from .. import output, topics
 from ..errors import BagError, ParameterError, quote
 from ..metrics import run_metrics
 from ..model import params
@@ -148,8 +148,7 @@ def analyze(paths, window: float | None = None) -> tuple[list[Run], dict[str, di
 def figures(runs: list[Run], folder) -> dict[str, str]:
     """PNG figures like the paper's Figs 4, 5, 7-11 -> {figure id: file name}."""
     from .. import plots
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
+    folder = output.make_dir(folder)
     out = {}
 
     def curves(get):

@@ -2,10 +2,8 @@
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
-from .. import __version__
-from ..errors import BagError
+from .. import __version__, output
 from ..study import PAPER
 
 
@@ -65,7 +63,4 @@ def markdown(results: dict[str, dict], figures: dict[str, str], *, title: str, i
 
 
 def write(path, text: str) -> None:
-    try:
-        Path(path).write_text(text)
-    except OSError as exc:
-        raise BagError(f"cannot write {path}: {exc.strerror}") from None
+    output.write_text(path, text)

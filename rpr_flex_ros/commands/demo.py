@@ -9,6 +9,7 @@ import sys
 import time
 from pathlib import Path
 
+from .. import output
 from ..errors import RprFlexError
 from ..ros_env import ros_env
 
@@ -83,7 +84,7 @@ def run(args) -> int:
     from .analyze import report
 
     out = Path(args.output)
-    out.mkdir(parents=True, exist_ok=True)
+    out = output.make_dir(out)
     env = ros_env()
     start = time.monotonic()
     bags, offline = [], {}

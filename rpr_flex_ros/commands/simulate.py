@@ -1,12 +1,11 @@
 """rpr-flex simulate: one batch run to a CSV time series."""
 from __future__ import annotations
 
-import os
 import sys
-from pathlib import Path
 
 import numpy as np
 
+from .. import output
 from ..errors import RprFlexError
 from . import add_model_args, model_from_args
 
@@ -16,7 +15,8 @@ def register(sub) -> None:
     add_model_args(p)
     p.add_argument("--duration", type=float, default=0.1, help="simulated time, s (default 0.1)")
     p.add_argument("--rate", type=float, default=1000.0, help="output samples per second (Hz)")
-    p.add_argument("--output", "-o", default=None, help="CSV file (default: stdout summary only)")
+    p.add_argument("--output", "-o", default=None,
+                   help="CSV file, '-' = standard output (default: the summary only)")
     p.set_defaults(func=run)
 
 
@@ -42,18 +42,15 @@ def write_csv(path: str, res) -> None:
     names, data = columns(res)
     if not np.all(np.isfinite(data)):
         raise RprFlexError("refusing to write non-finite values")  # the solver raises first
-    target = Path(path)
-    tmp = target.with_name(target.name + ".part")
-    try:
-        np.savetxt(tmp, data, delimiter=",", header=",".join(names), comments="", fmt="%.12g")
-        os.replace(tmp, target)
-    except OSError as exc:
-        raise RprFlexError(f"cannot write {path}: {exc.strerror}") from None
+    with output.open_output(path, "w") as fh:
+        np.savetxt(fh, data, delimiter=",", header=",".join(names), comments="", fmt="%.12g")
 
 
 def run(args) -> int:
     from ..model.solver import simulate
     from ..study import result_metrics
+    if args.output:
+        output.target(args.output)  # a directory or a missing folder: refused before the run
     m = model_from_args(args)
     if not args.rate > 0:
         raise RprFlexError(f"--rate = {args.rate} Hz must be > 0")

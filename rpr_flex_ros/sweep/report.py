@@ -14,9 +14,8 @@ import math
 from pathlib import Path
 
 import numpy as np
-import yaml
 
-from .. import plots
+from .. import inputs, output, plots
 from ..errors import RprFlexError
 from ..model import params
 from .grid import CENTRE_KEY
@@ -37,10 +36,9 @@ class Sweep:
     def __init__(self, directory: str | Path):
         self.dir = Path(directory)
         self.rows = read_table(self.dir).to_pylist()
-        try:
-            self.source = yaml.safe_load((self.dir / "spec.yaml").read_text())
-        except OSError as exc:
-            raise RprFlexError(f"cannot read {self.dir / 'spec.yaml'}: {exc.strerror}") from None
+        self.source = inputs.load_yaml(self.dir / "spec.yaml", "sweep SPEC copy", RprFlexError)
+        if not isinstance(self.source, dict):
+            raise RprFlexError(f"{self.dir / 'spec.yaml'}: expected a mapping at the top level")
         self.axes = list((self.source.get("axes") or {}))
         self.manipulators = list(dict.fromkeys(r["manipulator"] for r in self.rows))
         self.chains = {r["manipulator"]: len(r["chains"]) for r in self.rows}
@@ -281,11 +279,7 @@ def summary_markdown(sw: Sweep, figures: list[str]) -> str:
 def write(directory: str | Path, target: str | Path) -> list[str]:
     """Figures and summary.md of the sweep in `directory`, written to `target`."""
     sw = Sweep(directory)
-    target = Path(target)
-    try:
-        target.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise RprFlexError(f"cannot create {target}: {exc.strerror}") from None
+    target = output.make_dir(target)
     figures = _figures(sw, target)
-    (target / "summary.md").write_text(summary_markdown(sw, figures))
+    output.write_text(target / "summary.md", summary_markdown(sw, figures))
     return figures + ["summary.md"]

@@ -12,11 +12,11 @@ computes only the missing keys.
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import yaml
 
+from .. import output
 from ..errors import RprFlexError
 from .spec import Point, Spec
 
@@ -52,12 +52,8 @@ def _pa():
 
 def _write(rows: list[dict], path: Path) -> None:
     pa, pq = _pa()
-    tmp = path.with_name(path.name + ".tmp")
-    try:
-        pq.write_table(pa.Table.from_pylist(rows), tmp)
-        os.replace(tmp, path)
-    except OSError as exc:
-        raise RprFlexError(f"cannot write {path}: {exc.strerror}") from None
+    with output.open_output(path, "wb") as fh:
+        pq.write_table(pa.Table.from_pylist(rows), fh)
 
 
 def read_rows(directory: str | Path) -> list[dict]:
@@ -96,11 +92,8 @@ class Store:
                                f"{foreign[0]['point']}, {foreign[0]['manipulator']}): resume "
                                f"needs the same SPEC and manipulator files")
         self.done = {r["key"] for r in rows}
-        try:
-            (self.dir / PARTS).mkdir(parents=True, exist_ok=True)
-            (self.dir / "spec.yaml").write_text(yaml.safe_dump(spec.source, sort_keys=False))
-        except OSError as exc:
-            raise RprFlexError(f"cannot write to {self.dir}: {exc.strerror}") from None
+        output.make_dir(self.dir / PARTS)
+        output.write_text(self.dir / "spec.yaml", yaml.safe_dump(spec.source, sort_keys=False))
         self.next_part = len(list((self.dir / PARTS).glob("part-*.parquet")))
 
     def add(self, row: dict) -> None:
@@ -127,5 +120,11 @@ class Store:
         return len(rows)
 
     def log_run(self, record: dict) -> None:
-        with open(self.dir / "runs.jsonl", "a") as fh:
-            fh.write(json.dumps(record) + "\n")
+        """Append one line to runs.jsonl (the whole file rewritten atomically: a full disk
+        leaves the old lines whole)."""
+        path = self.dir / "runs.jsonl"
+        try:
+            old = path.read_text() if path.exists() else ""
+        except OSError as exc:
+            raise RprFlexError(f"cannot read {path}: {exc.strerror}") from None
+        output.write_text(path, old + json.dumps(record) + "\n")
