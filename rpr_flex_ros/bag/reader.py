@@ -48,7 +48,8 @@ class Bag:
                            f"{check.error or 'no summary'}: the recorder was killed or the file "
                            f"is truncated); run `rpr-flex bag check {self.path}` to see what it "
                            f"holds and recover it")
-        _check_ros2(self.path, check)
+        if check.foreign:
+            raise BagError(f"{self.path}: {check.foreign}")
         try:
             self._file = open(self.path, "rb")
         except OSError as exc:
@@ -65,6 +66,11 @@ class Bag:
             self.close()
             raise BagError(f"{self.path}: no summary section; run `rpr-flex bag check "
                            f"{self.path}` to recover it")
+        try:
+            self._package = self._read_package()
+        except BagError:
+            self.close()
+            raise
 
     def close(self) -> None:
         self._file.close()
@@ -96,6 +102,9 @@ class Bag:
 
     def package(self) -> dict:
         """The rpr_flex_ros record: package_version, manipulator, parameters (dict)."""
+        return self._package
+
+    def _read_package(self) -> dict:
         rec = self.metadata().get(PACKAGE_RECORD, {})
         params = rec.get("parameters")
         where = f"{self.path}: metadata record {PACKAGE_RECORD}, parameters"
@@ -124,15 +133,3 @@ class Bag:
                            bytes(msg.data)), ros)
         except READ_ERRORS as exc:
             raise BagError(f"{self.path}: cannot decode a message ({reason(exc)})") from None
-
-
-def _check_ros2(path: Path, check) -> None:
-    """A ROS 2 bag: profile ros2, every channel cdr with a ros2msg schema."""
-    if not check.header or check.profile != "ros2":
-        raise BagError(f"{path}: MCAP profile {quote(check.profile)} (written by "
-                       f"{quote(check.library)}), not a ROS 2 bag (profile 'ros2')")
-    for ch in check.channels.values():
-        sch = check.schemas.get(ch.schema_id)
-        if ch.message_encoding != "cdr" or sch is None or sch.encoding != "ros2msg":
-            raise BagError(f"{path}: topic {quote(ch.topic)} is not cdr with a ros2msg schema "
-                           f"(message encoding {quote(ch.message_encoding)}): not a ROS 2 bag")

@@ -25,18 +25,16 @@ def recover(path, output, overwrite: bool = False) -> Scan:
     def copy(scan_: Scan, ch, msg):
         nonlocal writer
         if writer is None:
-            if scan_.profile != "ros2":
-                raise BagError(f"{path}: MCAP profile {quote(scan_.profile)}, not a ROS 2 bag "
-                               f"(profile 'ros2'): not recovered")
+            if scan_.foreign:
+                raise BagError(f"{path}: {scan_.foreign}: not recovered")
             writer = BagWriter(output, overwrite=overwrite, atomic=True)
             for name, data in scan_.metadata.items():
                 if name != ROSBAG2_RECORD:
                     writer.add_metadata(name, data)
         if ch.id not in topics:
             sch = scan_.schemas.get(ch.schema_id)
-            if sch is None or ch.message_encoding != "cdr" or sch.encoding != "ros2msg":
-                raise BagError(f"{path}: channel {ch.topic} has no ros2msg schema or no cdr "
-                               f"encoding: not a ROS 2 bag")
+            if sch is None:
+                raise BagError(f"{path}: channel {quote(ch.topic)} has no schema record")
             try:
                 definition = sch.data.decode()
             except UnicodeDecodeError:

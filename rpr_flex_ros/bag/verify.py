@@ -87,6 +87,20 @@ class Scan:
         return self.data_crc or self.summary_crc
 
     @property
+    def foreign(self) -> str:
+        """Why this MCAP is not a ROS 2 bag ('' if it is one: profile ros2, every channel
+        cdr with a ros2msg schema)."""
+        if not self.header or self.profile != "ros2":
+            return (f"MCAP profile {quote(self.profile)} (written by {quote(self.library)}), "
+                    f"not a ROS 2 bag (profile 'ros2')")
+        for ch in self.channels.values():
+            sch = self.schemas.get(ch.schema_id)
+            if ch.message_encoding != "cdr" or sch is None or sch.encoding != "ros2msg":
+                return (f"topic {quote(ch.topic)} is not cdr with a ros2msg schema (message "
+                        f"encoding {quote(ch.message_encoding)}): not a ROS 2 bag")
+        return ""
+
+    @property
     def intact(self) -> bool:
         """Complete, and every chunk, the data section and the summary verified."""
         return self.complete and not self.error and not self.damage
@@ -188,19 +202,21 @@ def _read(f, out: Scan, on_message) -> None:
     start = MAGIC_BYTES
     records = StreamReader(f, emit_chunks=True, validate_crcs=True,
                            record_size_limit=out.size).records
+    footer = None
     while True:
         try:
-            for rec in records:
+            for rec in records:  # after the Footer, mcap reads and checks the closing magic
                 end = f.tell()
                 if isinstance(rec, Chunk):
                     _chunk(rec, start, out, on_message)
                 elif isinstance(rec, Footer):
-                    out.complete = True
-                    out.summary_crc = _summary_crc(f, rec, start)
-                    return
+                    footer = (rec, start)
                 else:
                     _record(rec, out, on_message)
                 start = end
+            if footer is not None:
+                out.complete = True
+                out.summary_crc = _summary_crc(f, *footer)
             return
         except CRCValidationError as exc:  # DataEnd's data section CRC; the summary follows
             out.data_crc = (f"data section fails its CRC check (stored 0x{exc.expected:08x}, "
@@ -210,15 +226,16 @@ def _read(f, out: Scan, on_message) -> None:
             records = StreamReader(f, skip_magic=True, emit_chunks=True,
                                    record_size_limit=out.size).records
         except InvalidMagic:
-            out.mcap = start > MAGIC_BYTES  # a bad closing magic: the file is still MCAP
-            out.error = ("not an MCAP file (no MCAP magic at its start)" if not out.mcap
-                         else "no MCAP magic after the footer")
+            out.mcap = footer is not None  # a bad closing magic: the file is still MCAP
+            out.error = ("no MCAP magic after the footer" if out.mcap
+                         else "not an MCAP file (no MCAP magic at its start)")
             return
         except _Callback as exc:
             raise exc.__cause__ from None
         except READ_ERRORS as exc:
             at = f.tell()
-            out.error = (f"truncated at byte {at} of a record that starts at byte {start}"
+            out.error = ("no MCAP magic after the footer" if footer is not None else
+                         f"truncated at byte {at} of a record that starts at byte {start}"
                          if at >= out.size else
                          f"unreadable record at byte {start} ({reason(exc)})")
             return

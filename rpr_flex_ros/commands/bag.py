@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from ..errors import BagError, quote
+from ..errors import BagError
 
 
 def register(sub) -> None:
@@ -48,9 +48,8 @@ def check(args) -> int:
     result = recover.scan(path)
     if not result.mcap:
         raise BagError(f"{path}: {result.error}")
-    if result.header and result.profile != "ros2":
-        raise BagError(f"{path}: MCAP profile {quote(result.profile)} (written by "
-                       f"{quote(result.library)}), not a ROS 2 bag (profile 'ros2')")
+    if result.header and result.foreign:
+        raise BagError(f"{path}: {result.foreign}")
     info = result.as_dict()
     if not result.intact and not args.no_recover:
         if result.messages == 0:

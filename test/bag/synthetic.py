@@ -7,12 +7,13 @@ from rpr_flex_ros.bag.writer import PACKAGE_RECORD, BagWriter, package_metadata
 from rpr_flex_ros.nodes import messages
 
 
-def write(path, res, name: str, skip=(), platform_joint=True) -> None:
+def write(path, res, name: str, skip=(), platform_joint=True, **writer) -> None:
     """Bag of a solver Result; topics named in `skip` are left out; platform_joint=False
-    writes /rpr/joint_states as before phi_p joined it (rho_i, theta_i only)."""
+    writes /rpr/joint_states as before phi_p joined it (rho_i, theta_i only); `writer`:
+    BagWriter options (chunk_size, compression)."""
     m = res.manipulator
     lay = res.layout
-    with BagWriter(path) as bag:
+    with BagWriter(path, **writer) as bag:
         bag.add_metadata(PACKAGE_RECORD, package_metadata(name, m.to_dict()))
         chans = {t.name: bag.add_topic(t.name, t.type) for t in
                  (topics.PLATFORM_POSE, topics.REFERENCE_POSE, topics.TIP_DEFLECTION,
