@@ -72,8 +72,9 @@ def _expanded_size(node, limit: int, where: str, error) -> None:
 
 def parse_yaml(text: str, where: str, error=ParameterError):
     """yaml.safe_load with the alias/size/depth bounds; YAML errors as one line."""
-    loader = yaml.SafeLoader(text)
+    loader = None
     try:
+        loader = yaml.SafeLoader(text)  # checks the characters at once
         node = loader.get_single_node()
         if node is None:
             return None
@@ -87,7 +88,8 @@ def parse_yaml(text: str, where: str, error=ParameterError):
     except RecursionError:
         raise error(f"{where}: nested too deeply") from None
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
 
 
 def load_yaml(path, what: str, error=ParameterError):

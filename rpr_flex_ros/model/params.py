@@ -354,4 +354,9 @@ def load(manipulator: str | os.PathLike, overrides: dict[str, object] | None = N
     overrides = dict(overrides or {})
     if modes is not None:
         overrides["model.modes"] = modes
-    return from_dict(apply_overrides(data, overrides))
+    try:
+        return from_dict(apply_overrides(data, overrides))
+    except ParameterError as exc:
+        if name in MANIPULATORS:
+            raise
+        raise ParameterError(f"manipulator file {path}: {exc}") from None
