@@ -77,7 +77,7 @@ def target(path) -> Target:
     return Target("file", real, st is not None)
 
 
-def _fresh_mode(existing: Path) -> int:
+def fresh_mode(existing: Path) -> int:
     """Permissions for the new file: those of the file it replaces, else 0666 & ~umask."""
     try:
         return stat.S_IMODE(existing.stat().st_mode)
@@ -113,7 +113,7 @@ def open_output(path, mode: str = "w"):
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{where.path.name}.", suffix=".part",
                                    dir=where.path.parent)
-        os.chmod(tmp, _fresh_mode(where.path))
+        os.chmod(tmp, fresh_mode(where.path))
         with os.fdopen(fd, mode) as fh:
             yield fh
             fh.flush()

@@ -143,6 +143,7 @@ class BagWriter:
                 fd, tmp = tempfile.mkstemp(prefix=f"{where.path.name}.", suffix=".part",
                                            dir=where.path.parent)
                 self._created = Path(tmp)
+                os.chmod(tmp, output.fresh_mode(where.path))
                 raw = os.fdopen(fd, "wb")
             else:
                 raw = open(where.path, "xb")
