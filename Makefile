@@ -14,8 +14,8 @@ unexport RMW_IMPLEMENTATION
 
 setup: $(STAMP)
 
-# pip install -e . also compiles the C kernel (rpr_flex_ros/model/kernel.c) in place.
-$(STAMP): requirements.txt setup.py rpr_flex_ros/model/kernel.c
+# pip install -e . also compiles the C kernel (rpr_flex_ros/model/kernel/*.c) in place.
+$(STAMP): requirements.txt setup.py $(wildcard rpr_flex_ros/model/kernel/*)
 	@$(PYTHON) -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11) and "Python 3.11 is required, found " + sys.version.split()[0])'
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --disable-pip-version-check -r requirements.txt

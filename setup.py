@@ -1,11 +1,13 @@
 """ament_python package: `colcon build` installs executables under lib/rpr_flex_ros/ (for
 `ros2 run`), and `pip install -e .` gives the same entry points in a plain venv.
 
-The compiled kernel rpr_flex_ros/model/kernel.c (plain C99, no Python API, loaded with
-ctypes) is built as the shared object rpr_flex_ros/model/_kernel<EXT_SUFFIX>: in place by
-`pip install -e .` (`make setup`), into site-packages by `pip install .` and colcon. Flags:
-portable baseline (no -march=native), no -ffast-math and no FP contraction (FMA), so the
-results do not depend on the CPU model's instruction set."""
+The compiled kernel, every *.c of rpr_flex_ros/model/kernel/ behind kernel.h (plain C99, no
+Python API, loaded with ctypes), is built as the shared object
+rpr_flex_ros/model/_kernel<EXT_SUFFIX>: in place by `pip install -e .` (`make setup`), into
+site-packages by `pip install .` and colcon. Flags: portable baseline (no -march=native), no
+-ffast-math and no FP contraction (FMA), so the results do not depend on the CPU model's
+instruction set; hidden visibility, so only the functions kernel.h marks RPR_API are
+exported."""
 from glob import glob
 
 from setuptools import Extension, find_packages, setup
@@ -14,9 +16,10 @@ PACKAGE = "rpr_flex_ros"
 
 KERNEL = Extension(
     f"{PACKAGE}.model._kernel",
-    sources=[f"{PACKAGE}/model/kernel.c"],
+    sources=sorted(glob(f"{PACKAGE}/model/kernel/*.c")),
+    depends=[f"{PACKAGE}/model/kernel/kernel.h"],
     extra_compile_args=["-std=c99", "-O3", "-fno-fast-math", "-ffp-contract=off",
-                        "-fno-strict-aliasing", "-Wall", "-Wextra"],
+                        "-fno-strict-aliasing", "-fvisibility=hidden", "-Wall", "-Wextra"],
     libraries=["m"],
 )
 

@@ -5,6 +5,12 @@ from __future__ import annotations
 import numpy as np
 
 
+def deviation(pose: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """|P_actual - P_desired| (m) of platform poses (..., 3) against the reference at the same
+    times: the paper's tracking error, of a solver Result and of a recorded bag alike."""
+    return np.hypot(*np.moveaxis(pose[..., :2] - reference[..., :2], -1, 0))
+
+
 def window_mask(t: np.ndarray, window: float) -> np.ndarray:
     return t <= window + 1e-9
 

@@ -11,7 +11,7 @@ import pytest
 import sympy as sp
 
 from rpr_flex_ros.model import dynamics, params
-from rpr_flex_ros.model.dynamics import pack
+from rpr_flex_ros.model.dynamics import Packed
 from rpr_flex_ros.model.modes import modal_integrals
 
 
@@ -71,19 +71,19 @@ def lagrange(n: int, r: int, kappa: int):
 def test_mass_and_forces_match_lagrange(name, kappa):
     m = params.load(name, {"model.axial_velocity_term": bool(kappa), "model.damping_ratio": 0.05,
                            "load.force": [1.5, -2.0], "load.torque": 0.3})
-    p, mi = pack(m), modal_integrals(m.r)
+    p, mi = Packed(m), modal_integrals(m.r)
     M_fun, Q_fun = lagrange(m.n, m.r, kappa)
     rng = np.random.default_rng(7)
-    size = 2 * m.n + 3 + m.n * m.r
+    size = p.layout.size
     for _ in range(5):
         q = rng.normal(0, 0.3, size)
-        q[2 * m.n + 3:] *= 0.02  # eta ~ mm
+        q[p.layout.flexible] *= 0.02  # eta ~ mm
         qd = rng.normal(0, 2.0, size)
         mass, force = np.zeros((size, size)), np.empty(size)
-        dynamics.mass_and_forces(q, qd, 0.0, p.ipar, p.fpar, p.modal, mass, force)
-        f = p.fpar
-        args = [*q, *qd, f[1], f[0], f[2], f[3], f[4], *mi.mean, *mi.moment,
-                *p.modal[3], *p.modal[4], f[6], f[7], f[8]]
+        dynamics.mass_and_forces(p, q, qd, 0.0, mass, force)
+        s = p.struct
+        args = [*q, *qd, s.mass, s.length, s.cylinder_inertia, s.platform_mass,
+                s.platform_inertia, *mi.mean, *mi.moment, *p.stiffness, *p.damping, *s.load]
         np.testing.assert_allclose(mass, np.array(M_fun(*args), float), rtol=1e-12, atol=1e-15)
         # forces: rounding of terms up to ~ k eta ~ 1e3 N
         np.testing.assert_allclose(force, np.array(Q_fun(*args), float).ravel(), rtol=1e-10,
@@ -94,17 +94,17 @@ def test_gamma_is_the_velocity_part_of_the_constraint_acceleration():
     # Phi_q q'' = gamma means gamma = -d(Phi_q)/dt qd - (drive part): compare the closure rows
     # with a central difference of Phi_q along qd (h = 1e-6: truncation ~1e-12 relative).
     m = params.load("3rpr")
-    p = pack(m)
+    p = Packed(m)
     rng = np.random.default_rng(3)
-    size, mc = 2 * 3 + 3 + 9, 9
+    size, mc = p.layout.size, p.layout.constraints
     q, qd = rng.normal(0, 0.3, size), rng.normal(0, 1.0, size)
     drv = np.zeros((3, 3))
     out = np.empty(mc)
-    dynamics.gamma(q, qd, drv, *p.args, out)
+    dynamics.gamma(p, q, qd, drv, out)
 
     def jac(qq):
         phi, j = np.empty(mc), np.empty((mc, size))
-        dynamics.constraints(qq, drv, *p.args, phi, j)
+        dynamics.constraints(p, qq, drv, phi, j)
         return j
     h = 1e-6
     fd = -((jac(q + h * qd) - jac(q - h * qd)) / (2 * h)) @ qd
@@ -114,20 +114,20 @@ def test_gamma_is_the_velocity_part_of_the_constraint_acceleration():
 def test_schur_accelerations_solve_the_kkt_system():
     # The O(N) arrow-matrix solve and the Schur complement against a dense KKT solve.
     m = params.load("3rpr", {"model.axial_velocity_term": True})
-    p = pack(m)
+    p = Packed(m)
     rng = np.random.default_rng(5)
-    size, mc = 18, 9
+    size, mc = p.layout.size, p.layout.constraints
     y = np.concatenate([rng.normal(0, 0.3, size), rng.normal(0, 1.0, size)])
-    y[9:18] *= 0.01
+    y[p.layout.flexible] *= 0.01
     drv = rng.normal(0, 1, (3, 3))
     ydot, lam = np.empty(2 * size), np.empty(mc)
-    ws = np.empty(dynamics.workspace_size(p.ipar))
-    assert dynamics.accelerations(y, 0.01, drv, *p.args, ydot, lam, ws)
+    ws = np.empty(dynamics.workspace_size(p))
+    assert dynamics.accelerations(p, y, 0.01, drv, ydot, lam, ws)
     mass, force = np.zeros((size, size)), np.empty(size)
-    dynamics.mass_and_forces(y[:size], y[size:], 0.01, p.ipar, p.fpar, p.modal, mass, force)
+    dynamics.mass_and_forces(p, y[:size], y[size:], 0.01, mass, force)
     phi, jac, gam = np.empty(mc), np.empty((mc, size)), np.empty(mc)
-    dynamics.constraints(y[:size], drv, *p.args, phi, jac)
-    dynamics.gamma(y[:size], y[size:], drv, *p.args, gam)
+    dynamics.constraints(p, y[:size], drv, phi, jac)
+    dynamics.gamma(p, y[:size], y[size:], drv, gam)
     kkt = np.block([[mass, -jac.T], [jac, np.zeros((mc, mc))]])
     ref = np.linalg.solve(kkt, np.concatenate([force, gam]))
     np.testing.assert_allclose(ydot[size:], ref[:size], rtol=1e-9, atol=1e-9)

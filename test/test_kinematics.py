@@ -7,7 +7,7 @@ import pytest
 from rpr_flex_ros.errors import WorkspaceError
 from rpr_flex_ros.model import kinematics as kin
 from rpr_flex_ros.model import params, trajectory
-from rpr_flex_ros.model.dynamics import constraints, pack
+from rpr_flex_ros.model.dynamics import Packed, constraints
 
 
 def test_workspace_radii_of_eqs_3_to_5():
@@ -19,9 +19,10 @@ def test_workspace_radii_of_eqs_3_to_5():
 
 
 def _closure(m, x, drive):
-    mc = 2 * m.n + 3
+    p = Packed(m)
+    mc = p.layout.constraints
     phi, jac = np.empty(mc), np.empty((mc, x.size))
-    constraints(x, np.array(drive, float), *pack(m).args, phi, jac)
+    constraints(p, x, np.array(drive, float), phi, jac)
     return phi
 
 

@@ -8,23 +8,24 @@ from scipy.integrate._ivp import dop853_coefficients as scipy_dop853
 from scipy.optimize import brentq
 
 from rpr_flex_ros.errors import IntegrationError
-from rpr_flex_ros.model import _dop853_tableau as tab
-from rpr_flex_ros.model import minimal, modes, params, solver
+from rpr_flex_ros.model import _clib, minimal, modes, params, solver
 
 
 def test_tableau_equals_scipys():
-    s = tab.N_STAGES
-    assert s == scipy_dop853.N_STAGES
-    for ours, theirs in [(tab.A, scipy_dop853.A[:s, :s]), (tab.B, scipy_dop853.B),
-                         (tab.C, scipy_dop853.C[:s]), (tab.E3, scipy_dop853.E3),
-                         (tab.E5, scipy_dop853.E5)]:
-        np.testing.assert_array_equal(ours, theirs)
+    # The tableau compiled into kernel/dop853.c, bit for bit scipy's.
+    s = scipy_dop853.N_STAGES
+    out = np.empty(s * s + 2 * s + 2 * (s + 1))
+    _clib.declare("rpr_dop853_tableau", None, _clib.F64W)(out)
+    ours = np.split(out, np.cumsum([s * s, s, s, s + 1]))
+    for got, theirs in zip(ours, [scipy_dop853.A[:s, :s].ravel(), scipy_dop853.B,
+                                  scipy_dop853.C[:s], scipy_dop853.E3, scipy_dop853.E5]):
+        np.testing.assert_array_equal(got, theirs)
 
 
 def test_hermite_drive_matches_both_ends():
     start = (np.array([1.0, -2.0, 0.5]), np.array([0.3, 0.1, -1.0]), np.array([2.0, 0.0, 4.0]))
     end = (np.array([1.1, -1.7, 0.4]), np.array([-0.2, 0.5, 0.0]), np.array([1.0, -3.0, 2.0]))
-    from rpr_flex_ros.model.dynamics import hermite
+    from rpr_flex_ros.model.trajectory import hermite
     h = 0.05
     c = np.empty((3, 6))
     hermite(h, np.array(start), np.array(end), c)

@@ -11,7 +11,7 @@ import numpy as np
 
 from .. import topics
 from ..errors import BagError
-from ..metrics import run_metrics
+from ..metrics import deviation, run_metrics
 from ..model import params
 from .reader import Bag
 
@@ -42,7 +42,7 @@ class Run:
     @property
     def deviation(self) -> np.ndarray:
         """|P_actual - P_desired| (m) at equal stamps."""
-        return np.hypot(*(self.pose[:, :2] - self.reference[:, :2]).T)
+        return deviation(self.pose, self.reference)
 
     @property
     def window(self) -> float:

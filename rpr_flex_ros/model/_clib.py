@@ -1,9 +1,12 @@
-"""Loader of the compiled kernel kernel.c (shared object _kernel<EXTENSION_SUFFIX> beside this
-file, built by setuptools at install) and the argument checks of its thin wrappers.
+"""Loader of the compiled kernel (rpr_flex_ros/model/kernel/*.c behind kernel.h, built by
+setuptools at install as _kernel<EXTENSION_SUFFIX> beside this file), the one Python mirror
+of its structs, and the argument checks of the thin wrappers.
 
 The C functions take raw pointers, so every wrapper checks dtype, contiguity and shape first
-(here, cheaply): a wrong array is a TypeError or ValueError, never memory corruption. No
-compilation happens at run time.
+(here, cheaply): a wrong array is a TypeError or ValueError, never memory corruption. The
+struct mirrors are checked against the kernel's own sizeof at import, and the status,
+method and actuation names are read from the kernel's tables, so Python holds no copy of
+kernel.h's enums. No compilation happens at run time.
 """
 from __future__ import annotations
 
@@ -23,35 +26,92 @@ def _find() -> Path:
         if path.is_file():
             return path
     raise ImportError(
-        f"the compiled kernel of rpr_flex_ros (rpr_flex_ros/model/_kernel*.so from kernel.c) "
+        f"the compiled kernel of rpr_flex_ros (rpr_flex_ros/model/_kernel*.so from kernel/*.c) "
         f"is missing in {_HERE}: build it with `make setup` (or `pip install -e .`)")
 
 
 lib = ctypes.CDLL(str(_find()))
 
 F64 = ndpointer(np.float64, flags="C_CONTIGUOUS")
-I64 = ndpointer(np.int64, flags="C_CONTIGUOUS")
 F64W = ndpointer(np.float64, flags="C_CONTIGUOUS,WRITEABLE")
-I64W = ndpointer(np.int64, flags="C_CONTIGUOUS,WRITEABLE")
 DBL, LONG, INT = ctypes.c_double, ctypes.c_int64, ctypes.c_int
-LONGP, DBLP = ctypes.POINTER(ctypes.c_int64), ctypes.POINTER(ctypes.c_double)
-VOIDP = ctypes.c_void_p
+DBLP, VOIDP = ctypes.POINTER(ctypes.c_double), ctypes.c_void_p
+_I64, _F64, _PTR = ctypes.c_int64, ctypes.c_double, ctypes.c_void_p
 
 
-def addr(a: np.ndarray) -> int:
-    """Data address of an array already checked by arg_in / arg_out, for a c_void_p argument
-    of the per-interval calls (~1 us, where ndpointer's from_param costs ~3-5 us). The
-    caller keeps the array referenced through the C call."""
-    try:
-        return ctypes.addressof(ctypes.c_char.from_buffer(a))
-    except (TypeError, ValueError):  # read-only or empty: the slower general route
-        return a.ctypes.data
+class Model(ctypes.Structure):
+    """rpr_model of kernel.h (field comments there); pointers are data addresses of arrays the
+    owner (dynamics.Packed) keeps alive."""
+    _fields_ = [("n", _I64), ("r", _I64), ("driven", _I64), ("axial_term", _I64),
+                ("actuation", _I64),
+                ("length", _F64), ("mass", _F64), ("cylinder_inertia", _F64),
+                ("platform_mass", _F64), ("platform_inertia", _F64),
+                ("attachment_radius", _F64), ("load", _F64 * 3), ("harmonic", _F64 * 3),
+                ("harmonic_omega", _F64), ("harmonic_phase", _F64),
+                ("chains", _PTR), ("mean", _PTR), ("moment", _PTR), ("tip", _PTR),
+                ("stiffness", _PTR), ("damping", _PTR)]
+
+
+class RunOptions(ctypes.Structure):
+    """rpr_run_options of kernel.h."""
+    _fields_ = [("method", _I64), ("rtol", _F64), ("atol", _F64), ("max_residual", _F64),
+                ("max_steps", _I64), ("projection_iterations", _I64)]
+
+
+class RunIO(ctypes.Structure):
+    """rpr_run_io of kernel.h; pointers into arrays the owner (integrator.Grid) keeps."""
+    _fields_ = [("y", _PTR), ("t_grid", _PTR), ("n_grid", _I64), ("drives", _PTR),
+                ("out_y", _PTR), ("out_lam", _PTR), ("out_res", _PTR), ("workspace", _PTR),
+                ("workspace_size", _I64), ("h", _F64), ("k", _I64), ("stats", _I64 * 4)]
 
 
 def declare(name: str, restype, *argtypes):
     fn = getattr(lib, name)
     fn.restype, fn.argtypes = restype, list(argtypes)
     return fn
+
+
+def _check_layout() -> None:
+    sizes = (LONG * 3)()
+    declare("rpr_struct_sizes", None, ctypes.POINTER(LONG))(sizes)
+    ours = tuple(ctypes.sizeof(s) for s in (Model, RunOptions, RunIO))
+    if tuple(sizes) != ours:
+        raise ImportError(f"the compiled kernel's structs (sizes {tuple(sizes)}) do not match "
+                          f"_clib.py's mirrors {ours}: rebuild it with `make setup`")
+
+
+def _names(function: str) -> dict[str, int]:
+    """{name: id} of a kernel table, read until its NULL."""
+    fn = declare(function, ctypes.c_char_p, LONG)
+    out, i = {}, 0
+    while (name := fn(i)) is not None:
+        out[name.decode()] = i
+        i += 1
+    return out
+
+
+_check_layout()
+STATUS = _names("rpr_status_name")          # ok, singular, ..., no_memory, bad_option
+METHODS = _names("rpr_method_name")         # integrators: dop853, ...
+ACTUATIONS = _names("rpr_actuation_name")   # actuation modes: prescribed, ...
+
+
+def check_status(status: int, what: str) -> None:
+    """Raise for a failed checked entry point (MemoryError when out of memory)."""
+    if status == STATUS["no_memory"]:
+        raise MemoryError(f"{what}: out of memory")
+    if status != STATUS["ok"]:
+        raise RuntimeError(f"{what}: kernel status {status}")
+
+
+def addr(a: np.ndarray) -> int:
+    """Data address of an array already checked by arg_in / arg_out, for a c_void_p argument
+    or struct field (~1 us, where ndpointer's from_param costs ~3-5 us). The caller keeps
+    the array referenced through the C call."""
+    try:
+        return ctypes.addressof(ctypes.c_char.from_buffer(a))
+    except (TypeError, ValueError):  # read-only or empty: the slower general route
+        return a.ctypes.data
 
 
 def arg_in(a, name: str, size: int | None = None, shape: tuple | None = None,
@@ -81,17 +141,3 @@ def arg_out(a, name: str, size: int | None = None, shape: tuple | None = None,
     if size is not None and a.size < size:
         raise ValueError(f"{name}: expected at least {size} values, got {a.size}")
     return a
-
-
-def params(ipar, fpar, chains=None, modal=None):
-    """Checked packed parameters (see dynamics.pack) and (n, r, N, mc)."""
-    ipar = arg_in(ipar, "ipar", shape=(4,), dtype=np.int64)
-    n, r = int(ipar[0]), int(ipar[1])
-    if n < 1 or r < 0 or not 0 <= int(ipar[2]) < n:
-        raise ValueError(f"ipar: invalid layout {ipar.tolist()}")
-    fpar = arg_in(fpar, "fpar", shape=(14,))
-    if chains is not None:
-        chains = arg_in(chains, "chains", shape=(n, 3))
-    if modal is not None:
-        modal = arg_in(modal, "modal", shape=(5, r))
-    return ipar, fpar, chains, modal, n, r, 2 * n + 3 + n * r, 2 * n + 3

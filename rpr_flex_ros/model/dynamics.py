@@ -22,154 +22,125 @@ M_thetatheta, K_rhorho, K_thetarho, F_c_rho and F_c_theta. test/test_dynamics.py
 against Lagrange's equations derived symbolically from T and V.
 
 The platform needs m_p > 0 and I_p > 0 (M is then positive definite). The kernels are plain
-C (kernel.c, compiled by setuptools at install, loaded with ctypes; same operation order as
-the formulas here); the functions below are thin checked wrappers of the same names.
-Parameters travel as flat arrays built by `pack`.
+C (kernel/model.c, compiled by setuptools at install, loaded with ctypes; same operation
+order as the formulas here); the functions below are thin checked wrappers of the same
+names. Parameters travel as one rpr_model struct (kernel.h) built by `Packed`.
 """
 from __future__ import annotations
 
+import ctypes
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
 from . import _clib as C
+from .kinematics import Layout
 from .modes import modal_integrals
 from .params import Manipulator
 
-# ipar layout
-I_N, I_R, I_DRIVEN, I_KAPPA = range(4)
-# fpar layout
-F_L, F_M, F_IC, F_MP, F_IP, F_RPC, F_FX, F_FY, F_TZ, F_HX, F_HY, F_HZ, F_HW, F_HPHASE = range(14)
-# modal rows
-M_MEAN, M_MOMENT, M_TIP, M_STIFF, M_DAMP = range(5)
 
-
-@dataclass(frozen=True)
 class Packed:
-    """A Manipulator as the flat arrays the compiled kernels take."""
-    ipar: np.ndarray
-    fpar: np.ndarray
-    chains: np.ndarray
-    modal: np.ndarray
+    """A Manipulator as the kernel's rpr_model struct (`struct`, at `address`) and the arrays
+    its pointers refer to, kept alive here: chains (n, 3) and the modal rows (r each) mean
+    a_j, moment b_j, tip psi_j(1), stiffness k_j (N/m), damping c_j (N s/m)."""
 
-    @property
-    def args(self):
-        return self.ipar, self.fpar, self.chains, self.modal
-
-
-def pack(m: Manipulator) -> Packed:
-    lk, mi = m.link, modal_integrals(m.r)
-    mass, ei, l = lk.mass, lk.bending_stiffness, lk.length
-    stiff = ei * mi.alpha ** 4 / l ** 3
-    omega = np.sqrt(stiff / mass)
-    ld = m.load
-    ipar = np.array([m.n, m.r, m.driven_chain - 1, int(m.model.axial_velocity_term)], np.int64)
-    fpar = np.array([l, mass, m.cylinder.inertia, m.platform.mass, m.platform.inertia,
-                     m.platform.attachment_radius, ld.force[0], ld.force[1], ld.torque,
-                     ld.harmonic_force[0], ld.harmonic_force[1], ld.harmonic_torque,
-                     2.0 * math.pi * ld.harmonic_frequency, ld.harmonic_phase], np.float64)
-    chains = np.array([[c.base_joint[0], c.base_joint[1], c.attachment_angle]
-                       for c in m.chains], np.float64)
-    modal = np.vstack([mi.mean, mi.moment, mi.tip, stiff,
-                       2.0 * m.model.damping_ratio * mass * omega]).astype(np.float64)
-    return Packed(ipar, fpar, chains, modal)
-
-
-# ---------------------------------------------------------------- compiled kernels (kernel.c)
-
-_F, _I, _FW, _D, _L = C.F64, C.I64, C.F64W, C.DBL, C.LONG
-_PAR = (_I, _F, _F, _F)  # ipar, fpar, chains, modal
-_drive_eval = C.declare("rpr_drive_eval", None, _F, _D, _FW)
-_hermite = C.declare("rpr_hermite", None, _D, _F, _F, _FW)
-_constraints = C.declare("rpr_constraints", _L, _F, _F, *_PAR, _FW, _FW)
-_mass_and_forces = C.declare("rpr_mass_and_forces", C.INT, _F, _F, _D, _I, _F, _F, _FW, _FW)
-_gamma = C.declare("rpr_gamma", None, _F, _F, _F, *_PAR, _FW)
-_workspace_size = C.declare("rpr_workspace_size", _L, _I)
-_accelerations = C.declare("rpr_accelerations", C.INT, _F, _D, _F, *_PAR, _FW, _FW, _FW)
-_project = C.declare("rpr_project", _D, _FW, _F, *_PAR, _L)
-_closure_residual = C.declare("rpr_closure_residual", _D, _F, _F, *_PAR)
-_energy = C.declare("rpr_energy", _D, _F, _I, _F, _F)
+    def __init__(self, m: Manipulator, actuation: str = "prescribed"):
+        lk, mi = m.link, modal_integrals(m.r)
+        mass, ei, l = lk.mass, lk.bending_stiffness, lk.length
+        stiff = ei * mi.alpha ** 4 / l ** 3
+        omega = np.sqrt(stiff / mass)
+        ld = m.load
+        self.layout = Layout(m.n, m.r)
+        self.chains = np.array([[c.base_joint[0], c.base_joint[1], c.attachment_angle]
+                                for c in m.chains], np.float64)
+        self.mean, self.moment, self.tip = (np.ascontiguousarray(a, np.float64)
+                                            for a in (mi.mean, mi.moment, mi.tip))
+        self.stiffness = np.ascontiguousarray(stiff, np.float64)
+        self.damping = np.ascontiguousarray(2.0 * m.model.damping_ratio * mass * omega,
+                                            np.float64)
+        self.struct = C.Model(
+            n=m.n, r=m.r, driven=m.driven_chain - 1, axial_term=int(m.model.axial_velocity_term),
+            actuation=C.ACTUATIONS[actuation], length=l, mass=mass,
+            cylinder_inertia=m.cylinder.inertia, platform_mass=m.platform.mass,
+            platform_inertia=m.platform.inertia,
+            attachment_radius=m.platform.attachment_radius,
+            load=(C.DBL * 3)(ld.force[0], ld.force[1], ld.torque),
+            harmonic=(C.DBL * 3)(ld.harmonic_force[0], ld.harmonic_force[1],
+                                 ld.harmonic_torque),
+            harmonic_omega=2.0 * math.pi * ld.harmonic_frequency,
+            harmonic_phase=ld.harmonic_phase,
+            **{k: getattr(self, k).ctypes.data
+               for k in ("chains", "mean", "moment", "tip", "stiffness", "damping")})
+        self.address = ctypes.addressof(self.struct)
 
 
-def drive_eval(dc, tau, out):
-    """Quintic drive polynomial rows dc (3, 6) in tau: out[0]=pos, out[1]=vel, out[2]=acc."""
-    _drive_eval(C.arg_in(dc, "dc", shape=(3, 6)), float(tau), C.arg_out(out, "out", shape=(3, 3)))
+# ---------------------------------------------------------------- compiled kernels (model.c)
+
+_F, _FW, _D, _L, _P = C.F64, C.F64W, C.DBL, C.LONG, C.VOIDP
+_constraints = C.declare("rpr_constraints", _L, _P, _F, _F, _FW, _FW)
+_mass_and_forces = C.declare("rpr_mass_and_forces", _L, _P, _F, _F, _D, _FW, _FW)
+_gamma = C.declare("rpr_gamma", None, _P, _F, _F, _F, _FW)
+_workspace_size = C.declare("rpr_accelerations_workspace", _L, _P)
+_accelerations = C.declare("rpr_accelerations", C.INT, _P, _F, _D, _F, _FW, _FW, _FW)
+_closure_residual = C.declare("rpr_closure_residual", _L, _P, _F, _F, C.DBLP)
+_energy = C.declare("rpr_energy", _L, _P, _F, C.DBLP)
 
 
-def hermite(h, start, end, dc):
-    """Quintic per drive coordinate on [0, h] matching pos, vel, acc (rows of start and end,
-    each (3, 3)) at both ends, so the moving constraints are C2 across intervals: dc (3, 6)
-    of ascending powers of tau."""
-    _hermite(float(h), C.arg_in(start, "start", shape=(3, 3)), C.arg_in(end, "end", shape=(3, 3)),
-             C.arg_out(dc, "dc", shape=(3, 6)))
+def _drv(drv) -> np.ndarray:
+    return C.arg_in(drv, "drv", shape=(3, 3))
 
 
-def constraints(q, drv, ipar, fpar, chains, modal, phi, jac):
+def constraints(p: Packed, q, drv, phi, jac):
     """Phi(q, t) into phi (2n+3) and Phi_q into jac (2n+3, N); drv rows = drive pos, vel, acc
     of (rho_d, theta_d, phi_p) at t. Returns N."""
-    ipar, fpar, chains, modal, n, r, N, mc = C.params(ipar, fpar, chains, modal)
-    return int(_constraints(C.arg_in(q, "q", N), C.arg_in(drv, "drv", shape=(3, 3)), ipar, fpar,
-                            chains, modal, C.arg_out(phi, "phi", mc),
-                            C.arg_out(jac, "jac", shape=(mc, N))))
+    N, mc = p.layout.size, p.layout.constraints
+    return int(_constraints(p.address, C.arg_in(q, "q", N), _drv(drv),
+                            C.arg_out(phi, "phi", mc), C.arg_out(jac, "jac", shape=(mc, N))))
 
 
-def mass_and_forces(q, qd, t, ipar, fpar, modal, mass, force):
+def mass_and_forces(p: Packed, q, qd, t, mass, force):
     """Dense M(q) into mass (N, N) and Q(q, qd, t) into force (N)."""
-    ipar, fpar, _, modal, n, r, N, mc = C.params(ipar, fpar, None, modal)
-    if not _mass_and_forces(C.arg_in(q, "q", N), C.arg_in(qd, "qd", N), float(t), ipar, fpar,
-                            modal, C.arg_out(mass, "mass", shape=(N, N)),
-                            C.arg_out(force, "force", N)):
-        raise MemoryError("mass_and_forces: out of memory")
+    N = p.layout.size
+    C.check_status(_mass_and_forces(p.address, C.arg_in(q, "q", N), C.arg_in(qd, "qd", N),
+                                    float(t), C.arg_out(mass, "mass", shape=(N, N)),
+                                    C.arg_out(force, "force", N)), "mass_and_forces")
 
 
-def gamma(q, qd, drv, ipar, fpar, chains, modal, out):
+def gamma(p: Packed, q, qd, drv, out):
     """Right side of Phi_q q'' = gamma: minus the velocity-quadratic part of Phi''."""
-    ipar, fpar, chains, modal, n, r, N, mc = C.params(ipar, fpar, chains, modal)
-    _gamma(C.arg_in(q, "q", N), C.arg_in(qd, "qd", N), C.arg_in(drv, "drv", shape=(3, 3)), ipar,
-           fpar, chains, modal, C.arg_out(out, "out", mc))
+    N = p.layout.size
+    _gamma(p.address, C.arg_in(q, "q", N), C.arg_in(qd, "qd", N), _drv(drv),
+           C.arg_out(out, "out", p.layout.constraints))
 
 
-def workspace_size(ipar):
-    """Length of the scratch buffer `accelerations` needs (allocated once per run)."""
-    return int(_workspace_size(C.arg_in(ipar, "ipar", shape=(4,), dtype=np.int64)))
+def workspace_size(p: Packed) -> int:
+    """Length of the scratch buffer `accelerations` needs."""
+    return int(_workspace_size(p.address))
 
 
-def accelerations(y, t, drv, ipar, fpar, chains, modal, ydot, lam, ws):
+def accelerations(p: Packed, y, t, drv, ydot, lam, ws) -> bool:
     """Index-1 DAE: M q'' = Q + Phi_q^T lambda with Phi_q q'' = gamma, solved through the
     Schur complement S = Phi_q M^-1 Phi_q^T (2n+3 square): S lambda = gamma - Phi_q M^-1 Q,
     q'' = M^-1 (Q + Phi_q^T lambda). y = [q, qd]; fills ydot = [qd, q''] and lam (2n+3);
-    ws is scratch of workspace_size(ipar). Returns False if S is singular."""
-    ipar, fpar, chains, modal, n, r, N, mc = C.params(ipar, fpar, chains, modal)
+    ws is scratch of workspace_size(p). Returns False if S is singular."""
+    N = p.layout.size
     return bool(_accelerations(
-        C.arg_in(y, "y", 2 * N), float(t), C.arg_in(drv, "drv", shape=(3, 3)), ipar, fpar, chains,
-        modal, C.arg_out(ydot, "ydot", 2 * N), C.arg_out(lam, "lam", mc),
-        C.arg_out(ws, "ws", int(_workspace_size(ipar)))))
+        p.address, C.arg_in(y, "y", 2 * N), float(t), _drv(drv),
+        C.arg_out(ydot, "ydot", 2 * N), C.arg_out(lam, "lam", p.layout.constraints),
+        C.arg_out(ws, "ws", workspace_size(p))))
 
 
-def project(y, drv, ipar, fpar, chains, modal, iterations):
-    """Drift control: least-norm projection of q onto Phi = 0 (Gauss-Newton) and of qd onto
-    Phi_q qd = [0, drive velocity], in place on y = [q, qd]. Returns the closure residual
-    max|Gamma| after it."""
-    ipar, fpar, chains, modal, n, r, N, mc = C.params(ipar, fpar, chains, modal)
-    res = _project(C.arg_out(y, "y", 2 * N), C.arg_in(drv, "drv", shape=(3, 3)), ipar, fpar,
-                   chains, modal, int(iterations))
-    if res < 0.0:
-        raise MemoryError("project: out of memory")
-    return res
-
-
-def closure_residual(y, drv, ipar, fpar, chains, modal):
+def closure_residual(p: Packed, y, drv) -> float:
     """max |Gamma| over the closure equations (m) of state y."""
-    ipar, fpar, chains, modal, n, r, N, mc = C.params(ipar, fpar, chains, modal)
-    res = _closure_residual(C.arg_in(y, "y", N), C.arg_in(drv, "drv", shape=(3, 3)), ipar, fpar,
-                            chains, modal)
-    if res < 0.0:
-        raise MemoryError("closure_residual: out of memory")
-    return res
+    out = C.DBL()
+    C.check_status(_closure_residual(p.address, C.arg_in(y, "y", p.layout.size), _drv(drv),
+                                     ctypes.byref(out)), "closure_residual")
+    return out.value
 
 
-def energy(y, ipar, fpar, modal):
+def energy(p: Packed, y) -> float:
     """T (Eq 14, or with the axial term) + V (Eq 15) of state y, J."""
-    ipar, fpar, _, modal, n, r, N, mc = C.params(ipar, fpar, None, modal)
-    return _energy(C.arg_in(y, "y", 2 * N), ipar, fpar, modal)
+    out = C.DBL()
+    C.check_status(_energy(p.address, C.arg_in(y, "y", 2 * p.layout.size), ctypes.byref(out)),
+                   "energy")
+    return out.value

@@ -1,117 +1,94 @@
-"""Adaptive DOP853 over a grid of output times, with projection onto the constraints.
+"""Integration over a grid of output times, with projection onto the constraints.
 
-One compiled call (rpr_run in kernel.c) integrates any number of output intervals
-[t_k, t_k+1]; the moving constraints are given as samples (pos, vel, acc) at the grid times
-and interpolated by a quintic per interval that matches them at both ends (so the drive is
-C2). The batch API passes the whole grid, the stepping API one interval at a time, carrying
-the step size: both give bit-identical results on the same grid.
+One compiled call (rpr_run, kernel/run.c) integrates any number of output intervals
+[t_k, t_k+1] with the method named in the run options (the kernel's table of integrators,
+_clib.METHODS: dop853 ...); the moving constraints are given as samples (pos, vel, acc) at the
+grid times and interpolated by a quintic per interval that matches them at both ends (so the
+drive is C2). The batch API fills a Grid with the whole run, the stepping API keeps a Grid of
+two times and passes one interval at a time, carrying the step size: both give bit-identical
+results on the same grid.
 
-Step-size control and error norm follow scipy.integrate.DOP853 (Hairer's 5th/3rd-order
-combined estimate). After each accepted step the state is projected onto Phi = 0 and
-Phi_q qd = v_drive (drift control), so the closure residual stays at rounding level.
+DOP853 (kernel/dop853.c): step-size control and error norm of scipy.integrate.DOP853
+(Hairer's 5th/3rd-order combined estimate). After each accepted step the state is projected
+onto Phi = 0 and Phi_q qd = v_drive (drift control), so the closure residual stays at
+rounding level.
 """
 from __future__ import annotations
 
+import ctypes
+
 import numpy as np
 
-from . import _dop853_tableau as tab
 from . import _clib as C
-from .dynamics import accelerations, workspace_size
+from .dynamics import Packed, accelerations, workspace_size
 
-OK, SINGULAR, STEP_UNDERFLOW, TOO_MANY_STEPS, STROKE, DRIFT = range(6)
+STATUS = C.STATUS
+OK, STROKE, DRIFT = STATUS["ok"], STATUS["stroke"], STATUS["drift"]
 STATUS_TEXT = {
-    SINGULAR: "the KKT system became singular or the state non-finite",
-    STEP_UNDERFLOW: "the step size fell below its floor",
-    TOO_MANY_STEPS: "the step budget of the interval was exhausted",
+    STATUS["singular"]: "the KKT system became singular or the state non-finite",
+    STATUS["step_underflow"]: "the step size fell below its floor",
+    STATUS["too_many_steps"]: "the step budget of the interval was exhausted",
     STROKE: "a chain left its stroke 0 <= rho_i <= l",
     DRIFT: "the closure residual exceeded its bound",
+    STATUS["no_memory"]: "out of memory",
+    STATUS["bad_option"]: "invalid run options",
 }
-_S = tab.N_STAGES
-if _S != 12 or tab.A.shape != (_S, _S):
-    raise ImportError("kernel.c is written for the 12-stage DOP853 tableau")
-# the tableau is passed to the C kernel on every call: C-contiguous float64 copies, kept alive
-# here, with their addresses looked up once
-_A, _B, _C, _E3, _E5 = (np.ascontiguousarray(a, np.float64)
-                        for a in (tab.A, tab.B, tab.C, tab.E3, tab.E5))
-_TABLEAU = tuple(a.ctypes.data for a in (_A, _B, _C, _E3, _E5))
-_PROJECTION_ITERATIONS = 3  # Gauss-Newton from an O(tol) drift: converged after 2
+PROJECTION_ITERATIONS = 3  # Gauss-Newton from an O(tol) drift: converged after 2
 
-_D, _L = C.DBL, C.LONG
-# run is the per-interval call of the stepping API (every millisecond of the simulator node):
-# its 16 arrays go as plain addresses (C.addr; ndpointer's own check would cost more than the
-# kernel's work on an interval), each one checked by C.arg_in / C.arg_out first, as
-# ndpointer would (plus the shape).
 _P = C.VOIDP
-_run = C.declare("rpr_run", _L, _P, C.DBLP, _P, _L, _P, _P, _P, _P, _P, _D, _D, _D, _L, _L,
-                 _P, _P, _P, _P, _P, _P, _P, _P, _P, C.LONGP)
+_run = C.declare("rpr_run", C.LONG, _P, _P, _P)
+_run_workspace = C.declare("rpr_run_workspace", C.LONG, _P, _P)
 
 
-def _arrays(y, t_grid, drives, ipar, fpar, chains, modal, out_y, out_lam, out_res, stats):
-    """The 11 arrays of rpr_run in its order, checked (shape, dtype, contiguity)."""
-    ipar, fpar, chains, modal, n, r, N, mc = C.params(ipar, fpar, chains, modal)
-    t_grid = C.arg_in(t_grid, "t_grid")
-    K = t_grid.shape[0]
-    if t_grid.ndim != 1 or K < 1:
-        raise ValueError(f"t_grid: expected a non-empty vector, got shape {t_grid.shape}")
-    return (C.arg_out(y, "y", shape=(2 * N,)), t_grid,
-            C.arg_in(drives, "drives", shape=(K, 3, 3)), ipar, fpar, chains, modal,
-            C.arg_out(out_y, "out_y", shape=(K, 2 * N)),
-            C.arg_out(out_lam, "out_lam", shape=(K, mc)),
-            C.arg_out(out_res, "out_res", shape=(K,)),
-            C.arg_out(stats, "stats", shape=(4,), dtype=np.int64))
+def options(rtol: float, atol: float, max_residual: float, max_steps: int,
+            method: str = "dop853") -> C.RunOptions:
+    """The kernel's run options; method is a name of _clib.METHODS."""
+    if method not in C.METHODS:
+        raise ValueError(f"unknown integration method {method!r}; one of "
+                         f"{', '.join(C.METHODS)}")
+    return C.RunOptions(method=C.METHODS[method], rtol=float(rtol), atol=float(atol),
+                        max_residual=float(max_residual), max_steps=int(max_steps),
+                        projection_iterations=PROJECTION_ITERATIONS)
 
 
-def _call(addresses, K, h, rtol, atol, max_residual, max_steps):
-    h_io, k_out = C.DBL(float(h)), C.LONG(0)
-    y, t_grid, drives, ipar, fpar, chains, modal, out_y, out_lam, out_res, stats = addresses
-    status = _run(y, h_io, t_grid, K, drives, ipar, fpar, chains, modal, float(rtol),
-                  float(atol), float(max_residual), int(max_steps), _PROJECTION_ITERATIONS,
-                  out_y, out_lam, out_res, stats, *_TABLEAU, k_out)
-    return int(status), int(k_out.value), float(h_io.value)
+class Grid:
+    """The buffers of one rpr_run over `count` output times and its rpr_run_io struct, which
+    points into them: made (and checked) once, so a run is one C call on three addresses.
+
+    Fill t (count), drives (count, 3, 3: rows pos, vel, acc of rho_d, theta_d, phi_p at
+    t[k]) and y (the consistent state at t[0]), then `run`."""
+
+    def __init__(self, packed: Packed, opts: C.RunOptions, count: int):
+        lay = packed.layout
+        size = 2 * lay.size
+        self.y, self.t, self.drives = np.zeros(size), np.zeros(count), np.zeros((count, 3, 3))
+        self.out_y = np.zeros((count, size))
+        self.out_lam = np.zeros((count, lay.constraints))
+        self.out_res = np.zeros(count)
+        self._keep = (packed, opts)  # the struct addresses below point into them
+        ws = int(_run_workspace(packed.address, ctypes.addressof(opts)))
+        if ws < 0:
+            raise ValueError(f"run options {opts.method} or actuation "
+                             f"{packed.struct.actuation} unknown to the kernel")
+        self.workspace = np.zeros(ws)
+        self.io = C.RunIO(y=C.addr(self.y), t_grid=C.addr(self.t), n_grid=count,
+                          drives=C.addr(self.drives), out_y=C.addr(self.out_y),
+                          out_lam=C.addr(self.out_lam), out_res=C.addr(self.out_res),
+                          workspace=C.addr(self.workspace), workspace_size=ws)
+        self._args = (packed.address, ctypes.addressof(opts), ctypes.addressof(self.io))
+
+    def run(self, h: float) -> int:
+        """Integrate from t[0] through every t[k], starting with step h. Fills out_y[k],
+        out_lam[k], out_res[k] for k >= 1 (row 0 is the caller's), leaves y at the last state
+        reached and in io: k (last completed grid index), h (the step to continue with),
+        stats (accepted, rejected steps, rhs evaluations, chain out of stroke). Returns the
+        status (STATUS)."""
+        self.io.h = h
+        return _run(*self._args)
 
 
-def run(y, h, t_grid, drives, ipar, fpar, chains, modal, rtol, atol, max_residual,
-        max_steps, out_y, out_lam, out_res, stats):
-    """Integrate from t_grid[0] (state y, consistent) through every t_grid[k].
-
-    drives[k] (3, 3): rows pos, vel, acc of (rho_d, theta_d, phi_p) at t_grid[k].
-    Fills out_y[k], out_lam[k], out_res[k] for k = 1..K (row 0 = the start); y is updated in
-    place to the last state reached.
-    stats: [accepted steps, rejected steps, rhs evaluations, offending chain].
-    Returns (status, last completed grid index, step size to continue with)."""
-    arrays = _arrays(y, t_grid, drives, ipar, fpar, chains, modal, out_y, out_lam, out_res,
-                     stats)
-    # the arrays (and any checked copies) stay referenced here through the C call
-    return _call(tuple(C.addr(a) for a in arrays), len(arrays[1]), h, rtol, atol,
-                 max_residual, max_steps)
-
-
-class Stepper:
-    """`run` over one interval at a time into buffers made and checked once: the stepping
-    API's per-millisecond call, where checking and converting 11 arrays per call cost about
-    a third of the kernel's own work on the 1-RPR. Same kernel call, same numbers."""
-
-    def __init__(self, size, mc, ipar, fpar, chains, modal, rtol, atol, max_residual,
-                 max_steps):
-        arrays = _arrays(np.zeros(size), np.zeros(2), np.zeros((2, 3, 3)), ipar, fpar, chains,
-                         modal, np.zeros((2, size)), np.zeros((2, mc)), np.zeros(2),
-                         np.zeros(4, np.int64))
-        (self.y, self.t, self.drives, *self._params, self.out_y, self.out_lam, self.out_res,
-         self.stats) = arrays  # kept: the addresses below point into them
-        self._addresses = tuple(C.addr(a) for a in arrays)
-        self._tolerances = (rtol, atol, max_residual, max_steps)
-
-    def step(self, y, h, t0, t1, drive0, drive1):
-        """From (t0, y) to t1; results in out_y[1], out_lam[1], out_res[1], stats, and y is
-        left in self.y. Returns run's (status, k, h)."""
-        self.y[:], self.t[:], self.stats[:] = y, (t0, t1), 0
-        self.drives[0], self.drives[1] = drive0, drive1
-        return _call(self._addresses, 2, h, *self._tolerances)
-
-
-def state_derivative(y, t, drv, ipar, fpar, chains, modal, lam):
+def state_derivative(packed: Packed, y, t, drv, lam):
     """[qd, q''] at one state (allocating); fills the multipliers lam."""
     ydot = np.empty(np.size(y))
-    accelerations(y, t, drv, ipar, fpar, chains, modal, ydot, lam,
-                  np.empty(workspace_size(ipar)))
+    accelerations(packed, y, t, drv, ydot, lam, np.empty(workspace_size(packed)))
     return ydot

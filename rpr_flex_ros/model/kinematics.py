@@ -17,13 +17,39 @@ from .trajectory import PoseDerivatives, chain_ik, reference
 
 @dataclass(frozen=True)
 class Layout:
-    """Index layout of X for n chains and r modes."""
+    """Index layout of X for n chains and r modes, and of the constraint rows (2n closure
+    rows, Eqs 18-19, then the three driving rows of Eqs 23-25). The one place of this
+    arithmetic on the Python side (kernel.h holds the C side's)."""
     n: int
     r: int
 
     @property
     def size(self) -> int:
         return 2 * self.n + 3 + self.n * self.r
+
+    @property
+    def rigid(self) -> slice:
+        """rho, theta of every chain and the platform pose: as many as constraint rows."""
+        return slice(0, 2 * self.n + 3)
+
+    @property
+    def flexible(self) -> slice:
+        """All the eta_ij, link by link."""
+        return slice(2 * self.n + 3, self.size)
+
+    @property
+    def constraints(self) -> int:
+        return 2 * self.n + 3
+
+    @property
+    def closure_rows(self) -> slice:
+        return slice(0, 2 * self.n)
+
+    @property
+    def driving_rows(self) -> slice:
+        """Rows of the moving constraints on rho_d, theta_d, phi_p; their multipliers are
+        the actuator force, the actuator torque and the torque holding phi_p."""
+        return slice(2 * self.n, 2 * self.n + 3)
 
     def rho(self, i: int) -> int:
         return i
@@ -42,7 +68,7 @@ class Layout:
 
 def tip_deflections(m: Manipulator, x: np.ndarray) -> np.ndarray:
     """w_i(l) = sum_j eta_ij psi_j(1) for every link; x of shape (..., size)."""
-    eta = x[..., Layout(m.n, m.r).eta(0).start:]  # the eta_ij, link by link, at the end of X
+    eta = x[..., Layout(m.n, m.r).flexible]  # the eta_ij, link by link, at the end of X
     return eta.reshape(*eta.shape[:-1], m.n, m.r) @ modal_integrals(m.r).tip
 
 

@@ -15,40 +15,40 @@ import math
 import numpy as np
 
 from ..errors import WorkspaceError
-from .dynamics import M_STIFF, constraints, gamma, mass_and_forces, pack
-from .kinematics import Layout, coordinates_from_modes, rigid_ik
+from .dynamics import Packed, constraints, gamma, mass_and_forces
+from .kinematics import coordinates_from_modes, rigid_ik
 from .params import Manipulator
 from .trajectory import driving
 
 
-def _partition(m: Manipulator, x: np.ndarray, drv: np.ndarray, packed):
+def _partition(x: np.ndarray, drv: np.ndarray, packed: Packed):
     """Phi_u (square, rigid coordinates) and Phi_eta at x."""
-    lay, mc = Layout(m.n, m.r), 2 * m.n + 3
-    phi, jac = np.empty(mc), np.empty((mc, lay.size))
-    constraints(x, drv, *packed.args, phi, jac)
-    return jac[:, :mc], jac[:, mc:]
+    lay = packed.layout
+    phi, jac = np.empty(lay.constraints), np.empty((lay.constraints, lay.size))
+    constraints(packed, x, drv, phi, jac)
+    return jac[:, lay.rigid], jac[:, lay.flexible]
 
 
-def reduced_matrices(m: Manipulator, x: np.ndarray, xd: np.ndarray, t: float, drv, packed):
+def reduced_matrices(x: np.ndarray, xd: np.ndarray, t: float, drv, packed: Packed):
     """(G, M, Q, c) of the reduced equations at state (x, xd); drv rows = drive pos/vel/acc."""
-    lay, mc = Layout(m.n, m.r), 2 * m.n + 3
-    phi_u, phi_e = _partition(m, x, drv, packed)
-    nr = lay.size - mc
+    lay = packed.layout
+    phi_u, phi_e = _partition(x, drv, packed)
+    nr = lay.size - lay.constraints
     g = np.vstack([-np.linalg.solve(phi_u, phi_e), np.eye(nr)])
-    gam = np.empty(mc)
-    gamma(x, xd, drv, *packed.args, gam)
+    gam = np.empty(lay.constraints)
+    gamma(packed, x, xd, drv, gam)
     c = np.concatenate([np.linalg.solve(phi_u, gam), np.zeros(nr)])
     mass, force = np.zeros((lay.size, lay.size)), np.empty(lay.size)
-    mass_and_forces(x, xd, t, packed.ipar, packed.fpar, packed.modal, mass, force)
+    mass_and_forces(packed, x, xd, t, mass, force)
     return g, mass, force, c
 
 
-def rigid_rates(m: Manipulator, x: np.ndarray, eta_dot: np.ndarray, drv, packed):
+def rigid_rates(x: np.ndarray, eta_dot: np.ndarray, drv, packed: Packed):
     """u' from Phi_u u' = [0; drive velocity] - Phi_eta eta'."""
-    mc = 2 * m.n + 3
-    phi_u, phi_e = _partition(m, x, drv, packed)
-    b = np.zeros(mc)
-    b[2 * m.n:] = drv[1]
+    lay = packed.layout
+    phi_u, phi_e = _partition(x, drv, packed)
+    b = np.zeros(lay.constraints)
+    b[lay.driving_rows] = drv[1]
     return np.linalg.solve(phi_u, b - phi_e @ eta_dot)
 
 
@@ -57,15 +57,15 @@ def simulate_minimal(m: Manipulator, t_eval: np.ndarray, rtol: float = 1e-10,
     """Integrate the eta-ODE from the paper's start (eta = eta' = 0); returns (t, X) with X
     rebuilt in closed form at each output time."""
     from scipy.integrate import solve_ivp
-    packed = pack(m)
+    packed = Packed(m)
     nr = m.n * m.r
 
     def rhs(t, z):
         eta, eta_dot = z[:nr], z[nr:]
         drv = np.array(driving(m, t))
         x = coordinates_from_modes(m, drv[0], eta)
-        xd = np.concatenate([rigid_rates(m, x, eta_dot, drv, packed), eta_dot])
-        g, mass, force, c = reduced_matrices(m, x, xd, t, drv, packed)
+        xd = np.concatenate([rigid_rates(x, eta_dot, drv, packed), eta_dot])
+        g, mass, force, c = reduced_matrices(x, xd, t, drv, packed)
         eta_dd = np.linalg.solve(g.T @ mass @ g, g.T @ (force - mass @ c))
         return np.concatenate([eta_dot, eta_dd])
 
@@ -98,11 +98,11 @@ def modal_analysis(m: Manipulator, pose=None) -> tuple[np.ndarray, np.ndarray]:
                              f"rho_{i + 1} = {rho[i]:.6g} m, stroke 0..{m.link.length:g} m")
     d = m.driven_chain - 1
     drive = np.array([rho[d], theta[d], pose[2]])
-    packed = pack(m)
+    packed = Packed(m)
     drv = np.array([drive, np.zeros(3), np.zeros(3)])
     x = coordinates_from_modes(m, drive, np.zeros((m.n, m.r)))
-    g, mass, _, _ = reduced_matrices(m, x, np.zeros_like(x), 0.0, drv, packed)
-    stiffness = np.diag(np.tile(packed.modal[M_STIFF], m.n))
+    g, mass, _, _ = reduced_matrices(x, np.zeros_like(x), 0.0, drv, packed)
+    stiffness = np.diag(np.tile(packed.stiffness, m.n))
     omega2, vectors = eigh(stiffness, g.T @ mass @ g)
     return np.sqrt(np.maximum(omega2, 0.0)) / (2.0 * math.pi), vectors
 

@@ -1,6 +1,6 @@
 """Solve the flexible n-RPR DAE: batch `simulate` and the stepping `Simulation`.
 
-Both run the same compiled kernel (integrator.run) on the same grid of output times, so a
+Both run the same compiled kernel (integrator.Grid.run) on the same grid of output times, so a
 batch run and a run stepped interval by interval (the simulator node) are bit-identical.
 The moving constraints come from the built-in reference (trajectory.driving) or from the
 caller (the node's /rpr/actuator_command preview) as (pos, vel, acc) at each grid time.
@@ -13,8 +13,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import IntegrationError
+from ..metrics import deviation
 from . import integrator
-from .dynamics import closure_residual, constraints, energy, pack
+from .dynamics import Packed, closure_residual, constraints, energy
 from .kinematics import Layout, check_trajectory, coordinates_from_modes, tip_deflections
 from .params import Manipulator
 from .trajectory import driving
@@ -31,15 +32,14 @@ def consistent_state(m: Manipulator, drive: DriveSample, eta=None, eta_dot=None)
     eta_dot = (np.zeros((m.n, m.r)) if eta_dot is None
                else np.asarray(eta_dot, float).reshape(m.n, m.r))
     x = coordinates_from_modes(m, drive[0], eta)
-    mc = 2 * m.n + 3
+    mc = lay.constraints
     phi, jac = np.empty(mc), np.empty((mc, lay.size))
-    constraints(x, np.array(drive, float), *pack(m).args, phi, jac)
-    rigid = slice(0, 2 * m.n + 3)
+    constraints(Packed(m), x, np.array(drive, float), phi, jac)
     rhs = np.zeros(mc)
-    rhs[2 * m.n:] = drive[1]
+    rhs[lay.driving_rows] = drive[1]
     flex = eta_dot.ravel()
-    rhs -= jac[:, 2 * m.n + 3:] @ flex
-    xd = np.concatenate([np.linalg.solve(jac[:, rigid], rhs), flex])
+    rhs -= jac[:, lay.flexible] @ flex
+    xd = np.concatenate([np.linalg.solve(jac[:, lay.rigid], rhs), flex])
     return np.concatenate([x, xd])
 
 
@@ -88,17 +88,16 @@ class Result:
     @property
     def deviation(self) -> np.ndarray:
         """|P_actual - P_desired| (m), time-synchronous."""
-        return np.hypot(*(self.pose[:, :2] - self.reference[:, :2]).T)
+        return deviation(self.pose, self.reference)
 
     @property
     def actuator(self) -> np.ndarray:
         """Force on rho_d (N), torque on theta_d (N m), torque holding phi_p (N m)."""
-        return self.multipliers[:, -3:]
+        return self.multipliers[:, self.layout.driving_rows]
 
     def energy(self) -> np.ndarray:
-        p = pack(self.manipulator)
-        return np.array([energy(np.concatenate([a, b]), p.ipar, p.fpar, p.modal)
-                         for a, b in zip(self.x, self.xd)])
+        p = Packed(self.manipulator)
+        return np.array([energy(p, np.concatenate([a, b])) for a, b in zip(self.x, self.xd)])
 
     def window(self, t_end: float) -> "Result":
         keep = self.t <= t_end + 1e-12
@@ -115,18 +114,18 @@ class Simulation:
     def __init__(self, m: Manipulator, *, eta0=None, eta_dot0=None,
                  drive0: DriveSample | None = None, t0: float = 0.0):
         self.m = m
-        self.packed = pack(m)
+        self.packed = Packed(m)
+        self.options = integrator.options(m.solver.rtol, m.solver.atol,
+                                          m.solver.max_constraint_residual,
+                                          MAX_STEPS_PER_INTERVAL)
         self.t = float(t0)
         self.drive = np.array(drive0 if drive0 is not None else self._builtin(self.t), float)
         self.y = consistent_state(m, self.drive, eta0, eta_dot0)
         self.h = 1e-5
         self.stats = {"accepted": 0, "rejected": 0, "evaluations": 0}
-        self.multipliers = np.empty(2 * m.n + 3)
-        integrator.state_derivative(self.y, self.t, self.drive, *self.packed.args,
-                                    self.multipliers)
-        self.stepper = integrator.Stepper(
-            len(self.y), len(self.multipliers), *self.packed.args, m.solver.rtol,
-            m.solver.atol, m.solver.max_constraint_residual, MAX_STEPS_PER_INTERVAL)
+        self.multipliers = np.empty(self.packed.layout.constraints)
+        integrator.state_derivative(self.packed, self.y, self.t, self.drive, self.multipliers)
+        self.stepper = integrator.Grid(self.packed, self.options, 2)  # the stepping API's
 
     def _builtin(self, t: float) -> DriveSample:
         pos, vel, acc = driving(self.m, t)
@@ -135,7 +134,7 @@ class Simulation:
     def current(self) -> Result:
         """The current state (at self.t) as a one-row Result, like `advance` returns."""
         half = len(self.y) // 2
-        residual = closure_residual(self.y, self.drive, *self.packed.args)
+        residual = closure_residual(self.packed, self.y, self.drive)
         return Result(self.m, np.array([self.t]), self.y[None, :half].copy(),
                       self.y[None, half:].copy(), self.multipliers[None].copy(),
                       np.array([residual]), self.drive[0][None].copy(), self.stats)
@@ -144,9 +143,9 @@ class Simulation:
         """Integrate to t_next; returns a one-row Result at t_next."""
         drive = np.array(drive if drive is not None else self._builtin(t_next), float)
         st = self.stepper
-        status, k, h = st.step(self.y, self.h, self.t, t_next, self.drive, drive)
-        ys, yds, lams, res = self._finish(status, k, h, st.t, st.y.copy(), st.out_y,
-                                          st.out_lam, st.out_res, st.stats)
+        st.y[:], st.t[:] = self.y, (self.t, t_next)
+        st.drives[0], st.drives[1] = self.drive, drive
+        ys, yds, lams, res = self._finish(st.run(self.h), st, st.y.copy())
         self.drive = drive
         return Result(self.m, np.array([self.t]), ys[1:].copy(), yds[1:].copy(),
                       lams[1:].copy(), res[1:].copy(), drive[0][None], self.stats)
@@ -162,31 +161,24 @@ class Simulation:
         return Result(self.m, t, ys, yds, lams, res, drives[:, 0], self.stats)
 
     def _run(self, t, drives):
-        m = self.m
-        size = len(self.y)
-        out_y = np.zeros((len(t), size))
-        out_lam = np.zeros((len(t), len(self.multipliers)))
-        out_res = np.zeros(len(t))
-        stats = np.zeros(4, np.int64)
-        y = self.y.copy()
-        status, k, h = integrator.run(
-            y, self.h, t, drives, *self.packed.args, m.solver.rtol, m.solver.atol,
-            m.solver.max_constraint_residual, MAX_STEPS_PER_INTERVAL,
-            out_y, out_lam, out_res, stats)
-        return self._finish(status, k, h, t, y, out_y, out_lam, out_res, stats)
+        grid = integrator.Grid(self.packed, self.options, len(t))
+        grid.t[:], grid.drives[:], grid.y[:] = t, drives, self.y
+        return self._finish(grid.run(self.h), grid, grid.y)
 
-    def _finish(self, status, k, h, t, y, out_y, out_lam, out_res, stats):
-        """Book a kernel call: statistics, failure -> IntegrationError, else y (a copy of
-        the caller's, never a buffer reused by the next call) is the new state;
-        -> (x, xd, lambda, residual)."""
-        for key, v in zip(("accepted", "rejected", "evaluations"), stats[:3]):
+    def _finish(self, status, grid: integrator.Grid, y):
+        """Book a kernel call: statistics, failure -> IntegrationError, else y (never a
+        buffer reused by the next call) is the new state; -> (x, xd, lambda, residual)."""
+        io = grid.io
+        for key, v in zip(("accepted", "rejected", "evaluations"), io.stats[:3]):
             self.stats[key] += int(v)
+        k = io.k
         if status != integrator.OK:
-            raise IntegrationError(self._failure(status, t[k], out_y[k + 1], stats, out_res[k + 1]))
-        self.y, self.h, self.t = y, h, float(t[-1])
-        self.multipliers = out_lam[-1].copy()
+            raise IntegrationError(self._failure(status, grid.t[k], grid.out_y[k + 1],
+                                                 io.stats, grid.out_res[k + 1]))
+        self.y, self.h, self.t = y, io.h, float(grid.t[-1])
+        self.multipliers = grid.out_lam[-1].copy()
         half = len(y) // 2
-        return out_y[:, :half], out_y[:, half:], out_lam, out_res
+        return grid.out_y[:, :half], grid.out_y[:, half:], grid.out_lam, grid.out_res
 
     def _failure(self, status, t, y, stats, residual) -> str:
         text = integrator.STATUS_TEXT[status]
@@ -203,7 +195,7 @@ class Simulation:
         return f"integration failed after t = {t:.6g} s: {text}"
 
     def energy(self) -> float:
-        return float(energy(self.y, self.packed.ipar, self.packed.fpar, self.packed.modal))
+        return float(energy(self.packed, self.y))
 
 
 def time_grid(duration: float, rate: float) -> np.ndarray:

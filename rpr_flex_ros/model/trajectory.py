@@ -2,8 +2,10 @@
 
 The reference is the platform pose (x_p, y_p, phi_p) with its first two time derivatives;
 the driving coordinates (rho_d, theta_d, phi_p) of the driven chain follow from rigid inverse
-kinematics of that chain, with their derivatives in closed form. The loops are compiled C
-(kernel.c), so a scalar call (the stepping API, every millisecond) costs microseconds.
+kinematics of that chain, with their derivatives in closed form. Between drive samples the
+kernel interpolates by a quintic Hermite polynomial per interval (`hermite`, `drive_eval`).
+The loops are compiled C (kernel/trajectory.c), so a scalar call (the stepping API, every
+millisecond) costs microseconds.
 """
 from __future__ import annotations
 
@@ -19,6 +21,8 @@ from .params import Manipulator
 _P, _D, _L = C.VOIDP, C.DBL, C.LONG
 _circle_c = C.declare("rpr_circle", None, _P, _L, _D, _D, _D, _D, _D, _P)
 _chain_ik_c = C.declare("rpr_chain_ik", None, _P, _L, _D, _D, _D, _D, _D, _P)
+_drive_eval = C.declare("rpr_drive_eval", None, C.F64, _D, C.F64W)
+_hermite = C.declare("rpr_hermite", None, _D, C.F64, C.F64, C.F64W)
 
 
 @dataclass(frozen=True)
@@ -101,3 +105,16 @@ def driving(m: Manipulator, t):
     out = np.concatenate([ik, rows[:, :, 2:3]], axis=2)  # (K, 3, 3): rho, theta, phi_p
     shape = t.shape + (3,)
     return out[:, 0].reshape(shape), out[:, 1].reshape(shape), out[:, 2].reshape(shape)
+
+
+def drive_eval(dc, tau, out):
+    """Quintic drive polynomial rows dc (3, 6) in tau: out[0]=pos, out[1]=vel, out[2]=acc."""
+    _drive_eval(C.arg_in(dc, "dc", shape=(3, 6)), float(tau), C.arg_out(out, "out", shape=(3, 3)))
+
+
+def hermite(h, start, end, dc):
+    """Quintic per drive coordinate on [0, h] matching pos, vel, acc (rows of start and end,
+    each (3, 3)) at both ends, so the moving constraints are C2 across intervals: dc (3, 6)
+    of ascending powers of tau."""
+    _hermite(float(h), C.arg_in(start, "start", shape=(3, 3)), C.arg_in(end, "end", shape=(3, 3)),
+             C.arg_out(dc, "dc", shape=(3, 6)))

@@ -12,7 +12,7 @@ import threading
 
 import numpy as np
 
-from ..model.dynamics import drive_eval, hermite
+from ..model.trajectory import drive_eval, hermite
 from .messages import NS
 
 

@@ -1,0 +1,223 @@
+/* kernel.h: the compiled kernel of rpr_flex_ros.model, one header for its files.
+ *
+ *   model.c                 equations of motion (M, Q), closure, Schur-complement
+ *                           accelerations, projection, residual, energy (dynamics.py)
+ *   actuation_prescribed.c  the driving constraints of Eqs 23-25 (rho_d, theta_d, phi_p
+ *                           follow the drive samples)
+ *   dop853.c                adaptive DOP853 over one output interval, step control constants
+ *   run.c                   the output-grid loop shared by every integrator (integrator.py)
+ *   trajectory.c            reference circle, rigid IK, quintic Hermite drive (trajectory.py)
+ *   registry.c              the tables: method id -> integrator, actuation id -> actuation
+ *
+ * Plain C99, no Python API: setuptools builds every *.c of this folder into
+ * rpr_flex_ros/model/_kernel*.so with -fvisibility=hidden, so only functions marked RPR_API
+ * are exported (those _clib.py and its users call); the RPR_INTERNAL ones are shared between
+ * the files here. Build without -ffast-math and with -ffp-contract=off (setup.py): every
+ * operation keeps the order written, so results do not depend on compiler or CPU.
+ *
+ * Python mirrors the three structs below once, as ctypes.Structure in _clib.py, and checks
+ * their sizes against rpr_struct_sizes at import. Status, method and actuation names come
+ * from rpr_status_name / rpr_method_name / rpr_actuation_name: Python holds no copy of the
+ * enums.
+ *
+ * Adding an integrator: write <name>.c defining a `const rpr_integrator rpr_<name>` (a
+ * workspace size and an `interval` function with the contract below; use rpr_accelerations
+ * for the right-hand side and rpr_project after each accepted step), add its id before
+ * RPR_N_METHODS in enum rpr_method and its entry to rpr_integrators[] in registry.c. Python
+ * selects it by the name given in the struct (RunOptions.method = _clib.METHODS[name]).
+ *
+ * Adding an actuation mode (e.g. effort): write actuation_<name>.c defining a
+ * `const rpr_actuation rpr_actuation_<name>` (how many driving-constraint rows it appends to
+ * the 2n closure rows, their Phi / Phi_q / gamma / velocity target, and any generalised
+ * actuator forces added to Q), add its id before RPR_N_ACTUATIONS and its entry to
+ * rpr_actuations[] in registry.c. rpr_model.actuation selects it; everything in model.c
+ * (constraint count, Schur solve, projection) follows from the entry.
+ */
+#ifndef RPR_KERNEL_H
+#define RPR_KERNEL_H
+
+#include <stdint.h>
+
+#define RPR_API __attribute__((visibility("default")))
+#define RPR_INTERNAL __attribute__((visibility("hidden")))
+
+typedef int64_t i64;
+
+/* Result of a run (rpr_run) and of the checked entry points. */
+enum rpr_status {
+    RPR_OK,
+    RPR_SINGULAR,        /* the KKT system became singular or the state non-finite */
+    RPR_STEP_UNDERFLOW,  /* the step size fell below its floor */
+    RPR_TOO_MANY_STEPS,  /* the step budget of an interval was exhausted */
+    RPR_STROKE,          /* a chain left its stroke 0 <= rho_i <= l (stats[3]: which) */
+    RPR_DRIFT,           /* the closure residual exceeded max_residual */
+    RPR_NO_MEMORY,       /* a scratch allocation failed */
+    RPR_BAD_OPTION,      /* unknown method / actuation id, or a workspace too small */
+    RPR_N_STATUS
+};
+
+enum rpr_method { RPR_METHOD_DOP853, RPR_N_METHODS };
+enum rpr_actuation_mode { RPR_ACTUATION_PRESCRIBED, RPR_N_ACTUATIONS };
+
+/* One manipulator (dynamics.pack builds it from params.Manipulator). SI units. */
+typedef struct {
+    i64 n;                    /* chains */
+    i64 r;                    /* assumed modes per link */
+    i64 driven;               /* driven chain, 0-based */
+    i64 axial_term;           /* 1: keep -w theta' in the axial link velocity (kappa) */
+    i64 actuation;            /* enum rpr_actuation_mode */
+    double length;            /* l, link length = stroke, m */
+    double mass;              /* m, link mass, kg */
+    double cylinder_inertia;  /* I_c, kg m^2 */
+    double platform_mass;     /* m_p, kg */
+    double platform_inertia;  /* I_p, kg m^2 */
+    double attachment_radius; /* r_PC, m */
+    double load[3];           /* constant F_x (N), F_y (N), T_z (N m) on the platform */
+    double harmonic[3];       /* amplitudes of the harmonic load, same units */
+    double harmonic_omega;    /* rad/s */
+    double harmonic_phase;    /* rad */
+    const double *chains;     /* (n, 3): base joint x, y (m), attachment angle phi_i (rad) */
+    const double *mean;       /* (r) a_j = int psi_j */
+    const double *moment;     /* (r) b_j = int xi psi_j */
+    const double *tip;        /* (r) psi_j(1) */
+    const double *stiffness;  /* (r) k_j = EI alpha_j^4 / l^3, N/m */
+    const double *damping;    /* (r) c_j = 2 zeta m omega_j, N s/m */
+} rpr_model;
+
+/* How to integrate (integrator.py fills it from params.Solver). */
+typedef struct {
+    i64 method;                /* enum rpr_method */
+    double rtol, atol;         /* local error tolerances of the adaptive step */
+    double max_residual;       /* closure residual bound at the output times, m */
+    i64 max_steps;             /* step budget per output interval */
+    i64 projection_iterations; /* Gauss-Newton steps of the projection after each step */
+} rpr_run_options;
+
+/* The arrays of one run over an output grid. */
+typedef struct {
+    double *y;             /* (2N) state at t_grid[0] in, the last state reached out */
+    const double *t_grid;  /* (n_grid) output times */
+    i64 n_grid;
+    const double *drives;  /* (n_grid, 3, 3): rows pos, vel, acc of the drive at t_grid[k] */
+    double *out_y;         /* (n_grid, 2N): rows 1.. filled */
+    double *out_lam;       /* (n_grid, mc) */
+    double *out_res;       /* (n_grid) closure residual max|Gamma|, m */
+    double *workspace;     /* scratch of rpr_run_workspace doubles, or NULL: allocated here */
+    i64 workspace_size;
+    double h;              /* initial step in, the step to continue with out */
+    i64 k;                 /* out: last completed grid index */
+    i64 stats[4];          /* out: accepted, rejected steps, rhs evaluations, stroke chain */
+} rpr_run_io;
+
+/* ------------------------------------------------- index layout (kinematics.Layout) */
+/* X = [rho_1..n, theta_1..n, x_p, y_p, phi_p, eta_11..eta_1r, .., eta_n1..eta_nr] */
+static inline i64 rpr_rigid(const rpr_model *m) { return 2 * m->n + 3; }
+static inline i64 rpr_coords(const rpr_model *m) { return 2 * m->n + 3 + m->n * m->r; }
+static inline i64 rpr_theta(const rpr_model *m, i64 i) { return m->n + i; }
+static inline i64 rpr_platform(const rpr_model *m) { return 2 * m->n; }
+static inline i64 rpr_eta(const rpr_model *m, i64 i) { return 2 * m->n + 3 + i * m->r; }
+/* constraint rows: 2n closure rows (Eqs 18-19), then the actuation's driving rows */
+static inline i64 rpr_closure_rows(const rpr_model *m) { return 2 * m->n; }
+
+/* max(a, b) and min(a, b) as Python evaluates them: b only if b > a (b < a) */
+static inline double rpr_max(double a, double b) { return b > a ? b : a; }
+static inline double rpr_min(double a, double b) { return b < a ? b : a; }
+
+/* ------------------------------------------------- actuation (driving constraints) */
+/* drv (3, 3) is the drive at one time: rows value, rate, second derivative of the three
+ * driving quantities (for "prescribed": rho_d, theta_d, phi_p). */
+typedef struct {
+    const char *name;
+    i64 rows; /* driving-constraint rows after the 2n closure rows */
+    /* their Phi into phi (rows) and Phi_q into jac (rows, N), jac already zero */
+    void (*constraints)(const rpr_model *m, const double *q, const double *drv, double *phi,
+                        double *jac);
+    /* their gamma (right side of Phi_q q'' = gamma) into out (rows) */
+    void (*gamma)(const rpr_model *m, const double *q, const double *qd, const double *drv,
+                  double *out);
+    /* v (rows) holds Phi_q qd of these rows: subtract their velocity target */
+    void (*velocity)(const rpr_model *m, const double *drv, double *v);
+    /* add generalised actuator forces to Q (N); NULL when the mode applies none */
+    void (*forces)(const rpr_model *m, const double *q, const double *qd, const double *drv,
+                   double *force);
+} rpr_actuation;
+
+RPR_INTERNAL extern const rpr_actuation *const rpr_actuations[RPR_N_ACTUATIONS];
+/* the model's actuation entry (NULL for an unknown id) */
+RPR_INTERNAL const rpr_actuation *rpr_actuation_of(const rpr_model *m);
+/* all constraint rows: 2n + the actuation's rows */
+RPR_INTERNAL i64 rpr_cons(const rpr_model *m);
+
+/* ------------------------------------------------- model.c */
+RPR_API i64 rpr_constraints(const rpr_model *m, const double *q, const double *drv,
+                            double *phi, double *jac);
+RPR_API void rpr_gamma(const rpr_model *m, const double *q, const double *qd,
+                       const double *drv, double *out);
+RPR_API i64 rpr_mass_and_forces(const rpr_model *m, const double *q, const double *qd,
+                                double t, double *mass, double *force);
+/* doubles of scratch rpr_accelerations needs */
+RPR_API i64 rpr_accelerations_workspace(const rpr_model *m);
+/* y = [q, qd] -> ydot = [qd, q''] and lam (mc); 1 if solved, 0 if S was singular */
+RPR_API int rpr_accelerations(const rpr_model *m, const double *y, double t,
+                              const double *drv, double *ydot, double *lam, double *ws);
+RPR_API i64 rpr_closure_residual(const rpr_model *m, const double *y, const double *drv,
+                                 double *out);
+RPR_API i64 rpr_energy(const rpr_model *m, const double *y, double *out);
+/* in-place LU with partial pivoting; solves a x = b into b; 0 if singular */
+RPR_INTERNAL int rpr_lu_solve(double *a, double *b, i64 n);
+/* doubles of scratch rpr_project / rpr_closure_residual_ws need */
+RPR_INTERNAL i64 rpr_project_workspace(const rpr_model *m);
+/* drift control: Gauss-Newton projection of q onto Phi = 0, then of qd onto the velocity
+ * constraints, in place on y; returns the closure residual before the velocity step */
+RPR_INTERNAL double rpr_project(const rpr_model *m, double *y, const double *drv,
+                                i64 iterations, double *ws);
+RPR_INTERNAL double rpr_closure_residual_ws(const rpr_model *m, const double *y,
+                                            const double *drv, double *ws);
+
+/* ------------------------------------------------- trajectory.c */
+RPR_API void rpr_drive_eval(const double *dc, double tau, double *out);
+RPR_API void rpr_hermite(double h, const double *start, const double *end, double *dc);
+RPR_API void rpr_circle(const double *t, i64 count, double cx, double cy, double radius,
+                        double omega, double phi, double *out);
+RPR_API void rpr_chain_ik(const double *pose, i64 count, double ax, double ay, double phi_i,
+                          double r_pc, double length, double *out);
+
+/* ------------------------------------------------- integrators */
+/* One output interval [t0, t0 + span] with the drive polynomial dc (3, 6) of
+ * rpr_hermite, in tau = t - t0. */
+typedef struct {
+    double t0, span;
+    double dc[18];
+    double h_min; /* step floor: below it the step has underflowed */
+} rpr_interval;
+
+typedef struct {
+    const char *name;
+    /* doubles of scratch `interval` needs (it may use all of it freely) */
+    i64 (*workspace)(const rpr_model *m);
+    /* Advance y (2N) over the interval: on RPR_OK y is the (projected) state at t0 + span
+     * and lam (mc) its multipliers there; *h is the step to start with in and the step to
+     * continue with out; stats[0..2] (accepted, rejected, rhs evaluations) are incremented.
+     * Returns RPR_OK or a failure status (the grid loop in run.c adds the residual, stroke
+     * and finiteness checks at the output time). */
+    i64 (*interval)(const rpr_model *m, const rpr_run_options *opt, const rpr_interval *iv,
+                    double *y, double *lam, double *h, i64 *stats, double *ws);
+} rpr_integrator;
+
+RPR_INTERNAL extern const rpr_integrator *const rpr_integrators[RPR_N_METHODS];
+/* the DOP853 tableau as used (A 12x12, B 12, C 12, E3 13, E5 13: 194 doubles), for the test
+ * that compares it with scipy's */
+RPR_API void rpr_dop853_tableau(double *out);
+
+/* ------------------------------------------------- run.c */
+RPR_API i64 rpr_run_workspace(const rpr_model *m, const rpr_run_options *opt);
+RPR_API i64 rpr_run(const rpr_model *m, const rpr_run_options *opt, rpr_run_io *io);
+
+/* ------------------------------------------------- registry.c */
+RPR_API const char *rpr_status_name(i64 status);
+RPR_API const char *rpr_method_name(i64 method);
+RPR_API const char *rpr_actuation_name(i64 actuation);
+/* sizeof rpr_model, rpr_run_options, rpr_run_io: _clib.py checks its mirrors */
+RPR_API void rpr_struct_sizes(i64 *out);
+
+#endif

@@ -1,0 +1,52 @@
+/* The tables of the kernel: method id -> integrator, actuation id -> actuation mode (each
+ * entry defined in its own file), and the names Python reads them by. Adding an integrator
+ * or an actuation mode: its id in kernel.h's enum, its file, one line here. */
+#include <stddef.h>
+
+#include "kernel.h"
+
+extern const rpr_integrator rpr_dop853;
+extern const rpr_actuation rpr_actuation_prescribed;
+
+const rpr_integrator *const rpr_integrators[RPR_N_METHODS] = {
+    [RPR_METHOD_DOP853] = &rpr_dop853,
+};
+
+const rpr_actuation *const rpr_actuations[RPR_N_ACTUATIONS] = {
+    [RPR_ACTUATION_PRESCRIBED] = &rpr_actuation_prescribed,
+};
+
+static const char *const status_names[RPR_N_STATUS] = {
+    [RPR_OK] = "ok",
+    [RPR_SINGULAR] = "singular",
+    [RPR_STEP_UNDERFLOW] = "step_underflow",
+    [RPR_TOO_MANY_STEPS] = "too_many_steps",
+    [RPR_STROKE] = "stroke",
+    [RPR_DRIFT] = "drift",
+    [RPR_NO_MEMORY] = "no_memory",
+    [RPR_BAD_OPTION] = "bad_option",
+};
+
+/* names by id, NULL past the last one (how Python enumerates them) */
+const char *rpr_status_name(i64 status)
+{
+    return status >= 0 && status < RPR_N_STATUS ? status_names[status] : NULL;
+}
+
+const char *rpr_method_name(i64 method)
+{
+    return method >= 0 && method < RPR_N_METHODS ? rpr_integrators[method]->name : NULL;
+}
+
+const char *rpr_actuation_name(i64 actuation)
+{
+    return actuation >= 0 && actuation < RPR_N_ACTUATIONS ? rpr_actuations[actuation]->name
+                                                          : NULL;
+}
+
+void rpr_struct_sizes(i64 *out)
+{
+    out[0] = (i64)sizeof(rpr_model);
+    out[1] = (i64)sizeof(rpr_run_options);
+    out[2] = (i64)sizeof(rpr_run_io);
+}
