@@ -4,7 +4,10 @@
 
 Prints, per manipulator (r = 3, default tolerances), the wall time and real-time factor of
 0.1 s and 1 s batch runs with their deviation error against an rtol = 1e-12 reference, and
-of the stepping API at dt = 1 ms; then `rpr-flex simulate --manipulator 3rpr --duration 0.5`
+of the stepping API (Simulation.advance) at dt = 1 ms over 2 s, with its real-time factor by
+CPU time (time.process_time, robust to a loaded machine) and its overhead per interval: the
+CPU time beyond a batch run of the same grid, which does the same kernel work in one call;
+then `rpr-flex simulate --manipulator 3rpr --duration 0.5`
 as a whole process (best of --repeat) beside the Exudyn baseline run in the same session
 (benchmarks/exudyn_3rpr.py with the interpreter given by --exudyn or $EXUDYN_PYTHON; the
 issue's reference figure, 6.8 s, is shown when no Exudyn is installed); last, the start-up
@@ -37,31 +40,50 @@ def best_of(fn, repeat: int) -> float:
     return min(times)
 
 
-def batch_figures(repeat: int, durations) -> list[dict]:
+def batch_figures(repeat: int, durations, batch: bool = True) -> list[dict]:
     from rpr_flex_ros.model import params, solver
     rows = []
     for name in params.MANIPULATORS:
         m = params.load(name)
         ref = solver.simulate(params.load(name, {"solver.rtol": 1e-12, "solver.atol": 1e-14}),
                               1.0, 1000.0)
-        for duration in durations:
+        for duration in durations if batch else ():
             res = solver.simulate(m, duration, 1000.0)
             err = np.abs(res.deviation - ref.deviation[:len(res.t)]).max()
             wall = best_of(lambda: solver.simulate(m, duration, 1000.0), repeat)
             rows.append({"manipulator": name, "mode": "batch", "sim_s": duration, "wall_s": wall,
                          "rtf": duration / wall, "deviation_error_m": float(err),
                          "evaluations": res.stats["evaluations"]})
-        sim = solver.Simulation(m)
-        steps = 1000
-        t0 = time.perf_counter()
-        for k in range(1, steps + 1):
-            last = sim.advance(k * 1e-3)
-        wall = time.perf_counter() - t0
-        err = abs(last.deviation[0] - ref.deviation[steps])
-        rows.append({"manipulator": name, "mode": "stepping dt=1ms", "sim_s": 1.0, "wall_s": wall,
-                     "rtf": 1.0 / wall, "deviation_error_m": float(err),
-                     "evaluations": sim.stats["evaluations"]})
+        rows.append(stepping_figures(name, m, ref, repeat))
     return rows
+
+
+def stepping_figures(name: str, m, ref, repeat: int, duration: float = 2.0,
+                     dt: float = 1e-3) -> dict:
+    """Simulation.advance every dt over duration (best of repeat, CPU and wall time), and
+    the batch run of the same grid (same kernel work, same numbers, one call). The
+    deviation error is taken at 1 s, the end of the reference."""
+    from rpr_flex_ros.model import solver
+    steps, k_ref = int(round(duration / dt)), int(round(1.0 / dt))
+    best = {"cpu_s": float("inf"), "wall_s": float("inf"), "batch_cpu_s": float("inf")}
+    for _ in range(repeat):
+        sim = solver.Simulation(m)
+        c0, w0 = time.process_time(), time.perf_counter()
+        for k in range(1, steps + 1):
+            res = sim.advance(k * dt)
+            if k == k_ref:
+                at_ref = res
+        best["cpu_s"] = min(best["cpu_s"], time.process_time() - c0)
+        best["wall_s"] = min(best["wall_s"], time.perf_counter() - w0)
+        c0 = time.process_time()
+        solver.simulate(m, duration, 1.0 / dt, check_workspace=False)
+        best["batch_cpu_s"] = min(best["batch_cpu_s"], time.process_time() - c0)
+    err = abs(at_ref.deviation[0] - ref.deviation[k_ref])
+    return {"manipulator": name, "mode": "stepping dt=1ms", "sim_s": duration,
+            "wall_s": best["wall_s"], "rtf": duration / best["wall_s"],
+            "cpu_s": best["cpu_s"], "rtf_cpu": duration / best["cpu_s"],
+            "overhead_us": 1e6 * (best["cpu_s"] - best["batch_cpu_s"]) / steps,
+            "deviation_error_m": float(err), "evaluations": sim.stats["evaluations"]}
 
 
 def whole_process(cmd: list[str], repeat: int, env=None) -> float:
@@ -100,6 +122,16 @@ def startup_figures(repeat: int, rows: list[dict]) -> dict:
     return figures
 
 
+def _print_rows(rows: list[dict]) -> None:
+    print(f"{'manipulator':<12}{'mode':<17}{'sim s':>6}{'wall s':>9}{'RTF':>8}"
+          f"{'RTF cpu':>9}{'overhead us':>13}{'dev. error m':>14}{'evaluations':>13}")
+    for r in rows:
+        cpu = (f"{r['rtf_cpu']:>9.2f}{r['overhead_us']:>13.1f}" if "rtf_cpu" in r
+               else f"{'':>9}{'':>13}")
+        print(f"{r['manipulator']:<12}{r['mode']:<17}{r['sim_s']:>6.1f}{r['wall_s']:>9.3f}"
+              f"{r['rtf']:>8.2f}{cpu}{r['deviation_error_m']:>14.1e}{r['evaluations']:>13d}")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
@@ -107,10 +139,15 @@ def main() -> int:
                     help="python interpreter with exudyn installed")
     ap.add_argument("--quick", action="store_true", help="skip the 1 s runs")
     ap.add_argument("--json", action="store_true", help="print the figures as JSON")
+    ap.add_argument("--stepping", action="store_true",
+                    help="only the stepping API rows (CPU-time RTF, overhead per interval)")
     args = ap.parse_args()
 
     durations = (0.1,) if args.quick else (0.1, 1.0)
-    rows = batch_figures(args.repeat, durations)
+    rows = batch_figures(args.repeat, durations, batch=not args.stepping)
+    if args.stepping:
+        _print_rows(rows)
+        return 0
     cli = [str(Path(sys.executable).with_name("rpr-flex")), "simulate", "--manipulator", "3rpr",
            "--duration", "0.5"]
     ours = whole_process(cli, args.repeat)
@@ -121,11 +158,7 @@ def main() -> int:
                           "startup": startup},
                          indent=2))
         return 0
-    print(f"{'manipulator':<12}{'mode':<17}{'sim s':>6}{'wall s':>9}{'RTF':>8}"
-          f"{'dev. error m':>14}{'evaluations':>13}")
-    for r in rows:
-        print(f"{r['manipulator']:<12}{r['mode']:<17}{r['sim_s']:>6.1f}{r['wall_s']:>9.3f}"
-              f"{r['rtf']:>8.2f}{r['deviation_error_m']:>14.1e}{r['evaluations']:>13d}")
+    _print_rows(rows)
     print(f"\nwhole process `{' '.join(['rpr-flex'] + cli[1:])}`: {ours:.2f} s (best of "
           f"{args.repeat}); baseline Exudyn 3-RPR 0.5 s: {base['wall_s']:.2f} s [{base['source']}]"
           f" -> {base['wall_s'] / ours:.1f}x faster")

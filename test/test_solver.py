@@ -49,6 +49,20 @@ def test_batch_equals_stepping():
                                rtol=1e-10, atol=1e-9)
 
 
+def test_builtin_drive_in_the_kernel_equals_the_given_drive():
+    # advance() without a drive computes the reference inside the kernel call; given the
+    # same samples from trajectory.driving (the batch API's), the run is the same bit for bit.
+    from rpr_flex_ros.model.trajectory import driving
+    m = params.load("2rpr")
+    builtin, given = solver.Simulation(m), solver.Simulation(m)
+    for k in range(1, 11):
+        a, b = builtin.advance(k / 1000.0), given.advance(k / 1000.0, driving(m, k / 1000.0))
+        np.testing.assert_array_equal(a.drive, b.drive)
+        np.testing.assert_array_equal(a.x, b.x)
+        np.testing.assert_array_equal(a.multipliers, b.multipliers)
+    np.testing.assert_array_equal(builtin.y, given.y)
+
+
 @pytest.mark.parametrize("name, duration", [("1rpr", 0.1), ("3rpr", 0.03)])
 def test_two_formulations_agree(name, duration):
     # Minimal coordinates (closed-form closure, scipy DOP853, exact drive, no multipliers)

@@ -58,10 +58,16 @@ class RunOptions(ctypes.Structure):
                 ("max_steps", _I64), ("projection_iterations", _I64)]
 
 
+class Reference(ctypes.Structure):
+    """rpr_reference of kernel.h: the built-in circle of Eq (22)."""
+    _fields_ = [("centre", _F64 * 2), ("radius", _F64), ("omega", _F64),
+                ("orientation", _F64)]
+
+
 class RunIO(ctypes.Structure):
     """rpr_run_io of kernel.h; pointers into arrays the owner (integrator.Grid) keeps."""
     _fields_ = [("y", _PTR), ("t_grid", _PTR), ("n_grid", _I64), ("drives", _PTR),
-                ("out_y", _PTR), ("out_lam", _PTR), ("out_res", _PTR), ("workspace", _PTR),
+                ("reference", _PTR), ("out_y", _PTR), ("out_lam", _PTR), ("out_res", _PTR), ("workspace", _PTR),
                 ("workspace_size", _I64), ("h", _F64), ("k", _I64), ("stats", _I64 * 4)]
 
 
@@ -72,9 +78,9 @@ def declare(name: str, restype, *argtypes):
 
 
 def _check_layout() -> None:
-    sizes = (LONG * 3)()
+    sizes = (LONG * 4)()
     declare("rpr_struct_sizes", None, ctypes.POINTER(LONG))(sizes)
-    ours = tuple(ctypes.sizeof(s) for s in (Model, RunOptions, RunIO))
+    ours = tuple(ctypes.sizeof(s) for s in (Model, RunOptions, RunIO, Reference))
     if tuple(sizes) != ours:
         raise ImportError(f"the compiled kernel's structs (sizes {tuple(sizes)}) do not match "
                           f"_clib.py's mirrors {ours}: rebuild it with `make setup`")

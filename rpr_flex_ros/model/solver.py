@@ -7,6 +7,7 @@ caller (the node's /rpr/actuator_command preview) as (pos, vel, acc) at each gri
 """
 from __future__ import annotations
 
+import ctypes
 import math
 from dataclasses import dataclass, field
 
@@ -18,7 +19,7 @@ from . import integrator
 from .dynamics import Packed, closure_residual, constraints, energy
 from .kinematics import Layout, check_trajectory, coordinates_from_modes, tip_deflections
 from .params import Manipulator
-from .trajectory import driving
+from .trajectory import driving, reference_struct
 
 MAX_STEPS_PER_INTERVAL = 200_000
 DriveSample = tuple  # (pos (3,), vel (3,), acc (3,)) of (rho_d, theta_d, phi_p)
@@ -126,6 +127,7 @@ class Simulation:
         self.multipliers = np.empty(self.packed.layout.constraints)
         integrator.state_derivative(self.packed, self.y, self.t, self.drive, self.multipliers)
         self.stepper = integrator.Grid(self.packed, self.options, 2)  # the stepping API's
+        self._reference = reference_struct(m)  # advance's built-in drive, computed in C
 
     def _builtin(self, t: float) -> DriveSample:
         pos, vel, acc = driving(self.m, t)
@@ -140,45 +142,54 @@ class Simulation:
                       np.array([residual]), self.drive[0][None].copy(), self.stats)
 
     def advance(self, t_next: float, drive: DriveSample | None = None) -> Result:
-        """Integrate to t_next; returns a one-row Result at t_next."""
-        drive = np.array(drive if drive is not None else self._builtin(t_next), float)
+        """Integrate to t_next; returns a one-row Result at t_next.
+
+        The simulator node's per-millisecond call: one kernel call on buffers made once
+        (the built-in drive is computed inside it), then copies of the new row."""
         st = self.stepper
-        st.y[:], st.t[:] = self.y, (self.t, t_next)
-        st.drives[0], st.drives[1] = self.drive, drive
-        ys, yds, lams, res = self._finish(st.run(self.h), st, st.y.copy())
-        self.drive = drive
-        return Result(self.m, np.array([self.t]), ys[1:].copy(), yds[1:].copy(),
-                      lams[1:].copy(), res[1:].copy(), drive[0][None], self.stats)
+        st.y[:] = self.y
+        st.t[0], st.t[1] = self.t, t_next
+        st.drives[0] = self.drive
+        if drive is None:
+            st.io.reference = ctypes.addressof(self._reference)
+        else:
+            st.io.reference = None
+            st.drives[1] = drive
+        self._finish(st.run(self.h), st, st.y.copy())
+        self.drive = st.drives[1].copy()
+        row, half = st.out_y[1:].copy(), len(self.y) // 2  # the Result's own copy
+        return Result(self.m, st.t[1:].copy(), row[:, :half], row[:, half:],
+                      st.out_lam[1:].copy(), st.out_res[1:].copy(), self.drive[0][None],
+                      self.stats)
 
     def run_grid(self, t: np.ndarray, pos, vel, acc) -> Result:
         """Batch over a grid whose first time is the current time (same kernel, one call)."""
         y0, lam0 = self.y.copy(), self.multipliers.copy()
         drives = np.ascontiguousarray(np.stack([pos, vel, acc], 1), dtype=float)
         drives[0] = self.drive
-        ys, yds, lams, res = self._run(t, drives)
-        ys[0], yds[0], lams[0], res[0] = y0[:len(y0) // 2], y0[len(y0) // 2:], lam0, 0.0
+        grid = integrator.Grid(self.packed, self.options, len(t))
+        grid.t[:], grid.drives[:], grid.y[:] = t, drives, self.y
+        self._finish(grid.run(self.h), grid, grid.y)
+        half = len(y0) // 2
+        ys, yds, lams, res = grid.out_y[:, :half], grid.out_y[:, half:], grid.out_lam, grid.out_res
+        ys[0], yds[0], lams[0], res[0] = y0[:half], y0[half:], lam0, 0.0
         self.drive = drives[-1]
         return Result(self.m, t, ys, yds, lams, res, drives[:, 0], self.stats)
 
-    def _run(self, t, drives):
-        grid = integrator.Grid(self.packed, self.options, len(t))
-        grid.t[:], grid.drives[:], grid.y[:] = t, drives, self.y
-        return self._finish(grid.run(self.h), grid, grid.y)
-
-    def _finish(self, status, grid: integrator.Grid, y):
+    def _finish(self, status, grid: integrator.Grid, y) -> None:
         """Book a kernel call: statistics, failure -> IntegrationError, else y (never a
-        buffer reused by the next call) is the new state; -> (x, xd, lambda, residual)."""
+        buffer reused by the next call) is the new state."""
         io = grid.io
-        for key, v in zip(("accepted", "rejected", "evaluations"), io.stats[:3]):
-            self.stats[key] += int(v)
-        k = io.k
+        stats, counts = self.stats, io.stats
+        stats["accepted"] += counts[0]
+        stats["rejected"] += counts[1]
+        stats["evaluations"] += counts[2]
         if status != integrator.OK:
+            k = io.k
             raise IntegrationError(self._failure(status, grid.t[k], grid.out_y[k + 1],
-                                                 io.stats, grid.out_res[k + 1]))
+                                                 counts, grid.out_res[k + 1]))
         self.y, self.h, self.t = y, io.h, float(grid.t[-1])
         self.multipliers = grid.out_lam[-1].copy()
-        half = len(y) // 2
-        return grid.out_y[:, :half], grid.out_y[:, half:], grid.out_lam, grid.out_res
 
     def _failure(self, status, t, y, stats, residual) -> str:
         text = integrator.STATUS_TEXT[status]

@@ -62,12 +62,23 @@ def _pose_rows(pose: PoseDerivatives) -> np.ndarray:
                                           np.reshape(pose.acc, (-1, 3))], 1), dtype=float)
 
 
-def _reference_rows(m: Manipulator, t: np.ndarray) -> np.ndarray:
+def _circle_of(m: Manipulator) -> tuple:
+    """(cx, cy, R, omega, phi_p) of the reference circle."""
     tr = m.trajectory
-    cx, cy = tr.centre_xy
+    return (*tr.centre_xy, tr.radius, 2.0 * math.pi * tr.frequency, tr.orientation)
+
+
+def reference_struct(m: Manipulator) -> C.Reference:
+    """The reference for the kernel, which then computes the drive itself (the stepping
+    API's built-in drive: the same C functions as `driving`, so the same numbers)."""
+    cx, cy, radius, omega, phi = _circle_of(m)
+    return C.Reference(centre=(C.DBL * 2)(cx, cy), radius=radius, omega=omega,
+                       orientation=phi)
+
+
+def _reference_rows(m: Manipulator, t: np.ndarray) -> np.ndarray:
     out = np.empty((t.size, 3, 3))
-    _circle(np.ascontiguousarray(t, dtype=float).ravel(), cx, cy, tr.radius,
-            2.0 * math.pi * tr.frequency, tr.orientation, out)
+    _circle(np.ascontiguousarray(t, dtype=float).ravel(), *_circle_of(m), out)
     return out
 
 

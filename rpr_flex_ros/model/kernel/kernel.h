@@ -15,7 +15,7 @@
  * the files here. Build without -ffast-math and with -ffp-contract=off (setup.py): every
  * operation keeps the order written, so results do not depend on compiler or CPU.
  *
- * Python mirrors the three structs below once, as ctypes.Structure in _clib.py, and checks
+ * Python mirrors the structs below once, as ctypes.Structure in _clib.py, and checks
  * their sizes against rpr_struct_sizes at import. Status, method and actuation names come
  * from rpr_status_name / rpr_method_name / rpr_actuation_name: Python holds no copy of the
  * enums.
@@ -93,12 +93,21 @@ typedef struct {
     i64 projection_iterations; /* Gauss-Newton steps of the projection after each step */
 } rpr_run_options;
 
+/* The built-in reference of Eq (22): the platform centre on a circle, phi_p constant. */
+typedef struct {
+    double centre[2];   /* m */
+    double radius;      /* m */
+    double omega;       /* 2 pi f, rad/s */
+    double orientation; /* phi_p, rad */
+} rpr_reference;
+
 /* The arrays of one run over an output grid. */
 typedef struct {
     double *y;             /* (2N) state at t_grid[0] in, the last state reached out */
     const double *t_grid;  /* (n_grid) output times */
     i64 n_grid;
-    const double *drives;  /* (n_grid, 3, 3): rows pos, vel, acc of the drive at t_grid[k] */
+    double *drives;        /* (n_grid, 3, 3): rows pos, vel, acc of the drive at t_grid[k] */
+    const rpr_reference *reference; /* NULL, or drives[1..] are computed here from it */
     double *out_y;         /* (n_grid, 2N): rows 1.. filled */
     double *out_lam;       /* (n_grid, mc) */
     double *out_res;       /* (n_grid) closure residual max|Gamma|, m */
@@ -181,6 +190,10 @@ RPR_API void rpr_circle(const double *t, i64 count, double cx, double cy, double
                         double omega, double phi, double *out);
 RPR_API void rpr_chain_ik(const double *pose, i64 count, double ax, double ay, double phi_i,
                           double r_pc, double length, double *out);
+/* the drive (3, 3) of the driven chain at t for the reference: rows pos, vel, acc of
+ * (rho_d, theta_d, phi_p), as trajectory.driving computes it */
+RPR_INTERNAL void rpr_reference_drive(const rpr_model *m, const rpr_reference *ref, double t,
+                                      double *drive);
 
 /* ------------------------------------------------- integrators */
 /* One output interval [t0, t0 + span] with the drive polynomial dc (3, 6) of
@@ -217,7 +230,8 @@ RPR_API i64 rpr_run(const rpr_model *m, const rpr_run_options *opt, rpr_run_io *
 RPR_API const char *rpr_status_name(i64 status);
 RPR_API const char *rpr_method_name(i64 method);
 RPR_API const char *rpr_actuation_name(i64 actuation);
-/* sizeof rpr_model, rpr_run_options, rpr_run_io: _clib.py checks its mirrors */
+/* sizeof rpr_model, rpr_run_options, rpr_run_io, rpr_reference: _clib.py checks its
+ * mirrors */
 RPR_API void rpr_struct_sizes(i64 *out);
 
 #endif

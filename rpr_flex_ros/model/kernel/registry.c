@@ -49,4 +49,5 @@ void rpr_struct_sizes(i64 *out)
     out[0] = (i64)sizeof(rpr_model);
     out[1] = (i64)sizeof(rpr_run_options);
     out[2] = (i64)sizeof(rpr_run_io);
+    out[3] = (i64)sizeof(rpr_reference);
 }

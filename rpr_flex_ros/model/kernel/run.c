@@ -1,9 +1,10 @@
 /* The output-grid loop every integrator shares (integrator.py): per interval the quintic
  * drive through the samples at both ends, the method's `interval` (registry.c), then at the
  * output time the closure residual, the rows of the results and the checks (finite state,
- * residual bound, stroke). One call integrates any number of intervals: the batch API passes
- * the whole grid, the stepping API one interval, carrying the step size, so both give the
- * same numbers on the same grid. */
+ * residual bound, stroke). The drive samples are given, or computed here from the built-in
+ * reference (the stepping API's default: no second call per interval). One call integrates
+ * any number of intervals: the batch API passes the whole grid, the stepping API one
+ * interval, carrying the step size, so both give the same numbers on the same grid. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -64,6 +65,8 @@ i64 rpr_run(const rpr_model *m, const rpr_run_options *opt, rpr_run_io *io)
 
     for (k = 0; k < n_grid - 1; k++) {
         const double t0 = t_grid[k], t1 = t_grid[k + 1];
+        if (io->reference)
+            rpr_reference_drive(m, io->reference, t1, io->drives + 9 * (k + 1));
         rpr_hermite(t1 - t0, io->drives + 9 * k, io->drives + 9 * (k + 1), iv.dc);
         iv.t0 = t0;
         iv.span = t1 - t0;

@@ -81,3 +81,17 @@ void rpr_chain_ik(const double *pose, i64 count, double ax, double ay, double ph
         o[5] = (dx * wy - dy * wx) / d2 - 2.0 * cross * dot / (d2 * d2);
     }
 }
+
+void rpr_reference_drive(const rpr_model *m, const rpr_reference *ref, double t, double *drive)
+{
+    double pose[9], ik[6];
+    const double *chain = m->chains + 3 * m->driven;
+    rpr_circle(&t, 1, ref->centre[0], ref->centre[1], ref->radius, ref->omega,
+               ref->orientation, pose);
+    rpr_chain_ik(pose, 1, chain[0], chain[1], chain[2], m->attachment_radius, m->length, ik);
+    for (int d = 0; d < 3; d++) {
+        drive[3 * d] = ik[2 * d];
+        drive[3 * d + 1] = ik[2 * d + 1];
+        drive[3 * d + 2] = pose[3 * d + 2];
+    }
+}
