@@ -1,5 +1,7 @@
 """`rpr-flex`: the command line. Each subcommand lives in rpr_flex_ros/commands/<name>.py
-and provides register(subparsers); errors of the package exit 2 with one line, no traceback."""
+and provides register(subparsers); errors of the package exit 2 with one line, no traceback.
+Only the module of the command given is imported (start-up: a 1 ms `simulate` should cost
+little more than Python and numpy); all of them for --help or an unknown command."""
 from __future__ import annotations
 
 import argparse
@@ -16,7 +18,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="rpr-flex", description="Flexible-link n-RPR manipulators: simulate, compare, analyse.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for name in COMMANDS:
+    argv = sys.argv[1:] if argv is None else argv
+    asked = argv[0].replace("-", "_") if argv else None  # sweep-report: sweep_report.py
+    for name in (asked,) if asked in COMMANDS else COMMANDS:
         importlib.import_module(f"rpr_flex_ros.commands.{name}").register(sub)
     args = parser.parse_args(argv)
     try:
