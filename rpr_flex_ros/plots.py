@@ -2,10 +2,11 @@
 from __future__ import annotations
 
 import re
+from pathlib import Path
 
 import numpy as np
 
-from .errors import RprFlexError
+from . import output
 
 _MANIPULATOR = re.compile(r"^\s*([1-9])\s*-?\s*rpr", re.IGNORECASE)
 
@@ -26,10 +27,10 @@ def _pyplot():
 
 
 def save(fig, path: str) -> None:
+    """Through output.open_output (atomic, never over a directory); format from the suffix."""
     try:
-        fig.savefig(path, dpi=130, bbox_inches="tight")
-    except OSError as exc:
-        raise RprFlexError(f"cannot write {path}: {exc.strerror}") from None
+        with output.open_output(path, "wb") as fh:
+            fig.savefig(fh, dpi=130, bbox_inches="tight", format=Path(path).suffix[1:] or "png")
     finally:
         _pyplot().close(fig)
 

@@ -9,6 +9,7 @@ import sys
 import time
 from pathlib import Path
 
+from .. import output
 from ..errors import RprFlexError
 from ..ros_env import ros_env
 from . import examples
@@ -88,13 +89,7 @@ def run(args) -> int:
     from .analyze import report
 
     out = Path(args.output)
-    if out.exists() and not out.is_dir():
-        raise RprFlexError(f"--output {out}: exists and is not a directory (the demo writes "
-                           f"three bags, figures and report.md into a folder)")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise RprFlexError(f"--output {out}: cannot create the folder: {exc.strerror}") from None
+    out = output.make_dir(out)
     env = ros_env()
     start = time.monotonic()
     bags, offline = [], {}
