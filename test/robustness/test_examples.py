@@ -4,7 +4,9 @@ written, from a folder that holds what a checkout holds (msg_config/, copies of 
 Commands are taken from the README's indented code blocks and from the 'examples:' epilog of
 every subcommand's --help. The README's placeholders are filled in (and only they): SPEC.yaml
 is a 2-point SPEC, HOST:8786 a Dask LocalCluster started here, NAME that SPEC's name, and
-run.mcap a copy of the committed 3-RPR bag (what the recorder example writes)."""
+run.mcap a copy of the committed 3-RPR bag (what the recorder example writes). The fast
+variant: the folder's msg_config/studies/ SPECs keep two values per axis (a 40 mm centre
+grid), so the shipped studies' commands run as written in seconds, not minutes."""
 import json
 import os
 import re
@@ -15,6 +17,7 @@ import sys
 from pathlib import Path
 
 import pytest
+import yaml
 
 from rpr_flex_ros import cli
 from rpr_flex_ros.ros_env import ros_env
@@ -53,9 +56,25 @@ def help_commands() -> list[str]:
             if line.strip().startswith("rpr-flex ")]
 
 
+def _fast(data: dict) -> dict:
+    """The same SPEC with at most two values per axis."""
+    axes = {}
+    for key, raw in data.get("axes", {}).items():
+        if isinstance(raw, list):
+            raw = raw[:2]
+        elif "step" in raw:
+            raw = {**raw, "stop": raw["start"] + raw["step"]}
+        else:
+            raw = {"workspace_spacing": 0.04}
+        axes[key] = raw
+    return {**data, "axes": axes}
+
+
 def _checkout(root: Path) -> Path:
     """A folder like a fresh checkout: msg_config/ (read only here) and copies of the bags."""
-    os.symlink(REPO / "msg_config", root / "msg_config")
+    shutil.copytree(REPO / "msg_config", root / "msg_config")
+    for spec in (root / "msg_config" / "studies").glob("*.yaml"):
+        spec.write_text(yaml.safe_dump(_fast(yaml.safe_load(spec.read_text()))))
     (root / "bags").mkdir()
     for bag in (REPO / "bags").glob("*.mcap"):
         shutil.copy(bag, root / "bags" / bag.name)
