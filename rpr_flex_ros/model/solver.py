@@ -128,6 +128,7 @@ class Simulation:
         integrator.state_derivative(self.packed, self.y, self.t, self.drive, self.multipliers)
         self.stepper = integrator.Grid(self.packed, self.options, 2)  # the stepping API's
         self._reference = reference_struct(m)  # advance's built-in drive, computed in C
+        self._reference_address = ctypes.addressof(self._reference)
 
     def _builtin(self, t: float) -> DriveSample:
         pos, vel, acc = driving(self.m, t)
@@ -151,7 +152,7 @@ class Simulation:
         st.t[0], st.t[1] = self.t, t_next
         st.drives[0] = self.drive
         if drive is None:
-            st.io.reference = ctypes.addressof(self._reference)
+            st.io.reference = self._reference_address
         else:
             st.io.reference = None
             st.drives[1] = drive

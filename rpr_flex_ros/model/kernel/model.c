@@ -30,7 +30,8 @@ i64 rpr_constraints(const rpr_model *m, const double *q, const double *drv, doub
     memset(jac, 0, sizeof(double) * (size_t)(mc * N));
     const double php = q[ip + 2];
     for (i64 i = 0; i < n; i++) {
-        double rho = q[i], th = q[rpr_theta(m, i)];
+        const i64 ti = rpr_theta(m, i);
+        double rho = q[i], th = q[ti];
         i64 e0 = rpr_eta(m, i);
         double w = 0.0;
         for (i64 j = 0; j < r; j++)
@@ -44,8 +45,8 @@ i64 rpr_constraints(const rpr_model *m, const double *q, const double *drv, doub
         phi[2 * i + 1] = m->chains[3 * i + 1] + L * s + w * c - q[ip + 1] - rpc * sa;
         jx[i] = c;
         jy[i] = s;
-        jx[n + i] = -L * s - w * c;
-        jy[n + i] = L * c - w * s;
+        jx[ti] = -L * s - w * c;
+        jy[ti] = L * c - w * s;
         jx[ip] = -1.0;
         jy[ip + 1] = -1.0;
         jx[ip + 2] = rpc * sa;
@@ -115,7 +116,8 @@ static void chain_terms(const rpr_model *m, const double *q, const double *qd, d
     const double *stiff = m->stiffness, *damp = m->damping;
     const i64 ip = rpr_platform(m);
     for (i64 i = 0; i < n; i++) {
-        double rho = q[i], th_d = qd[n + i], rho_d = qd[i];
+        const i64 ti = rpr_theta(m, i);
+        double rho = q[i], th_d = qd[ti], rho_d = qd[i];
         i64 e0 = rpr_eta(m, i);
         double a_eta = 0.0, a_etad = 0.0, eta_eta = 0.0, eta_etad = 0.0;
         for (i64 j = 0; j < r; j++) {
@@ -127,7 +129,7 @@ static void chain_terms(const rpr_model *m, const double *q, const double *qd, d
         mu[i] = -kap * ms * a_eta;
         mtt[i] = m->cylinder_inertia + ms * (l * l / 3.0 + l * rho + rho * rho) + kap * ms * eta_eta;
         force[i] = ms * (0.5 * l + rho) * th_d * th_d + (1.0 + kap) * ms * th_d * a_etad;
-        force[n + i] = (-(1.0 - kap) * ms * rho_d * a_etad - ms * (l + 2.0 * rho) * rho_d * th_d
+        force[ti] = (-(1.0 - kap) * ms * rho_d * a_etad - ms * (l + 2.0 * rho) * rho_d * th_d
                         - 2.0 * kap * ms * th_d * eta_etad);
         for (i64 j = 0; j < r; j++) {
             cpl[i * r + j] = ms * (l * moment[j] + rho * mean[j]);
@@ -156,14 +158,15 @@ static void mass_and_forces_ws(const rpr_model *m, const double *q, const double
     chain_terms(m, q, qd, t, mu, mtt, cpl, force);
     memset(mass, 0, sizeof(double) * (size_t)(N * N));
     for (i64 i = 0; i < n; i++) {
+        const i64 ti = rpr_theta(m, i);
         i64 e0 = rpr_eta(m, i);
         mass[i * N + i] = ms;
-        mass[i * N + n + i] = mu[i];
-        mass[(n + i) * N + i] = mu[i];
-        mass[(n + i) * N + n + i] = mtt[i];
+        mass[i * N + ti] = mu[i];
+        mass[ti * N + i] = mu[i];
+        mass[ti * N + ti] = mtt[i];
         for (i64 j = 0; j < r; j++) {
-            mass[(n + i) * N + e0 + j] = cpl[i * r + j];
-            mass[(e0 + j) * N + n + i] = cpl[i * r + j];
+            mass[ti * N + e0 + j] = cpl[i * r + j];
+            mass[(e0 + j) * N + ti] = cpl[i * r + j];
             mass[(e0 + j) * N + e0 + j] = ms;
         }
     }
@@ -191,16 +194,17 @@ static void mass_solve(const rpr_model *m, const double *x, double *out, const d
     const i64 n = m->n, r = m->r;
     const double ms = m->mass;
     for (i64 i = 0; i < n; i++) {
+        const i64 ti = rpr_theta(m, i);
         i64 e0 = rpr_eta(m, i);
         const double *ci = cpl + i * r;
-        double num = x[n + i] - mu[i] * x[i] / ms;
+        double num = x[ti] - mu[i] * x[i] / ms;
         double den = mtt[i] - mu[i] * mu[i] / ms;
         for (i64 j = 0; j < r; j++) {
             num -= ci[j] * x[e0 + j] / ms;
             den -= ci[j] * ci[j] / ms;
         }
         double th = num / den;
-        out[n + i] = th;
+        out[ti] = th;
         out[i] = (x[i] - mu[i] * th) / ms;
         for (i64 j = 0; j < r; j++)
             out[e0 + j] = (x[e0 + j] - ci[j] * th) / ms;
@@ -220,7 +224,8 @@ void rpr_gamma(const rpr_model *m, const double *q, const double *qd, const doub
     const i64 ip = rpr_platform(m);
     const double php = q[ip + 2], phpd = qd[ip + 2];
     for (i64 i = 0; i < n; i++) {
-        double rho = q[i], th = q[n + i], rhod = qd[i], thd = qd[n + i];
+        const i64 ti = rpr_theta(m, i);
+        double rho = q[i], th = q[ti], rhod = qd[i], thd = qd[ti];
         i64 e0 = rpr_eta(m, i);
         double w = 0.0, wd = 0.0;
         for (i64 j = 0; j < r; j++) {
