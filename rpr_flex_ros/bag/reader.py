@@ -37,7 +37,7 @@ class Bag:
 
     def __init__(self, path):
         self.path = Path(path)
-        check = scan(self.path)
+        check = scan(self.path, messages=False)
         if not check.mcap:
             raise BagError(f"{self.path}: {check.error}")
         if check.damage:
