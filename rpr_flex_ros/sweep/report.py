@@ -9,7 +9,6 @@ leaves its stroke) has no ratio and is named as such.
 """
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
@@ -200,7 +199,11 @@ def _figures(sw: Sweep, target: Path) -> list[str]:
 
 def _runs(directory: Path) -> list[dict]:
     path = directory / "runs.jsonl"
-    return [json.loads(line) for line in path.read_text().splitlines()] if path.exists() else []
+    if not path.exists():
+        return []
+    text = inputs.read_text(path, "sweep run log", RprFlexError, max_bytes=64 << 20)
+    return [inputs.parse_json(line, f"{path} line {k}", RprFlexError)
+            for k, line in enumerate(text.splitlines(), 1)]
 
 
 def summary_markdown(sw: Sweep, figures: list[str]) -> str:

@@ -199,3 +199,32 @@ def test_anchors_within_the_bound_still_load(tmp_path):
     m = params.load(path)
     assert m.load.harmonic_force == m.load.force == (0.0, 0.0)
     assert m == params.load("1rpr").replace(name=m.name)
+
+
+@pytest.mark.parametrize("node, case", [("simulator", "billion laughs under name"),
+                                        ("trajectory", "random bytes"),
+                                        ("recorder", "Latin-1 text")])
+def test_nodes_exit_2_with_one_error_line(tmp_path, node, case):
+    # The reproduction: simulator_node -p manipulator:=bomb.yaml grew to 24 GB.
+    from rpr_flex_ros.ros_env import ros_env
+    data, words = MANIPULATOR_FILES[case]
+    path = _write(tmp_path, "m.yaml", data)
+
+    def limit():
+        resource.setrlimit(resource.RLIMIT_AS, (4 << 30, 4 << 30))
+    args = [sys.executable, "-m", "rpr_flex_ros.nodes.start", node, "--ros-args", "-p",
+            f"manipulator:={path}"]
+    if node == "recorder":
+        args += ["-p", f"output:={tmp_path / 'r.mcap'}"]
+    run = subprocess.run(
+        args, capture_output=True, text=True, preexec_fn=limit, timeout=120, cwd=tmp_path,
+        env={**ros_env(log_dir=tmp_path / "log"), "PYTHONPATH": os.pathsep.join(sys.path)})
+    assert run.returncode == 2, run.stderr[-500:]
+    errors = [line for line in run.stderr.splitlines() if "[ERROR]" in line]
+    assert len(errors) == 1 and "Traceback" not in run.stderr, run.stderr[-500:]
+    _check(errors[0], path, words)
+    assert _entries_without_log(tmp_path) == ["m.yaml"]  # the recorder made no bag
+
+
+def _entries_without_log(folder: Path) -> list[str]:
+    return sorted(p.name for p in folder.iterdir() if p.name != "log")
