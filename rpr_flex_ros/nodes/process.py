@@ -1,14 +1,21 @@
-"""Process life cycle shared by the nodes: init, run, clean stop on Ctrl-C / SIGTERM, exit code.
+"""Process life cycle and the one spin model shared by the nodes.
 
-rclpy's own signal handlers are replaced by a flag (`Stop`) that the node's loop polls, so a
-signal never interrupts a publish half-way: the node finishes the sample it is on, waits
-for its reliable messages to be acknowledged, and exits 0 without a traceback. An error of
-this package (bad parameter, unreachable trajectory, failed integration) is logged as one
-line and exits 2, as the `rpr-flex` command does.
+Life cycle: init, run, clean stop on Ctrl-C / SIGTERM, exit code. rclpy's own signal
+handlers are replaced by a flag (`Stop`) that the node's loop polls, so a signal never
+interrupts a publish half-way: the node finishes the sample it is on, waits for its reliable
+messages to be acknowledged, and exits 0 without a traceback. An error of this package (bad
+parameter, unreachable trajectory, failed integration) is logged as one line and exits 2,
+as the `rpr-flex` command does.
+
+Spin model (every node): the node's callbacks (subscriptions, timers, services, actions) are
+served by an executor in a thread of its own (`Spinner`), started by the node's run() when it
+is ready for them; the main thread runs the node's loop (the simulator integrates, the others
+wait for the stop flag). An exception in a callback stops the node as if raised in run().
 """
 from __future__ import annotations
 
 import sys
+import threading
 import time
 
 import rclpy
@@ -17,10 +24,9 @@ from rclpy.experimental import EventsExecutor
 from rclpy.signals import SignalHandlerOptions
 
 from ..errors import RprFlexError
-from .stop import Stop
+from .stop import POLL, Stop
 
 EXIT_ERROR = 2
-POLL = 0.01  # s between two looks at a publisher's subscription count
 ACK_TIMEOUT = Duration(seconds=5.0)  # for the last samples to reach their subscribers
 
 
@@ -34,18 +40,53 @@ def wait_for_subscribers(node, pub, count: int, stop: Stop) -> bool:
     return not stop.requested
 
 
-def executor(node):
-    """rclpy's events executor (C++ dispatch, in Jazzy since rclpy 7.1.4) with node added,
-    for a node loop of spin_once(timeout): profiled, SingleThreadedExecutor spent more than
-    half of the trajectory node's time collecting ready callbacks, one /clock at a time."""
-    ex = EventsExecutor()
-    ex.add_node(node)
-    return ex
+class Spinner:
+    """The node's callbacks served in a thread. The executor is rclpy's events executor (C++
+    dispatch: profiled, SingleThreadedExecutor spent more than half of the trajectory node's
+    time collecting ready callbacks, one /clock at a time) unless the node names another in
+    `executor_class` (the simulator: its service callbacks block until the main loop has done
+    what they ask, which needs a multi-threaded executor)."""
+
+    def __init__(self, node) -> None:
+        self.executor = getattr(node, "executor_class", EventsExecutor)()
+        self.executor.add_node(node)
+        self.error: BaseException | None = None
+        self._closing = False
+        self._thread = threading.Thread(target=self._spin, name="spinner", daemon=True)
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def _spin(self) -> None:
+        try:
+            while not self._closing:
+                self.executor.spin_once(timeout_sec=POLL)
+        except BaseException as exc:  # re-raised in the main thread by check()
+            self.error = exc
+
+    def check(self) -> None:
+        """Raise, in the caller's thread, what a callback raised."""
+        if self.error is not None:
+            raise self.error
+
+    def until(self, stop: Stop) -> None:
+        """The main loop of a node whose work is all in callbacks: wait for the stop flag."""
+        while not stop.requested:
+            self.check()
+            time.sleep(POLL)
+        self.check()
+
+    def close(self) -> None:
+        self._closing = True
+        if self._thread.is_alive():
+            self._thread.join(timeout=2.0)
+        self.executor.shutdown(timeout_sec=1.0)
 
 
 def run(name: str, make_node, args=None, stop: Stop | None = None) -> int:
-    """Build the node with make_node(), call its run(stop), shut down; returns the exit code.
-    stop: the flag made before the imports (nodes.start); a stop already requested exits 0."""
+    """Build the node with make_node(), call its run(stop, spinner), shut down; returns the
+    exit code. stop: the flag made before the imports (nodes.start); a stop already requested
+    exits 0. A node with a fault(message) method is told of an error before it closes."""
     stop = stop or Stop()
     if stop.requested:
         return 0
@@ -54,14 +95,17 @@ def run(name: str, make_node, args=None, stop: Stop | None = None) -> int:
     except Exception as exc:  # rcl rejects malformed --ros-args before any node exists
         print(f"[ERROR] [{name}]: {exc}", file=sys.stderr)
         return EXIT_ERROR
-    node = None
+    node = spinner = None
     try:
         node = make_node()
-        node.run(stop)
+        spinner = Spinner(node)
+        node.run(stop, spinner)
         return 0
     except RprFlexError as exc:
         logger = node.get_logger() if node is not None else rclpy.logging.get_logger(name)
         logger.error(str(exc))
+        if hasattr(node, "fault"):
+            node.fault(str(exc))
         return EXIT_ERROR
     finally:
         if node is not None:
@@ -69,5 +113,7 @@ def run(name: str, make_node, args=None, stop: Stop | None = None) -> int:
             # right after the t = 0 sample must not take that sample with it
             for pub in node.publishers:
                 pub.wait_for_all_acked(ACK_TIMEOUT)
+            if spinner is not None:
+                spinner.close()
             node.close()
         rclpy.try_shutdown()

@@ -23,7 +23,6 @@ from . import parameters, process
 from .messages import message_class
 from .parameters import Spec
 NAME = "recorder_node"
-POLL = 0.1        # s, longest spin without looking at the stop flag
 GATE_POLL = 0.05  # s
 
 
@@ -127,12 +126,10 @@ class Recorder(Node):
     def _flush(self) -> None:
         self.bag.flush_if_due()
 
-    def run(self, stop) -> None:
+    def run(self, stop, spinner: process.Spinner) -> None:
         """Record until SIGINT / SIGTERM; a write error (full disk...) propagates: exit 2."""
-        executor = process.executor(self)  # one: rclpy.spin_once(node) would add and
-                                           # remove the node at every message
-        while not stop.requested:
-            executor.spin_once(timeout_sec=POLL)
+        spinner.start()
+        spinner.until(stop)
 
     def close(self) -> None:
         """Finish the bag (summary, indexes, rosbag2 record), also after an error."""

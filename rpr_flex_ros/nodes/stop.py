@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import signal
 
+POLL = 0.05  # s, longest any wait of a node goes without looking at its stop flag
+
 
 class Stop:
     """Set by SIGINT / SIGTERM (handlers installed on creation); polled by the node loops."""

@@ -10,6 +10,7 @@ subscriber does.
 """
 import pickle
 import sys
+import time
 
 from rclpy.node import Node
 
@@ -41,11 +42,12 @@ class Probe(Node):
     def total(self) -> int:
         return sum(len(v) for v in self.got.values())
 
-    def run(self, stop) -> None:
-        executor = process.executor(self)
+    def run(self, stop, spinner) -> None:
+        spinner.start()
         milestone = {name: False for name in self.got}
         while not stop.requested and not self.done():
-            executor.spin_once(timeout_sec=0.1)
+            spinner.check()
+            time.sleep(process.POLL)
             for name, reached in milestone.items():
                 if not reached and len(self.got[name]) >= MILESTONE:
                     milestone[name] = True
@@ -53,7 +55,7 @@ class Probe(Node):
         before = -1
         while before != self.total():  # stopped: take what is still queued, until idle
             before = self.total()
-            executor.spin_once(timeout_sec=DRAIN_IDLE)
+            time.sleep(DRAIN_IDLE)
 
     def close(self) -> None:
         types = {n: list(t) for n, t in self.get_topic_names_and_types()}
