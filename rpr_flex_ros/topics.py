@@ -36,6 +36,13 @@ ACTUATOR_COMMAND = Topic("/rpr/actuator_command", "trajectory_msgs/msg/JointTraj
 MARKERS = Topic("/rpr/markers", "visualization_msgs/msg/MarkerArray",
                 "deformed links (line strips) and platform (triangle) for RViz / Foxglove")
 
+# The simulator's status topics, outside the recorded contract (ALL).
+SIMULATION_STATE = Topic("/rpr/simulation_state", "std_msgs/msg/UInt8",
+                         "the simulation state, latched: 0 stopped, 1 playing, 2 paused, "
+                         "3 quitting (the numbers of simulation_interfaces/SimulationState)")
+DIAGNOSTICS = Topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray",
+                    "the simulator's status at 1 Hz of wall time (ROS diagnostics convention)")
+
 SIMULATOR_TOPICS = (CLOCK, JOINT_STATES, MODAL_STATES, TIP_DEFLECTION, PLATFORM_POSE, MARKERS)
 # The trajectory node's gate topic (/rpr/reference_pose) last, as the simulator's: a recorder
 # subscribes in this order, so a gate matched means the other topics are matched too.

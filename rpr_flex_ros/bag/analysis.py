@@ -1,6 +1,10 @@
 """Offline error analysis of recorded runs (no rclpy): platform pose aligned with the
 reference by stamp, figures through metrics.run_metrics (the one definition `compare` uses),
-and the paper's figures (Figs 4, 5, 7-11) drawn from the bags."""
+and the paper's figures (Figs 4, 5, 7-11) drawn from the bags.
+
+One bag may hold several runs: a simulator reset (or a new simulator on a running pipeline)
+starts again at t = 0, so a topic's stamps going back begin a new run, analysed on its own
+(key `1rpr#2`, label "... (run 2)")."""
 from __future__ import annotations
 
 import math
@@ -66,12 +70,22 @@ class Run:
                 "samples_missing": self.missing}
 
 
-def _series(bag: Bag, topic: str) -> dict[int, object]:
-    return {_ns(ros.header.stamp): ros for _, ros in bag.decoded([topic])}
+def _series(bag: Bag, topic: str) -> list[dict[int, object]]:
+    """The topic's messages by stamp, one dict per run: a stamp earlier than the one before
+    it (the clock went back) starts the next run."""
+    runs, last = [{}], None
+    for _, ros in bag.decoded([topic]):
+        t = _ns(ros.header.stamp)
+        if last is not None and t < last:
+            runs.append({})
+        runs[-1][t] = ros
+        last = t
+    return runs
 
 
-def load(path) -> Run:
-    """Read and align one bag. Clear errors for a bag without pose or reference samples."""
+def load(path) -> list[Run]:
+    """Read one bag and align each run in it. Clear errors for a bag without pose or
+    reference samples, or whose topics disagree on the number of runs."""
     path = Path(path)
     with Bag(path) as bag:
         present = bag.counts
@@ -81,10 +95,24 @@ def load(path) -> Run:
                                f"deviation needs both {topics.PLATFORM_POSE.name} and "
                                f"{topics.REFERENCE_POSE.name}")
         pkg = bag.package()
-        poses = _series(bag, topics.PLATFORM_POSE.name)
-        refs = _series(bag, topics.REFERENCE_POSE.name)
-        tips = _series(bag, topics.TIP_DEFLECTION.name)
-        joints = _series(bag, topics.JOINT_STATES.name)
+        series = {t: _series(bag, t.name) for t in (topics.PLATFORM_POSE, topics.REFERENCE_POSE,
+                                                    topics.TIP_DEFLECTION, topics.JOINT_STATES)}
+    count = len(series[topics.PLATFORM_POSE])
+    for topic, runs in series.items():
+        if runs != [{}] and len(runs) != count:
+            raise BagError(f"{path}: {topic.name} holds {len(runs)} runs (its stamps go back "
+                           f"{len(runs) - 1} times), {topics.PLATFORM_POSE.name} {count}")
+    out = []
+    for i in range(count):
+        run = _align(path, pkg, *(runs[i] if runs != [{}] else {} for runs in series.values()))
+        if count > 1:
+            run.key, run.label = f"{run.key}#{i + 1}", f"{run.label} (run {i + 1})"
+        out.append(run)
+    return out
+
+
+def _align(path, pkg, poses, refs, tips, joints) -> Run:
+    """One run's series aligned by stamp."""
     stamps = sorted(set(poses) & set(refs))
     if not stamps:
         raise BagError(f"{path}: no {topics.PLATFORM_POSE.name} stamp matches a "
@@ -123,7 +151,7 @@ def load(path) -> Run:
 
 def analyze(paths, window: float | None = None) -> tuple[list[Run], dict[str, dict]]:
     """Runs and their figures keyed by manipulator (bag stem if repeated or unknown)."""
-    runs = [load(p) for p in paths]
+    runs = [run for p in paths for run in load(p)]
     results = {}
     for run in runs:
         key = run.key if run.key not in results else run.bag.stem

@@ -2,7 +2,7 @@
 
 Each node declares its list with `declare`, which turns rclpy's type and range rejections
 into one ParameterError line naming the parameter, the value and the limit. Values are
-read-only: a running simulation does not change its model.
+read-only (a running simulation does not change its model) unless the spec is `live`.
 """
 from __future__ import annotations
 
@@ -29,11 +29,12 @@ class Spec:
     hi: float | None = None
     choices: tuple[str, ...] = ()
     array_type: Parameter.Type | None = None
+    live: bool = False  # may be set while the node runs (read when used)
 
     def descriptor(self) -> ParameterDescriptor:
         unit = "" if self.unit == "-" else f" [{self.unit}]"
         d = ParameterDescriptor(name=self.name, description=self.description + unit,
-                                read_only=True)
+                                read_only=not self.live)
         if self.choices:
             d.additional_constraints = "one of: " + ", ".join(self.choices)
         if isinstance(self.default, float) and self.lo is not None:
@@ -75,6 +76,10 @@ SIMULATOR = SHARED + (
     Spec("reference_source", "topic", "-", "drive from /rpr/actuator_command (topic) or from "
          "the manipulator file's built-in Eq 22 reference (internal)",
          choices=("topic", "internal")),
+    Spec("start_paused", False, "-", "start paused at t = 0 (play, step or reset through "
+         "the simulation services)"),
+    Spec("step_count", 1, "-", "samples one call of ~/step advances (std_srvs services)",
+         1, 1_000_000, live=True),
     Spec("marker_rate", 50.0, "Hz", "/rpr/markers per second of simulation time, on every "
          "round(publish_rate / marker_rate)-th sample; 0 = no markers", 0.0, 100_000.0),
 )

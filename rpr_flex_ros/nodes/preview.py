@@ -3,7 +3,9 @@
 Filled from the subscription thread, read by the simulation loop, which waits while the
 preview does not yet reach the time it needs. A point at exactly the needed time is used
 as it is (then a topic run equals the built-in run); between points the quintic Hermite
-interpolant of the model (matching pos, vel, acc at both ends) is used. No rclpy here.
+interpolant of the model (matching pos, vel, acc at both ends) is used, never across a gap
+between two previews (a time is covered only inside the span of a preview received). No
+rclpy here.
 """
 from __future__ import annotations
 
@@ -20,6 +22,7 @@ class Preview:
     def __init__(self) -> None:
         self._times: list[int] = []  # ns, sorted
         self._samples: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._spans: list[tuple[int, int]] = []  # (first, last) ns of each preview held
         self._changed = threading.Condition()
 
     def add(self, times_ns, pos, vel, acc) -> None:
@@ -30,7 +33,16 @@ class Preview:
                 if t not in self._samples:
                     bisect.insort(self._times, t)
                 self._samples[t] = (np.array(p, float), np.array(v, float), np.array(a, float))
+            if len(times_ns):
+                self._spans.append((int(min(times_ns)), int(max(times_ns))))
             self._changed.notify_all()
+
+    def clear(self) -> None:
+        """Forget every point (the simulation restarts at t = 0)."""
+        with self._changed:
+            self._times.clear()
+            self._samples.clear()
+            self._spans.clear()
 
     def span_ns(self) -> tuple[int, int] | None:
         with self._changed:
@@ -49,9 +61,10 @@ class Preview:
             for t in self._times[:keep]:
                 del self._samples[t]
             del self._times[:keep]
+            self._spans = [span for span in self._spans if span[1] >= t_ns]
 
     def _covers(self, t_ns: int) -> bool:
-        return bool(self._times) and self._times[0] <= t_ns <= self._times[-1]
+        return any(first <= t_ns <= last for first, last in self._spans)
 
     def _at(self, t_ns: int):
         if t_ns in self._samples:

@@ -13,6 +13,12 @@ STATE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
 COMMAND = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                      reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# /rpr/simulation_state: the last state latched, so a peer that starts later (or a paused
+# simulation's peer) reads it at once. /diagnostics: a few reliable messages at 1 Hz.
+LATCHED = COMMAND
+DIAGNOSTICS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE)
 COMMAND_SUBSCRIPTION = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                                   reliability=ReliabilityPolicy.RELIABLE,
                                   durability=DurabilityPolicy.TRANSIENT_LOCAL)

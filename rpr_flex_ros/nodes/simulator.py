@@ -4,30 +4,42 @@ Sample k is computed at t_k = k / publish_rate, from the drive of /rpr/actuator_
 (reference_source=topic: waits while the preview does not reach t_k) or from the built-in
 reference, so the result never depends on message timing. Publishing is paced to
 real_time_factor (or as fast as the model runs). The node holds no physics.
+
+Play, pause, step and reset come through the simulation services (sim_services; the loop
+takes them between two samples, control.Control); the state is latched on
+/rpr/simulation_state and the node's health is on /diagnostics once a second. While paused
+nothing is integrated and /clock stands still. A reset starts again from the initial
+state at t = 0: every topic's stamps, /clock included, go back to 0 (a backward clock
+jump marks the restart for subscribers and in bags).
 """
 from __future__ import annotations
 
-import threading
+import functools
 import time
 
 import numpy as np
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 
 from .. import topics
 from ..errors import IntegrationError, ParameterError
 from ..model.kinematics import Layout, deformed_links, platform_corners
 from ..model.solver import Result, Simulation
-from . import messages, parameters, process, qos
+from . import control as ctl
+from . import diagnostics, messages, parameters, process, qos, sim_services
 from .preview import Preview
-from .stop import Stop
+from .stop import POLL, Stop
 
 NAME = "simulator_node"
-POLL = 0.1          # s, longest a wait goes without looking at the stop flag
+SERVICE_THREADS = 8  # callbacks at once: blocking requests must leave the preview its thread
 WAIT_NOTICE = 5.0   # s of waiting between two log lines about it
 
 
 class SimulatorNode(Node):
+    # service callbacks block until the loop has done their request (sim_services)
+    executor_class = functools.partial(MultiThreadedExecutor, num_threads=SERVICE_THREADS)
+
     def __init__(self) -> None:
         super().__init__(NAME)
         v = parameters.declare(self, parameters.SIMULATOR)
@@ -60,10 +72,28 @@ class SimulatorNode(Node):
             self.create_subscription(messages.message_type(topics.ACTUATOR_COMMAND),
                                      topics.ACTUATOR_COMMAND.name, self._on_command,
                                      qos.COMMAND_SUBSCRIPTION)
-        self.executor_ = SingleThreadedExecutor()
-        self.executor_.add_node(self)
-        self.spinner = threading.Thread(target=self.executor_.spin, daemon=True)
-        self.spinner.start()
+        self.state_pub = self.create_publisher(messages.message_type(topics.SIMULATION_STATE),
+                                               topics.SIMULATION_STATE.name, qos.LATCHED)
+        self.diag_pub = self.create_publisher(messages.message_type(topics.DIAGNOSTICS),
+                                              topics.DIAGNOSTICS.name, qos.DIAGNOSTICS)
+        self.monitor = diagnostics.Monitor(NAME, self.rtf)
+        self.control = ctl.Control(v["start_paused"], self._on_state)
+        self.services = sim_services.serve(self, self.control)
+        self.create_timer(diagnostics.PERIOD, self._diagnose,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _on_state(self, state: int) -> None:
+        self.state_pub.publish(messages.message_type(topics.SIMULATION_STATE)(data=state))
+        self.monitor.rebase()
+        self.get_logger().info(f"simulation {ctl.NAMES[state]}")
+
+    def _diagnose(self) -> None:
+        self.diag_pub.publish(self.monitor.status(self.control.state,
+                                                  self.get_clock().now().to_msg()))
+
+    def fault(self, message: str) -> None:
+        """Called by process.run on an error before exit: ERROR on /diagnostics."""
+        self.diag_pub.publish(self.monitor.fault(message, self.get_clock().now().to_msg()))
 
     def _on_command(self, msg) -> None:
         if list(msg.joint_names) != self.drive_names:
@@ -75,12 +105,20 @@ class SimulatorNode(Node):
 
     # ------------------------------------------------------------------ main loop
 
-    def run(self, stop: Stop) -> None:
+    def run(self, stop: Stop, spinner: process.Spinner) -> None:
         m = self.m
+        spinner.start()
         self.get_logger().info(
             f"{m.name}: n = {m.n}, r = {m.r}, {self.rate:g} Hz, real-time factor "
             f"{self.rtf:g}, reference {self.source}, "
-            + (f"until t = {self.last_k / self.rate:g} s" if self.last_k else "until stopped"))
+            + (f"until t = {self.last_k / self.rate:g} s" if self.last_k else "until stopped")
+            + f"; {ctl.NAMES[self.control.state]}, services: {self.services}")
+        try:
+            self._loop(stop, spinner)
+        finally:
+            self.control.end()
+
+    def _loop(self, stop: Stop, spinner: process.Spinner) -> None:
         if not process.wait_for_subscribers(self, self.pub[topics.PLATFORM_POSE],
                                             self.subscribers, stop):
             return
@@ -89,26 +127,58 @@ class SimulatorNode(Node):
             # by an earlier run sees the clock go back and sends the preview from t = 0 again.
             if not process.wait_for_subscribers(self, self.pub[topics.CLOCK], 1, stop):
                 return
-            self.pub[topics.CLOCK].publish(messages.set_clock(self.msg[topics.CLOCK], 0))
-        drive = self._drive(0, stop)
-        if stop.requested:
+        wall_start = time.monotonic()
+        sim, k = self._start(stop, reset=False), 0
+        if sim is None:
             return
-        sim = Simulation(m, drive0=drive)
-        self._publish(0, sim.current())
         self.get_logger().info("publishing from t = 0")
-        wall0, k = time.monotonic(), 0
-        while not stop.requested and (self.last_k is None or k < self.last_k):
+        anchor = None  # (wall, k) the pacing counts from while playing; None: not playing
+        while self.last_k is None or k < self.last_k:
+            spinner.check()
+            todo, paced = self.control.take(lambda: stop.requested)
+            if todo is None:
+                break
+            if todo == ctl.RESET:
+                sim, k, anchor = self._start(stop, reset=k > 0), 0, None
+                self.control.restarted()
+                if sim is None:
+                    break
+                self.get_logger().info("reset: publishing from t = 0 again")
+                continue
             drive = self._drive(k + 1, stop)
             if stop.requested:
                 break
             k += 1
+            cpu = time.thread_time()
             res = sim.advance(k / self.rate, drive)
-            self._pace(wall0, k, stop)
-            self._publish(k, res)
-        wall = time.monotonic() - wall0
+            cpu = time.thread_time() - cpu
+            if paced:
+                anchor = anchor or (time.monotonic(), k - 1)
+                self._pace(anchor, k, stop)
+            else:
+                anchor = None
+            self._publish(k, res, cpu)
+            self.control.advanced()
+        wall = time.monotonic() - wall_start
         self.get_logger().info(
             f"stopped at t = {k / self.rate:g} s after {k + 1} samples in {wall:.3f} s wall: "
             f"real-time factor {k / self.rate / wall if wall > 0 else float('inf'):.3f}")
+
+    def _start(self, stop: Stop, reset: bool):
+        """Sample 0 from the initial state (the first start and every reset); None if a
+        stop came first. Topic runs publish /clock 0 before waiting for the drive at t = 0;
+        after a reset from t > 0 the preview held is dropped: the trajectory node, seeing
+        the clock go back, sends one from t = 0 again."""
+        if self.source == "topic":
+            if reset:
+                self.preview.clear()
+            self.pub[topics.CLOCK].publish(messages.set_clock(self.msg[topics.CLOCK], 0))
+        drive = self._drive(0, stop)
+        if stop.requested:
+            return None
+        sim = Simulation(self.m, drive0=drive)
+        self._publish(0, sim.current(), None)
+        return sim
 
     def _drive(self, k: int, stop):
         """(pos, vel, acc) of the moving constraints at t_k: None = built-in reference."""
@@ -127,14 +197,16 @@ class SimulatorNode(Node):
         self.preview.discard_before(t_ns)
         return sample
 
-    def _pace(self, wall0: float, k: int, stop) -> None:
+    def _pace(self, anchor: tuple[float, int], k: int, stop) -> None:
         if self.rtf <= 0:
             return
-        deadline = wall0 + k / self.rate / self.rtf
+        deadline = anchor[0] + (k - anchor[1]) / self.rate / self.rtf
         while not stop.requested and (left := deadline - time.monotonic()) > 0:
             time.sleep(min(left, POLL))
 
-    def _publish(self, k: int, res: Result) -> None:
+    def _publish(self, k: int, res: Result, cpu: float | None) -> None:
+        """Sample k on every state topic; cpu: integrator CPU time (s) of its step, None at
+        a start."""
         x, xd, act = res.x[0], res.xd[0], res.actuator[0]
         if not np.isfinite(x.sum() + xd.sum() + act.sum()):  # a NaN or inf anywhere
             raise IntegrationError(f"non-finite state at t = {k / self.rate:g} s; nothing "
@@ -145,6 +217,7 @@ class SimulatorNode(Node):
         d = m.driven_chain - 1
         # force on rho_d (N), torque on theta_d (N m), torque holding phi_p (N m)
         effort[d], effort[m.n + d], effort[-1] = act
+        self.monitor.sample(k / self.rate, float(res.residual[0]), cpu)
         if k or self.source == "internal":  # in topic runs clock 0 went out before the drive
             pub[topics.CLOCK].publish(messages.set_clock(msg[topics.CLOCK], t_ns))
         for topic, *values in (
@@ -159,8 +232,6 @@ class SimulatorNode(Node):
                 messages.time_msg(t_ns), deformed_links(m, x), platform_corners(m, x)))
 
     def close(self) -> None:
-        self.executor_.shutdown(timeout_sec=1.0)
-        self.spinner.join(timeout=1.0)
         self.destroy_node()
 
 

@@ -21,7 +21,7 @@ from rclpy.parameter import Parameter
 from .. import topics
 from ..model.trajectory import driving, reference
 from . import messages, parameters, process, qos
-from .simulator import POLL
+from .sim_state import SimulationStateWatch
 from .stop import Stop
 
 NAME = "trajectory_node"
@@ -50,6 +50,7 @@ class TrajectoryNode(Node):
         self.next_reference = 0          # first sample whose reference pose is not yet sent
         self.preview_span = (0, -1)      # sample indices covered by the last preview
         self.subscribers = v["wait_for_subscribers"]
+        self.simulation = SimulationStateWatch(self)  # .paused suspends peer timeouts
         if not self.subscribers:
             self._send_preview(0)
         self.jump_handle = self.get_clock().create_jump_callback(  # held: unregistered when freed
@@ -59,7 +60,11 @@ class TrajectoryNode(Node):
 
     def _on_clock(self, _jump) -> None:
         k = messages.sample_index(self.get_clock().now().nanoseconds, self.rate)
-        if k < self.next_reference - 1:      # the clock went back: a new simulation run
+        # The clock went back: a new simulation run (a simulator reset, or a new simulator).
+        # Its preview is sent from k whatever the last one covered: the simulator dropped
+        # what it held.
+        restart = k < self.next_reference - 1
+        if restart:
             self.next_reference = k
         for j in range(self.next_reference, k + 1):
             t_ns = messages.sample_ns(j, self.rate)
@@ -67,7 +72,7 @@ class TrajectoryNode(Node):
             self.ref_pub.publish(messages.set_pose(self.ref_msg, t_ns, *p))
         self.next_reference = max(self.next_reference, k + 1)
         first, last = self.preview_span
-        if k < first or k + self.points // 2 >= last:
+        if restart or k < first or k + self.points // 2 >= last:
             self._send_preview(k)
 
     def _send_preview(self, k0: int) -> None:
@@ -78,7 +83,7 @@ class TrajectoryNode(Node):
         self.cmd_pub.publish(messages.command(t0, offsets, self.names, pos, vel, acc))
         self.preview_span = (k0, ks[-1])
 
-    def run(self, stop: Stop) -> None:
+    def run(self, stop: Stop, spinner: process.Spinner) -> None:
         c = self.m.trajectory.centre_xy
         self.get_logger().info(
             f"{self.m.name}: circle R = {self.m.trajectory.radius:g} m about "
@@ -88,9 +93,8 @@ class TrajectoryNode(Node):
             if not process.wait_for_subscribers(self, self.ref_pub, self.subscribers, stop):
                 return
             self._send_preview(0)
-        executor = process.executor(self)
-        while not stop.requested:
-            executor.spin_once(timeout_sec=POLL)
+        spinner.start()  # the clock's jump callbacks from here on, after the first preview
+        spinner.until(stop)
 
     def close(self) -> None:
         self.destroy_node()

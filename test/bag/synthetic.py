@@ -7,11 +7,14 @@ from rpr_flex_ros.bag.writer import PACKAGE_RECORD, BagWriter, package_metadata
 from rpr_flex_ros.nodes import messages
 
 
-def write(path, res, name: str, skip=(), platform_joint=True) -> None:
+def write(path, res, name: str, skip=(), platform_joint=True, then=()) -> None:
     """Bag of a solver Result; topics named in `skip` are left out; platform_joint=False
-    writes /rpr/joint_states as before phi_p joined it (rho_i, theta_i only)."""
+    writes /rpr/joint_states as before phi_p joined it (rho_i, theta_i only); `then`:
+    further Results of the same manipulator recorded after it, each from t = 0 again (as
+    after a simulator reset)."""
     m = res.manipulator
     lay = res.layout
+    log_time = 10**18
     with BagWriter(path) as bag:
         bag.add_metadata(PACKAGE_RECORD, package_metadata(name, m.to_dict()))
         chans = {t.name: bag.add_topic(t.name, t.type) for t in
@@ -21,7 +24,7 @@ def write(path, res, name: str, skip=(), platform_joint=True) -> None:
         joints = len(topics.joint_names(m.n)) - (0 if platform_joint else 1)
         index = messages.joint_indices(lay)[:joints]
         names = topics.joint_names(m.n)[:joints]
-        for k, t in enumerate(res.t):
+        for res, k, t in ((r, k, t) for r in (res, *then) for k, t in enumerate(r.t)):
             ns = round(t * 1e9)
             effort = [0.0] * (2 * m.n + 1)
             effort[d], effort[m.n + d], effort[-1] = res.actuator[k]
@@ -38,4 +41,5 @@ def write(path, res, name: str, skip=(), platform_joint=True) -> None:
                     res.xd[k, index], effort[:joints]),
             }
             for topic, ch in chans.items():
-                bag.write(ch, serialize_message(msgs[topic]), log_time=10**18 + k)
+                bag.write(ch, serialize_message(msgs[topic]), log_time=log_time)
+            log_time += 1

@@ -189,6 +189,22 @@ def test_bags_without_the_phi_p_joint_still_analyse(tmp_path, offline_1rpr):
                                                            rel=1e-9)
 
 
+def test_a_bag_with_a_reset_is_analysed_as_two_runs(tmp_path, offline_1rpr):
+    # A simulator reset restarts every stamp at t = 0 in the same bag: analyze splits there
+    # (keys 1rpr#1, 1rpr#2), each run's figures its own model run's. Merged by stamp the
+    # second run's 31 samples would overwrite the first run's first 31.
+    short = simulate(params.load("1rpr"), 0.03, rate=1000.0)
+    synthetic.write(tmp_path / "1rpr.mcap", offline_1rpr, "1rpr", then=(short,))
+    runs, results = analysis.analyze([tmp_path / "1rpr.mcap"])
+    assert [r.label.rsplit(" (", 1)[1] for r in runs] == ["run 1)", "run 2)"]
+    assert sorted(results) == ["1rpr#1", "1rpr#2"]
+    for key, res in (("1rpr#1", offline_1rpr), ("1rpr#2", short)):
+        want = study.result_metrics(res, 0.1)
+        got = results[key]
+        assert got["samples"] == len(res.t) and got["samples_missing"] == 0, key
+        assert got["max_deviation_mm"] == pytest.approx(want["max_deviation_mm"], rel=1e-9)
+
+
 def test_analysis_without_reference_is_a_clear_error(tmp_path, offline_1rpr):
     synthetic.write(tmp_path / "noref.mcap", offline_1rpr, "1rpr",
                     skip=(topics.REFERENCE_POSE.name,))

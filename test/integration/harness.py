@@ -3,6 +3,7 @@ await their log lines, read what the probe recorded. Used by the tests and the b
 from __future__ import annotations
 
 import itertools
+import os
 import pickle
 import queue
 import random
@@ -21,7 +22,9 @@ from rpr_flex_ros.ros_env import ros_env
 
 ROOT = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
-PROBE = Path(__file__).with_name("probe.py")
+SCRIPTS = {"probe": Path(__file__).with_name("probe.py"),      # records topics
+           "control": Path(__file__).with_name("control.py")}  # calls the control services
+SHARED_JAZZY = ROOT.parent / "shared" / "jazzy"  # the Jazzy tools installer (CI has it)
 START_TIMEOUT = 60.0  # s: node start-up (~1 s) with generous room for a loaded 2-core machine
 # Domain ids: a random start (another suite may run on this machine) stepped per test.
 _DOMAINS = itertools.count(random.SystemRandom().randrange(1, 233))
@@ -93,16 +96,55 @@ def ros_args(**values) -> list[str]:
     return out
 
 
+def jazzy_env(env: dict) -> tuple[str, dict]:
+    """(python, environment) of a venv with the Jazzy tools and simulation_interfaces
+    (../shared/jazzy/install.sh), running this checkout; made on first use. The venv:
+    $RPR_JAZZY_VENV, else one cached outside the clone. Raises LookupError (one line) where
+    ../shared is absent."""
+    if not (SHARED_JAZZY / "install.sh").is_file():
+        raise LookupError(f"no Jazzy tools installer at {SHARED_JAZZY}/install.sh "
+                          "(simulation_interfaces)")
+    cache = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    venv = Path(os.environ.get("RPR_JAZZY_VENV") or cache / "rpr_flex_ros" / "jazzy-venv")
+    python = venv / "bin" / "python"
+    if not python.exists():
+        subprocess.run([sys.executable, "-m", "venv", str(venv)],
+                       check=True)
+        subprocess.run([str(python), "-m", "pip", "install", "-q", "-r",
+                        str(ROOT / "requirements.txt")], check=True)
+    subprocess.run([str(SHARED_JAZZY / "install.sh"), str(venv)], check=True,
+                   stdout=subprocess.DEVNULL)
+    setup = subprocess.run(["bash", "-c", f"source {venv}/jazzy_setup.bash && env -0"],
+                           check=True, capture_output=True, env={"PATH": os.environ["PATH"]})
+    sourced = dict(line.split("=", 1) for line in setup.stdout.decode().split("\0") if line)
+    out = {k: v for k, v in env.items()
+           if k not in ("_ROS_WHEELS_BOOTSTRAP_COMPLETE", "LD_LIBRARY_PATH", "VIRTUAL_ENV")}
+    for key in ("PATH", "AMENT_PREFIX_PATH", "LD_LIBRARY_PATH"):
+        out[key] = sourced[key]
+    out["PYTHONPATH"] = f"{ROOT}:{sourced['PYTHONPATH']}"  # this checkout, its built kernel
+    return str(python), out
+
+
 class Launcher:
     """start(exe, *args, **params) -> Proc on one domain; close() stops what is still up.
-    args are the program's own arguments, params ROS parameters (a list: a string array)."""
+    args are the program's own arguments, params ROS parameters (a list: a string array).
+    exe: a console script of the project venv, or a test script (SCRIPTS). With jazzy=True
+    every process runs in the Jazzy venv (jazzy_env), nodes as `python -m ...nodes.start`."""
 
-    def __init__(self, log_dir: Path) -> None:
+    def __init__(self, log_dir: Path, jazzy: bool = False) -> None:
         self.env = process_env(log_dir)
+        self.python = sys.executable
+        if jazzy:
+            self.python, self.env = jazzy_env(self.env)
         self.procs: list[Proc] = []
 
     def start(self, exe: str, *extra: str, **values) -> Proc:
-        argv = [str(BIN / exe)] if exe != "probe" else [sys.executable, str(PROBE)]
+        if exe in SCRIPTS:
+            argv = [self.python, str(SCRIPTS[exe])]
+        elif self.python != sys.executable:
+            argv = [self.python, "-m", "rpr_flex_ros.nodes.start", exe.removesuffix("_node")]
+        else:
+            argv = [str(BIN / exe)]
         proc = Proc(argv + list(extra) + (ros_args(**values) if values else []), self.env)
         self.procs.append(proc)
         return proc

@@ -1,0 +1,157 @@
+"""Test client of the simulator's control services, in its own process: runs a list of
+operations in order and prints one line per operation on stderr,
+`control: OP -> {json}`, then `control: done`.
+
+Usage: control.py OP ...   (run with the project's python for the std_srvs services, with
+a Jazzy venv's for ROS 2 Simulation Interfaces)
+  std_srvs:               pause | play | step | reset
+  simulation_interfaces:  features | state | set:playing|paused|stopped|quitting | sistep:N
+                          | sireset[:SCOPE] | action:N[:CANCEL_AFTER_FEEDBACKS]
+  both:                   quiet:SECONDS (counts /clock messages with t > 0 in that much
+                          wall time) | diagnostics:LEVEL (waits for a /diagnostics status
+                          of that level: OK, WARN, ERROR; prints its values)
+"""
+import json
+import sys
+import time
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+
+from rpr_flex_ros import topics
+from rpr_flex_ros.nodes import messages, qos
+
+SIMULATOR = "/simulator_node"
+TIMEOUT = 60.0  # s, for a service to appear and for one call (a loaded 2-core machine)
+
+
+class Control(Node):
+    def __init__(self, ops: list[str]) -> None:
+        super().__init__("control_client")
+        self.ops = ops
+        self.clock_ns: list[int] = []
+        self.diagnostics = []
+        self.create_subscription(messages.message_type(topics.CLOCK), topics.CLOCK.name,
+                                 lambda m: self.clock_ns.append(messages.to_ns(m.clock)),
+                                 qos.STATE)
+        self.create_subscription(messages.message_type(topics.DIAGNOSTICS),
+                                 topics.DIAGNOSTICS.name, self.diagnostics.append,
+                                 qos.DIAGNOSTICS)
+        self.clients_ = {}
+
+    def call(self, kind, name: str, request):
+        client = self.clients_.get(name) or self.create_client(kind, f"{SIMULATOR}/{name}")
+        self.clients_[name] = client
+        if not client.wait_for_service(timeout_sec=TIMEOUT):
+            raise SystemExit(f"control: no service {SIMULATOR}/{name}")
+        future = client.call_async(request)
+        self.ex.spin_until_future_complete(future, timeout_sec=TIMEOUT)
+        if not future.done():
+            raise SystemExit(f"control: {name} did not answer within {TIMEOUT} s")
+        return future.result()
+
+    def op(self, text: str) -> dict:
+        name, *args = text.split(":")
+        if name == "quiet":
+            start = len(self.clock_ns)
+            deadline = time.monotonic() + float(args[0])
+            while (left := deadline - time.monotonic()) > 0:
+                self.ex.spin_once(timeout_sec=left)
+            return {"clock_messages": sum(1 for t in self.clock_ns[start:] if t > 0)}
+        if name == "diagnostics":
+            levels = {"OK": 0, "WARN": 1, "ERROR": 2}
+            deadline = time.monotonic() + TIMEOUT
+            while time.monotonic() < deadline:
+                for array in self.diagnostics:
+                    for status in array.status:
+                        if ord(status.level) == levels[args[0]]:
+                            return {"message": status.message,
+                                    "values": {kv.key: kv.value for kv in status.values}}
+                self.diagnostics.clear()
+                self.ex.spin_once(timeout_sec=0.1)
+            raise SystemExit(f"control: no {args[0]} on /diagnostics within {TIMEOUT} s")
+        if name in ("pause", "play", "step", "reset"):
+            from std_srvs.srv import SetBool, Trigger
+            if name in ("pause", "play"):
+                r = self.call(SetBool, "pause", SetBool.Request(data=name == "pause"))
+            else:
+                r = self.call(Trigger, name, Trigger.Request())
+            return {"success": r.success, "message": r.message}
+        return self.standard(name, args)
+
+    def standard(self, name: str, args: list[str]) -> dict:
+        from simulation_interfaces.msg import SimulationState
+        from simulation_interfaces.srv import (GetSimulationState, GetSimulatorFeatures,
+                                               ResetSimulation, SetSimulationState,
+                                               StepSimulation)
+        if name == "features":
+            f = self.call(GetSimulatorFeatures, "get_simulator_features",
+                          GetSimulatorFeatures.Request()).features
+            return {"features": list(f.features), "custom_info": f.custom_info}
+        if name == "state":
+            r = self.call(GetSimulationState, "get_simulation_state",
+                          GetSimulationState.Request())
+            return {"state": r.state.state, "result": r.result.result}
+        if name == "set":
+            state = getattr(SimulationState, f"STATE_{args[0].upper()}")
+            r = self.call(SetSimulationState, "set_simulation_state",
+                          SetSimulationState.Request(state=SimulationState(state=state)))
+        elif name == "sistep":
+            r = self.call(StepSimulation, "step_simulation",
+                          StepSimulation.Request(steps=int(args[0])))
+        elif name == "sireset":
+            r = self.call(ResetSimulation, "reset_simulation",
+                          ResetSimulation.Request(scope=int(args[0]) if args else 0))
+        elif name == "action":
+            return self.action(int(args[0]), int(args[1]) if len(args) > 1 else None)
+        else:
+            raise SystemExit(f"control: unknown operation {name}")
+        return {"result": r.result.result, "message": r.result.error_message}
+
+    def action(self, steps: int, cancel_after: int | None) -> dict:
+        from rclpy.action import ActionClient
+        from simulation_interfaces.action import SimulateSteps
+        client = ActionClient(self, SimulateSteps, f"{SIMULATOR}/simulate_steps")
+        if not client.wait_for_server(timeout_sec=TIMEOUT):
+            raise SystemExit("control: no action server simulate_steps")
+        feedback = []
+        sent = client.send_goal_async(SimulateSteps.Goal(steps=steps),
+                                      feedback_callback=lambda f: feedback.append(
+                                          (f.feedback.completed_steps,
+                                           f.feedback.remaining_steps)))
+        self.ex.spin_until_future_complete(sent, timeout_sec=TIMEOUT)
+        goal = sent.result()
+        if cancel_after is not None:
+            deadline = time.monotonic() + TIMEOUT
+            while len(feedback) < cancel_after and time.monotonic() < deadline:
+                self.ex.spin_once(timeout_sec=0.1)
+            cancelled = goal.cancel_goal_async()
+            self.ex.spin_until_future_complete(cancelled, timeout_sec=TIMEOUT)
+        done = goal.get_result_async()
+        self.ex.spin_until_future_complete(done, timeout_sec=TIMEOUT)
+        out = done.result()
+        deadline = time.monotonic() + 1.0  # feedback sent before the result may trail it
+        while time.monotonic() < deadline:
+            self.ex.spin_once(timeout_sec=0.1)
+        return {"accepted": goal.accepted, "status": out.status,
+                "result": out.result.result.result, "message": out.result.result.error_message,
+                "feedback": feedback}
+
+    def run(self, stop, spinner) -> None:
+        from rclpy.executors import SingleThreadedExecutor
+        self.executor = SingleThreadedExecutor()  # this client spins in its own calls
+        self.ex.add_node(self)
+        for text in self.ops:
+            if stop.requested:
+                return
+            print(f"control: {text} -> {json.dumps(self.op(text))}", file=sys.stderr,
+                  flush=True)
+        print("control: done", file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        self.destroy_node()
+
+
+if __name__ == "__main__":
+    sys.exit(process.run("control", lambda: Control(sys.argv[1:])))
