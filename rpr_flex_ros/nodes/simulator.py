@@ -78,7 +78,7 @@ class SimulatorNode(Node):
                                               topics.DIAGNOSTICS.name, qos.DIAGNOSTICS)
         self.monitor = diagnostics.Monitor(NAME, self.rtf)
         self.control = ctl.Control(v["start_paused"], self._on_state)
-        self.services = sim_services.serve(self, self.control)
+        self.service_set = sim_services.serve(self, self.control)
         self.create_timer(diagnostics.PERIOD, self._diagnose,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
 
@@ -112,7 +112,7 @@ class SimulatorNode(Node):
             f"{m.name}: n = {m.n}, r = {m.r}, {self.rate:g} Hz, real-time factor "
             f"{self.rtf:g}, reference {self.source}, "
             + (f"until t = {self.last_k / self.rate:g} s" if self.last_k else "until stopped")
-            + f"; {ctl.NAMES[self.control.state]}, services: {self.services}")
+            + f"; {ctl.NAMES[self.control.state]}, services: {self.service_set}")
         try:
             self._loop(stop, spinner)
         finally:

@@ -7,8 +7,8 @@ a Jazzy venv's for ROS 2 Simulation Interfaces)
   std_srvs:               pause | play | step | reset
   simulation_interfaces:  features | state | set:playing|paused|stopped|quitting | sistep:N
                           | sireset[:SCOPE] | action:N[:CANCEL_AFTER_FEEDBACKS]
-  both:                   quiet:SECONDS (counts /clock messages with t > 0 in that much
-                          wall time) | diagnostics:LEVEL (waits for a /diagnostics status
+  both:                   quiet:SECONDS[:AFTER_NS] (counts the /clock messages later than
+                          AFTER_NS (default 0) that arrive in that much wall time) | diagnostics:LEVEL (waits for a /diagnostics status
                           of that level: OK, WARN, ERROR; prints its values)
 """
 import json
@@ -54,11 +54,12 @@ class Control(Node):
     def op(self, text: str) -> dict:
         name, *args = text.split(":")
         if name == "quiet":
+            after = int(args[1]) if len(args) > 1 else 0
             start = len(self.clock_ns)
             deadline = time.monotonic() + float(args[0])
             while (left := deadline - time.monotonic()) > 0:
                 self.ex.spin_once(timeout_sec=left)
-            return {"clock_messages": sum(1 for t in self.clock_ns[start:] if t > 0)}
+            return {"clock_messages": sum(1 for t in self.clock_ns[start:] if t > after)}
         if name == "diagnostics":
             levels = {"OK": 0, "WARN": 1, "ERROR": 2}
             deadline = time.monotonic() + TIMEOUT
@@ -138,20 +139,22 @@ class Control(Node):
                 "result": out.result.result.result, "message": out.result.result.error_message,
                 "feedback": feedback}
 
-    def run(self, stop, spinner) -> None:
-        from rclpy.executors import SingleThreadedExecutor
-        self.executor = SingleThreadedExecutor()  # this client spins in its own calls
-        self.ex.add_node(self)
+    def run(self) -> None:
         for text in self.ops:
-            if stop.requested:
-                return
             print(f"control: {text} -> {json.dumps(self.op(text))}", file=sys.stderr,
                   flush=True)
         print("control: done", file=sys.stderr, flush=True)
 
-    def close(self) -> None:
-        self.destroy_node()
-
 
 if __name__ == "__main__":
-    sys.exit(process.run("control", lambda: Control(sys.argv[1:])))
+    # A test tool, not a node of the package: plain rclpy, spun in its own calls; the
+    # harness ends it with SIGTERM at the latest.
+    rclpy.init()
+    node = Control(sys.argv[1:])
+    node.ex = SingleThreadedExecutor()
+    node.ex.add_node(node)
+    try:
+        node.run()
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()

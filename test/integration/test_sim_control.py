@@ -60,7 +60,8 @@ def offline():
 
 def test_pause_step_reset_with_std_srvs(launch, tmp_path, offline):
     # Started paused: sample 0 only, and no /clock for QUIET s; ~/step with step_count 10
-    # gives exactly 10 samples, then nothing again; ~/reset and play: t = 0 and the whole
+    # gives exactly 10 samples, then nothing after t = 10 ms (the step's own may still be
+    # arriving); ~/reset and play: t = 0 and the whole
     # 0.1 s run, the same samples as an unpaused run.
     out = tmp_path / "probe.pkl"
     probe = launch("probe", str(out), f"{topics.JOINT_STATES.name}=0",
@@ -68,7 +69,8 @@ def test_pause_step_reset_with_std_srvs(launch, tmp_path, offline):
     sim = launch("simulator_node", manipulator="1rpr", reference_source="internal",
                  duration=0.1, real_time_factor=0.0, start_paused="true", step_count=10,
                  wait_for_subscribers=1)
-    client = launch("control", f"quiet:{QUIET}", "step", f"quiet:{QUIET}", "reset", "play")
+    client = launch("control", f"quiet:{QUIET}", "step", f"quiet:{QUIET}:{10 * 1_000_000}",
+                    "reset", "play")
     client.wait_for_line("control: done")
     assert_clean_exit(sim)
     probe.signal(signal.SIGTERM)
@@ -85,18 +87,21 @@ def test_pause_step_reset_with_std_srvs(launch, tmp_path, offline):
     np.testing.assert_array_equal(positions(second), offline)
 
 
-def test_reset_of_a_topic_driven_run_restarts_the_trajectory_node(launch, tmp_path, offline):
-    # 40 steps reach past the first preview (50 ms horizon, the next one sent at 25 ms), so
-    # the simulator has dropped the early points; after the reset the trajectory node sees
-    # the clock go back and sends the preview and the references from t = 0 again: the run
-    # after it equals the built-in one (to rounding of the preview's interpolation, as the
-    # pipeline test: 1e-9) and its references restart at 0.
+@pytest.mark.parametrize("steps", [10, 40])
+def test_reset_of_a_topic_driven_run_restarts_the_trajectory_node(launch, tmp_path, offline,
+                                                                   steps):
+    # A reset from t > 0 drops the preview the simulator holds; the trajectory node sees the
+    # clock go back and sends the preview and the references from t = 0 again, whether its
+    # last preview began at 0 (10 steps: still the first, 50 ms horizon) or later (40 steps:
+    # the next one went out at 25 ms). The run after the reset equals the built-in one (to
+    # the rounding of the preview's interpolation, as the pipeline test: 1e-9) and its
+    # references restart at 0.
     out = tmp_path / "probe.pkl"
     traj = launch("trajectory_node", manipulator="1rpr")
     probe = launch("probe", str(out), f"{topics.JOINT_STATES.name}=0",
                    f"{topics.REFERENCE_POSE.name}=0", f"{topics.PLATFORM_POSE.name}=0")
     sim = launch("simulator_node", manipulator="1rpr", duration=0.1, real_time_factor=0.0,
-                 start_paused="true", step_count=40, wait_for_subscribers=1)
+                 start_paused="true", step_count=steps, wait_for_subscribers=1)
     client = launch("control", "step", "reset", "play")
     client.wait_for_line("control: done")
     assert_clean_exit(sim)
@@ -107,10 +112,10 @@ def test_reset_of_a_topic_driven_run_restarts_the_trajectory_node(launch, tmp_pa
     assert all(got[op][0]["success"] for op in ("step", "reset", "play")), got
     msgs, _ = read_probe(out)
     first, second = runs(msgs[topics.JOINT_STATES.name])
-    assert len(first) == 41 and len(second) == 101
+    assert len(first) == steps + 1 and len(second) == 101
     assert np.max(np.abs(positions(second) - offline)) < 1e-9
     refs = runs(msgs[topics.REFERENCE_POSE.name])
-    assert [len(r) for r in refs] == [41, 101]
+    assert [len(r) for r in refs] == [steps + 1, 101]
     assert stamp_ns(refs[1][0]) == 0
 
 

@@ -36,7 +36,7 @@ def test_simulation_interfaces_pause_step_action_cancel_stop(launch_jazzy, tmp_p
     sim = launch_jazzy("simulator_node", manipulator="1rpr", reference_source="internal",
                        real_time_factor=0.0, start_paused="true", wait_for_subscribers=1)
     client = launch_jazzy("control", "features", "state", "set:paused", "sistep:10",
-                          f"quiet:{QUIET}", "action:20", "action:1000000:5",
+                          f"quiet:{QUIET}:{10 * 1_000_000}", "action:20", "action:1000000:5",
                           "set:stopped", "state", "set:playing", "sistep:1", "sireset:1",
                           "set:quitting")
     client.wait_for_line("control: done")
