@@ -13,9 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import topics
-from ..errors import BagError
-from ..metrics import run_metrics
+from .. import output, topics
+from ..errors import BagError, ParameterError, quote
+from ..metrics import deviation, run_metrics
 from ..model import params
 from .reader import Bag
 
@@ -46,7 +46,7 @@ class Run:
     @property
     def deviation(self) -> np.ndarray:
         """|P_actual - P_desired| (m) at equal stamps."""
-        return np.hypot(*(self.pose[:, :2] - self.reference[:, :2]).T)
+        return deviation(self.pose, self.reference)
 
     @property
     def window(self) -> float:
@@ -68,6 +68,9 @@ class Run:
         out.pop("max_constraint_residual_m")  # the closure residual is not on the topics
         return {"bag": str(self.bag), "manipulator": self.key, **out,
                 "samples_missing": self.missing}
+
+
+READ = (topics.PLATFORM_POSE, topics.REFERENCE_POSE, topics.TIP_DEFLECTION, topics.JOINT_STATES)
 
 
 def _series(bag: Bag, topic: str) -> list[dict[int, object]]:
@@ -94,9 +97,19 @@ def load(path) -> list[Run]:
                 raise BagError(f"{path}: no messages on {need.name} ({need.type}); the "
                                f"deviation needs both {topics.PLATFORM_POSE.name} and "
                                f"{topics.REFERENCE_POSE.name}")
+        for topic in READ:
+            found = bag.topics.get(topic.name, topic.type)
+            if found != topic.type:
+                raise BagError(f"{path}: {topic.name} has type {quote(found)}, expected "
+                               f"{topic.type}")
         pkg = bag.package()
-        series = {t: _series(bag, t.name) for t in (topics.PLATFORM_POSE, topics.REFERENCE_POSE,
-                                                    topics.TIP_DEFLECTION, topics.JOINT_STATES)}
+        if pkg["parameters"]:
+            try:
+                params.from_dict(pkg["parameters"])
+            except ParameterError as exc:
+                raise BagError(f"{path}: recorded manipulator parameters (metadata record "
+                               f"rpr_flex_ros) are invalid: {exc}") from None
+        series = {t: _series(bag, t.name) for t in READ}
     count = len(series[topics.PLATFORM_POSE])
     for topic, runs in series.items():
         if runs != [{}] and len(runs) != count:
@@ -162,8 +175,7 @@ def analyze(paths, window: float | None = None) -> tuple[list[Run], dict[str, di
 def figures(runs: list[Run], folder) -> dict[str, str]:
     """PNG figures like the paper's Figs 4, 5, 7-11 -> {figure id: file name}."""
     from .. import plots
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
+    folder = output.make_dir(folder)
     out = {}
 
     def curves(get):
