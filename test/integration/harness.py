@@ -3,6 +3,7 @@ await their log lines, read what the probe recorded. Used by the tests and the b
 from __future__ import annotations
 
 import itertools
+import json
 import os
 import pickle
 import queue
@@ -14,6 +15,7 @@ import sys
 import threading
 from pathlib import Path
 
+import numpy as np
 from rclpy.serialization import deserialize_message
 
 from rpr_flex_ros import topics
@@ -176,3 +178,28 @@ def assert_clean_exit(proc: Proc, code: int = 0, timeout: float = START_TIMEOUT)
         raise AssertionError(f"{proc.argv[0]} still running:\n{proc.stderr}") from None
     assert rc == code, f"{proc.argv[0]} exited {rc}, expected {code}:\n{proc.stderr}"
     assert "Traceback" not in proc.stderr, proc.stderr
+
+
+def results(proc) -> dict[str, list[dict]]:
+    """The control client's answers by operation, in order."""
+    out: dict[str, list[dict]] = {}
+    for line in proc.lines:
+        if m := re.match(r"control: (\S+) -> (.*)$", line.strip()):
+            out.setdefault(m.group(1).split(":")[0], []).append(json.loads(m.group(2)))
+    return out
+
+
+def runs(msgs) -> list[list]:
+    """Messages split where the stamp goes back (a reset), as analyze splits a bag."""
+    out, last = [], None
+    for msg in msgs:
+        t = stamp_ns(msg)
+        if last is None or t < last:
+            out.append([])
+        out[-1].append(msg)
+        last = t
+    return out
+
+
+def positions(msgs) -> np.ndarray:
+    return np.array([list(m.position) for m in msgs])

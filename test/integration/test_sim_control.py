@@ -8,8 +8,6 @@ solver.simulate), and a reset starts the same run again from t = 0.
 """
 from __future__ import annotations
 
-import json
-import re
 import signal
 
 import numpy as np
@@ -17,44 +15,19 @@ import pytest
 
 from rpr_flex_ros import topics
 from rpr_flex_ros.model import params, solver
+from rpr_flex_ros.model.kinematics import Layout
+from rpr_flex_ros.nodes.messages import joint_indices
 
-from .harness import assert_clean_exit, read_probe, stamp_ns
+from .harness import assert_clean_exit, positions, read_probe, results, runs, stamp_ns
 
 RATE = 1000.0
 QUIET = 1.0   # s of wall time a paused simulation is watched for a /clock sample
-
-
-def results(proc) -> dict[str, list[dict]]:
-    """The control client's answers by operation, in order."""
-    out: dict[str, list[dict]] = {}
-    for line in proc.lines:
-        if m := re.match(r"control: (\S+) -> (.*)$", line.strip()):
-            out.setdefault(m.group(1).split(":")[0], []).append(json.loads(m.group(2)))
-    return out
-
-
-def runs(msgs) -> list[list]:
-    """Messages split where the stamp goes back (a reset), as analyze splits a bag."""
-    out, last = [], None
-    for msg in msgs:
-        t = stamp_ns(msg)
-        if last is None or t < last:
-            out.append([])
-        out[-1].append(msg)
-        last = t
-    return out
-
-
-def positions(msgs) -> np.ndarray:
-    return np.array([list(m.position) for m in msgs])
 
 
 @pytest.fixture(scope="module")
 def offline():
     """The 1-RPR's unpaused run on the node's grid: /rpr/joint_states positions, 0.1 s."""
     res = solver.simulate(params.load("1rpr"), 0.1, RATE)
-    from rpr_flex_ros.model.kinematics import Layout
-    from rpr_flex_ros.nodes.messages import joint_indices
     return res.x[:, joint_indices(Layout(res.manipulator.n, res.manipulator.r))]
 
 

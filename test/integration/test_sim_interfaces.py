@@ -17,8 +17,8 @@ from rpr_flex_ros.model import params, solver
 from rpr_flex_ros.model.kinematics import Layout
 from rpr_flex_ros.nodes.messages import joint_indices
 
-from .harness import assert_clean_exit, read_probe, stamp_ns
-from .test_sim_control import QUIET, RATE, positions, results, runs
+from .harness import assert_clean_exit, positions, read_probe, results, runs, stamp_ns
+from .test_sim_control import QUIET, RATE
 
 # simulation_interfaces 1.5.1 numbers (msg/Result.msg, msg/SimulationState.msg, ...)
 OK, UNSUPPORTED, FAILED = 1, 0, 4
