@@ -23,17 +23,16 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-import yaml
-
-from ..errors import ParameterError, RprFlexError
+from .. import inputs
+from ..errors import ParameterError, RprFlexError, quote
 from ..model import params
 from ..model.kinematics import check_trajectory
+from ..model.solver import MAX_SAMPLES
 from . import grid
 from .task import METRICS, Task
 
 KEYS = {"name", "description", "manipulators", "duration", "rate", "window", "set", "axes",
         "metrics"}
-MAX_SAMPLES = 10_000_000  # per point: a typo in rate or duration, not a study
 
 
 @dataclass(frozen=True)
@@ -66,7 +65,7 @@ def _positive(data: dict, key: str, where: str, unit: str) -> float:
     value = data.get(key)
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
             or value <= 0:
-        raise ParameterError(f"{where}: '{key}' must be a number > 0 {unit}, got {value!r}")
+        raise ParameterError(f"{where}: '{key}' must be a number > 0 {unit}, got {quote(value)}")
     return float(value)
 
 
@@ -88,9 +87,13 @@ def from_dict(data, where: str = "SPEC", base_dir: Path | None = None) -> Spec:
     """Validated Spec with every point expanded and checked (ParameterError/WorkspaceError)."""
     if not isinstance(data, dict):
         raise ParameterError(f"{where}: expected a mapping at the top level")
-    unknown = sorted(set(data) - KEYS)
+    unknown = [key for key in data if key not in KEYS]
     if unknown:
-        raise ParameterError(f"{where}: unknown key '{unknown[0]}' (known: {', '.join(sorted(KEYS))})")
+        raise ParameterError(f"{where}: unknown key {quote(unknown[0])} "
+                             f"(known: {', '.join(sorted(KEYS))})")
+    for key in ("name", "description"):
+        if not isinstance(data.get(key, ""), str):
+            raise ParameterError(f"{where}: '{key}' must be a string, got {quote(data[key])}")
     names = data.get("manipulators")
     if not isinstance(names, list) or not names or not all(isinstance(n, str) for n in names):
         raise ParameterError(f"{where}: 'manipulators' must be a non-empty list of names or paths")
@@ -104,7 +107,7 @@ def from_dict(data, where: str = "SPEC", base_dir: Path | None = None) -> Spec:
         raise ParameterError(f"{where}: window = {window:g} s exceeds duration = {duration:g} s")
     if duration * rate > MAX_SAMPLES:
         raise ParameterError(f"{where}: duration x rate = {duration * rate:g} samples per point "
-                             f"exceeds {MAX_SAMPLES:g}")
+                             f"exceeds the limit of {MAX_SAMPLES:g} held in memory")
     if round(duration * rate) < 1:
         raise ParameterError(f"{where}: duration = {duration:g} s holds no sample at {rate:g} Hz")
     fixed = data.get("set") or {}
@@ -117,15 +120,20 @@ def from_dict(data, where: str = "SPEC", base_dir: Path | None = None) -> Spec:
         raise ParameterError(f"{where}: 'metrics' must be a non-empty list")
     for name in metrics:
         if name not in METRICS:
-            raise ParameterError(f"{where}: unknown metric '{name}' (known: {', '.join(METRICS)})")
-    overlap = sorted(set(fixed) & set(axes_raw))
+            raise ParameterError(f"{where}: unknown metric {quote(name)} "
+                                 f"(known: {', '.join(METRICS)})")
+    overlap = [key for key in fixed if key in axes_raw]
     if overlap:
-        raise ParameterError(f"{where}: '{overlap[0]}' is both in 'set' and in 'axes'")
+        raise ParameterError(f"{where}: {quote(overlap[0])} is both in 'set' and in 'axes'")
     try:
         bases = [params.load(n, fixed) for n in names]
     except RprFlexError as exc:
         raise type(exc)(f"{where}: set: {exc}") from None
     axes = {key: grid.axis_values(key, raw, bases, duration) for key, raw in axes_raw.items()}
+    try:
+        grid.check_size(len(names), axes)
+    except ParameterError as exc:
+        raise ParameterError(f"{where}: {exc}") from None
     points, seen = [], {}
     for name in names:
         for values in grid.product(axes):
@@ -150,12 +158,7 @@ def from_dict(data, where: str = "SPEC", base_dir: Path | None = None) -> Spec:
 def load(path: str | Path) -> Spec:
     """Read and validate a SPEC YAML file (name defaults to the file's stem)."""
     path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise ParameterError(f"cannot read SPEC {path}: {exc.strerror}") from None
-    except yaml.YAMLError as exc:
-        raise ParameterError(f"{path}: not valid YAML ({exc.__class__.__name__})") from None
+    data = inputs.load_yaml(path, "SPEC")
     if isinstance(data, dict):
         data.setdefault("name", path.stem)
     return from_dict(data, str(path), path.parent)

@@ -12,11 +12,11 @@ computes only the missing keys.
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import yaml
 
+from .. import output
 from ..errors import RprFlexError
 from .spec import Point, Spec
 
@@ -52,31 +52,39 @@ def _pa():
 
 def _write(rows: list[dict], path: Path) -> None:
     pa, pq = _pa()
-    tmp = path.with_name(path.name + ".tmp")
+    with output.open_output(path, "wb") as fh:
+        pq.write_table(pa.Table.from_pylist(rows), fh)
+
+
+def _read(path: Path):
+    """One Parquet file as a Table; a damaged or foreign file is named, never a traceback."""
+    pa, pq = _pa()
     try:
-        pq.write_table(pa.Table.from_pylist(rows), tmp)
-        os.replace(tmp, path)
-    except OSError as exc:
-        raise RprFlexError(f"cannot write {path}: {exc.strerror}") from None
+        table = pq.read_table(path)
+    except (pa.ArrowException, OSError) as exc:
+        raise RprFlexError(f"{path}: not a readable Parquet file ({str(exc)[:120]}); move it "
+                           f"away to recompute its rows") from None
+    missing = {"point", "key"} - set(table.column_names)
+    if missing:
+        raise RprFlexError(f"{path}: not a sweep result (no column {sorted(missing)[0]!r})")
+    return table
 
 
 def read_rows(directory: str | Path) -> list[dict]:
     """Every stored row (consolidated table and parts, once per key), sorted by point."""
-    _, pq = _pa()
     directory = Path(directory)
     files = [directory / RESULTS] + sorted((directory / PARTS).glob("part-*.parquet"))
-    rows = {r["key"]: r for f in files if f.exists() for r in pq.read_table(f).to_pylist()}
+    rows = {r["key"]: r for f in files if f.exists() for r in _read(f).to_pylist()}
     return sorted(rows.values(), key=lambda r: r["point"])
 
 
 def read_table(directory: str | Path):
     """The consolidated results of a finished sweep as a pyarrow Table."""
-    _, pq = _pa()
     path = Path(directory) / RESULTS
     if not path.exists():
         raise RprFlexError(f"{path} not found: run the sweep to completion first "
                            f"(rpr-flex sweep SPEC --output {directory} --resume)")
-    return pq.read_table(path)
+    return _read(path)
 
 
 class Store:
@@ -96,11 +104,8 @@ class Store:
                                f"{foreign[0]['point']}, {foreign[0]['manipulator']}): resume "
                                f"needs the same SPEC and manipulator files")
         self.done = {r["key"] for r in rows}
-        try:
-            (self.dir / PARTS).mkdir(parents=True, exist_ok=True)
-            (self.dir / "spec.yaml").write_text(yaml.safe_dump(spec.source, sort_keys=False))
-        except OSError as exc:
-            raise RprFlexError(f"cannot write to {self.dir}: {exc.strerror}") from None
+        output.make_dir(self.dir / PARTS)
+        output.write_text(self.dir / "spec.yaml", yaml.safe_dump(spec.source, sort_keys=False))
         self.next_part = len(list((self.dir / PARTS).glob("part-*.parquet")))
 
     def add(self, row: dict) -> None:
@@ -127,5 +132,11 @@ class Store:
         return len(rows)
 
     def log_run(self, record: dict) -> None:
-        with open(self.dir / "runs.jsonl", "a") as fh:
-            fh.write(json.dumps(record) + "\n")
+        """Append one line to runs.jsonl (the whole file rewritten atomically: a full disk
+        leaves the old lines whole)."""
+        path = self.dir / "runs.jsonl"
+        try:
+            old = path.read_text() if path.exists() else ""
+        except OSError as exc:
+            raise RprFlexError(f"cannot read {path}: {exc.strerror}") from None
+        output.write_text(path, old + json.dumps(record) + "\n")
