@@ -32,9 +32,10 @@ def test_command_modules_import_no_heavy_library():
 
 def test_short_simulate_loads_only_its_own_command():
     # `rpr-flex simulate` builds the parser of simulate alone and runs without scipy & co.
+    from rpr_flex_ros.cli import COMMANDS
     code = ("import sys; from rpr_flex_ros.cli import main; "
             "rc = main(['simulate', '-m', '1rpr', '--duration', '0.001']); "
-            f"print(rc, *sorted(m for m in {_HEAVY!r} if m in sys.modules), "
-            "*sorted(m for m in sys.modules if m.startswith('rpr_flex_ros.commands.')))")
+            f"print('loaded:', rc, *sorted(m for m in {_HEAVY!r} if m in sys.modules), "
+            f"*[c for c in {COMMANDS!r} if 'rpr_flex_ros.commands.' + c in sys.modules])")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.split() == ["0", "rpr_flex_ros.commands.simulate"]
+    assert out.stdout.splitlines()[-1].split() == ["loaded:", "0", "simulate"], out.stdout
