@@ -17,5 +17,9 @@ class IntegrationError(RprFlexError):
     """The integration failed: non-finite state, constraint drift, or a chain left its stroke."""
 
 
+class PeerError(RprFlexError):
+    """A peer a running pipeline needs went silent for peer_timeout (names the topic)."""
+
+
 class BagError(RprFlexError):
     """A bag cannot be written, read or analysed: names the file and what is wrong."""

@@ -1,6 +1,10 @@
-"""The topic contract (DESIGN.md), defined once: names, message types, frames, joint names.
+"""The topic contract (DESIGN.md), defined once: names, message types, QoS, frames, joints.
 
-Plain data, no rclpy import: nodes, recorder and the offline bag analysis all read it.
+Plain data, no rclpy import: nodes, recorder, replay and the offline bag analysis all read
+it (nodes/qos.py turns a Qos into an rclpy profile). Names are written as a bag and a
+single user without a namespace see them (/rpr/..., /clock); the nodes create them
+relative (Topic.relative), so a pipeline started in a namespace (`-r __ns:=/run1`, what the
+launcher does) keeps all of its topics, its clock included, under that namespace.
 """
 from __future__ import annotations
 
@@ -10,10 +14,35 @@ BASE_FRAME = "base"
 
 
 @dataclass(frozen=True)
+class Qos:
+    """A topic's QoS as plain data: KEEP_LAST history of `depth`, reliable or best effort,
+    latched (transient local) or volatile; a subscriber keeps `subscriber_depth` (default
+    depth) messages queued."""
+    depth: int
+    reliable: bool = True
+    latched: bool = False
+    subscriber_depth: int | None = None
+
+
+# State topics and /clock: reliable, with one second of 1 kHz samples buffered so that a
+# subscriber that falls briefly behind catches up instead of losing samples.
+STATE_QOS = Qos(depth=1000)
+# /rpr/actuator_command: the latest preview is latched (transient local), so a simulator that
+# starts after the trajectory node still receives the preview that covers t = 0.
+COMMAND_QOS = Qos(depth=1, latched=True, subscriber_depth=10)
+
+
+@dataclass(frozen=True)
 class Topic:
     name: str
     type: str  # ROS 2 type name, pkg/msg/Type
     description: str
+    qos: Qos = STATE_QOS
+
+    @property
+    def relative(self) -> str:
+        """The name the nodes create: resolved in the node's namespace (/ without one)."""
+        return self.name.lstrip("/")
 
 
 CLOCK = Topic("/clock", "rosgraph_msgs/msg/Clock", "simulation time")
@@ -32,7 +61,8 @@ REFERENCE_POSE = Topic("/rpr/reference_pose", "geometry_msgs/msg/PoseStamped",
                        "desired platform pose (Eq 22), frame base")
 ACTUATOR_COMMAND = Topic("/rpr/actuator_command", "trajectory_msgs/msg/JointTrajectory",
                          "rho_d, theta_d, phi_p: positions, velocities, accelerations over "
-                         "a short preview horizon")
+                         "a short preview horizon; header.frame_id names the pipeline "
+                         "(manipulator and trajectory identity)", COMMAND_QOS)
 MARKERS = Topic("/rpr/markers", "visualization_msgs/msg/MarkerArray",
                 "deformed links (line strips) and platform (triangle) for RViz / Foxglove")
 
@@ -41,6 +71,7 @@ SIMULATOR_TOPICS = (CLOCK, JOINT_STATES, MODAL_STATES, TIP_DEFLECTION, PLATFORM_
 # subscribes in this order, so a gate matched means the other topics are matched too.
 TRAJECTORY_TOPICS = (ACTUATOR_COMMAND, REFERENCE_POSE)
 ALL = SIMULATOR_TOPICS + TRAJECTORY_TOPICS
+BY_NAME = {t.name: t for t in ALL}
 
 
 PLATFORM_JOINT = "phi_p"  # the platform angle, driven by Eq (25)

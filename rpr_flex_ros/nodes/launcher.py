@@ -1,16 +1,21 @@
 """One command for the study pipeline: trajectory_node and simulator_node, same parameters.
 
-    python -m rpr_flex_ros.nodes.launcher [--manipulator 2rpr] [--ros-args -p duration:=0.1 ...]
+    python -m rpr_flex_ros.nodes.launcher [--manipulator 2rpr] [--namespace NS]
+                                          [--ros-args -p duration:=0.1 ...]
 
 Both nodes get msg_config/pipeline.yaml, then the manipulator, then any --ros-args given
-here (each node takes the parameters it declares). Ctrl-C / SIGTERM is passed on to them.
-Exits with the simulator's code, or the trajectory node's if that one failed (e.g. a circle
-outside the workspace). The ROS 2 launch file launch/pipeline.launch.py does the same in a
-Jazzy workspace; nothing here needs it.
+here (each node takes the parameters it declares). The pair runs in a namespace of its own
+(default /rpr_<pid>; --namespace / = none): every topic, /clock included, lies under it, so
+two launchers on one ROS domain never mix. Ctrl-C / SIGTERM is passed on to them. Exits with
+the simulator's code, or the trajectory node's if that one failed (e.g. a circle outside the
+workspace); a node that died by a signal is named with it, and the exit is 128 + signal.
+The ROS 2 launch file launch/pipeline.launch.py does the same in a Jazzy workspace; nothing
+here needs it.
 """
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import subprocess
 import sys
@@ -19,6 +24,19 @@ from ..model.params import config_dir
 
 NODES = ("trajectory", "simulator")  # python -m rpr_flex_ros.nodes.start NODE
 STOP_TIMEOUT = 10.0  # s for a node to exit after SIGINT
+NAME = "launcher"
+
+
+def namespace_args(namespace: str) -> list[str]:
+    """Remaps putting a node and its /clock (sim time) into namespace ('/' = none)."""
+    ns = "/" + namespace.strip("/")
+    return [] if ns == "/" else ["-r", f"__ns:={ns}", "-r", f"/clock:={ns}/clock"]
+
+
+def how(name: str, code: int) -> str:
+    if code < 0:
+        return f"{name}_node was killed by {signal.Signals(-code).name}"
+    return f"{name}_node exited {code}"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -30,11 +48,16 @@ def main(argv: list[str] | None = None) -> int:
                         help="1rpr | 2rpr | 3rpr or a manipulator YAML (default: params file)")
     parser.add_argument("--params-file", default=str(config_dir() / "pipeline.yaml"),
                         help="ROS params file for both nodes (default msg_config/pipeline.yaml)")
+    parser.add_argument("--namespace", default=f"/rpr_{os.getpid()}",
+                        help="ROS namespace of this pipeline's nodes and topics "
+                             "(default /rpr_<pid>; / = none, topics at /rpr/..., /clock)")
     args = parser.parse_args(argv[:split])
-    ros = ["--ros-args", "--params-file", args.params_file]
+    ros = ["--ros-args", "--params-file", args.params_file, *namespace_args(args.namespace)]
     if args.manipulator:
         ros += ["-p", f"manipulator:={args.manipulator}"]
     ros += argv[split + 1:]
+    print(f"[INFO] [{NAME}]: pipeline in namespace {'/' + args.namespace.strip('/')}",
+          file=sys.stderr, flush=True)
     procs = [subprocess.Popen([sys.executable, "-m", "rpr_flex_ros.nodes.start", node, *ros])
              for node in NODES]
     trajectory, simulator = procs
@@ -51,6 +74,7 @@ def main(argv: list[str] | None = None) -> int:
             simulator.wait(timeout=0.2)
         except subprocess.TimeoutExpired:
             pass
+    failed = [(n, p.returncode) for n, p in zip(NODES, procs) if p.returncode]
     for p in procs:
         if p.poll() is None:
             p.send_signal(signal.SIGINT)
@@ -61,7 +85,14 @@ def main(argv: list[str] | None = None) -> int:
         except subprocess.TimeoutExpired:
             p.kill()
             codes.append(p.wait())
-    return codes[0] if codes[0] else codes[1]
+    for sig in (signal.SIGINT, signal.SIGTERM):  # the run is over: a late Ctrl-C changes
+        signal.signal(sig, signal.SIG_IGN)       # nothing (and must not kill us by signal)
+    failed = failed or [(n, c) for n, c in zip(NODES, codes) if c]
+    for name, code in failed:
+        print(f"[ERROR] [{NAME}]: {how(name, code)}", file=sys.stderr, flush=True)
+    # the node that failed first decides; trajectory first as before (its error is the cause)
+    code = failed[0][1] if failed else 0
+    return 128 - code if code < 0 else code
 
 
 if __name__ == "__main__":

@@ -136,16 +136,28 @@ def _marker(stamp, ns, ident, kind, points, colour) -> Marker:
     return m
 
 
-def command(t0_ns: int, offsets_ns, names, pos, vel, acc) -> JointTrajectory:
-    """Preview of the moving constraints: points at t0 + offset with pos, vel, acc (n, 3)."""
+def command(t0_ns: int, offsets_ns, names, pos, vel, acc, pipeline: str) -> JointTrajectory:
+    """Preview of the moving constraints: points at t0 + offset with pos, vel, acc (n, 3);
+    header.frame_id = pipeline_frame(...) (a joint trajectory has no spatial frame)."""
     msg = JointTrajectory(joint_names=list(names))
-    msg.header.stamp, msg.header.frame_id = time_msg(t0_ns), BASE_FRAME
+    msg.header.stamp, msg.header.frame_id = time_msg(t0_ns), pipeline
     for off, p, v, a in zip(offsets_ns, pos, vel, acc):
         msg.points.append(JointTrajectoryPoint(
             positions=[float(x) for x in p], velocities=[float(x) for x in v],
             accelerations=[float(x) for x in a],
             time_from_start=Duration(sec=int(off) // NS, nanosec=int(off) % NS)))
     return msg
+
+
+def pipeline_frame(name: str, kinematics: str, trajectory: str) -> str:
+    """The preview's header.frame_id: 'NAME kinematics=K trajectory=T' (preview.identity)."""
+    return f"{name} kinematics={kinematics} trajectory={trajectory}"
+
+
+def pipeline_identity(frame_id: str) -> tuple[str | None, str | None]:
+    """(kinematics, trajectory) of a preview's frame_id; None where it does not say."""
+    fields = dict(f.split("=", 1) for f in frame_id.split() if "=" in f)
+    return fields.get("kinematics"), fields.get("trajectory")
 
 
 def command_samples(msg: JointTrajectory):

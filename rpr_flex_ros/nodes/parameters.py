@@ -6,6 +6,7 @@ read-only: a running simulation does not change its model.
 """
 from __future__ import annotations
 
+import difflib
 import math
 from dataclasses import dataclass
 
@@ -64,6 +65,10 @@ SHARED = (
     Spec("wait_for_subscribers", 0, "-", "before t = 0, wait until the node's gate topic "
          "(simulator: /rpr/platform_pose, trajectory: /rpr/reference_pose) has this many "
          "subscribers, so that a recorder or a test misses no sample", 0, 1000),
+    Spec("peer_timeout", 5.0, "s", "wall-clock time a peer of a running pipeline may stay "
+         "silent before the node exits 2 naming the topic (simulator: /rpr/actuator_command "
+         "once a trajectory node is there; trajectory: /clock while its publisher is still "
+         "there); 0 = wait forever", 0.0, 3600.0),
 )
 
 SIMULATOR = SHARED + (
@@ -104,12 +109,33 @@ def declare(node, specs: tuple[Spec, ...]) -> dict[str, object]:
         if spec.choices and value not in spec.choices:
             raise ParameterError(f"parameter {spec.name} = {value!r} is not {spec.limits()}")
         values[spec.name] = value
+    warn_unknown(node)
     return values
+
+
+def warn_unknown(node) -> None:
+    """One warning per parameter given to node (-p, --params-file) that neither it nor any
+    node of the pipeline declares, naming the nearest declared one: a misspelt name would
+    otherwise be ignored in silence. Names another pipeline node declares are quiet, as one
+    parameter file serves them all (msg_config/pipeline.yaml)."""
+    declared = set(node._parameters)  # rclpy keeps no public list of either
+    known = declared | {s.name for s in SIMULATOR + TRAJECTORY}
+    for name in sorted(node._parameter_overrides):
+        if name in known or name.startswith("qos_overrides."):
+            continue
+        near = difflib.get_close_matches(name, sorted(declared), n=1, cutoff=0.6)
+        node.get_logger().warning(
+            f"unknown parameter {name!r} ignored: {node.get_name()} declares no such "
+            + (f"parameter (did you mean {near[0]!r}?)" if near else
+               f"parameter (it declares {', '.join(sorted(declared))})"))
 
 
 def _kind(spec: Spec) -> str:
     if spec.array_type is not None:
         return "a list of " + spec.array_type.name.split("_")[0].lower()
+    if isinstance(spec.default, list):  # a default list sets the type (recorder topics)
+        return "a list of " + Parameter.Type.from_parameter_value(spec.default).name.split(
+            "_")[0].lower()
     return {bool: "a bool", int: "an integer", float: "a double (write 5.0, not 5)",
             str: "a string"}[type(spec.default)]
 

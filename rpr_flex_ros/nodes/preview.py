@@ -8,12 +8,28 @@ interpolant of the model (matching pos, vel, acc at both ends) is used. No rclpy
 from __future__ import annotations
 
 import bisect
+import hashlib
+import json
 import threading
 
 import numpy as np
 
 from ..model.dynamics import drive_eval, hermite
 from .messages import NS
+
+
+def _digest(value) -> str:
+    return hashlib.sha256(json.dumps(value, sort_keys=True).encode()).hexdigest()[:12]
+
+
+def identity(m) -> tuple[str, str]:
+    """(kinematics, trajectory) digests of a Manipulator: what a preview was computed from.
+    The kinematics (chains, platform, driven chain) must be the simulator's own; the
+    trajectory (Eq 22 after the node's radius/frequency/... parameters) tells two trajectory
+    nodes of the same manipulator apart."""
+    d = m.to_dict()
+    return (_digest([d["chains"], d["platform"], d["driven_chain"]]),
+            _digest(d["trajectory"]))
 
 
 class Preview:
@@ -49,6 +65,10 @@ class Preview:
             for t in self._times[:keep]:
                 del self._samples[t]
             del self._times[:keep]
+
+    def covers(self, t_ns: int) -> bool:
+        with self._changed:
+            return self._covers(t_ns)
 
     def _covers(self, t_ns: int) -> bool:
         return bool(self._times) and self._times[0] <= t_ns <= self._times[-1]

@@ -1,18 +1,29 @@
-"""QoS of every topic, defined once (publishers, subscribers, tests and the benchmark)."""
+"""The rclpy QoS profiles of the topic contract: topics.Qos converted once, here."""
 from __future__ import annotations
+
+from functools import cache
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-# State topics and /clock: reliable, with one second of 1 kHz samples buffered so that a
-# subscriber that falls briefly behind catches up instead of losing samples.
-STATE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
-                   reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+from .. import topics
 
-# /rpr/actuator_command: the latest preview is latched (transient local), so a simulator that
-# starts after the trajectory node still receives the preview that covers t = 0.
-COMMAND = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                     reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
-COMMAND_SUBSCRIPTION = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
-                                  reliability=ReliabilityPolicy.RELIABLE,
-                                  durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+@cache
+def profile(q: topics.Qos, subscriber: bool = False) -> QoSProfile:
+    depth = q.subscriber_depth if subscriber and q.subscriber_depth else q.depth
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                      reliability=ReliabilityPolicy.RELIABLE if q.reliable
+                      else ReliabilityPolicy.BEST_EFFORT,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL if q.latched
+                      else DurabilityPolicy.VOLATILE)
+
+
+def publisher(topic: topics.Topic) -> QoSProfile:
+    return profile(topic.qos)
+
+
+def subscriber(topic: topics.Topic) -> QoSProfile:
+    return profile(topic.qos, subscriber=True)
+
+
+STATE = profile(topics.STATE_QOS)  # for a topic outside the contract (test publishers)

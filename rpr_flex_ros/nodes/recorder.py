@@ -19,6 +19,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from .. import topics
 from ..bag.writer import COMPRESSION, PACKAGE_RECORD, BagWriter, package_metadata, qos_yaml
+from ..errors import ParameterError
 from . import parameters, process
 from .messages import message_class
 from .parameters import Spec
@@ -40,8 +41,9 @@ def qos_dict(qos) -> dict:
 
 RECORDER = (
     Spec("output", "", "-", "bag file (.mcap); '' = rpr_<date>-<time>.mcap here"),
-    Spec("topics", [t.name for t in topics.ALL], "-",
-         "topics to record (default: every /rpr/* topic and /clock)"),
+    Spec("topics", [t.relative for t in topics.ALL], "-",
+         "topics to record, relative names in the node's namespace (default: every rpr/* "
+         "topic and clock, i.e. /rpr/..., /clock without a namespace)"),
     Spec("overwrite", False, "-", "replace an existing output file"),
     Spec("compression", "zstd", "-", "chunk compression", choices=tuple(COMPRESSION)),
     Spec("flush_period", 0.5, "s", "longest time data stays unwritten (loss on SIGKILL)",
@@ -52,7 +54,7 @@ RECORDER = (
          "recorded as metadata ('' = none)"),
     next(s for s in parameters.SHARED if s.name == "overrides"),
     next(s for s in parameters.SIMULATOR if s.name == "modes"),
-    Spec("gate_topic", topics.PLATFORM_POSE.name, "-", "subscribed last, once every other "
+    Spec("gate_topic", topics.PLATFORM_POSE.relative, "-", "subscribed last, once every other "
          "topic has a matched publisher ('' = no gate)"),
     Spec("gate_timeout", 30.0, "s", "open the gate anyway after this long", 0.0, 3600.0),
 )
@@ -64,13 +66,14 @@ class Recorder(Node):
         p = parameters.declare(self, RECORDER)
         package = package_metadata(p["manipulator"], parameters.manipulator(
             p, modes=p["modes"] or None).to_dict()) if p["manipulator"] else package_metadata()
+        self.wanted = self._topic_list(p["topics"])  # before a bag exists
         output = p["output"] or time.strftime("rpr_%Y%m%d-%H%M%S.mcap")
         self.bag = BagWriter(output, overwrite=p["overwrite"], compression=p["compression"],
                              chunk_size=p["chunk_size"], flush_period=p["flush_period"])
         self.bag.add_metadata(PACKAGE_RECORD, package)
         self.depth = p["queue_depth"]
-        self.wanted = list(dict.fromkeys(p["topics"]))
-        self.gate = p["gate_topic"] if p["gate_topic"] in self.wanted else ""
+        gate = self.resolve_topic_name(p["gate_topic"]) if p["gate_topic"] else ""
+        self.gate = gate if gate in self.wanted else ""
         self.gate_deadline = time.monotonic() + p["gate_timeout"]
         self.subs = {}
         self.types = {}
@@ -78,6 +81,26 @@ class Recorder(Node):
         self.create_timer(GATE_POLL, self._connect)
         self.create_timer(p["flush_period"] / 2, self._flush)  # unwritten data < 1.5 periods
         self._connect()
+
+    def _topic_list(self, names) -> list[str]:
+        """The fully qualified names of the topics parameter, each once; ParameterError for
+        an empty list or anything that is not a topic name."""
+        example = "e.g. topics:=[/clock,/rpr/platform_pose]"
+        if not isinstance(names, (list, tuple)) or not names or \
+                not all(isinstance(n, str) for n in names):
+            raise ParameterError(f"parameter topics = {list(names or [])!r}: must be a "
+                                 f"non-empty list of topic names, {example}")
+        try:
+            return list(dict.fromkeys(self.resolve_topic_name(n) for n in names))
+        except Exception as exc:  # rclpy's name validation raises its own types
+            why = str(exc).split("\n")[0].split(", at /")[0]  # rcl appends its source line
+            raise ParameterError(f"parameter topics = {list(names)!r}: {why}") from None
+
+    def _bag_name(self, name: str) -> str:
+        """A topic as the bag names it: without this node's namespace, as the contract
+        (topics.py) and `rpr-flex analyze` know it."""
+        ns = self.get_namespace()
+        return name[len(ns):] if ns != "/" and name.startswith(ns + "/") else name
 
     def _connect(self) -> None:
         """Subscribe to each topic once it has a publisher (type and QoS from its offers, as
@@ -120,8 +143,8 @@ class Recorder(Node):
         ch = self.channels.get(topic)
         if ch is None:
             offers = [qos_dict(i.qos_profile) for i in self.get_publishers_info_by_topic(topic)]
-            ch = self.channels[topic] = self.bag.add_topic(topic, self.types[topic],
-                                                           qos_yaml(offers))
+            ch = self.channels[topic] = self.bag.add_topic(self._bag_name(topic),
+                                                           self.types[topic], qos_yaml(offers))
         self.bag.write(ch, data, received)
 
     def _flush(self) -> None:

@@ -1,17 +1,23 @@
 """Replay: republish a bag's CDR messages on their topics, log-time gaps divided by `rate`;
-the bag's own /clock messages drive subscribers that use sim time."""
+the bag's own /clock messages drive subscribers that use sim time. Each topic of the contract
+goes out with its contract QoS (topics.py: the latched /rpr/actuator_command transient
+local, so a replayed bag drives a simulator), under its relative name (a namespace given
+with --ros-args -r __ns:=/NAME applies); other topics reliable, volatile."""
 from __future__ import annotations
 
 import time
 
 import rclpy
+from rclpy.duration import Duration
 
+from .. import topics as contract
 from ..bag.reader import Bag
 from ..errors import RprFlexError
 from . import qos
 from .messages import message_class
 
 WAIT_TIMEOUT = 30.0  # s for subscribers to appear
+ACK_TIMEOUT = Duration(seconds=5.0)  # for a latched message to reach its subscribers
 
 
 def _sleep_until(target: float, context) -> None:
@@ -40,7 +46,11 @@ def replay(path, rate: float = 1.0, topics=None, loop: bool = False,
     node = rclpy.create_node("replay", context=context)
     sent = 0
     try:
-        pubs = {t: node.create_publisher(message_class(types[t]), t, qos.STATE) for t in chosen}
+        pubs = {t: node.create_publisher(message_class(types[t]), t.lstrip("/"),
+                                         qos.publisher(contract.BY_NAME[t])
+                                         if t in contract.BY_NAME else qos.STATE)
+                for t in chosen}
+        latched = {t for t in chosen if t in contract.BY_NAME and contract.BY_NAME[t].qos.latched}
         deadline = time.monotonic() + WAIT_TIMEOUT
         while context.ok() and any(p.get_subscription_count() < wait_for_subscribers
                                    for p in pubs.values()):
@@ -55,6 +65,8 @@ def replay(path, rate: float = 1.0, topics=None, loop: bool = False,
                 if not context.ok():
                     break
                 pubs[m.topic].publish(m.data)
+                if m.topic in latched:  # history of 1: the next would replace it unseen
+                    pubs[m.topic].wait_for_all_acked(ACK_TIMEOUT)
                 sent += 1
             if not loop:
                 break

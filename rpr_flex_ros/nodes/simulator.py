@@ -15,21 +15,21 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
 from .. import topics
-from ..errors import IntegrationError, ParameterError
+from ..errors import IntegrationError, ParameterError, PeerError
 from ..model.kinematics import Layout, deformed_links, platform_corners
 from ..model.solver import Result, Simulation
 from . import messages, parameters, process, qos
-from .preview import Preview
+from .preview import Preview, identity
 from .stop import Stop
 
 NAME = "simulator_node"
 POLL = 0.1          # s, longest a wait goes without looking at the stop flag
-WAIT_NOTICE = 5.0   # s of waiting between two log lines about it
 
 
 class SimulatorNode(Node):
     def __init__(self) -> None:
         super().__init__(NAME)
+        self.created = time.monotonic()
         v = parameters.declare(self, parameters.SIMULATOR)
         self.m = parameters.manipulator(v, modes=v["modes"] or None)
         self.rate, self.rtf = v["publish_rate"], v["real_time_factor"]
@@ -39,7 +39,7 @@ class SimulatorNode(Node):
                                  f"publish_rate = {self.rate:g} Hz")
         marker_rate = v["marker_rate"]
         self.marker_every = max(1, round(self.rate / marker_rate)) if marker_rate > 0 else 0
-        self.subscribers = v["wait_for_subscribers"]
+        self.subscribers, self.peer_timeout = v["wait_for_subscribers"], v["peer_timeout"]
         self.source = v["reference_source"]
         if self.source == "internal":
             parameters.check_reachable(self.m)
@@ -47,7 +47,8 @@ class SimulatorNode(Node):
         names = {topics.JOINT_STATES: topics.joint_names(m.n),
                  topics.MODAL_STATES: topics.modal_names(m.n, m.r),
                  topics.TIP_DEFLECTION: topics.link_names(m.n)}
-        self.pub = {t: self.create_publisher(messages.message_type(t), t.name, qos.STATE)
+        self.pub = {t: self.create_publisher(messages.message_type(t), t.relative,
+                                             qos.publisher(t))
                     for t in topics.SIMULATOR_TOPICS}
         self.msg = {t: messages.new(t, names.get(t, ())) for t in topics.SIMULATOR_TOPICS
                     if t is not topics.MARKERS}  # refilled for every sample
@@ -57,21 +58,52 @@ class SimulatorNode(Node):
         self.preview = Preview()
         if self.source == "topic":
             self.drive_names = topics.drive_names(m.driven_chain)
-            self.create_subscription(messages.message_type(topics.ACTUATOR_COMMAND),
-                                     topics.ACTUATOR_COMMAND.name, self._on_command,
-                                     qos.COMMAND_SUBSCRIPTION)
+            self.kinematics = identity(m)[0]
+            self.followed = None    # the trajectory identity of the first preview accepted
+            self.refused = set()    # identities refused (one error line each)
+            self.command_sub = self.create_subscription(
+                messages.message_type(topics.ACTUATOR_COMMAND), topics.ACTUATOR_COMMAND.relative,
+                self._on_command, qos.subscriber(topics.ACTUATOR_COMMAND))
         self.executor_ = SingleThreadedExecutor()
         self.executor_.add_node(self)
-        self.spinner = threading.Thread(target=self.executor_.spin, daemon=True)
+        self.closing = threading.Event()
+        self.spinner = threading.Thread(target=self._spin, daemon=True)
         self.spinner.start()
+
+    def _spin(self) -> None:
+        """Not executor.spin: its shutdown() does not wait for a callback in progress and
+        destroys a guard condition under it (a traceback at exit), so close() stops this
+        loop first, then shuts the executor down."""
+        while not self.closing.is_set():
+            self.executor_.spin_once(timeout_sec=POLL)
 
     def _on_command(self, msg) -> None:
         if list(msg.joint_names) != self.drive_names:
             self.get_logger().error(f"ignoring {topics.ACTUATOR_COMMAND.name} for joints "
                                     f"{list(msg.joint_names)}, expected {self.drive_names}",
-                                    throttle_duration_sec=WAIT_NOTICE)
+                                    throttle_duration_sec=process.NOTICE)
+            return
+        if not self._accepted(msg.header.frame_id):
             return
         self.preview.add(*messages.command_samples(msg))
+
+    def _accepted(self, frame_id: str) -> bool:
+        """A preview of this pipeline: computed for this manipulator's kinematics, by the
+        one trajectory followed since the first preview; any other is refused, logged once."""
+        name = self.command_sub.topic_name
+        kinematics, trajectory = messages.pipeline_identity(frame_id)
+        if kinematics == self.kinematics and self.followed in (None, trajectory):
+            self.followed = trajectory
+            return True
+        if frame_id not in self.refused:
+            self.refused.add(frame_id)
+            why = (f"for another manipulator ({frame_id!r}; this one is {self.m.name}, "
+                   f"kinematics {self.kinematics})" if kinematics != self.kinematics else
+                   f"from a second trajectory publisher ({frame_id!r}; following trajectory "
+                   f"{self.followed})")
+            self.get_logger().error(f"refusing {name} {why}: give each pipeline its own "
+                                    "namespace (-r __ns:=/NAME)")
+        return False
 
     # ------------------------------------------------------------------ main loop
 
@@ -84,10 +116,13 @@ class SimulatorNode(Node):
         if not process.wait_for_subscribers(self, self.pub[topics.PLATFORM_POSE],
                                             self.subscribers, stop):
             return
+        process.settle_discovery(self, list(self.pub.values()), self.created, stop)
         if self.source == "topic":
             # /clock at t = 0 first, once the trajectory node listens: one left at a later time
             # by an earlier run sees the clock go back and sends the preview from t = 0 again.
-            if not process.wait_for_subscribers(self, self.pub[topics.CLOCK], 1, stop):
+            # A latched preview from t = 0 without a /clock listener (a replayed bag) will do.
+            if not process.wait_for_subscribers(self, self.pub[topics.CLOCK], 1, stop,
+                                                enough=lambda: self.preview.covers(0)):
                 return
             self.pub[topics.CLOCK].publish(messages.set_clock(self.msg[topics.CLOCK], 0))
         drive = self._drive(0, stop)
@@ -116,13 +151,23 @@ class SimulatorNode(Node):
             return None
         t_ns = messages.sample_ns(k, self.rate)
         sample, polls = self.preview.wait(t_ns, 0.0), 0
+        silent_since = time.monotonic()
         while sample is None and not stop.requested:
-            if (k == 0 and polls == 0) or (polls and polls % round(WAIT_NOTICE / POLL) == 0):
-                span = self.preview.span_ns()
-                have = (f"have {span[0] / messages.NS:g}..{span[1] / messages.NS:g} s"
-                        if span else "none yet")
-                self.get_logger().info(f"waiting for {topics.ACTUATOR_COMMAND.name} to reach "
+            span = self.preview.span_ns()
+            have = (f"have {span[0] / messages.NS:g}..{span[1] / messages.NS:g} s"
+                    if span else "none yet")
+            if (k == 0 and polls == 0) or (polls and polls % round(process.NOTICE / POLL) == 0):
+                self.get_logger().info(f"waiting for {self.command_sub.topic_name} to reach "
                                        f"t = {t_ns / messages.NS:g} s ({have})")
+            # before t = 0 only a trajectory node that is there and sends nothing is silent
+            if k == 0 and not self.command_sub.get_publisher_count():
+                silent_since = time.monotonic()
+            if self.peer_timeout and time.monotonic() - silent_since > self.peer_timeout:
+                raise PeerError(
+                    f"{self.command_sub.topic_name} silent for {self.peer_timeout:g} s "
+                    f"(peer_timeout): nothing reached t = {t_ns / messages.NS:g} s ({have}); "
+                    "the trajectory node died or waits for subscribers of "
+                    f"{topics.REFERENCE_POSE.name} (wait_for_subscribers)")
             sample, polls = self.preview.wait(t_ns, POLL), polls + 1
         self.preview.discard_before(t_ns)
         return sample
@@ -159,8 +204,9 @@ class SimulatorNode(Node):
                 messages.time_msg(t_ns), deformed_links(m, x), platform_corners(m, x)))
 
     def close(self) -> None:
-        self.executor_.shutdown(timeout_sec=1.0)
-        self.spinner.join(timeout=1.0)
+        self.closing.set()
+        self.spinner.join()
+        self.executor_.shutdown()
         self.destroy_node()
 
 

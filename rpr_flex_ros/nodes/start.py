@@ -18,7 +18,10 @@ NODES = ("simulator", "trajectory", "recorder")
 
 def _main(node: str, args=None) -> int:
     stop = Stop()
-    return importlib.import_module(f"{__package__}.{node}").main(args, stop)
+    try:
+        return importlib.import_module(f"{__package__}.{node}").main(args, stop)
+    finally:
+        stop.ignore()
 
 
 def simulator() -> int:

@@ -14,3 +14,11 @@ class Stop:
 
     def _handler(self, signum, frame) -> None:
         self.requested = True
+
+    @staticmethod
+    def ignore() -> None:
+        """Once the node has shut down: ignore further SIGINT / SIGTERM. The interpreter's
+        finalisation resets a Python handler to the default (death by the signal, exit -2)
+        but leaves SIG_IGN, so a Ctrl-C during the exit cannot change the exit code."""
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.SIG_IGN)

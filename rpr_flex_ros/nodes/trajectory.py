@@ -12,6 +12,7 @@ waiting for that preview, cannot start t = 0 before a recorder hears the referen
 from __future__ import annotations
 
 import math
+import time
 
 from rclpy.clock import JumpThreshold
 from rclpy.duration import Duration
@@ -19,8 +20,10 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from .. import topics
+from ..errors import PeerError
 from ..model.trajectory import driving, reference
 from . import messages, parameters, process, qos
+from .preview import identity
 from .simulator import POLL
 from .stop import Stop
 
@@ -41,11 +44,14 @@ class TrajectoryNode(Node):
         self.rate = v["publish_rate"]
         self.points = max(2, math.ceil(v["preview_horizon"] * self.rate) + 1)
         self.names = topics.drive_names(self.m.driven_chain)
+        self.pipeline = messages.pipeline_frame(self.m.name, *identity(self.m))
+        self.peer_timeout = v["peer_timeout"]
+        self.clock_heard = None          # monotonic time of the last /clock jump of a run
+        self.clock_topic = self.resolve_topic_name(topics.CLOCK.name)  # after remapping
         # the gate topic's publisher last: a recorder that sees it has seen the other one
-        self.cmd_pub = self.create_publisher(messages.message_type(topics.ACTUATOR_COMMAND),
-                                             topics.ACTUATOR_COMMAND.name, qos.COMMAND)
-        self.ref_pub = self.create_publisher(messages.message_type(topics.REFERENCE_POSE),
-                                             topics.REFERENCE_POSE.name, qos.STATE)
+        self.cmd_pub, self.ref_pub = (
+            self.create_publisher(messages.message_type(t), t.relative, qos.publisher(t))
+            for t in (topics.ACTUATOR_COMMAND, topics.REFERENCE_POSE))
         self.ref_msg = messages.new(topics.REFERENCE_POSE)  # refilled for every sample
         self.next_reference = 0          # first sample whose reference pose is not yet sent
         self.preview_span = (0, -1)      # sample indices covered by the last preview
@@ -59,6 +65,7 @@ class TrajectoryNode(Node):
 
     def _on_clock(self, _jump) -> None:
         k = messages.sample_index(self.get_clock().now().nanoseconds, self.rate)
+        self.clock_heard = time.monotonic()
         if k < self.next_reference - 1:      # the clock went back: a new simulation run
             self.next_reference = k
         for j in range(self.next_reference, k + 1):
@@ -75,7 +82,8 @@ class TrajectoryNode(Node):
         pos, vel, acc = driving(self.m, [k / self.rate for k in ks])
         t0 = messages.sample_ns(k0, self.rate)
         offsets = [messages.sample_ns(k, self.rate) - t0 for k in ks]
-        self.cmd_pub.publish(messages.command(t0, offsets, self.names, pos, vel, acc))
+        self.cmd_pub.publish(messages.command(t0, offsets, self.names, pos, vel, acc,
+                                              self.pipeline))
         self.preview_span = (k0, ks[-1])
 
     def run(self, stop: Stop) -> None:
@@ -85,12 +93,30 @@ class TrajectoryNode(Node):
             f"({c[0]:g}, {c[1]:g}) m at {self.m.trajectory.frequency:g} Hz, phi_p = "
             f"{self.m.trajectory.orientation:g} rad; previews of {self.points} points")
         if self.subscribers:
-            if not process.wait_for_subscribers(self, self.ref_pub, self.subscribers, stop):
+            hint = (f"; the simulator waits for this node's first {self.cmd_pub.topic_name}: "
+                    f"record {self.ref_pub.topic_name} too, or set wait_for_subscribers:=0")
+            if not process.wait_for_subscribers(self, self.ref_pub, self.subscribers, stop,
+                                                hint):
                 return
             self._send_preview(0)
         executor = process.executor(self)
         while not stop.requested:
             executor.spin_once(timeout_sec=POLL)
+            self._check_clock()
+
+    def _check_clock(self) -> None:
+        """A run's /clock silent for peer_timeout: its simulator is gone. One that left the
+        graph ended its run (wait for the next); one still in it stalled or was killed."""
+        if not self.peer_timeout or self.clock_heard is None or \
+                time.monotonic() - self.clock_heard <= self.peer_timeout:
+            return
+        t = self.get_clock().now().nanoseconds / messages.NS
+        if self.count_publishers(self.clock_topic):
+            raise PeerError(f"{self.clock_topic} silent for {self.peer_timeout:g} s "
+                            f"(peer_timeout) at t = {t:g} s while its publisher is still "
+                            "there: the simulator stalled or was killed")
+        self.get_logger().info(f"the simulator left at t = {t:g} s; waiting for the next run")
+        self.clock_heard = None
 
     def close(self) -> None:
         self.destroy_node()

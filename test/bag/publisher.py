@@ -17,9 +17,9 @@ def main():
     count, rate = int(sys.argv[1]), float(sys.argv[2])
     rclpy.init()
     node = rclpy.create_node("test_publisher")
-    clock = node.create_publisher(Clock, topics.CLOCK.name, qos.STATE)
-    pose = node.create_publisher(PoseStamped, topics.PLATFORM_POSE.name, qos.STATE)
-    joints = node.create_publisher(JointState, topics.JOINT_STATES.name, qos.STATE)
+    clock, pose, joints = (node.create_publisher(kind, t.name, qos.publisher(t)) for kind, t in
+                           ((Clock, topics.CLOCK), (PoseStamped, topics.PLATFORM_POSE),
+                            (JointState, topics.JOINT_STATES)))
     deadline = time.monotonic() + 30
     while pose.get_subscription_count() == 0:
         if time.monotonic() > deadline:

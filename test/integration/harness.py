@@ -102,7 +102,9 @@ class Launcher:
         self.procs: list[Proc] = []
 
     def start(self, exe: str, *extra: str, **values) -> Proc:
-        argv = [str(BIN / exe)] if exe != "probe" else [sys.executable, str(PROBE)]
+        argv = {"probe": [sys.executable, str(PROBE)],
+                "launcher": [sys.executable, "-m", "rpr_flex_ros.nodes.launcher"]}.get(
+                    exe, [str(BIN / exe)])
         proc = Proc(argv + list(extra) + (ros_args(**values) if values else []), self.env)
         self.procs.append(proc)
         return proc

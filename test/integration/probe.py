@@ -1,6 +1,7 @@
 """Test subscriber in its own process: records every message of the given topics as raw CDR.
 
-Usage: probe.py OUT.pkl TOPIC=COUNT ... ; prints "probe: 100 messages on TOPIC" once. The subscription to /rpr/platform_pose (which the
+Usage: probe.py OUT.pkl TOPIC=COUNT ... [--ros-args -r __ns:=/NS]; topics are contract names
+(/rpr/...), subscribed relative (in NS with a namespace); prints "probe: 100 messages on TOPIC" once. The subscription to /rpr/platform_pose (which the
 simulator's wait_for_subscribers watches) is created last, after the others. Stops when every
 topic has its COUNT (0 = no limit) or on SIGTERM / SIGINT (after taking what is queued),
 then pickles
@@ -26,13 +27,12 @@ class Probe(Node):
         super().__init__("probe")
         self.wanted = wanted
         self.got = {name: [] for name in wanted}
-        by_name = {t.name: t for t in topics.ALL}
         order = sorted(wanted, key=lambda name: name == topics.PLATFORM_POSE.name)
         for name in order:
-            t = by_name[name]
-            profile = qos.COMMAND_SUBSCRIPTION if t is topics.ACTUATOR_COMMAND else qos.STATE
-            self.create_subscription(messages.message_type(t), name, self.got[name].append,
-                                     profile, raw=True)
+            t = topics.BY_NAME[name]
+            self.create_subscription(messages.message_type(t), t.relative,
+                                     self.got[name].append, qos.subscriber(t), raw=True)
+        print("probe: subscribed", file=sys.stderr, flush=True)
 
     def done(self) -> bool:
         limited = [(n, c) for n, c in self.wanted.items() if c]
@@ -63,5 +63,6 @@ class Probe(Node):
 
 
 if __name__ == "__main__":
-    wanted = {name: int(count) for name, _, count in (a.rpartition("=") for a in sys.argv[2:])}
+    own = sys.argv[2:sys.argv.index("--ros-args")] if "--ros-args" in sys.argv else sys.argv[2:]
+    wanted = {name: int(count) for name, _, count in (a.rpartition("=") for a in own)}
     sys.exit(process.run("probe", lambda: Probe(wanted)))
