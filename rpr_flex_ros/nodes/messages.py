@@ -149,15 +149,16 @@ def command(t0_ns: int, offsets_ns, names, pos, vel, acc, pipeline: str) -> Join
     return msg
 
 
-def pipeline_frame(name: str, kinematics: str, trajectory: str) -> str:
-    """The preview's header.frame_id: 'NAME kinematics=K trajectory=T' (preview.identity)."""
-    return f"{name} kinematics={kinematics} trajectory={trajectory}"
+def pipeline_frame(name: str, kinematics: str, trajectory: str, source: str) -> str:
+    """The preview's header.frame_id: 'NAME kinematics=K trajectory=T source=S', with the
+    digests of preview.identity and S unique to the trajectory node that sent it."""
+    return f"{name} kinematics={kinematics} trajectory={trajectory} source={source}"
 
 
 def pipeline_identity(frame_id: str) -> tuple[str | None, str | None]:
-    """(kinematics, trajectory) of a preview's frame_id; None where it does not say."""
+    """(kinematics, source) of a preview's frame_id; None where it does not say."""
     fields = dict(f.split("=", 1) for f in frame_id.split() if "=" in f)
-    return fields.get("kinematics"), fields.get("trajectory")
+    return fields.get("kinematics"), fields.get("source")
 
 
 def command_samples(msg: JointTrajectory):

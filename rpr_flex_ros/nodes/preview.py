@@ -25,8 +25,8 @@ def _digest(value) -> str:
 def identity(m) -> tuple[str, str]:
     """(kinematics, trajectory) digests of a Manipulator: what a preview was computed from.
     The kinematics (chains, platform, driven chain) must be the simulator's own; the
-    trajectory (Eq 22 after the node's radius/frequency/... parameters) tells two trajectory
-    nodes of the same manipulator apart."""
+    trajectory (Eq 22 after the node's radius/frequency/... parameters) tells a bag's reader
+    which circle was sent."""
     d = m.to_dict()
     return (_digest([d["chains"], d["platform"], d["driven_chain"]]),
             _digest(d["trajectory"]))

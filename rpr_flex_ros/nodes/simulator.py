@@ -24,6 +24,7 @@ from .stop import Stop
 
 NAME = "simulator_node"
 POLL = 0.1          # s, longest a wait goes without looking at the stop flag
+LATE_CHECK = 50     # samples between two looks for subscribers that joined after t = 0
 
 
 class SimulatorNode(Node):
@@ -59,7 +60,7 @@ class SimulatorNode(Node):
         if self.source == "topic":
             self.drive_names = topics.drive_names(m.driven_chain)
             self.kinematics = identity(m)[0]
-            self.followed = None    # the trajectory identity of the first preview accepted
+            self.followed = None    # the source (trajectory node) of the first preview taken
             self.refused = set()    # identities refused (one error line each)
             self.command_sub = self.create_subscription(
                 messages.message_type(topics.ACTUATOR_COMMAND), topics.ACTUATOR_COMMAND.relative,
@@ -89,17 +90,18 @@ class SimulatorNode(Node):
 
     def _accepted(self, frame_id: str) -> bool:
         """A preview of this pipeline: computed for this manipulator's kinematics, by the
-        one trajectory followed since the first preview; any other is refused, logged once."""
+        one trajectory node followed since the first preview; any other is refused, logged
+        once."""
         name = self.command_sub.topic_name
-        kinematics, trajectory = messages.pipeline_identity(frame_id)
-        if kinematics == self.kinematics and self.followed in (None, trajectory):
-            self.followed = trajectory
+        kinematics, source = messages.pipeline_identity(frame_id)
+        if kinematics == self.kinematics and self.followed in (None, source):
+            self.followed = source
             return True
         if frame_id not in self.refused:
             self.refused.add(frame_id)
             why = (f"for another manipulator ({frame_id!r}; this one is {self.m.name}, "
                    f"kinematics {self.kinematics})" if kinematics != self.kinematics else
-                   f"from a second trajectory publisher ({frame_id!r}; following trajectory "
+                   f"from a second trajectory publisher ({frame_id!r}; following source "
                    f"{self.followed})")
             self.get_logger().error(f"refusing {name} {why}: give each pipeline its own "
                                     "namespace (-r __ns:=/NAME)")
@@ -132,6 +134,7 @@ class SimulatorNode(Node):
         self._publish(0, sim.current())
         self.get_logger().info("publishing from t = 0")
         wall0, k = time.monotonic(), 0
+        matched = {t: p.get_subscription_count() for t, p in self.pub.items()}
         while not stop.requested and (self.last_k is None or k < self.last_k):
             drive = self._drive(k + 1, stop)
             if stop.requested:
@@ -140,10 +143,24 @@ class SimulatorNode(Node):
             res = sim.advance(k / self.rate, drive)
             self._pace(wall0, k, stop)
             self._publish(k, res)
+            if k % LATE_CHECK == 0:
+                self._report_late_subscribers(k, matched)
         wall = time.monotonic() - wall0
         self.get_logger().info(
             f"stopped at t = {k / self.rate:g} s after {k + 1} samples in {wall:.3f} s wall: "
             f"real-time factor {k / self.rate / wall if wall > 0 else float('inf'):.3f}")
+
+    def _report_late_subscribers(self, k: int, matched: dict) -> None:
+        """A subscriber that matched after t = 0 missed the samples before: say so (the
+        subscriber itself cannot tell a late start from a run that began late)."""
+        for topic, pub in self.pub.items():
+            now = pub.get_subscription_count()
+            if now > matched[topic]:
+                self.get_logger().warning(
+                    f"{now - matched[topic]} subscriber(s) of {pub.topic_name} joined between "
+                    f"t = {(k - LATE_CHECK) / self.rate:g} and {k / self.rate:g} s and missed "
+                    "the samples before (wait_for_subscribers makes a run wait for them)")
+            matched[topic] = now
 
     def _drive(self, k: int, stop):
         """(pos, vel, acc) of the moving constraints at t_k: None = built-in reference."""

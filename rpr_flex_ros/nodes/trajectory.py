@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 import time
+import uuid
 
 from rclpy.clock import JumpThreshold
 from rclpy.duration import Duration
@@ -44,7 +45,8 @@ class TrajectoryNode(Node):
         self.rate = v["publish_rate"]
         self.points = max(2, math.ceil(v["preview_horizon"] * self.rate) + 1)
         self.names = topics.drive_names(self.m.driven_chain)
-        self.pipeline = messages.pipeline_frame(self.m.name, *identity(self.m))
+        self.pipeline = messages.pipeline_frame(self.m.name, *identity(self.m),
+                                                uuid.uuid4().hex[:12])
         self.peer_timeout = v["peer_timeout"]
         self.clock_heard = None          # monotonic time of the last /clock jump of a run
         self.clock_topic = self.resolve_topic_name(topics.CLOCK.name)  # after remapping

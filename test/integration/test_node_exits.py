@@ -109,19 +109,30 @@ def test_a_replayed_bag_drives_the_simulator(launch, tmp_path):
     assert "stopped at t = 0.1 s after 101 samples" in sim.stderr
 
 
-def test_a_subscriber_there_before_the_run_hears_it_from_t_0(launch, tmp_path):
-    # Without wait_for_subscribers: the simulator gives discovery time before t = 0 and
-    # waits for the subscribers it found to match, so none of the first samples is lost.
+@pytest.mark.parametrize("profile", ["fast announce", "Fast DDS default"])
+def test_a_subscriber_there_before_the_run_hears_it_from_t_0_or_is_told(launch, tmp_path,
+                                                                         profile):
+    # Without wait_for_subscribers the simulator gives discovery time before t = 0 and waits
+    # for the subscribers it found to match: with the shipped profile discovery is done by
+    # then and nothing is lost. Fast DDS's own default may discover later than that; then
+    # the loss must not pass unseen: the simulator names the topic and when it joined.
+    if profile != "fast announce":
+        launch.__self__.env.pop("FASTRTPS_DEFAULT_PROFILES_FILE")
     out = tmp_path / "probe.pkl"
     state = (topics.CLOCK, topics.JOINT_STATES, topics.PLATFORM_POSE)
     probe = launch("probe", str(out), *(f"{t.name}=0" for t in state))
     probe.wait_for_line("probe: subscribed")
-    sim = launch("simulator_node", manipulator="1rpr", duration=0.05, real_time_factor=0.0,
+    sim = launch("simulator_node", manipulator="1rpr", duration=1.0, real_time_factor=1.0,
                  reference_source="internal")
     assert_clean_exit(sim)  # after every sample was acknowledged by the probe
     probe.signal()
     assert_clean_exit(probe)
     got, _ = read_probe(out)
+    every = [messages.sample_ns(k, 1000.0) for k in range(1001)]
     for t in state:
-        assert [stamp_ns(m) for m in got[t.name]] == \
-            [messages.sample_ns(k, 1000.0) for k in range(51)], t.name
+        heard = [stamp_ns(m) for m in got[t.name]]
+        if heard != every:
+            late = f"subscriber(s) of {t.name} joined between t = "
+            assert heard == every[len(every) - len(heard):] and late in sim.stderr, t.name
+    if profile == "fast announce":
+        assert "joined between" not in sim.stderr

@@ -105,12 +105,22 @@ def test_a_stray_trajectory_node_does_not_change_a_launched_run(launch, tmp_path
     assert_clean_exit(stray)
 
 
-def test_a_1rpr_and_a_3rpr_launcher_side_by_side_both_complete(launch):
-    pipes = [launch("launcher", "-m", m, duration=0.05, real_time_factor=0.0)
-             for m in ("1rpr", "3rpr")]
-    for pipe in pipes:
+def test_a_1rpr_and_a_3rpr_launcher_side_by_side_both_complete_unmixed(launch, tmp_path):
+    # Default namespaces (one per launcher, named in its first line); each run waits for a
+    # probe in its namespace and must equal the model's own run of its manipulator.
+    runs = {}
+    for m in ("1rpr", "3rpr"):
+        pipe = launch("launcher", "-m", m, duration=0.05, real_time_factor=0.0,
+                      wait_for_subscribers=1)
+        ns = pipe.wait_for_line(r"pipeline in namespace (/rpr_\d+)").group(1)
+        probe = launch("probe", str(tmp_path / f"{m}.pkl"), f"{topics.PLATFORM_POSE.name}=51",
+                       f"{topics.REFERENCE_POSE.name}=0", "--ros-args", "-r", f"__ns:={ns}")
+        runs[m] = pipe, probe
+    for m, (pipe, probe) in runs.items():
         assert_clean_exit(pipe)
         assert "stopped at t = 0.05 s after 51 samples" in pipe.stderr
+        assert_clean_exit(probe)
+        assert_matches_offline(platform_poses(tmp_path / f"{m}.pkl"), m, 0.05)
 
 
 def test_simulator_refuses_a_foreign_and_a_second_trajectory_publisher(launch, tmp_path):
