@@ -56,7 +56,10 @@ def record(name: str, bag: Path, window: float, rtf: float, env: dict, log) -> N
                      overwrite=True)
     problems = []
     try:
-        pipeline = start("launcher", env, log, "--manipulator", name, publish_rate=RATE,
+        # no namespace: the run has a ROS domain of its own, and the recorder records the
+        # contract's names as they are
+        pipeline = start("launcher", env, log, "--manipulator", name, "--namespace", "/",
+                         publish_rate=RATE,
                          duration=window, real_time_factor=rtf, wait_for_subscribers=1)
         try:
             code = pipeline.wait(timeout=RUN_TIMEOUT)
