@@ -149,6 +149,12 @@ class SimulatorNode(Node):
         self.get_logger().info(
             f"stopped at t = {k / self.rate:g} s after {k + 1} samples in {wall:.3f} s wall: "
             f"real-time factor {k / self.rate / wall if wall > 0 else float('inf'):.3f}")
+        # The run is over: once its last tick is delivered, /clock's publisher leaves the
+        # graph at once, so a trajectory node tells this end from a stall (peer_timeout)
+        # however long the other topics take to be acknowledged.
+        clock = self.pub.pop(topics.CLOCK)
+        clock.wait_for_all_acked(process.ACK_TIMEOUT)
+        self.destroy_publisher(clock)
 
     def _report_late_subscribers(self, k: int, matched: dict) -> None:
         """A subscriber that matched after t = 0 missed the samples before: say so (the
