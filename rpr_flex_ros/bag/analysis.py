@@ -1,6 +1,10 @@
 """Offline error analysis of recorded runs (no rclpy): platform pose aligned with the
 reference by stamp, figures through metrics.run_metrics (the one definition `compare` uses),
-and the paper's figures (Figs 4, 5, 7-11) drawn from the bags."""
+and the paper's figures (Figs 4, 5, 7-11) drawn from the bags.
+
+One bag may hold several runs: a simulator reset (or a new simulator on a running pipeline)
+starts again at t = 0, so a topic's stamps going back begin a new run, analysed on its own
+(key `1rpr#2`, label "... (run 2)")."""
 from __future__ import annotations
 
 import math
@@ -9,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import topics
-from ..errors import BagError
+from .. import output, topics
+from ..errors import BagError, ParameterError, quote
 from ..metrics import deviation, run_metrics
 from ..model import params
 from .reader import Bag
@@ -38,6 +42,7 @@ class Run:
     joints: dict              # name -> (N,) position (m or rad)
     actuator: np.ndarray      # (N, 3) force (N), torque (N m), platform torque (N m); NaN: not recorded
     missing: int              # grid samples absent between the first and the last pose
+    step: float = 0.0         # s between samples (median stamp difference; 0: one sample)
 
     @property
     def deviation(self) -> np.ndarray:
@@ -46,10 +51,9 @@ class Run:
 
     @property
     def window(self) -> float:
-        """The study window of the recorded parameters (the paper: the first 100 ms)."""
-        study = self.parameters.get("study", {})
-        freq = self.parameters.get("trajectory", {}).get("frequency")
-        return float(study.get("window") or (1.0 / freq if freq else self.t[-1]))
+        """The study window of the recorded parameters, else the default one (the paper's
+        first 100 ms, params.Study)."""
+        return float(self.parameters.get("study", {}).get("window", params.Study().window))
 
     def manipulator(self) -> params.Manipulator:
         if not self.parameters:
@@ -58,20 +62,43 @@ class Run:
         return params.from_dict(self.parameters)
 
     def metrics(self, window: float | None = None) -> dict:
+        """Figures over [0, window]; an explicit window must lie inside the recording, the
+        default one counts the samples it lacks after the last one as missing."""
         w = self.window if window is None else window
+        if not (math.isfinite(w) and w > 0):
+            raise BagError(f"{self.bag}: window = {w} s must be a finite number > 0")
+        end = float(self.t[-1])
+        beyond = w - end
+        if window is not None and beyond > 0.5 * self.step + 1e-9:
+            raise BagError(f"{self.bag}: --window {w:g} s exceeds the recording, which ends "
+                           f"at t = {end:g} s")
+        tail = int(round(beyond / self.step)) if self.step and beyond > 0.5 * self.step else 0
         out = run_metrics(self.t, self.deviation, self.tip, self.actuator,
                           np.full(len(self.t), np.nan), w)
         out.pop("max_constraint_residual_m")  # the closure residual is not on the topics
         return {"bag": str(self.bag), "manipulator": self.key, **out,
-                "samples_missing": self.missing}
+                "samples_missing": self.missing + tail}
 
 
-def _series(bag: Bag, topic: str) -> dict[int, object]:
-    return {_ns(ros.header.stamp): ros for _, ros in bag.decoded([topic])}
+READ = (topics.PLATFORM_POSE, topics.REFERENCE_POSE, topics.TIP_DEFLECTION, topics.JOINT_STATES)
 
 
-def load(path) -> Run:
-    """Read and align one bag. Clear errors for a bag without pose or reference samples."""
+def _series(bag: Bag, topic: str) -> list[dict[int, object]]:
+    """The topic's messages by stamp, one dict per run: a stamp earlier than the one before
+    it (the clock went back) starts the next run."""
+    runs, last = [{}], None
+    for _, ros in bag.decoded([topic]):
+        t = _ns(ros.header.stamp)
+        if last is not None and t < last:
+            runs.append({})
+        runs[-1][t] = ros
+        last = t
+    return runs
+
+
+def load(path) -> list[Run]:
+    """Read one bag and align each run in it. Clear errors for a bag without pose or
+    reference samples, or whose topics disagree on the number of runs."""
     path = Path(path)
     with Bag(path) as bag:
         present = bag.counts
@@ -80,11 +107,35 @@ def load(path) -> Run:
                 raise BagError(f"{path}: no messages on {need.name} ({need.type}); the "
                                f"deviation needs both {topics.PLATFORM_POSE.name} and "
                                f"{topics.REFERENCE_POSE.name}")
+        for topic in READ:
+            found = bag.topics.get(topic.name, topic.type)
+            if found != topic.type:
+                raise BagError(f"{path}: {topic.name} has type {quote(found)}, expected "
+                               f"{topic.type}")
         pkg = bag.package()
-        poses = _series(bag, topics.PLATFORM_POSE.name)
-        refs = _series(bag, topics.REFERENCE_POSE.name)
-        tips = _series(bag, topics.TIP_DEFLECTION.name)
-        joints = _series(bag, topics.JOINT_STATES.name)
+        if pkg["parameters"]:
+            try:
+                params.from_dict(pkg["parameters"])
+            except ParameterError as exc:
+                raise BagError(f"{path}: recorded manipulator parameters (metadata record "
+                               f"rpr_flex_ros) are invalid: {exc}") from None
+        series = {t: _series(bag, t.name) for t in READ}
+    count = len(series[topics.PLATFORM_POSE])
+    for topic, runs in series.items():
+        if runs != [{}] and len(runs) != count:
+            raise BagError(f"{path}: {topic.name} holds {len(runs)} runs (its stamps go back "
+                           f"{len(runs) - 1} times), {topics.PLATFORM_POSE.name} {count}")
+    out = []
+    for i in range(count):
+        run = _align(path, pkg, *(runs[i] if runs != [{}] else {} for runs in series.values()))
+        if count > 1:
+            run.key, run.label = f"{run.key}#{i + 1}", f"{run.label} (run {i + 1})"
+        out.append(run)
+    return out
+
+
+def _align(path, pkg, poses, refs, tips, joints) -> Run:
+    """One run's series aligned by stamp."""
     stamps = sorted(set(poses) & set(refs))
     if not stamps:
         raise BagError(f"{path}: no {topics.PLATFORM_POSE.name} stamp matches a "
@@ -118,12 +169,12 @@ def load(path) -> Run:
                reference=np.array([pose_row(refs[s]) for s in stamps]), tip=tip,
                joints={nm: np.array([row.get(nm, nan2)[0] for row in joint_rows])
                        for nm in names},
-               actuator=actuator, missing=missing)
+               actuator=actuator, missing=missing, step=step * 1e-9)
 
 
 def analyze(paths, window: float | None = None) -> tuple[list[Run], dict[str, dict]]:
     """Runs and their figures keyed by manipulator (bag stem if repeated or unknown)."""
-    runs = [load(p) for p in paths]
+    runs = [run for p in paths for run in load(p)]
     results = {}
     for run in runs:
         key = run.key if run.key not in results else run.bag.stem
@@ -134,8 +185,7 @@ def analyze(paths, window: float | None = None) -> tuple[list[Run], dict[str, di
 def figures(runs: list[Run], folder) -> dict[str, str]:
     """PNG figures like the paper's Figs 4, 5, 7-11 -> {figure id: file name}."""
     from .. import plots
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
+    folder = output.make_dir(folder)
     out = {}
 
     def curves(get):
