@@ -34,10 +34,10 @@ class Control(Node):
         self.diagnostics = []
         self.create_subscription(messages.message_type(topics.CLOCK), topics.CLOCK.name,
                                  lambda m: self.clock_ns.append(messages.to_ns(m.clock)),
-                                 qos.STATE)
+                                 qos.subscriber(topics.CLOCK))
         self.create_subscription(messages.message_type(topics.DIAGNOSTICS),
                                  topics.DIAGNOSTICS.name, self.diagnostics.append,
-                                 qos.DIAGNOSTICS)
+                                 qos.subscriber(topics.DIAGNOSTICS))
         self.clients_ = {}
 
     def call(self, kind, name: str, request):
