@@ -26,7 +26,8 @@ ROOT = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
 SCRIPTS = {"probe": Path(__file__).with_name("probe.py"),      # records topics
            "control": Path(__file__).with_name("control.py")}  # calls the control services
-SHARED_JAZZY = ROOT.parent / "shared" / "jazzy"  # the Jazzy tools installer (CI has it)
+# the Jazzy tools installer: ../shared/jazzy beside the clone (CI has it), or $RPR_JAZZY_TOOLS
+SHARED_JAZZY = Path(os.environ.get("RPR_JAZZY_TOOLS") or ROOT.parent / "shared" / "jazzy")
 START_TIMEOUT = 60.0  # s: node start-up (~1 s) with generous room for a loaded 2-core machine
 # Domain ids: a random start (another suite may run on this machine) stepped per test.
 _DOMAINS = itertools.count(random.SystemRandom().randrange(1, 233))
