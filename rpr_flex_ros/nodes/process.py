@@ -1,14 +1,21 @@
-"""Process life cycle shared by the nodes: init, run, clean stop on Ctrl-C / SIGTERM, exit code.
+"""Process life cycle and the one spin model shared by the nodes.
 
-rclpy's own signal handlers are replaced by a flag (`Stop`) that the node's loop polls, so a
-signal never interrupts a publish half-way: the node finishes the sample it is on, waits
-for its reliable messages to be acknowledged, and exits 0 without a traceback. An error of
-this package (bad parameter, unreachable trajectory, failed integration) is logged as one
-line and exits 2, as the `rpr-flex` command does.
+Life cycle: init, run, clean stop on Ctrl-C / SIGTERM, exit code. rclpy's own signal
+handlers are replaced by a flag (`Stop`) that the node's loop polls, so a signal never
+interrupts a publish half-way: the node finishes the sample it is on, waits for its reliable
+messages to be acknowledged, and exits 0 without a traceback. An error of this package (bad
+parameter, unreachable trajectory, failed integration) is logged as one line and exits 2,
+as the `rpr-flex` command does.
+
+Spin model (every node): the node's callbacks (subscriptions, timers, services, actions) are
+served by an executor in a thread of its own (`Spinner`), started by the node's run() when it
+is ready for them; the main thread runs the node's loop (the simulator integrates, the others
+wait for the stop flag). An exception in a callback stops the node as if raised in run().
 """
 from __future__ import annotations
 
 import sys
+import threading
 import time
 
 import rclpy
@@ -17,35 +24,100 @@ from rclpy.experimental import EventsExecutor
 from rclpy.signals import SignalHandlerOptions
 
 from ..errors import RprFlexError
-from .stop import Stop
+from .stop import POLL, Stop
 
 EXIT_ERROR = 2
-POLL = 0.01  # s between two looks at a publisher's subscription count
+NOTICE = 5.0  # s of waiting between two log lines about it
+DISCOVERY_SETTLE = 0.5  # s from a node's creation to its t = 0: time to discover subscribers
+MATCH_TIMEOUT = 2.0  # s for a discovered subscriber to match before t = 0
 ACK_TIMEOUT = Duration(seconds=5.0)  # for the last samples to reach their subscribers
 
 
-def wait_for_subscribers(node, pub, count: int, stop: Stop) -> bool:
+def wait_for_subscribers(node, pub, count: int, stop: Stop, hint: str = "",
+                         enough=lambda: False) -> bool:
     """Block until pub has count matched subscriptions (counted on the writer's side, so a
-    reliable sample published then reaches them); False if a stop came first."""
-    if pub.get_subscription_count() < count:
-        node.get_logger().info(f"waiting for {count} subscriber(s) of {pub.topic_name}")
-    while pub.get_subscription_count() < count and not stop.requested:
+    reliable sample published then reaches them) or enough() is true; False if a stop came
+    first. The wait is logged at once and again every NOTICE seconds, with hint."""
+    waited = 0
+    while pub.get_subscription_count() < count and not enough() and not stop.requested:
+        if waited % round(NOTICE / POLL) == 0:
+            have = pub.get_subscription_count()
+            node.get_logger().info(f"{'still ' if waited else ''}waiting for {count} "
+                                   f"subscriber(s) of {pub.topic_name} (have {have}){hint}")
         time.sleep(POLL)
+        waited += 1
     return not stop.requested
 
 
-def executor(node):
-    """rclpy's events executor (C++ dispatch, in Jazzy since rclpy 7.1.4) with node added,
-    for a node loop of spin_once(timeout): profiled, SingleThreadedExecutor spent more than
-    half of the trajectory node's time collecting ready callbacks, one /clock at a time."""
-    ex = EventsExecutor()
-    ex.add_node(node)
-    return ex
+def settle_discovery(node, pubs, created: float, stop: Stop) -> None:
+    """Before t = 0: give discovery DISCOVERY_SETTLE s from the node's creation (monotonic
+    time `created`), then wait until every subscriber the graph knows of each publisher has
+    matched it (at most MATCH_TIMEOUT s; one that never matches, e.g. with an incompatible
+    QoS, is named). So a subscriber that existed before the run hears it from t = 0 without
+    wait_for_subscribers; one that joins later misses what came before."""
+    while not stop.requested and time.monotonic() - created < DISCOVERY_SETTLE:
+        time.sleep(POLL)
+    deadline = time.monotonic() + MATCH_TIMEOUT
+    while not stop.requested:
+        pending = [p.topic_name for p in pubs
+                   if p.get_subscription_count() < node.count_subscribers(p.topic_name)]
+        if not pending:
+            return
+        if time.monotonic() > deadline:
+            node.get_logger().warning(f"a subscriber of {', '.join(pending)} did not match "
+                                      f"within {MATCH_TIMEOUT:g} s (incompatible QoS?); "
+                                      "starting without it")
+            return
+        time.sleep(POLL)
+
+
+class Spinner:
+    """The node's callbacks served in a thread. The executor is rclpy's events executor (C++
+    dispatch: profiled, SingleThreadedExecutor spent more than half of the trajectory node's
+    time collecting ready callbacks, one /clock at a time) unless the node names another in
+    `executor_class` (the simulator: its service callbacks block until the main loop has done
+    what they ask, which needs a multi-threaded executor)."""
+
+    def __init__(self, node) -> None:
+        self.executor = getattr(node, "executor_class", EventsExecutor)()
+        self.executor.add_node(node)
+        self.error: BaseException | None = None
+        self._closing = False
+        self._thread = threading.Thread(target=self._spin, name="spinner", daemon=True)
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def _spin(self) -> None:
+        try:
+            while not self._closing:
+                self.executor.spin_once(timeout_sec=POLL)
+        except BaseException as exc:  # re-raised in the main thread by check()
+            self.error = exc
+
+    def check(self) -> None:
+        """Raise, in the caller's thread, what a callback raised."""
+        if self.error is not None:
+            raise self.error
+
+    def until(self, stop: Stop) -> None:
+        """The main loop of a node whose work is all in callbacks: wait for the stop flag."""
+        while not stop.requested:
+            self.check()
+            time.sleep(POLL)
+        self.check()
+
+    def close(self) -> None:
+        self._closing = True
+        if self._thread.is_alive():
+            self._thread.join(timeout=2.0)
+        self.executor.shutdown(timeout_sec=1.0)
 
 
 def run(name: str, make_node, args=None, stop: Stop | None = None) -> int:
-    """Build the node with make_node(), call its run(stop), shut down; returns the exit code.
-    stop: the flag made before the imports (nodes.start); a stop already requested exits 0."""
+    """Build the node with make_node(), call its run(stop, spinner), shut down; returns the
+    exit code. stop: the flag made before the imports (nodes.start); a stop already requested
+    exits 0. A node with a fault(message) method is told of an error before it closes."""
     stop = stop or Stop()
     if stop.requested:
         return 0
@@ -54,20 +126,38 @@ def run(name: str, make_node, args=None, stop: Stop | None = None) -> int:
     except Exception as exc:  # rcl rejects malformed --ros-args before any node exists
         print(f"[ERROR] [{name}]: {exc}", file=sys.stderr)
         return EXIT_ERROR
-    node = None
+    node = spinner = None
+    code = 0
     try:
         node = make_node()
-        node.run(stop)
-        return 0
+        spinner = Spinner(node)
+        node.run(stop, spinner)
     except RprFlexError as exc:
-        logger = node.get_logger() if node is not None else rclpy.logging.get_logger(name)
-        logger.error(str(exc))
-        return EXIT_ERROR
+        code = _fail(name, node, exc)
     finally:
         if node is not None:
-            # deliver what was published, after a fault as after a clean stop: a fast failure
-            # right after the t = 0 sample must not take that sample with it
-            for pub in node.publishers:
-                pub.wait_for_all_acked(ACK_TIMEOUT)
-            node.close()
+            code = _close(name, node, spinner, code)
         rclpy.try_shutdown()
+    return code
+
+
+def _close(name: str, node, spinner, code: int) -> int:
+    """Deliver what was published, after a fault as after a clean stop (a fast failure right
+    after the t = 0 sample must not take that sample with it), then close the node."""
+    try:
+        for pub in node.publishers:
+            pub.wait_for_all_acked(ACK_TIMEOUT)
+        if spinner is not None:
+            spinner.close()
+        node.close()
+    except RprFlexError as exc:  # e.g. a bag that cannot be finished on a full disk
+        return code or _fail(name, node, exc)  # one line: the first error only
+    return code
+
+
+def _fail(name: str, node, exc: RprFlexError) -> int:
+    logger = node.get_logger() if node is not None else rclpy.logging.get_logger(name)
+    logger.error(str(exc))
+    if hasattr(node, "fault"):
+        node.fault(str(exc))
+    return EXIT_ERROR
