@@ -37,12 +37,17 @@ class Preview:
                 self._spans.append((int(min(times_ns)), int(max(times_ns))))
             self._changed.notify_all()
 
-    def clear(self) -> None:
-        """Forget every point (the simulation restarts at t = 0)."""
+    def snapshot(self) -> tuple:
+        """What is held now, for restore (the points are never changed in place)."""
         with self._changed:
-            self._times.clear()
-            self._samples.clear()
-            self._spans.clear()
+            return list(self._times), dict(self._samples), list(self._spans)
+
+    def restore(self, held: tuple) -> None:
+        """Hold exactly what snapshot returned (a reset: the preview of t = 0 again)."""
+        with self._changed:
+            times, samples, spans = held
+            self._times, self._samples, self._spans = list(times), dict(samples), list(spans)
+            self._changed.notify_all()
 
     def span_ns(self) -> tuple[int, int] | None:
         with self._changed:
@@ -61,7 +66,8 @@ class Preview:
             for t in self._times[:keep]:
                 del self._samples[t]
             del self._times[:keep]
-            self._spans = [span for span in self._spans if span[1] >= t_ns]
+            first = self._times[0] if self._times else t_ns
+            self._spans = [(max(lo, first), hi) for lo, hi in self._spans if hi >= first]
 
     def _covers(self, t_ns: int) -> bool:
         return any(first <= t_ns <= last for first, last in self._spans)

@@ -136,6 +136,7 @@ def _simulation_interfaces(node, control, group) -> None:
             (StepSimulation, "step_simulation", step),
             (ResetSimulation, "reset_simulation", reset)):
         node.create_service(kind, f"~/{name}", callback, callback_group=group)
-    node.simulate_steps = ActionServer(  # held by the node
-        node, SimulateSteps, "~/simulate_steps", simulate, callback_group=group,
+    node.simulate_steps = ActionServer(  # held by the node; the name spelled out in full
+        node, SimulateSteps, f"{node.get_fully_qualified_name()}/simulate_steps", simulate,
+        callback_group=group,
         cancel_callback=lambda _goal: CancelResponse.ACCEPT)

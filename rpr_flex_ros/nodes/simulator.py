@@ -166,16 +166,19 @@ class SimulatorNode(Node):
 
     def _start(self, stop: Stop, reset: bool):
         """Sample 0 from the initial state (the first start and every reset); None if a
-        stop came first. Topic runs publish /clock 0 before waiting for the drive at t = 0;
-        after a reset from t > 0 the preview held is dropped: the trajectory node, seeing
-        the clock go back, sends one from t = 0 again."""
+        stop came first. Topic runs publish /clock 0 before waiting for the drive at t = 0.
+        A reset from t > 0 takes back the preview held at the first start: the trajectory
+        node sends the next ones once it sees the clock go back, which it may see late
+        (its /clock subscription is rclpy's best effort, depth 1)."""
         if self.source == "topic":
             if reset:
-                self.preview.clear()
+                self.preview.restore(self.first_preview)
             self.pub[topics.CLOCK].publish(messages.set_clock(self.msg[topics.CLOCK], 0))
         drive = self._drive(0, stop)
         if stop.requested:
             return None
+        if not reset:
+            self.first_preview = self.preview.snapshot()
         sim = Simulation(self.m, drive0=drive)
         self._publish(0, sim.current(), None)
         return sim

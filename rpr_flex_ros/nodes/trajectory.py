@@ -13,8 +13,6 @@ from __future__ import annotations
 
 import math
 
-from rclpy.clock import JumpThreshold
-from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -53,13 +51,14 @@ class TrajectoryNode(Node):
         self.simulation = SimulationStateWatch(self)  # .paused suspends peer timeouts
         if not self.subscribers:
             self._send_preview(0)
-        self.jump_handle = self.get_clock().create_jump_callback(  # held: unregistered when freed
-            JumpThreshold(min_forward=Duration(nanoseconds=1),
-                          min_backward=Duration(nanoseconds=-1), on_clock_change=True),
-            post_callback=self._on_clock)
+        # Every /clock sample, in order (reliable, as published): rclpy's own time source
+        # takes /clock best effort with depth 1, and a burst collapsed into its last sample
+        # can hide a reset (t = 10 ms ... then 0 again, seen as 0 -> 0).
+        self.create_subscription(messages.message_type(topics.CLOCK), topics.CLOCK.name,
+                                 self._on_clock, qos.STATE)
 
-    def _on_clock(self, _jump) -> None:
-        k = messages.sample_index(self.get_clock().now().nanoseconds, self.rate)
+    def _on_clock(self, msg) -> None:
+        k = messages.sample_index(messages.to_ns(msg.clock), self.rate)
         # The clock went back: a new simulation run (a simulator reset, or a new simulator).
         # Its preview is sent from k whatever the last one covered: the simulator dropped
         # what it held.

@@ -49,3 +49,23 @@ def test_discard_keeps_the_point_needed_for_interpolation():
     preview.discard_before(2_500_000)
     assert preview.span_ns() == (2_000_000, 3_000_000)
     assert preview.wait(2_500_000, 0.0) is not None
+
+
+def test_no_interpolation_across_a_gap_between_two_previews():
+    # A stale preview for later times arriving after a reset must not bridge the gap to the
+    # new one: between the two spans the time is not covered (the simulator waits).
+    preview = filled([0, 1_000_000])
+    s = quintic(np.array([50e-3, 51e-3]))
+    three = lambda a: np.repeat(a[:, None], 3, 1)
+    preview.add([50_000_000, 51_000_000], three(s[0]), three(s[1]), three(s[2]))
+    assert preview.wait(10_000_000, 0.0) is None
+    assert preview.wait(50_500_000, 0.0) is not None
+
+
+def test_restore_gives_back_what_was_held_at_the_snapshot():
+    preview = filled([0, 1_000_000, 2_000_000])
+    held = preview.snapshot()
+    preview.discard_before(2_000_000)
+    assert preview.wait(0, 0.0) is None
+    preview.restore(held)
+    assert np.array_equal(preview.wait(0, 0.0)[0], np.full(3, quintic(0.0)[0]))
