@@ -32,9 +32,25 @@ def test_command_modules_import_no_heavy_library():
 
 def test_short_simulate_loads_only_its_own_command():
     # `rpr-flex simulate` builds the parser of simulate alone and runs without scipy & co.
+    from rpr_flex_ros.cli import COMMANDS
     code = ("import sys; from rpr_flex_ros.cli import main; "
             "rc = main(['simulate', '-m', '1rpr', '--duration', '0.001']); "
-            f"print(rc, *sorted(m for m in {_HEAVY!r} if m in sys.modules), "
-            "*sorted(m for m in sys.modules if m.startswith('rpr_flex_ros.commands.')))")
+            f"print('loaded:', rc, *sorted(m for m in {_HEAVY!r} if m in sys.modules), "
+            f"*[c for c in {COMMANDS!r} if 'rpr_flex_ros.commands.' + c in sys.modules])")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.split() == ["0", "rpr_flex_ros.commands.simulate"]
+    assert out.stdout.splitlines()[-1].split() == ["loaded:", "0", "simulate"], out.stdout
+
+
+def test_the_topic_contract_is_plain_data_and_every_profile_comes_from_it():
+    # topics.py names each topic's QoS without rclpy; nodes/qos.py converts it (one truth):
+    # the latched command is transient local in both, the state topics volatile.
+    code = ("import sys; from rpr_flex_ros import topics; print('rclpy' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
+    from rclpy.qos import DurabilityPolicy
+    from rpr_flex_ros import topics
+    from rpr_flex_ros.nodes import qos
+    for t in topics.ALL:
+        want = DurabilityPolicy.TRANSIENT_LOCAL if t.qos.latched else DurabilityPolicy.VOLATILE
+        assert qos.publisher(t).durability == qos.subscriber(t).durability == want, t.name
+    assert topics.ACTUATOR_COMMAND.qos.latched and not topics.PLATFORM_POSE.qos.latched

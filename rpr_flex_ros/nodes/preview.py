@@ -10,12 +10,28 @@ rclpy here.
 from __future__ import annotations
 
 import bisect
+import hashlib
+import json
 import threading
 
 import numpy as np
 
 from ..model.trajectory import drive_eval, hermite
 from .messages import NS
+
+
+def _digest(value) -> str:
+    return hashlib.sha256(json.dumps(value, sort_keys=True).encode()).hexdigest()[:12]
+
+
+def identity(m) -> tuple[str, str]:
+    """(kinematics, trajectory) digests of a Manipulator: what a preview was computed from.
+    The kinematics (chains, platform, driven chain) must be the simulator's own; the
+    trajectory (Eq 22 after the node's radius/frequency/... parameters) tells a bag's reader
+    which circle was sent."""
+    d = m.to_dict()
+    return (_digest([d["chains"], d["platform"], d["driven_chain"]]),
+            _digest(d["trajectory"]))
 
 
 class Preview:
@@ -68,6 +84,10 @@ class Preview:
             del self._times[:keep]
             first = self._times[0] if self._times else t_ns
             self._spans = [(max(lo, first), hi) for lo, hi in self._spans if hi >= first]
+
+    def covers(self, t_ns: int) -> bool:
+        with self._changed:
+            return self._covers(t_ns)
 
     def _covers(self, t_ns: int) -> bool:
         return any(first <= t_ns <= last for first, last in self._spans)

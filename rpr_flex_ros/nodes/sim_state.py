@@ -16,7 +16,8 @@ class SimulationStateWatch:
         self.state: int | None = None  # None: nothing heard from a simulator yet
         self._log = node.get_logger()
         node.create_subscription(messages.message_type(topics.SIMULATION_STATE),
-                                 topics.SIMULATION_STATE.name, self._on_state, qos.LATCHED)
+                                 topics.SIMULATION_STATE.relative, self._on_state,
+                                 qos.subscriber(topics.SIMULATION_STATE))
 
     def _on_state(self, msg) -> None:
         if msg.data != self.state:

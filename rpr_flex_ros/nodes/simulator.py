@@ -23,17 +23,17 @@ from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 
 from .. import topics
-from ..errors import IntegrationError, ParameterError
+from ..errors import IntegrationError, ParameterError, PeerError
 from ..model.kinematics import Layout, deformed_links, platform_corners
 from ..model.solver import Result, Simulation
 from . import control as ctl
 from . import diagnostics, messages, parameters, process, qos, sim_services
-from .preview import Preview
+from .preview import Preview, identity
 from .stop import POLL, Stop
 
 NAME = "simulator_node"
 SERVICE_THREADS = 8  # callbacks at once: blocking requests must leave the preview its thread
-WAIT_NOTICE = 5.0   # s of waiting between two log lines about it
+LATE_CHECK = 50     # samples between two looks for subscribers that joined after t = 0
 
 
 class SimulatorNode(Node):
@@ -42,6 +42,7 @@ class SimulatorNode(Node):
 
     def __init__(self) -> None:
         super().__init__(NAME)
+        self.created = time.monotonic()
         v = parameters.declare(self, parameters.SIMULATOR)
         self.m = parameters.manipulator(v, modes=v["modes"] or None)
         self.rate, self.rtf = v["publish_rate"], v["real_time_factor"]
@@ -51,7 +52,7 @@ class SimulatorNode(Node):
                                  f"publish_rate = {self.rate:g} Hz")
         marker_rate = v["marker_rate"]
         self.marker_every = max(1, round(self.rate / marker_rate)) if marker_rate > 0 else 0
-        self.subscribers = v["wait_for_subscribers"]
+        self.subscribers, self.peer_timeout = v["wait_for_subscribers"], v["peer_timeout"]
         self.source = v["reference_source"]
         if self.source == "internal":
             parameters.check_reachable(self.m)
@@ -59,7 +60,8 @@ class SimulatorNode(Node):
         names = {topics.JOINT_STATES: topics.joint_names(m.n),
                  topics.MODAL_STATES: topics.modal_names(m.n, m.r),
                  topics.TIP_DEFLECTION: topics.link_names(m.n)}
-        self.pub = {t: self.create_publisher(messages.message_type(t), t.name, qos.STATE)
+        self.pub = {t: self.create_publisher(messages.message_type(t), t.relative,
+                                             qos.publisher(t))
                     for t in topics.SIMULATOR_TOPICS}
         self.msg = {t: messages.new(t, names.get(t, ())) for t in topics.SIMULATOR_TOPICS
                     if t is not topics.MARKERS}  # refilled for every sample
@@ -69,13 +71,15 @@ class SimulatorNode(Node):
         self.preview = Preview()
         if self.source == "topic":
             self.drive_names = topics.drive_names(m.driven_chain)
-            self.create_subscription(messages.message_type(topics.ACTUATOR_COMMAND),
-                                     topics.ACTUATOR_COMMAND.name, self._on_command,
-                                     qos.COMMAND_SUBSCRIPTION)
-        self.state_pub = self.create_publisher(messages.message_type(topics.SIMULATION_STATE),
-                                               topics.SIMULATION_STATE.name, qos.LATCHED)
-        self.diag_pub = self.create_publisher(messages.message_type(topics.DIAGNOSTICS),
-                                              topics.DIAGNOSTICS.name, qos.DIAGNOSTICS)
+            self.kinematics = identity(m)[0]
+            self.followed = None    # the source (trajectory node) of the first preview taken
+            self.refused = set()    # identities refused (one error line each)
+            self.command_sub = self.create_subscription(
+                messages.message_type(topics.ACTUATOR_COMMAND), topics.ACTUATOR_COMMAND.relative,
+                self._on_command, qos.subscriber(topics.ACTUATOR_COMMAND))
+        self.state_pub, self.diag_pub = (
+            self.create_publisher(messages.message_type(t), t.relative, qos.publisher(t))
+            for t in (topics.SIMULATION_STATE, topics.DIAGNOSTICS))
         self.monitor = diagnostics.Monitor(NAME, self.rtf)
         self.control = ctl.Control(v["start_paused"], self._on_state)
         self.service_set = sim_services.serve(self, self.control)
@@ -99,9 +103,30 @@ class SimulatorNode(Node):
         if list(msg.joint_names) != self.drive_names:
             self.get_logger().error(f"ignoring {topics.ACTUATOR_COMMAND.name} for joints "
                                     f"{list(msg.joint_names)}, expected {self.drive_names}",
-                                    throttle_duration_sec=WAIT_NOTICE)
+                                    throttle_duration_sec=process.NOTICE)
+            return
+        if not self._accepted(msg.header.frame_id):
             return
         self.preview.add(*messages.command_samples(msg))
+
+    def _accepted(self, frame_id: str) -> bool:
+        """A preview of this pipeline: computed for this manipulator's kinematics, by the
+        one trajectory node followed since the first preview; any other is refused, logged
+        once."""
+        name = self.command_sub.topic_name
+        kinematics, source = messages.pipeline_identity(frame_id)
+        if kinematics == self.kinematics and self.followed in (None, source):
+            self.followed = source
+            return True
+        if frame_id not in self.refused:
+            self.refused.add(frame_id)
+            why = (f"for another manipulator ({frame_id!r}; this one is {self.m.name}, "
+                   f"kinematics {self.kinematics})" if kinematics != self.kinematics else
+                   f"from a second trajectory publisher ({frame_id!r}; following source "
+                   f"{self.followed})")
+            self.get_logger().error(f"refusing {name} {why}: give each pipeline its own "
+                                    "namespace (-r __ns:=/NAME)")
+        return False
 
     # ------------------------------------------------------------------ main loop
 
@@ -122,16 +147,20 @@ class SimulatorNode(Node):
         if not process.wait_for_subscribers(self, self.pub[topics.PLATFORM_POSE],
                                             self.subscribers, stop):
             return
+        process.settle_discovery(self, list(self.pub.values()), self.created, stop)
         if self.source == "topic":
             # /clock at t = 0 first, once the trajectory node listens: one left at a later time
             # by an earlier run sees the clock go back and sends the preview from t = 0 again.
-            if not process.wait_for_subscribers(self, self.pub[topics.CLOCK], 1, stop):
+            # A latched preview from t = 0 without a /clock listener (a replayed bag) will do.
+            if not process.wait_for_subscribers(self, self.pub[topics.CLOCK], 1, stop,
+                                                enough=lambda: self.preview.covers(0)):
                 return
         wall_start = time.monotonic()
         sim, k = self._start(stop, reset=False), 0
         if sim is None:
             return
         self.get_logger().info("publishing from t = 0")
+        matched = {t: p.get_subscription_count() for t, p in self.pub.items()}
         anchor = None  # (wall, k) the pacing counts from while playing; None: not playing
         while self.last_k is None or k < self.last_k:
             spinner.check()
@@ -159,10 +188,30 @@ class SimulatorNode(Node):
                 anchor = None
             self._publish(k, res, cpu)
             self.control.advanced()
+            if k % LATE_CHECK == 0:
+                self._report_late_subscribers(k, matched)
         wall = time.monotonic() - wall_start
         self.get_logger().info(
             f"stopped at t = {k / self.rate:g} s after {k + 1} samples in {wall:.3f} s wall: "
             f"real-time factor {k / self.rate / wall if wall > 0 else float('inf'):.3f}")
+        # The run is over: once its last tick is delivered, /clock's publisher leaves the
+        # graph at once, so a trajectory node tells this end from a stall (peer_timeout)
+        # however long the other topics take to be acknowledged.
+        clock = self.pub.pop(topics.CLOCK)
+        clock.wait_for_all_acked(process.ACK_TIMEOUT)
+        self.destroy_publisher(clock)
+
+    def _report_late_subscribers(self, k: int, matched: dict) -> None:
+        """A subscriber that matched after t = 0 missed the samples before: say so (the
+        subscriber itself cannot tell a late start from a run that began late)."""
+        for topic, pub in self.pub.items():
+            now = pub.get_subscription_count()
+            if now > matched[topic]:
+                self.get_logger().warning(
+                    f"{now - matched[topic]} subscriber(s) of {pub.topic_name} joined between "
+                    f"t = {(k - LATE_CHECK) / self.rate:g} and {k / self.rate:g} s and missed "
+                    "the samples before (wait_for_subscribers makes a run wait for them)")
+            matched[topic] = now
 
     def _start(self, stop: Stop, reset: bool):
         """Sample 0 from the initial state (the first start and every reset); None if a
@@ -189,13 +238,23 @@ class SimulatorNode(Node):
             return None
         t_ns = messages.sample_ns(k, self.rate)
         sample, polls = self.preview.wait(t_ns, 0.0), 0
+        silent_since = time.monotonic()
         while sample is None and not stop.requested:
-            if (k == 0 and polls == 0) or (polls and polls % round(WAIT_NOTICE / POLL) == 0):
-                span = self.preview.span_ns()
-                have = (f"have {span[0] / messages.NS:g}..{span[1] / messages.NS:g} s"
-                        if span else "none yet")
-                self.get_logger().info(f"waiting for {topics.ACTUATOR_COMMAND.name} to reach "
+            span = self.preview.span_ns()
+            have = (f"have {span[0] / messages.NS:g}..{span[1] / messages.NS:g} s"
+                    if span else "none yet")
+            if (k == 0 and polls == 0) or (polls and polls % round(process.NOTICE / POLL) == 0):
+                self.get_logger().info(f"waiting for {self.command_sub.topic_name} to reach "
                                        f"t = {t_ns / messages.NS:g} s ({have})")
+            # before t = 0 only a trajectory node that is there and sends nothing is silent
+            if k == 0 and not self.command_sub.get_publisher_count():
+                silent_since = time.monotonic()
+            if self.peer_timeout and time.monotonic() - silent_since > self.peer_timeout:
+                raise PeerError(
+                    f"{self.command_sub.topic_name} silent for {self.peer_timeout:g} s "
+                    f"(peer_timeout): nothing reached t = {t_ns / messages.NS:g} s ({have}); "
+                    "the trajectory node died or waits for subscribers of "
+                    f"{topics.REFERENCE_POSE.name} (wait_for_subscribers)")
             sample, polls = self.preview.wait(t_ns, POLL), polls + 1
         self.preview.discard_before(t_ns)
         return sample

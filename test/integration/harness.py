@@ -144,6 +144,8 @@ class Launcher:
     def start(self, exe: str, *extra: str, **values) -> Proc:
         if exe in SCRIPTS:
             argv = [self.python, str(SCRIPTS[exe])]
+        elif exe == "launcher":
+            argv = [self.python, "-m", "rpr_flex_ros.nodes.launcher"]
         elif self.python != sys.executable:
             argv = [self.python, "-m", "rpr_flex_ros.nodes.start", exe.removesuffix("_node")]
         else:
