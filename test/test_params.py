@@ -30,7 +30,11 @@ def test_chain_counts():
     ({"link.length": 0.0}, "link.length = 0.0 m is out of range: must be > 0.0 m"),
     ({"link.youngs_modulus": -1.0}, "link.youngs_modulus = -1.0 Pa is out of range"),
     ({"model.modes": 7}, "model.modes = 7 is out of range: must be <= 6"),
-    ({"model.modes": 0}, "model.modes = 0 is out of range: must be >= 1"),
+    ({"model.modes": -1}, "model.modes = -1 is out of range: must be >= 0"),
+    ({"actuation.mode": "torque"}, "actuation.mode = 'torque': must be one of prescribed, effort"),
+    ({"actuation.limits": [1.0, 0.0, 1.0]}, "actuation.limits[1] = 0.0 N"),
+    ({"actuation.limits": [1.0]}, "actuation.limits: expected 3 values"),
+    ({"actuation.joints": []}, "actuation.joints: at least one joint"),
     ({"model.modes": 2.5}, "model.modes: expected an integer"),
     ({"platform.mass": 0.0}, "platform.mass = 0.0 kg is out of range: must be > 0.0 kg"),
     ({"trajectory.centre": [0.0]}, "trajectory.centre: expected 2 values, got 1"),
@@ -74,5 +78,5 @@ def test_user_yaml_file(tmp_path):
 
 
 def test_missing_file_is_a_clear_error():
-    with pytest.raises(ParameterError, match="neither one of 1rpr, 2rpr, 3rpr nor an existing file"):
+    with pytest.raises(ParameterError, match="neither one of 1rpr, 2rpr, 3rpr, 3rpr_prismatic nor an existing file"):
         params.load("/nonexistent/robot.yaml")

@@ -42,3 +42,7 @@ solver:
   max_constraint_residual: 1.0e-9   # m
 study:
   window: 0.1               # s (paper: the first 100 ms)
+actuation:                  # who moves the robot (docs: effort mode)
+  mode: prescribed          # prescribed (paper: Eqs 23-25 drive rho_d, theta_d, phi_p) | effort
+  joints: null              # actuated joints, null = [rho_d, theta_d, phi_p]
+  limits: null              # |effort| per joint, N (rho_i) / N m (theta_i, phi_p); null = none

@@ -112,7 +112,7 @@ def load(path) -> Run:
     grid = np.diff(stamps)
     step = int(np.median(grid)) if len(grid) else 0
     missing = int(round((stamps[-1] - stamps[0]) / step)) + 1 - len(stamps) if step else 0
-    key = pkg["manipulator"] if pkg["manipulator"] in params.MANIPULATORS else path.stem
+    key = pkg["manipulator"] if pkg["manipulator"] in params.NAMED else path.stem
     return Run(bag=path, key=key, label=parameters.get("name", key), parameters=parameters,
                t=t, pose=np.array([pose_row(poses[s]) for s in stamps]),
                reference=np.array([pose_row(refs[s]) for s in stamps]), tip=tip,

@@ -11,7 +11,7 @@ def add_model_args(parser: argparse.ArgumentParser, manipulator: bool = True) ->
     if manipulator:
         parser.add_argument("--manipulator", "-m", default="3rpr",
                             help="1rpr | 2rpr | 3rpr or a path to a manipulator YAML file")
-    parser.add_argument("--modes", type=int, default=None, help="assumed modes per link r (1..6)")
+    parser.add_argument("--modes", type=int, default=None, help="assumed modes per link r (0..6; 0 = rigid links)")
     parser.add_argument("--set", dest="overrides", action="append", default=[],
                         metavar="KEY=VALUE", help="override a parameter, e.g. link.diameter=0.006")
 

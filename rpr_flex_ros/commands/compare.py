@@ -10,7 +10,7 @@ def register(sub) -> None:
     p.add_argument("--duration", type=float, default=None,
                    help="window, s (default: each manipulator's study.window, 0.1 s)")
     p.add_argument("--format", choices=("table", "json"), default="table")
-    p.add_argument("--modes", type=int, default=None, help="assumed modes per link r (1..6)")
+    p.add_argument("--modes", type=int, default=None, help="assumed modes per link r (0..6; 0 = rigid links)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a parameter of all three manipulators")
     p.set_defaults(func=run)

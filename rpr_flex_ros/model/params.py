@@ -20,7 +20,9 @@ import yaml
 
 from ..errors import ParameterError
 
-MANIPULATORS = ("1rpr", "2rpr", "3rpr")
+MANIPULATORS = ("1rpr", "2rpr", "3rpr")  # the paper's study set (compare and demo iterate it)
+NAMED = MANIPULATORS + ("3rpr_prismatic",)  # every name accepted wherever a manipulator is
+ACTUATION_MODES = ("prescribed", "effort")
 
 
 def _p(unit: str, doc: str, lo: float | None = None, hi: float | None = None,
@@ -100,7 +102,7 @@ class Trajectory:
 @dataclass(frozen=True)
 class ModelOptions:
     """Model choices. The paper's model: no damping, no axial term."""
-    modes: int = _p("-", "assumed modes per link r", 1, 6)
+    modes: int = _p("-", "assumed modes per link r (0 = rigid links)", 0, 6)
     damping_ratio: float = _p("-", "modal damping ratio zeta of every link mode", 0.0, 1.0,
                               default=0.0)
     axial_velocity_term: bool = _p(
@@ -137,6 +139,24 @@ class Study:
 
 
 @dataclass(frozen=True)
+class Actuation:
+    """Who moves the robot. prescribed (the paper): the driving constraints (Eqs 23-25) force
+    rho_d, theta_d, phi_p along the reference and the efforts come out as multipliers.
+    effort: those constraints are removed (the closure ones stay) and the effort u_q of each
+    actuated joint q enters as a generalised force on its coordinate, Q_q += u_q: a force (N)
+    along the cylinder axis for rho_i, a torque (N m) about the base joint A_i for theta_i,
+    and for phi_p a torque (N m) on the platform about P from the ground frame (an ideal
+    actuator, the effort counterpart of the paper's phi_p drive)."""
+    mode: str = _p("-", "prescribed | effort", default="prescribed")
+    joints: typing.Optional[tuple[str, ...]] = _p(
+        "-", "actuated joints as named on /rpr/joint_states (rho_i, theta_i, phi_p); "
+        "null = [rho_d, theta_d, phi_p] with d = driven_chain", default=None)
+    limits: typing.Optional[tuple[float, ...]] = _p(
+        "N (rho_i), N m (theta_i, phi_p)", "effort limit |u| per actuated joint (saturation); "
+        "null = none", 0.0, lo_open=True, default=None)
+
+
+@dataclass(frozen=True)
 class Manipulator:
     """A whole n-RPR manipulator with its trajectory, options and solver settings."""
     name: str = _p("-", "display name")
@@ -150,6 +170,7 @@ class Manipulator:
     load: Load = _p("-", "external platform load", default=Load())
     solver: Solver = _p("-", "solver settings", default=Solver())
     study: Study = _p("-", "study window", default=Study())
+    actuation: Actuation = _p("-", "actuation mode and actuated joints", default=Actuation())
 
     @property
     def n(self) -> int:
@@ -158,6 +179,16 @@ class Manipulator:
     @property
     def r(self) -> int:
         return self.model.modes
+
+    @property
+    def actuated(self) -> tuple[str, ...]:
+        """Names of the actuated joints (the default set when the file names none)."""
+        d = self.driven_chain
+        return self.actuation.joints or (f"rho_{d}", f"theta_{d}", "phi_p")
+
+    @property
+    def effort_mode(self) -> bool:
+        return self.actuation.mode == "effort"
 
     def replace(self, **changes) -> "Manipulator":
         return dataclasses.replace(self, **changes)
@@ -256,6 +287,9 @@ def _build(cls, data, prefix: str):
         value = _convert(hints[f.name], data[f.name], key)
         if isinstance(value, (int, float)) and not isinstance(value, bool):
             _check_range(value, f.metadata, key)
+        elif isinstance(value, tuple) and f.metadata.get("lo") is not None:
+            for i, v in enumerate(value):
+                _check_range(v, f.metadata, f"{key}[{i}]")
         kwargs[f.name] = value
     return cls(**kwargs)
 
@@ -265,7 +299,39 @@ def _check_manipulator(m: Manipulator) -> Manipulator:
         raise ParameterError("chains: at least one chain is needed")
     if not 1 <= m.driven_chain <= m.n:
         raise ParameterError(f"driven_chain = {m.driven_chain} is out of range: must be 1..{m.n}")
+    a = m.actuation
+    if a.mode not in ACTUATION_MODES:
+        raise ParameterError(f"actuation.mode = {a.mode!r}: must be one of "
+                             f"{', '.join(ACTUATION_MODES)}")
+    if a.joints is not None:
+        joint_indices(m, a.joints, "actuation.joints")
+        if not a.joints:
+            raise ParameterError("actuation.joints: at least one joint is needed (or null)")
+    if a.limits is not None and len(a.limits) != len(m.actuated):
+        raise ParameterError(f"actuation.limits: expected {len(m.actuated)} values (one per "
+                             f"actuated joint {', '.join(m.actuated)}), got {len(a.limits)}")
     return m
+
+
+def joint_names(m: Manipulator) -> tuple[str, ...]:
+    """Every joint as named on /rpr/joint_states, in coordinate order."""
+    return (tuple(f"rho_{i}" for i in range(1, m.n + 1))
+            + tuple(f"theta_{i}" for i in range(1, m.n + 1)) + ("phi_p",))
+
+
+def joint_indices(m: Manipulator, names, what: str = "joints") -> tuple[int, ...]:
+    """Coordinate indices in X of joints given by name (rho_i -> i-1, theta_i -> n+i-1,
+    phi_p -> 2n+2); an unknown or repeated name is a ParameterError naming it."""
+    known = joint_names(m)
+    index = {name: (k if k < 2 * m.n else 2 * m.n + 2) for k, name in enumerate(known)}
+    seen = set()
+    for name in names:
+        if name not in index:
+            raise ParameterError(f"{what}: unknown joint {name!r} (known: {', '.join(known)})")
+        if name in seen:
+            raise ParameterError(f"{what}: joint {name!r} is named twice")
+        seen.add(name)
+    return tuple(index[name] for name in names)
 
 
 def from_dict(data: dict) -> Manipulator:
@@ -347,12 +413,12 @@ def apply_overrides(data: dict, overrides: dict[str, object]) -> dict:
 
 def load(manipulator: str | os.PathLike, overrides: dict[str, object] | None = None,
          modes: int | None = None) -> Manipulator:
-    """Load '1rpr' | '2rpr' | '3rpr' or a YAML path, apply overrides, validate."""
+    """Load a named manipulator (NAMED) or a YAML path, apply overrides, validate."""
     name = str(manipulator)
-    path = config_dir() / "manipulators" / f"{name}.yaml" if name in MANIPULATORS else Path(name)
-    if name not in MANIPULATORS and not path.exists():
+    path = config_dir() / "manipulators" / f"{name}.yaml" if name in NAMED else Path(name)
+    if name not in NAMED and not path.exists():
         raise ParameterError(
-            f"manipulator '{name}': neither one of {', '.join(MANIPULATORS)} nor an existing file")
+            f"manipulator '{name}': neither one of {', '.join(NAMED)} nor an existing file")
     data = _read_yaml(path)
     overrides = dict(overrides or {})
     if modes is not None:

@@ -191,7 +191,7 @@ def _figures(sw: Sweep, target: Path) -> list[str]:
         panels = {f"{m}: {METRIC}": [sw.value(c, m) for c in conds] for m in sw.manipulators}
         ratios = {f"{p} / {ser}": [sw.ratio(c, p, ser) for c in conds]
                   for p in sw.parallel} if ser else {}
-        outline = params.load(sw.manipulators[-1] if sw.manipulators[-1] in params.MANIPULATORS
+        outline = params.load(sw.manipulators[-1] if sw.manipulators[-1] in params.NAMED
                               else "3rpr", sw.source.get("set") or {})
         plots.workspace_accuracy_figure(centres, panels, ratios, outline,
                                         str(target / "workspace_accuracy.png"),

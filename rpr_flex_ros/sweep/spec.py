@@ -95,7 +95,7 @@ def from_dict(data, where: str = "SPEC", base_dir: Path | None = None) -> Spec:
     if not isinstance(names, list) or not names or not all(isinstance(n, str) for n in names):
         raise ParameterError(f"{where}: 'manipulators' must be a non-empty list of names or paths")
     if base_dir is not None:  # relative manipulator paths are relative to the SPEC file
-        names = [n if n in params.MANIPULATORS or Path(n).is_absolute() else str(base_dir / n)
+        names = [n if n in params.NAMED or Path(n).is_absolute() else str(base_dir / n)
                  for n in names]
     duration = _positive(data, "duration", where, "s")
     rate = _positive(data, "rate", where, "Hz")

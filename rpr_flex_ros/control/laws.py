@@ -1,0 +1,125 @@
+"""Control laws for effort actuation, with their gains (units and ranges in the metadata).
+
+A law sees what the simulator publishes: the joints of /rpr/joint_states (positions and
+rates of rho_i, theta_i, phi_p) and, for the vibration-aware law, the link tip deflections
+w_i(l) and their rates of /rpr/tip_deflection. It returns the efforts of the actuated joints
+(order m.actuated), N for rho_i, N m for theta_i and phi_p.
+
+(a) PD: the baseline an engineer tunes on the rigid model,
+        u = u_ff(t) + Kp (q*(t) - q) + Kd (q*'(t) - q'),
+    q* the rigid inverse kinematics of the reference, u_ff the rigid inverse dynamics.
+(b) Tip-rate damping injection (law "tip"): the same, but the rate error is taken at the
+    platform as the links really carry it, measured through the flexible forward kinematics
+    of the driven chain (its joints and its tip deflection w_d(l), w_d'), and mapped to the
+    actuated joints by the rigid Jacobian J (q_a' = J p'):
+        u = u_ff + Kp (q* - q) + Kd ((1 - beta) (q*' - q') + beta J (p*' - p_hat')).
+    beta = 0 is law (a); beta = 1 damps the platform's own velocity error, vibration included.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ParameterError
+from ..model import params
+from ..model.params import Manipulator, _p
+from ..model.trajectory import PoseDerivatives, chain_ik, reference
+from .reference import feedforward, joint_reference
+
+LAWS = ("pd", "tip")
+
+
+@dataclass(frozen=True)
+class Gains:
+    """Gains of both laws, per joint kind (the rigid 3-RPR tuned: about 30 Hz joint loops)."""
+    kp_rho: float = _p("N/m", "position gain of rho_i", 0.0, 1e7, default=2.0e4)
+    kd_rho: float = _p("N s/m", "rate gain of rho_i", 0.0, 1e5, default=2.0e2)
+    kp_theta: float = _p("N m/rad", "position gain of theta_i", 0.0, 1e6, default=2.0e2)
+    kd_theta: float = _p("N m s/rad", "rate gain of theta_i", 0.0, 1e4, default=2.0)
+    kp_phi: float = _p("N m/rad", "position gain of phi_p", 0.0, 1e6, default=2.0e1)
+    kd_phi: float = _p("N m s/rad", "rate gain of phi_p", 0.0, 1e4, default=0.2)
+    beta: float = _p("-", "law tip: share of the rate error measured at the platform", 0.0,
+                     1.0, default=1.0)
+
+
+def gains_from(values: dict) -> Gains:
+    """Gains from a {name: value} mapping (YAML, --gain), validated like the manipulator."""
+    return params._build(Gains, dict(values), "gains")
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """What the laws read: q, qd of the joints (rho_1..n, theta_1..n, phi_p) and the tip
+    deflections w, wd (n) of every link (m, m/s)."""
+    q: np.ndarray
+    qd: np.ndarray
+    w: np.ndarray
+    wd: np.ndarray
+
+
+def _joint_slot(m: Manipulator, names) -> list[int]:
+    """Positions of the named joints in the joint vector (rho.., theta.., phi_p)."""
+    order = params.joint_names(m)
+    return [order.index(name) for name in names]
+
+
+def platform_rate(m: Manipulator, meas: Measurement) -> np.ndarray:
+    """(x_p', y_p', phi_p') from the driven chain's joints and tip deflection: the platform
+    P = A_d + (rho_d + l) e(theta_d) + w_d n(theta_d) - r_PC e(phi_d + phi_p), differentiated."""
+    n, d = m.n, m.driven_chain - 1
+    rho, th, php = meas.q[d], meas.q[n + d], meas.q[2 * n]
+    rhod, thd, phpd = meas.qd[d], meas.qd[n + d], meas.qd[2 * n]
+    w, wd = meas.w[d], meas.wd[d]
+    L, r = rho + m.link.length, m.platform.attachment_radius
+    e = np.array([math.cos(th), math.sin(th)])
+    nrm = np.array([-e[1], e[0]])
+    ang = m.chains[d].attachment_angle + php
+    v = (rhod - w * thd) * e + (L * thd + wd) * nrm \
+        + r * phpd * np.array([math.sin(ang), -math.cos(ang)])
+    return np.array([v[0], v[1], phpd])
+
+
+def rigid_jacobian(m: Manipulator, pose: np.ndarray, names) -> np.ndarray:
+    """J (a, 3) with q_a' = J p' for the rigid inverse kinematics at a platform pose."""
+    cols = []
+    zero = np.zeros(3)
+    for k in range(3):
+        rates = np.zeros(3)
+        rates[k] = 1.0
+        pd = PoseDerivatives(pose[None], rates[None], zero[None])
+        ik = [chain_ik(m, i, pd)[1] for i in range(m.n)]  # velocity rows (rho', theta')
+        q = np.array([*(c[0][0] for c in ik), *(c[1][0] for c in ik), rates[2]])
+        cols.append(q)
+    full = np.stack(cols, 1)  # (2n+1, 3)
+    return full[_joint_slot(m, names)]
+
+
+class Controller:
+    """Law (a) 'pd' or (b) 'tip' for manipulator m: call with (t, Measurement) -> efforts."""
+
+    def __init__(self, m: Manipulator, law: str = "pd", gains: Gains | None = None):
+        if law not in LAWS:
+            raise ParameterError(f"controller = {law!r}: must be one of {', '.join(LAWS)}")
+        self.m, self.law, self.gains = m, law, gains or Gains()
+        self.names = m.actuated
+        self.slot = _joint_slot(m, self.names)
+        g = self.gains
+        kinds = [name.split("_")[0] for name in self.names]
+        table = {"rho": (g.kp_rho, g.kd_rho), "theta": (g.kp_theta, g.kd_theta),
+                 "phi": (g.kp_phi, g.kd_phi)}
+        self.kp = np.array([table[k][0] for k in kinds])
+        self.kd = np.array([table[k][1] for k in kinds])
+
+    def __call__(self, t: float, meas: Measurement) -> np.ndarray:
+        pos, vel, _ = (a[0] for a in joint_reference(self.m, t))
+        q, qd = meas.q[self.slot], meas.qd[self.slot]
+        rate_error = vel - qd
+        if self.law == "tip":
+            ref = reference(self.m, t)
+            jac = rigid_jacobian(self.m, ref.pos, self.names)
+            at_platform = jac @ (ref.vel - platform_rate(self.m, meas))
+            rate_error = (1.0 - self.gains.beta) * rate_error + self.gains.beta * at_platform
+        return feedforward(self.m, t)[0] + self.kp * (pos - q) + self.kd * rate_error

@@ -1,0 +1,45 @@
+"""Controllers: the rigid feedforward against the prescribed rigid run, the references, and
+the vibration-aware law against the baseline at equal peak effort."""
+import numpy as np
+import pytest
+
+from rpr_flex_ros.control import reference as ref
+from rpr_flex_ros.control.laws import Controller, Gains, gains_from
+from rpr_flex_ros.errors import ParameterError
+from rpr_flex_ros.model import params, solver
+from rpr_flex_ros.model.kinematics import rigid_ik
+from rpr_flex_ros.model.trajectory import reference
+
+
+@pytest.mark.parametrize("name", ["1rpr", "2rpr", "3rpr"])
+def test_feedforward_is_the_prescribed_rigid_runs_multipliers(name):
+    # Two routes to the rigid inverse dynamics of [rho_d, theta_d, phi_p]: the linear solve
+    # of control.reference and the driving multipliers of a prescribed run of the rigid
+    # model (DAE, rtol 1e-10). They agree to the run's tolerance.
+    m = params.load(name, {"model.modes": 0, "solver.rtol": 1e-10, "solver.atol": 1e-12})
+    run = solver.simulate(m, 0.05, 1000.0)
+    u = ref.feedforward(m, run.t)
+    scale = np.abs(run.actuator).max(0)
+    np.testing.assert_allclose(u / scale, run.actuator / scale, rtol=0, atol=1e-7)
+
+
+def test_joint_reference_is_the_rigid_ik_of_the_reference():
+    m = params.load("3rpr_prismatic")
+    t = np.linspace(0.0, 0.1, 11)
+    pos, vel, _ = ref.joint_reference(m, t)
+    rho, _ = rigid_ik(m, reference(m, t).pos)
+    np.testing.assert_allclose(pos, rho, rtol=0, atol=1e-15)
+    # rates against a central difference of the positions (O(h^2) = 1e-9 m/s here)
+    h = 1e-6
+    diff = (ref.joint_reference(m, t + h)[0] - ref.joint_reference(m, t - h)[0]) / (2 * h)
+    np.testing.assert_allclose(vel, diff, rtol=0, atol=1e-6)
+
+
+def test_gains_are_validated_with_units():
+    assert gains_from({"kp_rho": 1e3}).kp_rho == 1e3
+    with pytest.raises(ParameterError, match=r"gains.kd_theta = -1.0 N m s/rad is out of range"):
+        gains_from({"kd_theta": -1.0})
+    with pytest.raises(ParameterError, match="unknown key 'gains.kp'"):
+        gains_from({"kp": 1.0})
+    with pytest.raises(ParameterError, match="controller = 'lqr'"):
+        Controller(params.load("1rpr"), "lqr")
