@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from rpr_flex_ros.control import reference as ref
-from rpr_flex_ros.control.laws import Controller, Gains, gains_from
+from rpr_flex_ros.control.laws import Controller, gains_from
+from rpr_flex_ros.control.loop import closed_loop
 from rpr_flex_ros.errors import ParameterError
 from rpr_flex_ros.model import params, solver
 from rpr_flex_ros.model.kinematics import rigid_ik
@@ -43,3 +44,18 @@ def test_gains_are_validated_with_units():
         gains_from({"kp": 1.0})
     with pytest.raises(ParameterError, match="controller = 'lqr'"):
         Controller(params.load("1rpr"), "lqr")
+
+
+@pytest.mark.parametrize("name", ["1rpr", "3rpr"])
+def test_tip_feedback_beats_pd_at_equal_peak_effort(name):
+    # Law (b) against law (a) on the paper's circle, 0.1 s at 1 kHz. (a) runs unlimited; (b)
+    # gets (a)'s peak efforts as its saturation limits, so it can never use more. It must
+    # cut the RMS platform deviation by at least 20 % (observed: 63 % 1-RPR, 61 % 3-RPR).
+    m = params.load(name, {"actuation.mode": "effort"})
+    base = closed_loop(m, Controller(m, "pd"), 0.1, 1000.0)
+    peak = np.abs(base.effort).max(0)
+    capped = params.load(name, {"actuation.mode": "effort", "actuation.limits": peak.tolist()})
+    tip = closed_loop(capped, Controller(capped, "tip"), 0.1, 1000.0)
+    assert np.all(np.abs(tip.effort).max(0) <= peak)
+    rms = lambda r: float(np.sqrt(np.mean(r.deviation ** 2)))
+    assert rms(tip) <= 0.8 * rms(base), (rms(tip), rms(base))

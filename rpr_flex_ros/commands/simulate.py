@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import RprFlexError
+from ..model import params
 from . import add_model_args, model_from_args
 
 
@@ -15,8 +16,14 @@ def register(sub) -> None:
     p = sub.add_parser("simulate", help="simulate one manipulator and write a CSV time series")
     add_model_args(p)
     p.add_argument("--duration", type=float, default=0.1, help="simulated time, s (default 0.1)")
-    p.add_argument("--rate", type=float, default=1000.0, help="output samples per second (Hz)")
+    p.add_argument("--rate", type=float, default=1000.0,
+                   help="output samples per second (Hz); with --controller the control rate")
     p.add_argument("--output", "-o", default=None, help="CSV file (default: stdout summary only)")
+    p.add_argument("--controller", choices=("pd", "tip"), default=None,
+                   help="closed loop (needs actuation.mode=effort): pd = PD + rigid "
+                        "feedforward, tip = with tip-rate damping injection")
+    p.add_argument("--gain", dest="gains", action="append", default=[], metavar="KEY=VALUE",
+                   help="controller gain, e.g. kp_rho=2e4 (see docs/closed_loop.md)")
     p.set_defaults(func=run)
 
 
@@ -57,7 +64,15 @@ def run(args) -> int:
     m = model_from_args(args)
     if not args.rate > 0:
         raise RprFlexError(f"--rate = {args.rate} Hz must be > 0")
-    res = simulate(m, args.duration, args.rate)
+    if args.controller:
+        from ..control.laws import Controller, gains_from
+        from ..control.loop import closed_loop
+        gains = gains_from(dict(params.parse_override(g) for g in args.gains))
+        res = closed_loop(m, Controller(m, args.controller, gains), args.duration, args.rate)
+    else:
+        if args.gains:
+            raise RprFlexError("--gain needs --controller")
+        res = simulate(m, args.duration, args.rate)
     if args.output:
         write_csv(args.output, res)
     f = result_metrics(res, args.duration)

@@ -8,12 +8,16 @@ w_i(l) and their rates of /rpr/tip_deflection. It returns the efforts of the act
 (a) PD: the baseline an engineer tunes on the rigid model,
         u = u_ff(t) + Kp (q*(t) - q) + Kd (q*'(t) - q'),
     q* the rigid inverse kinematics of the reference, u_ff the rigid inverse dynamics.
-(b) Tip-rate damping injection (law "tip"): the same, but the rate error is taken at the
-    platform as the links really carry it, measured through the flexible forward kinematics
-    of the driven chain (its joints and its tip deflection w_d(l), w_d'), and mapped to the
+(b) Tip feedback (law "tip"): the same gains, but the errors are taken at the platform as
+    the flexible links really carry it, measured through the flexible forward kinematics of
+    the driven chain (its joints and its tip deflection w_d(l), w_d'), and mapped to the
     actuated joints by the rigid Jacobian J (q_a' = J p'):
-        u = u_ff + Kp (q* - q) + Kd ((1 - beta) (q*' - q') + beta J (p*' - p_hat')).
-    beta = 0 is law (a); beta = 1 damps the platform's own velocity error, vibration included.
+        u = u_ff + Kp ((1 - alpha) (q* - q) + alpha J (p* - p_hat))
+                 + Kd ((1 - beta) (q*' - q') + beta J (p*' - p_hat')).
+    alpha = beta = 0 is law (a). alpha = 1 corrects the links' deflection (the joints move so
+    that the tip, not the rigid image of the joints, follows the reference); beta injects
+    damping on the tip rate, which the joint rates do not see. alpha = 1 with beta = 1 tracks
+    better still but excites the links (peak effort +60 % on the 3-RPR), so beta = 0.5.
 """
 from __future__ import annotations
 
@@ -25,6 +29,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..model import params
+from ..model.kinematics import tip_deflections
 from ..model.params import Manipulator, _p
 from ..model.trajectory import PoseDerivatives, chain_ik, reference
 from .reference import feedforward, joint_reference
@@ -41,8 +46,10 @@ class Gains:
     kd_theta: float = _p("N m s/rad", "rate gain of theta_i", 0.0, 1e4, default=2.0)
     kp_phi: float = _p("N m/rad", "position gain of phi_p", 0.0, 1e6, default=2.0e1)
     kd_phi: float = _p("N m s/rad", "rate gain of phi_p", 0.0, 1e4, default=0.2)
+    alpha: float = _p("-", "law tip: share of the position error measured at the platform",
+                      0.0, 1.0, default=1.0)
     beta: float = _p("-", "law tip: share of the rate error measured at the platform", 0.0,
-                     1.0, default=1.0)
+                     1.0, default=0.5)
 
 
 def gains_from(values: dict) -> Gains:
@@ -60,10 +67,29 @@ class Measurement:
     wd: np.ndarray
 
 
+def measure(m: Manipulator, y: np.ndarray) -> Measurement:
+    """The measurement of state y = [X, X']: joints rho_i, theta_i, phi_p and tip deflections."""
+    size = len(y) // 2
+    joints = list(range(2 * m.n)) + [2 * m.n + 2]
+    x, xd = y[:size], y[size:]
+    return Measurement(x[joints], xd[joints], tip_deflections(m, x), tip_deflections(m, xd))
+
+
 def _joint_slot(m: Manipulator, names) -> list[int]:
     """Positions of the named joints in the joint vector (rho.., theta.., phi_p)."""
     order = params.joint_names(m)
     return [order.index(name) for name in names]
+
+
+def platform_pose(m: Manipulator, meas: Measurement) -> np.ndarray:
+    """(x_p, y_p, phi_p) from the driven chain's joints and tip deflection (closure)."""
+    n, d = m.n, m.driven_chain - 1
+    rho, th, php, w = meas.q[d], meas.q[n + d], meas.q[2 * n], meas.w[d]
+    ch, r = m.chains[d], m.platform.attachment_radius
+    L, ang = rho + m.link.length, ch.attachment_angle + php
+    return np.array([ch.base_joint[0] + L * math.cos(th) - w * math.sin(th) - r * math.cos(ang),
+                     ch.base_joint[1] + L * math.sin(th) + w * math.cos(th) - r * math.sin(ang),
+                     php])
 
 
 def platform_rate(m: Manipulator, meas: Measurement) -> np.ndarray:
@@ -116,10 +142,12 @@ class Controller:
     def __call__(self, t: float, meas: Measurement) -> np.ndarray:
         pos, vel, _ = (a[0] for a in joint_reference(self.m, t))
         q, qd = meas.q[self.slot], meas.qd[self.slot]
-        rate_error = vel - qd
+        error, rate_error = pos - q, vel - qd
         if self.law == "tip":
+            g = self.gains
             ref = reference(self.m, t)
             jac = rigid_jacobian(self.m, ref.pos, self.names)
-            at_platform = jac @ (ref.vel - platform_rate(self.m, meas))
-            rate_error = (1.0 - self.gains.beta) * rate_error + self.gains.beta * at_platform
-        return feedforward(self.m, t)[0] + self.kp * (pos - q) + self.kd * rate_error
+            error = (1.0 - g.alpha) * error + g.alpha * jac @ (ref.pos - platform_pose(self.m, meas))
+            rate_error = ((1.0 - g.beta) * rate_error
+                          + g.beta * jac @ (ref.vel - platform_rate(self.m, meas)))
+        return feedforward(self.m, t)[0] + self.kp * error + self.kd * rate_error

@@ -45,8 +45,7 @@ def joint_reference(m: Manipulator, t):
 def feedforward(m: Manipulator, t) -> np.ndarray:
     """Rigid inverse dynamics: efforts (K, a) on the actuated joints that move the rigid
     model along the reference (external load included)."""
-    mr = rigid(m)
-    p = pack(mr)
+    p = pack(rigid(m).replace(actuation=params.Actuation()))  # its closure rows come first
     idx = list(params.joint_indices(m, m.actuated))
     t = np.atleast_1d(np.asarray(t, float))
     q, qd, qdd = rigid_coordinates(m, t)

@@ -85,7 +85,7 @@ def arg_out(a, name: str, size: int | None = None, shape: tuple | None = None,
 
 def params(ipar, fpar, chains=None, modal=None):
     """Checked packed parameters (see dynamics.pack) and (n, r, N, mc)."""
-    ipar = arg_in(ipar, "ipar", shape=(4,), dtype=np.int64)
+    ipar = arg_in(ipar, "ipar", shape=(9,), dtype=np.int64)
     n, r = int(ipar[0]), int(ipar[1])
     if n < 1 or r < 0 or not 0 <= int(ipar[2]) < n:
         raise ValueError(f"ipar: invalid layout {ipar.tolist()}")
@@ -94,4 +94,4 @@ def params(ipar, fpar, chains=None, modal=None):
         chains = arg_in(chains, "chains", shape=(n, 3))
     if modal is not None:
         modal = arg_in(modal, "modal", shape=(5, r))
-    return ipar, fpar, chains, modal, n, r, 2 * n + 3 + n * r, 2 * n + 3
+    return ipar, fpar, chains, modal, n, r, 2 * n + 3 + n * r, 2 * n + (0 if ipar[4] else 3)

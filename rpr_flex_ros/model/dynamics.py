@@ -35,6 +35,7 @@ import numpy as np
 
 from . import _clib as C
 from .modes import modal_integrals
+from . import params
 from .params import Manipulator
 
 # ipar layout
@@ -64,7 +65,9 @@ def pack(m: Manipulator) -> Packed:
     stiff = ei * mi.alpha ** 4 / l ** 3
     omega = np.sqrt(stiff / mass)
     ld = m.load
-    ipar = np.array([m.n, m.r, m.driven_chain - 1, int(m.model.axial_velocity_term)], np.int64)
+    act = list(params.joint_indices(m, m.actuated)) if m.effort_mode else []
+    ipar = np.array([m.n, m.r, m.driven_chain - 1, int(m.model.axial_velocity_term),
+                     int(m.effort_mode), len(act), *(act + [0, 0, 0])[:3]], np.int64)
     fpar = np.array([l, mass, m.cylinder.inertia, m.platform.mass, m.platform.inertia,
                      m.platform.attachment_radius, ld.force[0], ld.force[1], ld.torque,
                      ld.harmonic_force[0], ld.harmonic_force[1], ld.harmonic_torque,
@@ -132,7 +135,7 @@ def gamma(q, qd, drv, ipar, fpar, chains, modal, out):
 
 def workspace_size(ipar):
     """Length of the scratch buffer `accelerations` needs (allocated once per run)."""
-    return int(_workspace_size(C.arg_in(ipar, "ipar", shape=(4,), dtype=np.int64)))
+    return int(_workspace_size(C.arg_in(ipar, "ipar", shape=(9,), dtype=np.int64)))
 
 
 def accelerations(y, t, drv, ipar, fpar, chains, modal, ydot, lam, ws):

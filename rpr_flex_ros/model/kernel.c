@@ -16,7 +16,7 @@
 #include <string.h>
 
 /* ipar layout */
-enum { I_N, I_R, I_DRIVEN, I_KAPPA };
+enum { I_N, I_R, I_DRIVEN, I_KAPPA, I_MODE, I_NACT, I_ACT };
 /* fpar layout */
 enum { F_L, F_M, F_IC, F_MP, F_IP, F_RPC, F_FX, F_FY, F_TZ, F_HX, F_HY, F_HZ, F_HW, F_HPHASE };
 /* modal rows */
@@ -38,7 +38,7 @@ static double pow4(double h) { double h2 = h * h; return h2 * h2; }
 static double pow5(double h) { double h2 = h * h; return h * (h2 * h2); }
 
 static i64 n_coords(const i64 *ipar) { return 2 * ipar[I_N] + 3 + ipar[I_N] * ipar[I_R]; }
-static i64 n_cons(const i64 *ipar) { return 2 * ipar[I_N] + 3; }
+static i64 n_cons(const i64 *ipar) { return 2 * ipar[I_N] + (ipar[I_MODE] ? 0 : 3); }
 
 void rpr_size_of(const i64 *ipar, i64 *out)
 {
@@ -77,7 +77,7 @@ i64 rpr_constraints(const double *q, const double *drv, const i64 *ipar, const d
     const i64 n = ipar[I_N], r = ipar[I_R], d = ipar[I_DRIVEN];
     const double l = fpar[F_L], rpc = fpar[F_RPC];
     const i64 N = 2 * n + 3 + n * r;
-    const i64 mc = 2 * n + 3;
+    const i64 mc = n_cons(ipar);
     const i64 ip = 2 * n;
     const double *tip = modal + M_TIP * r;
     memset(jac, 0, sizeof(double) * (size_t)(mc * N));
@@ -109,6 +109,8 @@ i64 rpr_constraints(const double *q, const double *drv, const i64 *ipar, const d
         }
     }
     const i64 rows = 2 * n;
+    if (ipar[I_MODE])
+        return N;
     phi[rows] = q[d] - drv[0];
     phi[rows + 1] = q[n + d] - drv[1];
     phi[rows + 2] = q[ip + 2] - drv[2];
@@ -292,6 +294,8 @@ void rpr_gamma(const double *q, const double *qd, const double *drv, const i64 *
         out[2 * i] = -qx;
         out[2 * i + 1] = -qy;
     }
+    if (ipar[I_MODE])
+        return;
     out[2 * n] = drv[6];
     out[2 * n + 1] = drv[7];
     out[2 * n + 2] = drv[8];
@@ -300,7 +304,7 @@ void rpr_gamma(const double *q, const double *qd, const double *drv, const i64 *
 i64 rpr_workspace_size(const i64 *ipar)
 {
     const i64 n = ipar[I_N], r = ipar[I_R];
-    const i64 N = 2 * n + 3 + n * r, mc = 2 * n + 3;
+    const i64 N = 2 * n + 3 + n * r, mc = n_cons(ipar);
     return 2 * n + n * r + 2 * N + 2 * mc * N + 2 * mc + mc * mc;
 }
 
@@ -323,6 +327,9 @@ int rpr_accelerations(const double *y, double t, const double *drv, const i64 *i
     double *rhs = o; o += mc;
     double *s = o;
     rpr_chain_terms(q, qd, t, ipar, fpar, modal, mu, mtt, cpl, force);
+    if (ipar[I_MODE])
+        for (i64 j = 0; j < ipar[I_NACT]; j++)
+            force[ipar[I_ACT + j]] += drv[j];
     rpr_constraints(q, drv, ipar, fpar, chains, modal, phi, jac);
     rpr_gamma(q, qd, drv, ipar, fpar, chains, modal, rhs);
     for (i64 a = 0; a < mc; a++)
@@ -403,9 +410,11 @@ static double project_ws(double *y, const double *drv, const i64 *ipar, const do
     for (i64 k = 0; k < 2 * n; k++)
         residual = py_max(residual, fabs(phi[k]));
     rpr_matvec(jac, mc, N, qd, v, 0);
-    v[2 * n] -= drv[3];
-    v[2 * n + 1] -= drv[4];
-    v[2 * n + 2] -= drv[5];
+    if (!ipar[I_MODE]) {
+        v[2 * n] -= drv[3];
+        v[2 * n + 1] -= drv[4];
+        v[2 * n + 2] -= drv[5];
+    }
     rpr_gram(jac, mc, N, g);
     rpr_lu_solve(g, v, mc);
     rpr_matvec(jac, mc, N, v, dq, 1);

@@ -12,8 +12,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import IntegrationError
-from . import integrator
+from ..errors import IntegrationError, ParameterError
+from . import integrator, params
 from .dynamics import closure_residual, constraints, energy, pack
 from .kinematics import Layout, check_trajectory, coordinates_from_modes, tip_deflections
 from .params import Manipulator
@@ -33,7 +33,7 @@ def consistent_state(m: Manipulator, drive: DriveSample, eta=None, eta_dot=None)
     x = coordinates_from_modes(m, drive[0], eta)
     mc = 2 * m.n + 3
     phi, jac = np.empty(mc), np.empty((mc, lay.size))
-    constraints(x, np.array(drive, float), *pack(m).args, phi, jac)
+    constraints(x, np.array(drive, float), *pack(prescribed(m)).args, phi, jac)
     rigid = slice(0, 2 * m.n + 3)
     rhs = np.zeros(mc)
     rhs[2 * m.n:] = drive[1]
@@ -43,6 +43,11 @@ def consistent_state(m: Manipulator, drive: DriveSample, eta=None, eta_dot=None)
     return np.concatenate([x, xd])
 
 
+def prescribed(m: Manipulator) -> Manipulator:
+    """m in the paper's prescribed actuation (the initial state is consistent with it)."""
+    return m if not m.effort_mode else m.replace(actuation=params.Actuation())
+
+
 @dataclass
 class Result:
     """Time series of a run; arrays have one row per output time."""
@@ -50,10 +55,13 @@ class Result:
     t: np.ndarray
     x: np.ndarray            # coordinates X
     xd: np.ndarray           # rates
-    multipliers: np.ndarray  # lambda: 2n closure, then force rho_d (N), torque theta_d, phi_p (N m)
+    multipliers: np.ndarray  # lambda: 2n closure, then (prescribed mode only) force rho_d (N),
+    #                          torque theta_d, phi_p (N m)
     residual: np.ndarray     # max |Gamma| (m)
-    drive: np.ndarray        # (rho_d, theta_d, phi_p) prescribed
+    drive: np.ndarray        # (rho_d, theta_d, phi_p) prescribed, or of the reference (effort)
     stats: dict = field(default_factory=dict)
+    effort: np.ndarray | None = None     # effort mode: applied (saturated) efforts, m.actuated
+    saturated: np.ndarray | None = None  # effort mode: which of them hit their limit
 
     @property
     def layout(self) -> Layout:
@@ -92,8 +100,9 @@ class Result:
 
     @property
     def actuator(self) -> np.ndarray:
-        """Force on rho_d (N), torque on theta_d (N m), torque holding phi_p (N m)."""
-        return self.multipliers[:, -3:]
+        """Prescribed: force on rho_d (N), torque on theta_d (N m), torque holding phi_p
+        (N m). Effort mode: the applied efforts of m.actuated."""
+        return self.effort if self.effort is not None else self.multipliers[:, -3:]
 
     def energy(self) -> np.ndarray:
         p = pack(self.manipulator)
@@ -102,26 +111,48 @@ class Result:
 
     def window(self, t_end: float) -> "Result":
         keep = self.t <= t_end + 1e-12
+        cut = lambda a: None if a is None else a[keep]
         return Result(self.manipulator, self.t[keep], self.x[keep], self.xd[keep],
-                      self.multipliers[keep], self.residual[keep], self.drive[keep], self.stats)
+                      self.multipliers[keep], self.residual[keep], self.drive[keep], self.stats,
+                      cut(self.effort), cut(self.saturated))
+
+
+def concatenate(rows: list[Result]) -> Result:
+    """One Result from consecutive ones (e.g. the rows of a stepped run)."""
+    cat = lambda name: (None if getattr(rows[0], name) is None
+                        else np.concatenate([getattr(r, name) for r in rows]))
+    return Result(rows[0].manipulator, cat("t"), cat("x"), cat("xd"), cat("multipliers"),
+                  cat("residual"), cat("drive"), rows[-1].stats, cat("effort"),
+                  cat("saturated"))
 
 
 class Simulation:
     """Stepping API: advance the DAE interval by interval (reproducible, no wall time).
 
     drive0 / each advance's drive are (pos, vel, acc) of (rho_d, theta_d, phi_p); omitted,
-    they come from the manipulator's built-in reference."""
+    they come from the manipulator's built-in reference. In effort mode (m.effort_mode)
+    drive0 only places the initial state (as in prescribed mode) and each advance takes the
+    efforts of m.actuated, held over the interval (zero-order hold), saturated to
+    actuation.limits; the kernel's drive rows then carry the efforts (at most 3)."""
 
     def __init__(self, m: Manipulator, *, eta0=None, eta_dot0=None,
                  drive0: DriveSample | None = None, t0: float = 0.0):
         self.m = m
         self.packed = pack(m)
         self.t = float(t0)
-        self.drive = np.array(drive0 if drive0 is not None else self._builtin(self.t), float)
-        self.y = consistent_state(m, self.drive, eta0, eta_dot0)
+        start = np.array(drive0 if drive0 is not None else self._builtin(self.t), float)
+        self.y = consistent_state(m, start, eta0, eta_dot0)
+        self.drive = np.zeros((3, 3)) if m.effort_mode else start
+        if m.effort_mode:
+            count = len(m.actuated)
+            if count > 3:
+                raise ParameterError(f"actuation.joints: {count} joints, at most 3 (the "
+                                     f"platform's degrees of freedom) can be actuated")
+            self.limits = (np.array(m.actuation.limits) if m.actuation.limits
+                           else np.full(count, np.inf))
         self.h = 1e-5
         self.stats = {"accepted": 0, "rejected": 0, "evaluations": 0}
-        self.multipliers = np.empty(2 * m.n + 3)
+        self.multipliers = np.empty(2 * m.n + (0 if m.effort_mode else 3))
         integrator.state_derivative(self.y, self.t, self.drive, *self.packed.args,
                                     self.multipliers)
         self.stepper = integrator.Stepper(
@@ -136,20 +167,84 @@ class Simulation:
         """The current state (at self.t) as a one-row Result, like `advance` returns."""
         half = len(self.y) // 2
         residual = closure_residual(self.y, self.drive, *self.packed.args)
+        effort = self._effort_rows(self.drive[0][:len(self.m.actuated)][None]) \
+            if self.m.effort_mode else {}
         return Result(self.m, np.array([self.t]), self.y[None, :half].copy(),
                       self.y[None, half:].copy(), self.multipliers[None].copy(),
-                      np.array([residual]), self.drive[0][None].copy(), self.stats)
+                      np.array([residual]), self._reference_drive(self.t), self.stats, **effort)
 
-    def advance(self, t_next: float, drive: DriveSample | None = None) -> Result:
-        """Integrate to t_next; returns a one-row Result at t_next."""
-        drive = np.array(drive if drive is not None else self._builtin(t_next), float)
+    def _reference_drive(self, t) -> np.ndarray:
+        """Rows of the drive in the Result: prescribed, or the reference's (effort mode)."""
+        return self.drive[0][None].copy() if not self.m.effort_mode else \
+            np.atleast_2d(driving(self.m, t)[0])
+
+    def _effort_rows(self, u, saturated=None) -> dict:
+        return {"effort": u.copy(),
+                "saturated": np.zeros(u.shape, bool) if saturated is None else saturated}
+
+    def saturate(self, effort) -> tuple[np.ndarray, np.ndarray]:
+        """(applied, saturated) of a requested effort vector (order m.actuated); a wrong
+        length or a non-finite value is a ParameterError naming it, before any integration."""
+        u = np.asarray(effort, float).ravel()
+        names = self.m.actuated
+        if u.shape != (len(names),):
+            raise ParameterError(f"effort: expected {len(names)} efforts ({', '.join(names)}), "
+                                 f"got {u.size}")
+        bad = np.flatnonzero(~np.isfinite(u))
+        if bad.size:
+            raise ParameterError(f"effort {names[bad[0]]} = {u[bad[0]]}: must be finite")
+        applied = np.clip(u, -self.limits, self.limits)
+        return applied, applied != u
+
+    def advance(self, t_next: float, drive: DriveSample | None = None,
+                effort=None) -> Result:
+        """Integrate to t_next; returns a one-row Result at t_next. Effort mode: `effort`
+        (order m.actuated, N / N m) is held over [t, t_next]."""
+        extra = {}
+        if self.m.effort_mode:
+            if effort is None:
+                raise ParameterError("effort mode: advance needs the efforts of "
+                                     + ", ".join(self.m.actuated))
+            u, sat = self.saturate(effort)
+            drive = np.zeros((3, 3))
+            drive[0, :len(u)] = u
+            extra = self._effort_rows(u[None], sat[None])
+            start = drive
+        else:
+            drive = np.array(drive if drive is not None else self._builtin(t_next), float)
+            start = self.drive
         st = self.stepper
-        status, k, h = st.step(self.y, self.h, self.t, t_next, self.drive, drive)
+        status, k, h = st.step(self.y, self.h, self.t, t_next, start, drive)
         ys, yds, lams, res = self._finish(status, k, h, st.t, st.y.copy(), st.out_y,
                                           st.out_lam, st.out_res, st.stats)
         self.drive = drive
         return Result(self.m, np.array([self.t]), ys[1:].copy(), yds[1:].copy(),
-                      lams[1:].copy(), res[1:].copy(), drive[0][None], self.stats)
+                      lams[1:].copy(), res[1:].copy(), self._reference_drive(self.t),
+                      self.stats, **extra)
+
+    def run_efforts(self, t: np.ndarray, u, du, ddu) -> Result:
+        """Effort mode, batch over a grid whose first time is the current time: efforts u
+        (K, a) with their rates du and second derivatives ddu at the grid times, each
+        interval's effort the quintic matching them at both ends (C2; ZOH is `advance`).
+        Samples beyond a limit are clipped (their rates then zero)."""
+        u, du, ddu = (np.array(a, float).reshape(len(t), -1) for a in (u, du, ddu))
+        applied = np.empty_like(u)
+        sat = np.empty(u.shape, bool)
+        for k in range(len(t)):
+            applied[k], sat[k] = self.saturate(u[k])
+        for a in (du, ddu):
+            if not np.all(np.isfinite(a)):
+                raise ParameterError("effort rates: must be finite")
+            a[sat] = 0.0
+        rows = np.zeros((len(t), 3, 3))
+        count = u.shape[1]
+        rows[:, 0, :count], rows[:, 1, :count], rows[:, 2, :count] = applied, du, ddu
+        y0, lam0 = self.y.copy(), self.multipliers.copy()
+        ys, yds, lams, res = self._run(t, rows)
+        ys[0], yds[0], lams[0], res[0] = y0[:len(y0) // 2], y0[len(y0) // 2:], lam0, 0.0
+        self.drive = rows[-1]
+        return Result(self.m, t, ys, yds, lams, res, driving(self.m, t)[0], self.stats,
+                      applied, sat)
 
     def run_grid(self, t: np.ndarray, pos, vel, acc) -> Result:
         """Batch over a grid whose first time is the current time (same kernel, one call)."""
@@ -217,6 +312,9 @@ def time_grid(duration: float, rate: float) -> np.ndarray:
 def simulate(m: Manipulator, duration: float, rate: float = 10_000.0, *, eta0=None,
              eta_dot0=None, check_workspace: bool = True) -> Result:
     """Batch run of the built-in reference from t = 0, sampled at t_k = k / rate."""
+    if m.effort_mode:
+        raise ParameterError("actuation.mode = effort: the efforts come from a controller "
+                             "(rpr-flex simulate --controller pd) or Simulation.advance")
     if not math.isfinite(duration) or duration <= 0:
         raise IntegrationError(f"duration = {duration} s must be > 0")
     if check_workspace:
