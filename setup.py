@@ -45,6 +45,7 @@ setup(
             "simulator_node = rpr_flex_ros.nodes.start:simulator",
             "trajectory_node = rpr_flex_ros.nodes.start:trajectory",
             "recorder_node = rpr_flex_ros.nodes.start:recorder",
+            "controller_node = rpr_flex_ros.nodes.start:controller",
         ],
     },
 )

@@ -19,8 +19,10 @@ class Topic:
 CLOCK = Topic("/clock", "rosgraph_msgs/msg/Clock", "simulation time")
 JOINT_STATES = Topic("/rpr/joint_states", "sensor_msgs/msg/JointState",
                      "rho_i (m, m/s), theta_i and the platform angle phi_p (rad, rad/s); "
-                     "effort = the driving multipliers: force (N) on rho_d, torque (N m) on "
-                     "theta_d and the torque (N m) holding phi_p, 0 on passive joints")
+                     "effort: prescribed = the driving multipliers: force (N) on rho_d, torque "
+                     "(N m) on theta_d and the torque (N m) holding phi_p; effort mode = the "
+                     "applied (saturated) efforts, in lockstep those held over "
+                     "[t_k-1, t_k]; 0 on passive joints")
 MODAL_STATES = Topic("/rpr/modal_states", "sensor_msgs/msg/JointState",
                      "eta_i_j (m) and rates (m/s) of every link mode")
 TIP_DEFLECTION = Topic("/rpr/tip_deflection", "sensor_msgs/msg/JointState",
@@ -33,6 +35,10 @@ REFERENCE_POSE = Topic("/rpr/reference_pose", "geometry_msgs/msg/PoseStamped",
 ACTUATOR_COMMAND = Topic("/rpr/actuator_command", "trajectory_msgs/msg/JointTrajectory",
                          "rho_d, theta_d, phi_p: positions, velocities, accelerations over "
                          "a short preview horizon")
+EFFORT_COMMAND = Topic("/rpr/effort_command", "sensor_msgs/msg/JointState",
+                       "effort mode: efforts (N on rho_i, N m on theta_i and phi_p) of the "
+                       "actuated joints by name, any order; header.stamp = the sim time of "
+                       "the state sample they answer")
 MARKERS = Topic("/rpr/markers", "visualization_msgs/msg/MarkerArray",
                 "deformed links (line strips) and platform (triangle) for RViz / Foxglove")
 
@@ -40,6 +46,7 @@ SIMULATOR_TOPICS = (CLOCK, JOINT_STATES, MODAL_STATES, TIP_DEFLECTION, PLATFORM_
 # The trajectory node's gate topic (/rpr/reference_pose) last, as the simulator's: a recorder
 # subscribes in this order, so a gate matched means the other topics are matched too.
 TRAJECTORY_TOPICS = (ACTUATOR_COMMAND, REFERENCE_POSE)
+CONTROLLER_TOPICS = (EFFORT_COMMAND,)
 ALL = SIMULATOR_TOPICS + TRAJECTORY_TOPICS
 
 

@@ -74,14 +74,16 @@ def independent_loop(m, controller, duration, rate):
     return t, np.array(poses)
 
 
-@pytest.mark.parametrize("name, law", [("1rpr", "pd"), ("3rpr_prismatic", "tip")])
+@pytest.mark.parametrize("name, law", [("1rpr", "pd"), ("2rpr", "tip"), ("3rpr_prismatic", "tip")])
 def test_closed_loop_matches_an_independent_implementation(name, law):
-    # Same law, same ZOH at 1 kHz; the kernel at rtol 1e-11 against scipy at 1e-12: the
-    # platform poses must agree to 1e-8 m (the loop is stable, so errors do not grow).
-    m = effort_model(name)
+    # Same law, same ZOH at 1 kHz over 50 samples; the kernel at rtol 1e-11 against scipy at
+    # 1e-12: the platform poses must agree to 1e-8 m (observed 2e-14 m). One mode per link:
+    # the Python twin costs ~1 s per control interval at r = 3 (the 3 kHz third mode), and
+    # the r = 3 effort DAE is checked by the retrace and energy tests.
+    m = effort_model(name, **{"model.modes": 1})
     ctrl = Controller(m, law)
-    res = closed_loop(m, ctrl, 0.03, 1000.0)
-    t, poses = independent_loop(m, ctrl, 0.03, 1000.0)
+    res = closed_loop(m, ctrl, 0.05, 1000.0)
+    t, poses = independent_loop(m, ctrl, 0.05, 1000.0)
     np.testing.assert_array_equal(res.t, t)
     gap = np.abs(res.pose - poses).max()
     assert gap < 1e-8, f"{name}/{law}: kernel loop and scipy loop differ by {gap:.3g}"

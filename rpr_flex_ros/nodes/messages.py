@@ -103,6 +103,13 @@ def set_joint_state(msg: JointState, t_ns: int, position, velocity, effort=None)
     return msg
 
 
+def set_effort(msg: JointState, t_ns: int, effort) -> JointState:
+    """An effort command: the efforts (names already set) answering the sample at t_ns."""
+    _stamp(msg.header.stamp, t_ns)
+    msg.effort = _doubles(effort)
+    return msg
+
+
 def set_pose(msg: PoseStamped, t_ns: int, x: float, y: float, phi: float) -> PoseStamped:
     """Planar pose in the base frame: z = 0, yaw quaternion about z."""
     _stamp(msg.header.stamp, t_ns)

@@ -77,6 +77,25 @@ SIMULATOR = SHARED + (
          choices=("topic", "internal")),
     Spec("marker_rate", 50.0, "Hz", "/rpr/markers per second of simulation time, on every "
          "round(publish_rate / marker_rate)-th sample; 0 = no markers", 0.0, 100_000.0),
+    Spec("actuation", "prescribed", "-", "prescribed: the drive moves rho_d, theta_d, phi_p "
+         "(the paper); effort: the actuated joints of the manipulator file take "
+         "/rpr/effort_command (overrides the file's actuation.mode)",
+         choices=params.ACTUATION_MODES),
+    Spec("sync", "free", "-", "effort mode: free = paced by real_time_factor, the latest "
+         "command held; lockstep = publish t_k, wait for the command stamped t_k, integrate "
+         "[t_k, t_k+1] with it (independent of wall-clock speed)", choices=("free", "lockstep")),
+    Spec("effort_timeout", 0.1, "s", "sync free: a command older than this (wall clock) "
+         "drops the efforts to zero, with one warning", 1.0e-3, 1.0e3),
+)
+
+CONTROLLER = SHARED + (
+    Spec("modes", 0, "-", "assumed modes per link r of the model the law reads (as the "
+         "simulator's); 0 = the manipulator file's value", 0, 6),
+    Spec("law", "pd", "-", "pd = PD on the actuated joints + rigid feedforward; tip = with "
+         "the errors measured at the platform through the tip deflections",
+         choices=("pd", "tip")),
+    Spec("gains", None, "-", "controller gains as KEY=VALUE, e.g. kp_rho=2e4 "
+         "(control.laws.Gains: names, units, ranges)", array_type=Parameter.Type.STRING_ARRAY),
 )
 
 TRAJECTORY = SHARED + (

@@ -16,3 +16,9 @@ COMMAND = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
 COMMAND_SUBSCRIPTION = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                                   reliability=ReliabilityPolicy.RELIABLE,
                                   durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+# /rpr/effort_command: reliable, every command kept until taken (lockstep answers each state
+# sample with one), volatile: a command is only meaningful for the run it answers.
+EFFORT_COMMAND = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                            reliability=ReliabilityPolicy.RELIABLE,
+                            durability=DurabilityPolicy.VOLATILE)

@@ -4,9 +4,16 @@ Sample k is computed at t_k = k / publish_rate, from the drive of /rpr/actuator_
 (reference_source=topic: waits while the preview does not reach t_k) or from the built-in
 reference, so the result never depends on message timing. Publishing is paced to
 real_time_factor (or as fast as the model runs). The node holds no physics.
+
+actuation = effort: no drive; the actuated joints take /rpr/effort_command (efforts by
+name). sync = lockstep: the state at t_k is published, the command stamped t_k awaited and
+held over [t_k, t_k+1], so the run is the offline closed loop (control.loop) message for
+message; sync = free: paced by real_time_factor, the latest command held, one older than
+effort_timeout (wall clock) drops the efforts to zero with one warning.
 """
 from __future__ import annotations
 
+import dataclasses
 import threading
 import time
 
@@ -15,7 +22,8 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
 from .. import topics
-from ..errors import IntegrationError, ParameterError
+from ..control.command import effort_vector
+from ..errors import IntegrationError, ParameterError, RprFlexError
 from ..model.kinematics import Layout, deformed_links, platform_corners
 from ..model.solver import Result, Simulation
 from . import messages, parameters, process, qos
@@ -31,7 +39,11 @@ class SimulatorNode(Node):
     def __init__(self) -> None:
         super().__init__(NAME)
         v = parameters.declare(self, parameters.SIMULATOR)
-        self.m = parameters.manipulator(v, modes=v["modes"] or None)
+        m = parameters.manipulator(v, modes=v["modes"] or None)
+        # the node's actuation parameter overrides the file's mode
+        self.m = m.replace(actuation=dataclasses.replace(m.actuation, mode=v["actuation"]))
+        self.sync, self.effort_timeout = v["sync"], v["effort_timeout"]
+        self.peer_timeout = v.get("peer_timeout", 0.0)  # s; 0 = wait as long as it takes
         self.rate, self.rtf = v["publish_rate"], v["real_time_factor"]
         self.last_k = round(v["duration"] * self.rate) if v["duration"] > 0 else None
         if self.last_k == 0:
@@ -41,7 +53,7 @@ class SimulatorNode(Node):
         self.marker_every = max(1, round(self.rate / marker_rate)) if marker_rate > 0 else 0
         self.subscribers = v["wait_for_subscribers"]
         self.source = v["reference_source"]
-        if self.source == "internal":
+        if self.source == "internal" or self.m.effort_mode:
             parameters.check_reachable(self.m)
         m = self.m
         names = {topics.JOINT_STATES: topics.joint_names(m.n),
@@ -55,7 +67,14 @@ class SimulatorNode(Node):
         self.joints = np.array(messages.joint_indices(lay))
         self.modal = slice(lay.eta(0).start, lay.size)
         self.preview = Preview()
-        if self.source == "topic":
+        if m.effort_mode:
+            self.inbox = Inbox()
+            self.expected_ns = 0  # lockstep: the stamp of the command awaited
+            self.effort_slots = [topics.joint_names(m.n).index(j) for j in m.actuated]
+            self.create_subscription(messages.message_type(topics.EFFORT_COMMAND),
+                                     topics.EFFORT_COMMAND.name, self._on_effort,
+                                     qos.EFFORT_COMMAND)
+        elif self.source == "topic":
             self.drive_names = topics.drive_names(m.driven_chain)
             self.create_subscription(messages.message_type(topics.ACTUATOR_COMMAND),
                                      topics.ACTUATOR_COMMAND.name, self._on_command,
@@ -73,6 +92,21 @@ class SimulatorNode(Node):
             return
         self.preview.add(*messages.command_samples(msg))
 
+    def _on_effort(self, msg) -> None:
+        t_ns = messages.to_ns(msg.header.stamp)
+        try:
+            u = effort_vector(self.m, msg.name, msg.effort)
+            if self.sync == "lockstep" and t_ns != self.expected_ns:
+                when = "past" if t_ns < self.expected_ns else "future"
+                raise ParameterError(f"effort command stamped t = {t_ns / messages.NS:g} s is "
+                                     f"in the {when}: awaiting t = "
+                                     f"{self.expected_ns / messages.NS:g} s")
+        except ParameterError as exc:
+            self.get_logger().error(f"ignoring {topics.EFFORT_COMMAND.name}: {exc}",
+                                    throttle_duration_sec=WAIT_NOTICE)
+            return
+        self.inbox.put(t_ns, u)
+
     # ------------------------------------------------------------------ main loop
 
     def run(self, stop: Stop) -> None:
@@ -84,13 +118,15 @@ class SimulatorNode(Node):
         if not process.wait_for_subscribers(self, self.pub[topics.PLATFORM_POSE],
                                             self.subscribers, stop):
             return
-        if self.source == "topic":
+        if m.effort_mode and self.sync == "lockstep" and not self._wait_for_controller(stop):
+            return
+        if self.source == "topic" and not m.effort_mode:
             # /clock at t = 0 first, once the trajectory node listens: one left at a later time
             # by an earlier run sees the clock go back and sends the preview from t = 0 again.
             if not process.wait_for_subscribers(self, self.pub[topics.CLOCK], 1, stop):
                 return
             self.pub[topics.CLOCK].publish(messages.set_clock(self.msg[topics.CLOCK], 0))
-        drive = self._drive(0, stop)
+        drive = None if m.effort_mode else self._drive(0, stop)
         if stop.requested:
             return
         sim = Simulation(m, drive0=drive)
@@ -98,11 +134,15 @@ class SimulatorNode(Node):
         self.get_logger().info("publishing from t = 0")
         wall0, k = time.monotonic(), 0
         while not stop.requested and (self.last_k is None or k < self.last_k):
-            drive = self._drive(k + 1, stop)
+            if m.effort_mode:
+                effort = self._effort(k, stop)
+            else:
+                drive = self._drive(k + 1, stop)
             if stop.requested:
                 break
             k += 1
-            res = sim.advance(k / self.rate, drive)
+            res = (sim.advance(k / self.rate, effort=effort) if m.effort_mode
+                   else sim.advance(k / self.rate, drive))
             self._pace(wall0, k, stop)
             self._publish(k, res)
         wall = time.monotonic() - wall0
@@ -127,6 +167,56 @@ class SimulatorNode(Node):
         self.preview.discard_before(t_ns)
         return sample
 
+    def _wait_for_controller(self, stop) -> bool:
+        """Lockstep: until a node publishes /rpr/effort_command and every state topic it
+        reads has it matched (writer side), so it hears t = 0; False if a stop came first."""
+        polls = 0
+        while not stop.requested:
+            nodes = {i.node_name for i in
+                     self.get_publishers_info_by_topic(topics.EFFORT_COMMAND.name)}
+            ready = bool(nodes)
+            for topic in (topics.JOINT_STATES, topics.TIP_DEFLECTION):
+                subs = self.get_subscriptions_info_by_topic(topic.name)
+                ready &= (nodes <= {i.node_name for i in subs}
+                          and self.pub[topic].get_subscription_count() >= len(subs))
+            if ready:
+                return True
+            if polls % round(WAIT_NOTICE / POLL) == 0:
+                self.get_logger().info(f"lockstep: waiting for a controller (a publisher of "
+                                       f"{topics.EFFORT_COMMAND.name})")
+            polls += 1
+            time.sleep(POLL)
+        return False
+
+    def _effort(self, k: int, stop):
+        """The efforts to hold over [t_k, t_k+1]: lockstep, the command stamped t_k (waited
+        for); free, the latest one, or zeros once it is older than effort_timeout."""
+        t_ns = messages.sample_ns(k, self.rate)
+        if self.sync == "free":
+            latest = self.inbox.latest
+            fresh = latest is not None and time.monotonic() - latest[2] <= self.effort_timeout
+            if not fresh and not self.inbox.stale:
+                self.get_logger().warning(
+                    f"no {topics.EFFORT_COMMAND.name} within effort_timeout = "
+                    f"{self.effort_timeout:g} s at t = {t_ns / messages.NS:g} s: efforts zero")
+            self.inbox.stale = not fresh
+            return latest[1] if fresh else np.zeros(len(self.m.actuated))
+        self.expected_ns = t_ns
+        waited, wall0 = 0, time.monotonic()
+        while not stop.requested:
+            u = self.inbox.take(t_ns, POLL)
+            if u is not None:
+                return u
+            waited += 1
+            if waited % round(WAIT_NOTICE / POLL) == 0:
+                self.get_logger().info(f"waiting for {topics.EFFORT_COMMAND.name} stamped "
+                                       f"t = {t_ns / messages.NS:g} s (is a controller running?)")
+            if self.peer_timeout > 0 and time.monotonic() - wall0 > self.peer_timeout:
+                raise RprFlexError(f"no {topics.EFFORT_COMMAND.name} for t = "
+                                   f"{t_ns / messages.NS:g} s within peer_timeout = "
+                                   f"{self.peer_timeout:g} s")
+        return None
+
     def _pace(self, wall0: float, k: int, stop) -> None:
         if self.rtf <= 0:
             return
@@ -142,10 +232,12 @@ class SimulatorNode(Node):
         m, pub, msg, joints, modal = self.m, self.pub, self.msg, self.joints, self.modal
         t_ns = messages.sample_ns(k, self.rate)
         effort = np.zeros(len(joints))
-        d = m.driven_chain - 1
-        # force on rho_d (N), torque on theta_d (N m), torque holding phi_p (N m)
-        effort[d], effort[m.n + d], effort[-1] = act
-        if k or self.source == "internal":  # in topic runs clock 0 went out before the drive
+        if m.effort_mode:  # the applied (saturated) efforts
+            effort[self.effort_slots] = act
+        else:  # force on rho_d (N), torque on theta_d (N m), torque holding phi_p (N m)
+            d = m.driven_chain - 1
+            effort[d], effort[m.n + d], effort[-1] = act
+        if k or self.source == "internal" or m.effort_mode:  # topic runs sent clock 0 first
             pub[topics.CLOCK].publish(messages.set_clock(msg[topics.CLOCK], t_ns))
         for topic, *values in (
                 (topics.JOINT_STATES, x[joints], xd[joints], effort),
@@ -162,6 +254,32 @@ class SimulatorNode(Node):
         self.executor_.shutdown(timeout_sec=1.0)
         self.spinner.join(timeout=1.0)
         self.destroy_node()
+
+
+class Inbox:
+    """Effort commands from the subscription thread: by stamp (lockstep) and the latest one
+    with its wall-clock arrival (free)."""
+
+    def __init__(self) -> None:
+        self.cond = threading.Condition()
+        self.by_stamp: dict[int, np.ndarray] = {}
+        self.latest = None   # (stamp ns, efforts, time.monotonic() of arrival)
+        self.stale = False   # free: the efforts are zero since the last warning
+
+    def put(self, t_ns: int, u: np.ndarray) -> None:
+        with self.cond:
+            self.by_stamp[t_ns] = u
+            self.latest = (t_ns, u, time.monotonic())
+            self.cond.notify_all()
+
+    def take(self, t_ns: int, timeout: float):
+        """The command stamped t_ns (removed, with every older one), or None after timeout."""
+        with self.cond:
+            self.cond.wait_for(lambda: t_ns in self.by_stamp, timeout)
+            u = self.by_stamp.pop(t_ns, None)
+            for old in [s for s in self.by_stamp if s < t_ns]:
+                del self.by_stamp[old]
+            return u
 
 
 def main(args=None, stop=None) -> int:

@@ -2,7 +2,7 @@
 
 Importing rclpy, numpy and the model takes ~0.4 s; a Ctrl-C in that time would otherwise
 print a KeyboardInterrupt traceback (a SIGTERM kill the process). The console scripts
-(simulator_node, trajectory_node, recorder_node) and `python -m rpr_flex_ros.nodes.start
+(simulator_node, trajectory_node, recorder_node, controller_node) and `python -m rpr_flex_ros.nodes.start
 NODE [--ros-args ...]` install the SIGINT/SIGTERM handlers before importing anything else,
 and a node whose stop came during start-up exits 0 without starting.
 """
@@ -13,7 +13,7 @@ import sys
 
 from .stop import Stop
 
-NODES = ("simulator", "trajectory", "recorder")
+NODES = ("simulator", "trajectory", "recorder", "controller")
 
 
 def _main(node: str, args=None) -> int:
@@ -31,6 +31,10 @@ def trajectory() -> int:
 
 def recorder() -> int:
     return _main("recorder")
+
+
+def controller() -> int:
+    return _main("controller")
 
 
 if __name__ == "__main__":

@@ -1,0 +1,67 @@
+"""controller_node: a control law of rpr_flex_ros.control in the loop of the simulator.
+
+For every state sample (the /rpr/joint_states and /rpr/tip_deflection of one stamp t_k) it
+publishes /rpr/effort_command stamped t_k with the law's efforts for the actuated joints,
+the same numbers the offline closed loop (control.loop) computes from the same state. The
+law, its gains and the model it reads (manipulator, overrides, modes) are parameters; the
+node holds no physics.
+"""
+from __future__ import annotations
+
+import numpy as np
+from rclpy.node import Node
+
+from .. import topics
+from ..control.laws import Controller, Measurement, gains_from
+from ..model import params
+from . import messages, parameters, process, qos
+from .simulator import POLL
+from .stop import Stop
+
+NAME = "controller_node"
+
+
+class ControllerNode(Node):
+    def __init__(self) -> None:
+        super().__init__(NAME)
+        v = parameters.declare(self, parameters.CONTROLLER)
+        self.m = parameters.manipulator(v, {"actuation.mode": "effort"},
+                                        modes=v["modes"] or None)
+        gains = gains_from(dict(params.parse_override(g) for g in v["gains"] or ()))
+        self.law = Controller(self.m, v["law"], gains)
+        self.rate = v["publish_rate"]
+        self.pub = self.create_publisher(messages.message_type(topics.EFFORT_COMMAND),
+                                         topics.EFFORT_COMMAND.name, qos.EFFORT_COMMAND)
+        self.msg = messages.new(topics.EFFORT_COMMAND, self.m.actuated)
+        self.joints: dict[int, tuple] = {}
+        self.tips: dict[int, tuple] = {}
+        for topic, store in ((topics.JOINT_STATES, self.joints),
+                             (topics.TIP_DEFLECTION, self.tips)):
+            self.create_subscription(messages.message_type(topic), topic.name,
+                                     lambda msg, s=store: s.__setitem__(
+                                         messages.to_ns(msg.header.stamp),
+                                         (np.array(msg.position), np.array(msg.velocity))),
+                                     qos.STATE)
+        self.executor_ = process.executor(self)
+
+    def run(self, stop: Stop) -> None:
+        self.get_logger().info(f"{self.m.name}: law {self.law.law} on "
+                               f"{', '.join(self.m.actuated)} at {self.rate:g} Hz")
+        while not stop.requested:
+            self.executor_.spin_once(timeout_sec=POLL)
+            if self.pub.get_subscription_count() < 1:
+                continue  # a command now could be lost: answer once the simulator listens
+            for t_ns in sorted(set(self.joints) & set(self.tips)):
+                (q, qd), (w, wd) = self.joints.pop(t_ns), self.tips.pop(t_ns)
+                t = messages.sample_index(t_ns, self.rate) / self.rate
+                u = self.law(t, Measurement(q, qd, w, wd))
+                self.pub.publish(messages.set_effort(self.msg, t_ns, u))
+
+    def close(self) -> None:
+        self.executor_.shutdown(timeout_sec=1.0)
+        self.destroy_node()
+
+
+def main(args=None, stop=None) -> int:
+    """Run the node (console script: nodes.start.controller, which makes stop first)."""
+    return process.run(NAME, ControllerNode, args, stop)
