@@ -8,6 +8,9 @@ import numpy as np
 import pytest
 
 from rpr_flex_ros import study
+from rpr_flex_ros.control.laws import Controller, Gains
+from rpr_flex_ros.control.loop import closed_loop
+from rpr_flex_ros.model import params
 
 
 def rpr_flex(*args, timeout=300):
@@ -77,3 +80,30 @@ def test_stroke_exit_during_the_run_exits_2(tmp_path, stroke_exit_centre):
     assert p.returncode == 2
     assert len(p.stderr.strip().splitlines()) == 1 and "chain 2 left its stroke" in p.stderr
     assert not out.exists() and not list(tmp_path.iterdir())
+
+
+def test_simulate_closed_loop_writes_the_applied_efforts(tmp_path):
+    # the CSV's efforts are the offline closed loop's, to the printed 12 digits
+    out = tmp_path / "loop.csv"
+    p = rpr_flex("simulate", "-m", "3rpr_prismatic", "--controller", "pd", "--duration", "0.02",
+                 "--gain", "kp_rho=1e4", "--output", str(out))
+    assert p.returncode == 0, p.stderr
+    rows = list(csv.reader(out.open()))
+    cols = [rows[0].index(f"effort_rho_{i}_N") for i in (1, 2, 3)]
+    data = np.array(rows[1:], float)
+    m = params.load("3rpr_prismatic")
+    ref = closed_loop(m, Controller(m, "pd", Gains(kp_rho=1e4)), 0.02, 1000.0)
+    np.testing.assert_allclose(data[:, cols], ref.effort, rtol=1e-11, atol=1e-12)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["-m", "3rpr_prismatic"], "actuation.mode = effort: the efforts come from a controller"),
+    (["-m", "3rpr", "--controller", "pd"], "a controller needs actuation.mode = effort"),
+    (["-m", "3rpr_prismatic", "--controller", "pd", "--gain", "kd_rho=-1"],
+     "gains.kd_rho = -1.0 N s/m is out of range"),
+    (["-m", "3rpr", "--set", "actuation.joints=[rho_1, rho_1]"], "named twice"),
+])
+def test_simulate_closed_loop_bad_input_is_one_line(args, message):
+    p = rpr_flex("simulate", "--duration", "0.01", *args)
+    assert p.returncode == 2
+    assert message in p.stderr and len(p.stderr.strip().splitlines()) == 1, p.stderr

@@ -36,12 +36,16 @@ def columns(res) -> tuple[list[str], np.ndarray]:
     names += [f"rho_{i}_m" for i in range(1, n + 1)] + [f"theta_{i}_rad" for i in range(1, n + 1)]
     names += [f"w_{i}_l_m" for i in range(1, n + 1)]
     names += [f"lambda_closure_{k}_N" for k in range(1, 2 * n + 1)]
-    names += ["actuator_force_N", "actuator_torque_Nm", "platform_torque_Nm", "residual_m"]
+    if m.effort_mode:  # the applied efforts (held over the interval ending at the row)
+        names += [f"effort_{j}_{'N' if j.startswith('rho') else 'Nm'}" for j in m.actuated]
+    else:
+        names += ["actuator_force_N", "actuator_torque_Nm", "platform_torque_Nm"]
+    names.append("residual_m")
     lay = res.layout
     data = np.column_stack([
         res.t, res.pose, res.reference, res.deviation,
         res.x[:, [lay.rho(i) for i in range(n)]], res.x[:, [lay.theta(i) for i in range(n)]],
-        res.tip_deflection, res.multipliers, res.residual])
+        res.tip_deflection, res.multipliers[:, :2 * n], res.actuator, res.residual])
     return names, data
 
 
