@@ -16,7 +16,7 @@ import dataclasses
 import numpy as np
 
 from ..model import params
-from ..model.dynamics import constraints, mass_and_forces, pack
+from ..model.dynamics import Packed, constraints, mass_and_forces
 from ..model.params import Manipulator
 from ..model.trajectory import chain_ik, reference
 
@@ -45,7 +45,7 @@ def joint_reference(m: Manipulator, t):
 def feedforward(m: Manipulator, t) -> np.ndarray:
     """Rigid inverse dynamics: efforts (K, a) on the actuated joints that move the rigid
     model along the reference (external load included)."""
-    p = pack(rigid(m).replace(actuation=params.Actuation()))  # its closure rows come first
+    p = Packed(rigid(m), "prescribed")  # its closure rows come first
     idx = list(params.joint_indices(m, m.actuated))
     t = np.atleast_1d(np.asarray(t, float))
     q, qd, qdd = rigid_coordinates(m, t)
@@ -56,8 +56,8 @@ def feedforward(m: Manipulator, t) -> np.ndarray:
     basis[idx, range(len(idx))] = 1.0
     out = np.empty((len(t), len(idx)))
     for k in range(len(t)):
-        mass_and_forces(q[k], qd[k], t[k], p.ipar, p.fpar, p.modal, mass, force)
-        constraints(q[k], np.zeros((3, 3)), *p.args, phi, jac)
+        mass_and_forces(p, q[k], qd[k], t[k], mass, force)
+        constraints(p, q[k], np.zeros((3, 3)), phi, jac)
         lhs = np.hstack([jac[:nc].T, basis])
         sol = np.linalg.lstsq(lhs, mass @ qdd[k] - force, rcond=None)[0]
         out[k] = sol[nc:]
