@@ -59,7 +59,7 @@ def test_workspace_plot(tmp_path):
     (["--set", "link.youngs_modulus=0"], "link.youngs_modulus = 0.0 Pa is out of range"),
     (["--modes", "9"], "model.modes = 9 is out of range: must be <= 6"),
     (["--set", "trajectory.radius=0.25"], "trajectory leaves the workspace: chain "),
-    (["--manipulator", "/no/such.yaml"], "neither one of 1rpr, 2rpr, 3rpr nor an existing file"),
+    (["--manipulator", "/no/such.yaml"], "neither one of 1rpr, 2rpr, 3rpr, 3rpr_prismatic nor an existing file"),
 ])
 def test_bad_input_exits_2_with_one_line(args, message, tmp_path):
     out = tmp_path / "never.csv"

@@ -7,7 +7,7 @@ of the rigid robot follows from the reference pose by inverse kinematics, so
     M q'' - Q = Phi_q^T lambda + B u
 is linear in the closure multipliers lambda (2n) and the efforts u; it is square for three
 actuators (least-norm u beyond). For the default set [rho_d, theta_d, phi_p] u equals the
-driving multipliers of a prescribed rigid run (test/test_control.py checks it).
+driving multipliers of a prescribed rigid run (test/test_controllers.py checks it).
 """
 from __future__ import annotations
 

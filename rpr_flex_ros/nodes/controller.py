@@ -8,7 +8,11 @@ node holds no physics.
 """
 from __future__ import annotations
 
+import threading
+import time
+
 import numpy as np
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
 from .. import topics
@@ -35,30 +39,44 @@ class ControllerNode(Node):
         self.msg = messages.new(topics.EFFORT_COMMAND, self.m.actuated)
         self.joints: dict[int, tuple] = {}
         self.tips: dict[int, tuple] = {}
+        self.lock = threading.Lock()
         for topic, store in ((topics.JOINT_STATES, self.joints),
                              (topics.TIP_DEFLECTION, self.tips)):
             self.create_subscription(messages.message_type(topic), topic.name,
-                                     lambda msg, s=store: s.__setitem__(
-                                         messages.to_ns(msg.header.stamp),
-                                         (np.array(msg.position), np.array(msg.velocity))),
-                                     qos.STATE)
-        self.executor_ = process.executor(self)
+                                     lambda msg, s=store: self._on_state(s, msg), qos.STATE)
+        # callbacks answer at once (a lockstep round trip is DDS latency, not a poll period)
+        self.executor_ = SingleThreadedExecutor()
+        self.executor_.add_node(self)
+        self.spinner = threading.Thread(target=self.executor_.spin, daemon=True)
+        self.spinner.start()
 
-    def run(self, stop: Stop) -> None:
-        self.get_logger().info(f"{self.m.name}: law {self.law.law} on "
-                               f"{', '.join(self.m.actuated)} at {self.rate:g} Hz")
-        while not stop.requested:
-            self.executor_.spin_once(timeout_sec=POLL)
-            if self.pub.get_subscription_count() < 1:
-                continue  # a command now could be lost: answer once the simulator listens
+    def _on_state(self, store, msg) -> None:
+        with self.lock:
+            store[messages.to_ns(msg.header.stamp)] = (np.array(msg.position),
+                                                       np.array(msg.velocity))
+        self._answer()
+
+    def _answer(self) -> None:
+        """Publish the efforts of every sample whose two state messages are in."""
+        if self.pub.get_subscription_count() < 1:
+            return  # a command now could be lost: answer once the simulator listens
+        with self.lock:
             for t_ns in sorted(set(self.joints) & set(self.tips)):
                 (q, qd), (w, wd) = self.joints.pop(t_ns), self.tips.pop(t_ns)
                 t = messages.sample_index(t_ns, self.rate) / self.rate
                 u = self.law(t, Measurement(q, qd, w, wd))
                 self.pub.publish(messages.set_effort(self.msg, t_ns, u))
 
+    def run(self, stop: Stop) -> None:
+        self.get_logger().info(f"{self.m.name}: law {self.law.law} on "
+                               f"{', '.join(self.m.actuated)} at {self.rate:g} Hz")
+        while not stop.requested:
+            time.sleep(POLL)
+            self._answer()  # samples that came before the simulator's subscription matched
+
     def close(self) -> None:
         self.executor_.shutdown(timeout_sec=1.0)
+        self.spinner.join(timeout=1.0)
         self.destroy_node()
 
 

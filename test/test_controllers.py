@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from rpr_flex_ros.control import reference as ref
+from rpr_flex_ros.control.command import effort_vector
 from rpr_flex_ros.control.laws import Controller, gains_from
 from rpr_flex_ros.control.loop import closed_loop
 from rpr_flex_ros.errors import ParameterError
@@ -59,3 +60,23 @@ def test_tip_feedback_beats_pd_at_equal_peak_effort(name):
     assert np.all(np.abs(tip.effort).max(0) <= peak)
     rms = lambda r: float(np.sqrt(np.mean(r.deviation ** 2)))
     assert rms(tip) <= 0.8 * rms(base), (rms(tip), rms(base))
+
+
+@pytest.mark.parametrize("names, values, message", [
+    (["theta_1", "rho_1", "phi_p"], [1.0, 2.0, float("nan")], "phi_p = nan must be finite"),
+    (["rho_1", "theta_1", "rho_2"], [1.0, 2.0, 3.0], "joint 'rho_2' is not actuated"),
+    (["rho_1", "theta_1", "rho_1"], [1.0, 2.0, 3.0], "joint 'rho_1' is named twice"),
+    (["rho_1", "theta_1", "psi"], [1.0, 2.0, 3.0], "unknown joint 'psi'"),
+    (["rho_1", "theta_1"], [1.0, 2.0], "no effort for phi_p"),
+    (["rho_1", "theta_1", "phi_p"], [1.0, 2.0], "3 names but 2 efforts"),
+])
+def test_bad_effort_commands_are_one_clear_line(names, values, message):
+    m = params.load("3rpr", {"actuation.mode": "effort"})
+    with pytest.raises(ParameterError, match=message):
+        effort_vector(m, names, values)
+
+
+def test_effort_commands_are_taken_by_name_in_any_order():
+    m = params.load("3rpr", {"actuation.mode": "effort"})
+    u = effort_vector(m, ["phi_p", "rho_1", "theta_1"], [3.0, 1.0, 2.0])
+    np.testing.assert_array_equal(u, [1.0, 2.0, 3.0])
