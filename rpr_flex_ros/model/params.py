@@ -16,9 +16,8 @@ import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import yaml
-
-from ..errors import ParameterError
+from .. import inputs
+from ..errors import ParameterError, quote
 
 MANIPULATORS = ("1rpr", "2rpr", "3rpr")  # the paper's study set (compare and demo iterate it)
 NAMED = MANIPULATORS + ("3rpr_prismatic",)  # every name accepted wherever a manipulator is
@@ -219,9 +218,9 @@ def _number(value, key: str) -> float:
         except ValueError:
             pass
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ParameterError(f"{key}: expected a number, got {value!r}")
+        raise ParameterError(f"{key}: expected a number, got {quote(value)}")
     if not math.isfinite(value):
-        raise ParameterError(f"{key}: expected a finite number, got {value!r}")
+        raise ParameterError(f"{key}: expected a finite number, got {quote(value)}")
     return float(value)
 
 
@@ -235,7 +234,7 @@ def _convert(tp, value, key: str):
     if origin is tuple:
         args = typing.get_args(tp)
         if not isinstance(value, (list, tuple)):
-            raise ParameterError(f"{key}: expected a list, got {value!r}")
+            raise ParameterError(f"{key}: expected a list, got {quote(value)}")
         if len(args) == 2 and args[1] is Ellipsis:
             return tuple(_convert(args[0], v, f"{key}[{i}]") for i, v in enumerate(value))
         if len(value) != len(args):
@@ -245,15 +244,15 @@ def _convert(tp, value, key: str):
         return _number(value, key)
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
-            raise ParameterError(f"{key}: expected an integer, got {value!r}")
+            raise ParameterError(f"{key}: expected an integer, got {quote(value)}")
         return value
     if tp is bool:
         if not isinstance(value, bool):
-            raise ParameterError(f"{key}: expected true or false, got {value!r}")
+            raise ParameterError(f"{key}: expected true or false, got {quote(value)}")
         return value
     if tp is str:
         if not isinstance(value, str):
-            raise ParameterError(f"{key}: expected a string, got {value!r}")
+            raise ParameterError(f"{key}: expected a string, got {quote(value)}")
         return value
     raise TypeError(f"unsupported parameter type {_type_name(tp)}")  # programming error
 
@@ -270,13 +269,14 @@ def _check_range(value, meta: dict, key: str) -> None:
 
 def _build(cls, data, prefix: str):
     if not isinstance(data, dict):
-        raise ParameterError(f"{prefix or 'manipulator'}: expected a mapping, got {data!r}")
+        raise ParameterError(f"{prefix or 'manipulator'}: expected a mapping, got {quote(data)}")
     hints = typing.get_type_hints(cls)
     names = {f.name for f in dataclasses.fields(cls)}
     for key in data:
         if key not in names:
             where = f"{prefix}.{key}" if prefix else str(key)
-            raise ParameterError(f"unknown key '{where}' (known: {', '.join(sorted(names))})")
+            raise ParameterError(f"unknown key {quote(where)} "
+                                 f"(known: {', '.join(sorted(names))})")
     kwargs = {}
     for f in dataclasses.fields(cls):
         key = f"{prefix}.{f.name}" if prefix else f.name
@@ -292,6 +292,38 @@ def _build(cls, data, prefix: str):
                 _check_range(v, f.metadata, f"{key}[{i}]")
         kwargs[f.name] = value
     return cls(**kwargs)
+
+
+# Derived quantities the model can represent. Each input may be in its own range and the
+# combination still overflow, underflow or leave the integrator nothing to resolve (which
+# ends in "KKT system became singular"); checked at load time, naming the inputs.
+MAX_MODE_FREQUENCY = 1e6  # Hz: highest assumed bending mode of a link (explicit integrator)
+MAX_MASS_RATIO = 1e9      # platform mass / link mass and back: the mass matrix stays solvable
+
+
+def _check_physics(m: Manipulator) -> None:
+    from .modes import alpha_root
+    link = m.link
+    inputs = (f"link.length = {link.length:g} m, link.diameter = {link.diameter:g} m, "
+              f"link.density = {link.density:g} kg/m^3")
+    mass, ei = link.mass, link.bending_stiffness
+    if not (math.isfinite(mass) and mass > 0 and mass >= sys.float_info.min):
+        raise ParameterError(f"link mass = {mass:g} kg is not representable (from {inputs})")
+    if not (math.isfinite(ei) and ei >= sys.float_info.min):
+        raise ParameterError(f"link bending stiffness EI = {ei:g} N m^2 is not representable "
+                             f"(from link.youngs_modulus = {link.youngs_modulus:g} Pa, "
+                             f"link.diameter = {link.diameter:g} m)")
+    ratio = m.platform.mass / mass
+    if not 1 / MAX_MASS_RATIO <= ratio <= MAX_MASS_RATIO:
+        raise ParameterError(f"platform.mass = {m.platform.mass:g} kg is {ratio:.3g} times the "
+                             f"link mass {mass:g} kg ({inputs}): outside 1/{MAX_MASS_RATIO:g}.."
+                             f"{MAX_MASS_RATIO:g}, the mass matrix would be singular")
+    top = alpha_root(m.r) ** 2 / (2 * math.pi) * math.sqrt(ei / link.mass_per_length) \
+        / link.length ** 2
+    if not top <= MAX_MODE_FREQUENCY:
+        raise ParameterError(f"link bending mode {m.r} at {top:.3g} Hz exceeds the limit "
+                             f"{MAX_MODE_FREQUENCY:g} Hz (from link.youngs_modulus = "
+                             f"{link.youngs_modulus:g} Pa, {inputs})")
 
 
 def _check_manipulator(m: Manipulator) -> Manipulator:
@@ -310,6 +342,7 @@ def _check_manipulator(m: Manipulator) -> Manipulator:
     if a.limits is not None and len(a.limits) != len(m.actuated):
         raise ParameterError(f"actuation.limits: expected {len(m.actuated)} values (one per "
                              f"actuated joint {', '.join(m.actuated)}), got {len(a.limits)}")
+    _check_physics(m)
     return m
 
 
@@ -364,17 +397,10 @@ def _read_yaml(path: Path) -> dict:
 
 @functools.lru_cache(maxsize=64)
 def _parse_yaml(path_text: str, mtime_ns: int, size: int) -> dict:
-    path = Path(path_text)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise ParameterError(f"cannot read manipulator file {path}: {exc.strerror}") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ParameterError(f"{path}: not valid YAML ({exc.__class__.__name__})") from None
+    data = inputs.load_yaml(path_text, "manipulator file")
     if not isinstance(data, dict):
-        raise ParameterError(f"{path}: expected a mapping at the top level")
+        raise ParameterError(f"manipulator file {path_text}: expected a mapping at the top "
+                             f"level, got {quote(data)}")
     return data
 
 
@@ -383,30 +409,33 @@ def parse_override(text: str) -> tuple[str, object]:
     key, sep, raw = text.partition("=")
     if not sep or not key.strip():
         raise ParameterError(f"override '{text}': expected KEY=VALUE, e.g. link.diameter=0.006")
-    try:
-        value = yaml.safe_load(raw)
-    except yaml.YAMLError:
-        raise ParameterError(f"override '{text}': value is not valid YAML") from None
-    return key.strip(), value
+    return key.strip(), inputs.parse_yaml(raw, f"override {quote(text)}")
 
 
 def apply_overrides(data: dict, overrides: dict[str, object]) -> dict:
     """Set dotted keys in a nested dict; the key must exist (or be optional in the schema)."""
     data = copy.deepcopy(data)
     for dotted, value in overrides.items():
+        if not isinstance(dotted, str):
+            raise ParameterError(f"override key {quote(dotted)}: expected a dotted name, "
+                                 f"e.g. link.diameter")
         parts = dotted.split(".")
         node, cls = data, Manipulator
         for depth, part in enumerate(parts):
             names = {f.name: f for f in dataclasses.fields(cls)} if cls else {}
             if part not in names:
-                raise ParameterError(f"unknown key '{dotted}' in override")
+                raise ParameterError(f"unknown key {quote(dotted)} in override")
             if depth == len(parts) - 1:
                 node[part] = value
                 break
             hint = typing.get_type_hints(cls)[part]
             if not dataclasses.is_dataclass(hint):
-                raise ParameterError(f"unknown key '{dotted}' in override")
+                raise ParameterError(f"unknown key {quote(dotted)} in override")
             node = node.setdefault(part, {})
+            if not isinstance(node, dict):
+                where = ".".join(parts[:depth + 1])
+                raise ParameterError(f"override {quote(dotted)}: '{where}' is {quote(node)} "
+                                     f"in the file, not a mapping of its keys")
             cls = hint
     return data
 
@@ -418,9 +447,15 @@ def load(manipulator: str | os.PathLike, overrides: dict[str, object] | None = N
     path = config_dir() / "manipulators" / f"{name}.yaml" if name in NAMED else Path(name)
     if name not in NAMED and not path.exists():
         raise ParameterError(
-            f"manipulator '{name}': neither one of {', '.join(NAMED)} nor an existing file")
+            f"manipulator {quote(name)}: neither one of {', '.join(NAMED)} nor an "
+            f"existing file")
     data = _read_yaml(path)
     overrides = dict(overrides or {})
     if modes is not None:
         overrides["model.modes"] = modes
-    return from_dict(apply_overrides(data, overrides))
+    try:
+        return from_dict(apply_overrides(data, overrides))
+    except ParameterError as exc:
+        if name in MANIPULATORS:
+            raise
+        raise ParameterError(f"manipulator file {path}: {exc}") from None

@@ -35,7 +35,8 @@ class ControllerNode(Node):
         self.law = Controller(self.m, v["law"], gains)
         self.rate = v["publish_rate"]
         self.pub = self.create_publisher(messages.message_type(topics.EFFORT_COMMAND),
-                                         topics.EFFORT_COMMAND.name, qos.EFFORT_COMMAND)
+                                         topics.EFFORT_COMMAND.name,
+                                         qos.publisher(topics.EFFORT_COMMAND))
         self.msg = messages.new(topics.EFFORT_COMMAND, self.m.actuated)
         self.joints: dict[int, tuple] = {}
         self.tips: dict[int, tuple] = {}
@@ -43,7 +44,8 @@ class ControllerNode(Node):
         for topic, store in ((topics.JOINT_STATES, self.joints),
                              (topics.TIP_DEFLECTION, self.tips)):
             self.create_subscription(messages.message_type(topic), topic.name,
-                                     lambda msg, s=store: self._on_state(s, msg), qos.STATE)
+                                     lambda msg, s=store: self._on_state(s, msg),
+                                     qos.subscriber(topic))
         # callbacks answer at once (a lockstep round trip is DDS latency, not a poll period)
         self.executor_ = SingleThreadedExecutor()
         self.executor_.add_node(self)
