@@ -12,7 +12,6 @@ import threading
 import time
 
 import numpy as np
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
 from .. import topics
@@ -46,13 +45,9 @@ class ControllerNode(Node):
             self.create_subscription(messages.message_type(topic), topic.name,
                                      lambda msg, s=store: self._on_state(s, msg),
                                      qos.subscriber(topic))
-        # callbacks answer at once (a lockstep round trip is DDS latency, not a poll period)
-        self.executor_ = SingleThreadedExecutor()
-        self.executor_.add_node(self)
-        self.spinner = threading.Thread(target=self.executor_.spin, daemon=True)
-        self.spinner.start()
 
     def _on_state(self, store, msg) -> None:
+        """Callbacks answer at once: a lockstep round trip is DDS latency, not a poll."""
         with self.lock:
             store[messages.to_ns(msg.header.stamp)] = (np.array(msg.position),
                                                        np.array(msg.velocity))
@@ -69,16 +64,16 @@ class ControllerNode(Node):
                 u = self.law(t, Measurement(q, qd, w, wd))
                 self.pub.publish(messages.set_effort(self.msg, t_ns, u))
 
-    def run(self, stop: Stop) -> None:
+    def run(self, stop: Stop, spinner: process.Spinner) -> None:
+        spinner.start()
         self.get_logger().info(f"{self.m.name}: law {self.law.law} on "
                                f"{', '.join(self.m.actuated)} at {self.rate:g} Hz")
         while not stop.requested:
+            spinner.check()
             time.sleep(POLL)
             self._answer()  # samples that came before the simulator's subscription matched
 
     def close(self) -> None:
-        self.executor_.shutdown(timeout_sec=1.0)
-        self.spinner.join(timeout=1.0)
         self.destroy_node()
 
 

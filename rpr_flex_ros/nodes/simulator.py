@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import threading
 import time
 
 import numpy as np
@@ -138,7 +139,7 @@ class SimulatorNode(Node):
                                      f"{self.expected_ns / messages.NS:g} s")
         except ParameterError as exc:
             self.get_logger().error(f"ignoring {topics.EFFORT_COMMAND.name}: {exc}",
-                                    throttle_duration_sec=WAIT_NOTICE)
+                                    throttle_duration_sec=process.NOTICE)
             return
         self.inbox.put(t_ns, u)
 
@@ -177,6 +178,7 @@ class SimulatorNode(Node):
             self.control.end()
 
     def _loop(self, stop: Stop, spinner: process.Spinner) -> None:
+        m = self.m
         if not process.wait_for_subscribers(self, self.pub[topics.PLATFORM_POSE],
                                             self.subscribers, stop):
             return
@@ -310,7 +312,7 @@ class SimulatorNode(Node):
                           and self.pub[topic].get_subscription_count() >= len(subs))
             if ready:
                 return True
-            if polls % round(WAIT_NOTICE / POLL) == 0:
+            if polls % round(process.NOTICE / POLL) == 0:
                 self.get_logger().info(f"lockstep: waiting for a controller (a publisher of "
                                        f"{topics.EFFORT_COMMAND.name})")
             polls += 1
@@ -337,7 +339,7 @@ class SimulatorNode(Node):
             if u is not None:
                 return u
             waited += 1
-            if waited % round(WAIT_NOTICE / POLL) == 0:
+            if waited % round(process.NOTICE / POLL) == 0:
                 self.get_logger().info(f"waiting for {topics.EFFORT_COMMAND.name} stamped "
                                        f"t = {t_ns / messages.NS:g} s (is a controller running?)")
             if self.peer_timeout > 0 and time.monotonic() - wall0 > self.peer_timeout:
