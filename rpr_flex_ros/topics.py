@@ -30,6 +30,9 @@ STATE_QOS = Qos(depth=1000)
 # /rpr/actuator_command: the latest preview is latched (transient local), so a simulator that
 # starts after the trajectory node still receives the preview that covers t = 0.
 COMMAND_QOS = Qos(depth=1, latched=True, subscriber_depth=10)
+# /rpr/effort_command: reliable, every command kept until taken (lockstep answers each state
+# sample with one), volatile: a command is only meaningful for the run it answers.
+EFFORT_QOS = Qos(depth=100)
 
 
 @dataclass(frozen=True)
@@ -48,8 +51,10 @@ class Topic:
 CLOCK = Topic("/clock", "rosgraph_msgs/msg/Clock", "simulation time")
 JOINT_STATES = Topic("/rpr/joint_states", "sensor_msgs/msg/JointState",
                      "rho_i (m, m/s), theta_i and the platform angle phi_p (rad, rad/s); "
-                     "effort = the driving multipliers: force (N) on rho_d, torque (N m) on "
-                     "theta_d and the torque (N m) holding phi_p, 0 on passive joints")
+                     "effort: prescribed = the driving multipliers: force (N) on rho_d, torque "
+                     "(N m) on theta_d and the torque (N m) holding phi_p; effort mode = the "
+                     "applied (saturated) efforts, in lockstep those held over "
+                     "[t_k-1, t_k]; 0 on passive joints")
 MODAL_STATES = Topic("/rpr/modal_states", "sensor_msgs/msg/JointState",
                      "eta_i_j (m) and rates (m/s) of every link mode")
 TIP_DEFLECTION = Topic("/rpr/tip_deflection", "sensor_msgs/msg/JointState",
@@ -63,6 +68,10 @@ ACTUATOR_COMMAND = Topic("/rpr/actuator_command", "trajectory_msgs/msg/JointTraj
                          "rho_d, theta_d, phi_p: positions, velocities, accelerations over "
                          "a short preview horizon; header.frame_id names the pipeline "
                          "(manipulator and trajectory identity)", COMMAND_QOS)
+EFFORT_COMMAND = Topic("/rpr/effort_command", "sensor_msgs/msg/JointState",
+                       "effort mode: efforts (N on rho_i, N m on theta_i and phi_p) of the "
+                       "actuated joints by name, any order; header.stamp = the sim time of "
+                       "the state sample they answer", EFFORT_QOS)
 MARKERS = Topic("/rpr/markers", "visualization_msgs/msg/MarkerArray",
                 "deformed links (line strips) and platform (triangle) for RViz / Foxglove")
 
@@ -79,6 +88,7 @@ SIMULATOR_TOPICS = (CLOCK, JOINT_STATES, MODAL_STATES, TIP_DEFLECTION, PLATFORM_
 # The trajectory node's gate topic (/rpr/reference_pose) last, as the simulator's: a recorder
 # subscribes in this order, so a gate matched means the other topics are matched too.
 TRAJECTORY_TOPICS = (ACTUATOR_COMMAND, REFERENCE_POSE)
+CONTROLLER_TOPICS = (EFFORT_COMMAND,)
 ALL = SIMULATOR_TOPICS + TRAJECTORY_TOPICS
 BY_NAME = {t.name: t for t in ALL}
 

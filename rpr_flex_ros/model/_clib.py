@@ -49,7 +49,8 @@ class Model(ctypes.Structure):
                 ("attachment_radius", _F64), ("load", _F64 * 3), ("harmonic", _F64 * 3),
                 ("harmonic_omega", _F64), ("harmonic_phase", _F64),
                 ("chains", _PTR), ("mean", _PTR), ("moment", _PTR), ("tip", _PTR),
-                ("stiffness", _PTR), ("damping", _PTR)]
+                ("stiffness", _PTR), ("damping", _PTR), ("n_actuated", _I64),
+                ("actuated", _I64 * 3)]
 
 
 class RunOptions(ctypes.Structure):

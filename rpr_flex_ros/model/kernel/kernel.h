@@ -57,7 +57,7 @@ enum rpr_status {
 };
 
 enum rpr_method { RPR_METHOD_DOP853, RPR_N_METHODS };
-enum rpr_actuation_mode { RPR_ACTUATION_PRESCRIBED, RPR_N_ACTUATIONS };
+enum rpr_actuation_mode { RPR_ACTUATION_PRESCRIBED, RPR_ACTUATION_EFFORT, RPR_N_ACTUATIONS };
 
 /* One manipulator (dynamics.pack builds it from params.Manipulator). SI units. */
 typedef struct {
@@ -82,6 +82,8 @@ typedef struct {
     const double *tip;        /* (r) psi_j(1) */
     const double *stiffness;  /* (r) k_j = EI alpha_j^4 / l^3, N/m */
     const double *damping;    /* (r) c_j = 2 zeta m omega_j, N s/m */
+    i64 n_actuated;           /* effort actuation: joints taking efforts (<= 3) */
+    i64 actuated[3];          /* their coordinates in X, in the order of the drive columns */
 } rpr_model;
 
 /* How to integrate (integrator.py fills it from params.Solver). */

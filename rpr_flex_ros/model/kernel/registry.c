@@ -7,6 +7,7 @@
 
 extern const rpr_integrator rpr_dop853;
 extern const rpr_actuation rpr_actuation_prescribed;
+extern const rpr_actuation rpr_actuation_effort;
 
 const rpr_integrator *const rpr_integrators[RPR_N_METHODS] = {
     [RPR_METHOD_DOP853] = &rpr_dop853,
@@ -14,6 +15,7 @@ const rpr_integrator *const rpr_integrators[RPR_N_METHODS] = {
 
 const rpr_actuation *const rpr_actuations[RPR_N_ACTUATIONS] = {
     [RPR_ACTUATION_PRESCRIBED] = &rpr_actuation_prescribed,
+    [RPR_ACTUATION_EFFORT] = &rpr_actuation_effort,
 };
 
 static const char *const status_names[RPR_N_STATUS] = {

@@ -1,0 +1,82 @@
+"""Controllers: the rigid feedforward against the prescribed rigid run, the references, and
+the vibration-aware law against the baseline at equal peak effort."""
+import numpy as np
+import pytest
+
+from rpr_flex_ros.control import reference as ref
+from rpr_flex_ros.control.command import effort_vector
+from rpr_flex_ros.control.laws import Controller, gains_from
+from rpr_flex_ros.control.loop import closed_loop
+from rpr_flex_ros.errors import ParameterError
+from rpr_flex_ros.model import params, solver
+from rpr_flex_ros.model.kinematics import rigid_ik
+from rpr_flex_ros.model.trajectory import reference
+
+
+@pytest.mark.parametrize("name", ["1rpr", "2rpr", "3rpr"])
+def test_feedforward_is_the_prescribed_rigid_runs_multipliers(name):
+    # Two routes to the rigid inverse dynamics of [rho_d, theta_d, phi_p]: the linear solve
+    # of control.reference and the driving multipliers of a prescribed run of the rigid
+    # model (DAE, rtol 1e-10). They agree to the run's tolerance.
+    m = params.load(name, {"model.modes": 0, "solver.rtol": 1e-10, "solver.atol": 1e-12})
+    run = solver.simulate(m, 0.05, 1000.0)
+    u = ref.feedforward(m, run.t)
+    scale = np.abs(run.actuator).max(0)
+    np.testing.assert_allclose(u / scale, run.actuator / scale, rtol=0, atol=1e-7)
+
+
+def test_joint_reference_is_the_rigid_ik_of_the_reference():
+    m = params.load("3rpr_prismatic")
+    t = np.linspace(0.0, 0.1, 11)
+    pos, vel, _ = ref.joint_reference(m, t)
+    rho, _ = rigid_ik(m, reference(m, t).pos)
+    np.testing.assert_allclose(pos, rho, rtol=0, atol=1e-15)
+    # rates against a central difference of the positions (O(h^2) = 1e-9 m/s here)
+    h = 1e-6
+    diff = (ref.joint_reference(m, t + h)[0] - ref.joint_reference(m, t - h)[0]) / (2 * h)
+    np.testing.assert_allclose(vel, diff, rtol=0, atol=1e-6)
+
+
+def test_gains_are_validated_with_units():
+    assert gains_from({"kp_rho": 1e3}).kp_rho == 1e3
+    with pytest.raises(ParameterError, match=r"gains.kd_theta = -1.0 N m s/rad is out of range"):
+        gains_from({"kd_theta": -1.0})
+    with pytest.raises(ParameterError, match="unknown key 'gains.kp'"):
+        gains_from({"kp": 1.0})
+    with pytest.raises(ParameterError, match="controller = 'lqr'"):
+        Controller(params.load("1rpr"), "lqr")
+
+
+@pytest.mark.parametrize("name", ["1rpr", "3rpr"])
+def test_tip_feedback_beats_pd_at_equal_peak_effort(name):
+    # Law (b) against law (a) on the paper's circle, 0.1 s at 1 kHz. (a) runs unlimited; (b)
+    # gets (a)'s peak efforts as its saturation limits, so it can never use more. It must
+    # cut the RMS platform deviation by at least 20 % (observed: 63 % 1-RPR, 61 % 3-RPR).
+    m = params.load(name, {"actuation.mode": "effort"})
+    base = closed_loop(m, Controller(m, "pd"), 0.1, 1000.0)
+    peak = np.abs(base.effort).max(0)
+    capped = params.load(name, {"actuation.mode": "effort", "actuation.limits": peak.tolist()})
+    tip = closed_loop(capped, Controller(capped, "tip"), 0.1, 1000.0)
+    assert np.all(np.abs(tip.effort).max(0) <= peak)
+    rms = lambda r: float(np.sqrt(np.mean(r.deviation ** 2)))
+    assert rms(tip) <= 0.8 * rms(base), (rms(tip), rms(base))
+
+
+@pytest.mark.parametrize("names, values, message", [
+    (["theta_1", "rho_1", "phi_p"], [1.0, 2.0, float("nan")], "phi_p = nan must be finite"),
+    (["rho_1", "theta_1", "rho_2"], [1.0, 2.0, 3.0], "joint 'rho_2' is not actuated"),
+    (["rho_1", "theta_1", "rho_1"], [1.0, 2.0, 3.0], "joint 'rho_1' is named twice"),
+    (["rho_1", "theta_1", "psi"], [1.0, 2.0, 3.0], "unknown joint 'psi'"),
+    (["rho_1", "theta_1"], [1.0, 2.0], "no effort for phi_p"),
+    (["rho_1", "theta_1", "phi_p"], [1.0, 2.0], "3 names but 2 efforts"),
+])
+def test_bad_effort_commands_are_one_clear_line(names, values, message):
+    m = params.load("3rpr", {"actuation.mode": "effort"})
+    with pytest.raises(ParameterError, match=message):
+        effort_vector(m, names, values)
+
+
+def test_effort_commands_are_taken_by_name_in_any_order():
+    m = params.load("3rpr", {"actuation.mode": "effort"})
+    u = effort_vector(m, ["phi_p", "rho_1", "theta_1"], [3.0, 1.0, 2.0])
+    np.testing.assert_array_equal(u, [1.0, 2.0, 3.0])
