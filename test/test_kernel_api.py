@@ -6,6 +6,7 @@ from pathlib import Path
 import pytest
 
 from rpr_flex_ros.model import _clib, integrator
+from rpr_flex_ros.model.kinematics import Layout
 
 ROOT = Path(__file__).resolve().parents[1]
 HEADER = ROOT / "rpr_flex_ros" / "model" / "kernel" / "kernel.h"
@@ -34,6 +35,8 @@ def test_tables_are_read_from_the_kernel():
     assert list(_clib.STATUS)[:2] == ["ok", "singular"]
     assert "no_memory" in _clib.STATUS and "bad_option" in _clib.STATUS
     assert "dop853" in _clib.METHODS and "prescribed" in _clib.ACTUATIONS
+    # the prescribed drive of Eqs 23-25: three rows after the 2n closure rows
+    assert _clib.ACTUATION_ROWS["prescribed"] == Layout(3, 3).driving == 3
     assert set(integrator.STATUS_TEXT) == set(_clib.STATUS.values()) - {integrator.OK}
 
 

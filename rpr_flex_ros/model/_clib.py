@@ -100,6 +100,8 @@ _check_layout()
 STATUS = _names("rpr_status_name")          # ok, singular, ..., no_memory, bad_option
 METHODS = _names("rpr_method_name")         # integrators: dop853, ...
 ACTUATIONS = _names("rpr_actuation_name")   # actuation modes: prescribed, ...
+_rows = declare("rpr_actuation_rows", LONG, LONG)
+ACTUATION_ROWS = {name: int(_rows(i)) for name, i in ACTUATIONS.items()}  # driving rows
 
 
 def check_status(status: int, what: str) -> None:

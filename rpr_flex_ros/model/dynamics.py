@@ -50,7 +50,7 @@ class Packed:
         stiff = ei * mi.alpha ** 4 / l ** 3
         omega = np.sqrt(stiff / mass)
         ld = m.load
-        self.layout = Layout(m.n, m.r)
+        self.layout = Layout(m.n, m.r, C.ACTUATION_ROWS[actuation])
         self.chains = np.array([[c.base_joint[0], c.base_joint[1], c.attachment_angle]
                                 for c in m.chains], np.float64)
         self.mean, self.moment, self.tip = (np.ascontiguousarray(a, np.float64)

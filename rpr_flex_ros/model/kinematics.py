@@ -18,10 +18,12 @@ from .trajectory import PoseDerivatives, chain_ik, reference
 @dataclass(frozen=True)
 class Layout:
     """Index layout of X for n chains and r modes, and of the constraint rows (2n closure
-    rows, Eqs 18-19, then the three driving rows of Eqs 23-25). The one place of this
-    arithmetic on the Python side (kernel.h holds the C side's)."""
+    rows, Eqs 18-19, then the actuation's `driving` rows: three for the prescribed drive of
+    Eqs 23-25, _clib.ACTUATION_ROWS for the others). The one place of this arithmetic on the
+    Python side (kernel.h holds the C side's)."""
     n: int
     r: int
+    driving: int = 3
 
     @property
     def size(self) -> int:
@@ -39,7 +41,7 @@ class Layout:
 
     @property
     def constraints(self) -> int:
-        return 2 * self.n + 3
+        return 2 * self.n + self.driving
 
     @property
     def closure_rows(self) -> slice:
@@ -47,9 +49,10 @@ class Layout:
 
     @property
     def driving_rows(self) -> slice:
-        """Rows of the moving constraints on rho_d, theta_d, phi_p; their multipliers are
-        the actuator force, the actuator torque and the torque holding phi_p."""
-        return slice(2 * self.n, 2 * self.n + 3)
+        """Rows of the driving constraints (prescribed: on rho_d, theta_d, phi_p; their
+        multipliers are the actuator force, the actuator torque and the torque holding
+        phi_p)."""
+        return slice(2 * self.n, 2 * self.n + self.driving)
 
     def rho(self, i: int) -> int:
         return i

@@ -31,7 +31,8 @@
  * the 2n closure rows, their Phi / Phi_q / gamma / velocity target, and any generalised
  * actuator forces added to Q), add its id before RPR_N_ACTUATIONS and its entry to
  * rpr_actuations[] in registry.c. rpr_model.actuation selects it; everything in model.c
- * (constraint count, Schur solve, projection) follows from the entry.
+ * (constraint count, Schur solve, projection) follows from the entry, and on the Python side
+ * dynamics.Packed(m, actuation=<name>) sizes its Layout from rpr_actuation_rows.
  */
 #ifndef RPR_KERNEL_H
 #define RPR_KERNEL_H
@@ -230,6 +231,8 @@ RPR_API i64 rpr_run(const rpr_model *m, const rpr_run_options *opt, rpr_run_io *
 RPR_API const char *rpr_status_name(i64 status);
 RPR_API const char *rpr_method_name(i64 method);
 RPR_API const char *rpr_actuation_name(i64 actuation);
+/* driving-constraint rows of an actuation mode (kinematics.Layout.driving), -1 if unknown */
+RPR_API i64 rpr_actuation_rows(i64 actuation);
 /* sizeof rpr_model, rpr_run_options, rpr_run_io, rpr_reference: _clib.py checks its
  * mirrors */
 RPR_API void rpr_struct_sizes(i64 *out);

@@ -44,6 +44,11 @@ const char *rpr_actuation_name(i64 actuation)
                                                           : NULL;
 }
 
+i64 rpr_actuation_rows(i64 actuation)
+{
+    return actuation >= 0 && actuation < RPR_N_ACTUATIONS ? rpr_actuations[actuation]->rows : -1;
+}
+
 void rpr_struct_sizes(i64 *out)
 {
     out[0] = (i64)sizeof(rpr_model);
