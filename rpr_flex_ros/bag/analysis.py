@@ -62,22 +62,21 @@ class Run:
         return params.from_dict(self.parameters)
 
     def metrics(self, window: float | None = None) -> dict:
-        """Figures over [0, window]; an explicit window must lie inside the recording, the
-        default one counts the samples it lacks after the last one as missing."""
+        """Figures over [0, window]; an explicit window must lie inside the recording (a
+        run that ended early, e.g. by a reset, is figured over what it has; `samples` says
+        how many, `samples_missing` counts the gaps)."""
         w = self.window if window is None else window
         if not (math.isfinite(w) and w > 0):
             raise BagError(f"{self.bag}: window = {w} s must be a finite number > 0")
         end = float(self.t[-1])
-        beyond = w - end
-        if window is not None and beyond > 0.5 * self.step + 1e-9:
+        if window is not None and w - end > 0.5 * self.step + 1e-9:
             raise BagError(f"{self.bag}: --window {w:g} s exceeds the recording, which ends "
                            f"at t = {end:g} s")
-        tail = int(round(beyond / self.step)) if self.step and beyond > 0.5 * self.step else 0
         out = run_metrics(self.t, self.deviation, self.tip, self.actuator,
                           np.full(len(self.t), np.nan), w)
         out.pop("max_constraint_residual_m")  # the closure residual is not on the topics
         return {"bag": str(self.bag), "manipulator": self.key, **out,
-                "samples_missing": self.missing + tail}
+                "samples_missing": self.missing}
 
 
 READ = (topics.PLATFORM_POSE, topics.REFERENCE_POSE, topics.TIP_DEFLECTION, topics.JOINT_STATES)

@@ -80,12 +80,13 @@ def test_analyze_without_parameters_uses_the_100_ms_window(tmp_path):
     assert got["window_s"] == 0.1 and got["samples"] == 101  # t = 0, 1, ..., 100 ms
     keep = res.t <= 0.1 + 1e-9
     assert got["max_deviation_mm"] == pytest.approx(res.deviation[keep].max() * 1e3, rel=1e-12)
-    # a recording shorter than that window: the samples it lacks are missing, not hidden
+    # a recording shorter than that window is figured over what it has, and says so
     short = simulate(params.load("1rpr"), 0.05, rate=1000.0)
     _bag_without_parameters(tmp_path / "short.mcap", short)
     p = rpr_flex("analyze", tmp_path / "short.mcap", "--format", "json")
     assert p.returncode == 0, p.stderr
-    assert json.loads(p.stdout)["short"]["samples_missing"] == 50  # 51..100 ms
+    got = json.loads(p.stdout)["short"]
+    assert got["samples"] == 51 and got["samples_missing"] == 0
 
 
 def test_simulate_without_output_prints_its_summary_on_stdout(tmp_path):
