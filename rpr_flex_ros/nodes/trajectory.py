@@ -15,8 +15,6 @@ import math
 import time
 import uuid
 
-from rclpy.clock import JumpThreshold
-from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -49,7 +47,7 @@ class TrajectoryNode(Node):
         self.pipeline = messages.pipeline_frame(self.m.name, *identity(self.m),
                                                 uuid.uuid4().hex[:12])
         self.peer_timeout = v["peer_timeout"]
-        self.clock_heard = None          # monotonic time of the last /clock jump of a run
+        self.clock_heard = None          # monotonic time of the last /clock sample of a run
         self.clock_topic = self.resolve_topic_name(topics.CLOCK.name)  # after remapping
         # the gate topic's publisher last: a recorder that sees it has seen the other one
         self.cmd_pub, self.ref_pub = (
@@ -62,13 +60,15 @@ class TrajectoryNode(Node):
         self.simulation = SimulationStateWatch(self)  # .paused suspends peer timeouts
         if not self.subscribers:
             self._send_preview(0)
-        self.jump_handle = self.get_clock().create_jump_callback(  # held: unregistered when freed
-            JumpThreshold(min_forward=Duration(nanoseconds=1),
-                          min_backward=Duration(nanoseconds=-1), on_clock_change=True),
-            post_callback=self._on_clock)
+        # Every /clock sample, in order (reliable, as published): rclpy's own time source
+        # takes /clock best effort with depth 1, and a burst collapsed into its last sample
+        # can hide a reset (t = 10 ms ... then 0 again, seen as 0 -> 0). The absolute name,
+        # remapped as the time source's is.
+        self.create_subscription(messages.message_type(topics.CLOCK), topics.CLOCK.name,
+                                 self._on_clock, qos.subscriber(topics.CLOCK))
 
-    def _on_clock(self, _jump) -> None:
-        k = messages.sample_index(self.get_clock().now().nanoseconds, self.rate)
+    def _on_clock(self, msg) -> None:
+        k = messages.sample_index(messages.to_ns(msg.clock), self.rate)
         self.clock_heard = time.monotonic()
         # The clock went back: a new simulation run (a simulator reset, or a new simulator).
         # Its preview is sent from k whatever the last one covered: the simulator dropped
