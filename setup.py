@@ -14,7 +14,7 @@ PACKAGE = "rpr_flex_ros"
 
 KERNEL = Extension(
     f"{PACKAGE}.model._kernel",
-    sources=[f"{PACKAGE}/model/kernel.c"],
+    sources=[f"{PACKAGE}/model/kernel.c", f"{PACKAGE}/model/radau5.c"],
     extra_compile_args=["-std=c99", "-O3", "-fno-fast-math", "-ffp-contract=off",
                         "-fno-strict-aliasing", "-Wall", "-Wextra"],
     libraries=["m"],

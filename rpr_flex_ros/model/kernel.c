@@ -376,13 +376,13 @@ void rpr_matvec(const double *a, i64 rows, i64 cols, const double *x, double *ou
 }
 
 /* Scratch of project_ws: jac (mc N), phi (mc), dq (N), gram (mc mc), v (mc). */
-static i64 project_scratch_size(const i64 *ipar)
+i64 rpr_project_scratch_size(const i64 *ipar)
 {
     const i64 N = n_coords(ipar), mc = n_cons(ipar);
     return mc * N + mc + N + mc * mc + mc;
 }
 
-static double project_ws(double *y, const double *drv, const i64 *ipar, const double *fpar,
+double rpr_project_ws(double *y, const double *drv, const i64 *ipar, const double *fpar,
                          const double *chains, const double *modal, i64 iterations,
                          double *scratch)
 {
@@ -418,16 +418,16 @@ static double project_ws(double *y, const double *drv, const i64 *ipar, const do
 double rpr_project(double *y, const double *drv, const i64 *ipar, const double *fpar,
                    const double *chains, const double *modal, i64 iterations)
 {
-    double *scratch = malloc(sizeof(double) * (size_t)project_scratch_size(ipar));
+    double *scratch = malloc(sizeof(double) * (size_t)rpr_project_scratch_size(ipar));
     if (!scratch)
         return -1.0;
-    double res = project_ws(y, drv, ipar, fpar, chains, modal, iterations, scratch);
+    double res = rpr_project_ws(y, drv, ipar, fpar, chains, modal, iterations, scratch);
     free(scratch);
     return res;
 }
 
 /* closure residual with scratch jac (mc N) and phi (mc) */
-static double closure_residual_ws(const double *y, const double *drv, const i64 *ipar,
+double rpr_closure_residual_ws(const double *y, const double *drv, const i64 *ipar,
                                   const double *fpar, const double *chains, const double *modal,
                                   double *scratch)
 {
@@ -447,7 +447,7 @@ double rpr_closure_residual(const double *y, const double *drv, const i64 *ipar,
     double *scratch = malloc(sizeof(double) * (size_t)(mc * N + mc));
     if (!scratch)
         return -1.0;
-    double out = closure_residual_ws(y, drv, ipar, fpar, chains, modal, scratch);
+    double out = rpr_closure_residual_ws(y, drv, ipar, fpar, chains, modal, scratch);
     free(scratch);
     return out;
 }
@@ -520,7 +520,7 @@ i64 rpr_run(double *y, double *h_io, const double *t_grid, i64 n_grid, const dou
     const i64 S2 = 2 * N;
     const double l = fpar[0];
     const i64 ws_size = rpr_workspace_size(ipar);
-    const i64 proj_size = project_scratch_size(ipar);
+    const i64 proj_size = rpr_project_scratch_size(ipar);
     const size_t total = (size_t)((S_STAGES + 1) * S2 + S2 + mc + 5 * S2 + ws_size + proj_size);
     double *mem = malloc(sizeof(double) * total);
     double h = *h_io;
@@ -605,7 +605,7 @@ i64 rpr_run(double *y, double *h_io, const double *t_grid, i64 n_grid, const dou
                 tau = (clamped || tau + h >= span) ? span : tau + h;
                 memcpy(y, ynew, sizeof(double) * (size_t)S2);
                 rpr_drive_eval(dc, tau, drv);
-                project_ws(y, drv, ipar, fpar, chains, modal, projection_iterations, proj);
+                rpr_project_ws(y, drv, ipar, fpar, chains, modal, projection_iterations, proj);
                 if (!rpr_accelerations(y, t0 + tau, drv, ipar, fpar, chains, modal, ydot, lam,
                                        ws)) {
                     status = SINGULAR;
@@ -626,7 +626,7 @@ i64 rpr_run(double *y, double *h_io, const double *t_grid, i64 n_grid, const dou
         }
         /* interval done: y is at t1, ydot/lam evaluated there */
         rpr_drive_eval(dc, span, drv);
-        double res = closure_residual_ws(y, drv, ipar, fpar, chains, modal, proj);
+        double res = rpr_closure_residual_ws(y, drv, ipar, fpar, chains, modal, proj);
         memcpy(out_y + (k + 1) * S2, y, sizeof(double) * (size_t)S2);
         memcpy(out_lam + (k + 1) * mc, lam, sizeof(double) * (size_t)mc);
         out_res[k + 1] = res;

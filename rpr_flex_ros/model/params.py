@@ -24,9 +24,11 @@ MANIPULATORS = ("1rpr", "2rpr", "3rpr")
 
 
 def _p(unit: str, doc: str, lo: float | None = None, hi: float | None = None,
-       lo_open: bool = False, default=dataclasses.MISSING):
-    """A field with its unit, description and closed/open lower bound and closed upper bound."""
-    meta = {"unit": unit, "doc": doc, "lo": lo, "hi": hi, "lo_open": lo_open}
+       lo_open: bool = False, default=dataclasses.MISSING, choices: tuple | None = None):
+    """A field with its unit, description and closed/open lower bound and closed upper bound
+    (or, for a string, its allowed values)."""
+    meta = {"unit": unit, "doc": doc, "lo": lo, "hi": hi, "lo_open": lo_open,
+            "choices": choices}
     return field(default=default, metadata=meta)
 
 
@@ -120,14 +122,33 @@ class Load:
     harmonic_phase: float = _p("rad", "phase of the harmonic term (sin)", default=0.0)
 
 
+# Each integrator's default (rtol, atol), used where solver.rtol / solver.atol are unset:
+# with them every manipulator keeps the deviation within 1e-7 m, the actuator loads within
+# 0.1 N / N m and the tip rates within 1e-3 m/s of an rtol = 1e-12 run (test_accuracy.py).
+METHOD_TOLERANCES = {"radau": (1e-5, 1e-5), "dop853": (1e-6, 1e-6)}
+
+
 @dataclass(frozen=True)
 class Solver:
-    """Integration tolerances (DOP853 with constraint projection) and the drift bound."""
-    rtol: float = _p("-", "relative tolerance", 1e-14, 1e-3, default=1e-6)
-    atol: float = _p("m, rad", "absolute tolerance on coordinates and their rates (per s)",
-                     0.0, lo_open=True, default=1e-6)
+    """Integrator (with constraint projection), its tolerances and the drift bound."""
+    method: str = _p("-", "integrator: radau (Radau IIA, implicit, order 5; step set by "
+                     "accuracy) or dop853 (explicit, order 8; step bound by the stiffest "
+                     "link mode)", default="radau", choices=tuple(METHOD_TOLERANCES))
+    rtol: typing.Optional[float] = _p(
+        "-", "relative tolerance; null = the method's default (METHOD_TOLERANCES)",
+        1e-14, 1e-3, default=None)
+    atol: typing.Optional[float] = _p(
+        "m, rad", "absolute tolerance on coordinates and their rates (per s); null = the "
+        "method's default", 0.0, lo_open=True, default=None)
     max_constraint_residual: float = _p("m", "closure residual that aborts the run",
                                         0.0, lo_open=True, default=1e-9)
+
+    @property
+    def tolerances(self) -> tuple[float, float]:
+        """(rtol, atol) in effect: the ones set, else the method's defaults."""
+        rtol, atol = METHOD_TOLERANCES[self.method]
+        return (rtol if self.rtol is None else self.rtol,
+                atol if self.atol is None else self.atol)
 
 
 @dataclass(frozen=True)
@@ -256,6 +277,9 @@ def _build(cls, data, prefix: str):
         value = _convert(hints[f.name], data[f.name], key)
         if isinstance(value, (int, float)) and not isinstance(value, bool):
             _check_range(value, f.metadata, key)
+        choices = f.metadata.get("choices")
+        if choices and value not in choices:
+            raise ParameterError(f"{key} = {value!r} is not one of: {', '.join(choices)}")
         kwargs[f.name] = value
     return cls(**kwargs)
 

@@ -20,6 +20,7 @@ from .params import Manipulator
 from .trajectory import driving
 
 MAX_STEPS_PER_INTERVAL = 200_000
+STAT_KEYS = ("accepted", "rejected", "evaluations", "factorisations", "jacobians")
 DriveSample = tuple  # (pos (3,), vel (3,), acc (3,)) of (rho_d, theta_d, phi_p)
 
 
@@ -120,13 +121,15 @@ class Simulation:
         self.drive = np.array(drive0 if drive0 is not None else self._builtin(self.t), float)
         self.y = consistent_state(m, self.drive, eta0, eta_dot0)
         self.h = 1e-5
-        self.stats = {"accepted": 0, "rejected": 0, "evaluations": 0}
+        self.stats = dict.fromkeys(STAT_KEYS, 0)
         self.multipliers = np.empty(2 * m.n + 3)
         integrator.state_derivative(self.y, self.t, self.drive, *self.packed.args,
                                     self.multipliers)
+        # the method's memory between calls, shared by advance and run_grid
+        self.method_state = integrator.new_state(m.solver.method, self.packed.ipar)
         self.stepper = integrator.Stepper(
-            len(self.y), len(self.multipliers), *self.packed.args, m.solver.rtol,
-            m.solver.atol, m.solver.max_constraint_residual, MAX_STEPS_PER_INTERVAL)
+            len(self.y), len(self.multipliers), *self.packed.args, *m.solver.tolerances,
+            m.solver.max_constraint_residual, MAX_STEPS_PER_INTERVAL, self.method_state)
 
     def _builtin(self, t: float) -> DriveSample:
         pos, vel, acc = driving(self.m, t)
@@ -167,19 +170,19 @@ class Simulation:
         out_y = np.zeros((len(t), size))
         out_lam = np.zeros((len(t), len(self.multipliers)))
         out_res = np.zeros(len(t))
-        stats = np.zeros(4, np.int64)
+        stats = np.zeros(integrator.N_STATS, np.int64)
         y = self.y.copy()
         status, k, h = integrator.run(
-            y, self.h, t, drives, *self.packed.args, m.solver.rtol, m.solver.atol,
+            y, self.h, t, drives, *self.packed.args, *m.solver.tolerances,
             m.solver.max_constraint_residual, MAX_STEPS_PER_INTERVAL,
-            out_y, out_lam, out_res, stats)
+            out_y, out_lam, out_res, stats, self.method_state)
         return self._finish(status, k, h, t, y, out_y, out_lam, out_res, stats)
 
     def _finish(self, status, k, h, t, y, out_y, out_lam, out_res, stats):
         """Book a kernel call: statistics, failure -> IntegrationError, else y (a copy of
         the caller's, never a buffer reused by the next call) is the new state;
         -> (x, xd, lambda, residual)."""
-        for key, v in zip(("accepted", "rejected", "evaluations"), stats[:3]):
+        for key, v in zip(STAT_KEYS, stats[[0, 1, 2, 4, 5]]):
             self.stats[key] += int(v)
         if status != integrator.OK:
             raise IntegrationError(self._failure(status, t[k], out_y[k + 1], stats, out_res[k + 1]))
