@@ -47,6 +47,8 @@ def main() -> int:
     ap.add_argument("--manipulator", default="3rpr", choices=params.MANIPULATORS)
     ap.add_argument("--durations", type=float, nargs="+", default=[0.1, 2.0])
     ap.add_argument("--methods", nargs="+", default=list(TOLERANCES))
+    ap.add_argument("--tolerances", type=float, nargs="+", help="default: a decade sweep")
+    ap.add_argument("--no-energy", action="store_true", help="skip the free vibration")
     args = ap.parse_args()
     name = args.manipulator
     ref = solver.simulate(params.load(name, {"solver.method": "dop853", "solver.rtol": 1e-12,
@@ -55,7 +57,7 @@ def main() -> int:
     print(f"{'method':>7} {'tol':>6} {'T s':>5} {'deviation m':>12} {'actuator':>10} "
           f"{'tip rate':>10} {'rhs':>8} {'LU':>6} {'jac':>5} {'CPU s':>7}")
     for method in args.methods:
-        for tol in TOLERANCES[method]:
+        for tol in args.tolerances or TOLERANCES[method]:
             m = params.load(name, {"solver.method": method, "solver.rtol": tol,
                                    "solver.atol": tol})
             for duration in args.durations:
@@ -65,13 +67,15 @@ def main() -> int:
                 e, s = errors(res, ref), res.stats
                 print(f"{method:>7} {tol:6.0e} {duration:5.2g} {e['deviation_m']:12.2e} "
                       f"{e['actuator']:10.2e} {e['tip_rate_m_s']:10.2e} {s['evaluations']:8d} "
-                      f"{s['factorisations']:6d} {s['jacobians']:5d} {cpu:7.3f}")
+                      f"{s['factorisations']:6d} {s['jacobians']:5d} {cpu:7.3f}", flush=True)
+    if args.no_energy:
+        return 0
     print("free vibration, energy loss per second (default tolerances unless given):")
     for method in args.methods:
-        for tol in (None, *TOLERANCES[method]):
+        for tol in (None, *(args.tolerances or TOLERANCES[method])):
             loss = free_vibration_loss(name, method, tol)
             print(f"{method:>7} {'default' if tol is None else f'{tol:.0e}':>7} "
-                  f"{loss * 100:+.2e} %/s")
+                  f"{loss * 100:+.2e} %/s", flush=True)
     return 0
 
 

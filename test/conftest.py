@@ -24,3 +24,20 @@ def stroke_exit_centre():
         return m.link.length - rigid_ik(m, reference(m, t).pos)[0][:, 1].max() - 5e-5
     dx = brentq(margin, -0.2, 0.0)
     return [-0.03 + dx, dx]
+
+
+@pytest.fixture(scope="session")
+def reference_run():
+    """reference_run(name, duration): the DOP853 rtol = 1e-12 run of a default manipulator
+    at 1 kHz, computed once per session for the longest duration asked (a shorter one is its
+    first rows: same grid, same start, and each interval depends only on the past)."""
+    from rpr_flex_ros.model import solver
+    cache = {}
+
+    def run(name: str, duration: float):
+        if name not in cache or cache[name].t[-1] < duration - 1e-12:
+            m = params.load(name, {"solver.method": "dop853", "solver.rtol": 1e-12,
+                                   "solver.atol": 1e-14})
+            cache[name] = solver.simulate(m, duration, 1000.0)
+        return cache[name].window(duration)
+    return run

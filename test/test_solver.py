@@ -37,9 +37,14 @@ def test_hermite_drive_matches_both_ends():
         np.testing.assert_allclose(at(h, d), end[d], rtol=1e-10, atol=1e-9)
 
 
-def test_batch_equals_stepping():
-    # One kernel, same grid: the node's stepping run and the batch run are the same numbers.
-    m = params.load("3rpr")
+METHODS = tuple(params.METHOD_TOLERANCES)
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_batch_equals_stepping(method):
+    # One kernel, same grid: the node's stepping run and the batch run are the same numbers
+    # (for Radau, its Jacobian and factors are carried between the stepping calls).
+    m = params.load("3rpr", {"solver.method": method})
     batch = solver.simulate(m, 0.02, 1000.0)
     sim = solver.Simulation(m)
     steps = [sim.advance(k / 1000.0) for k in range(1, 21)]
@@ -49,13 +54,15 @@ def test_batch_equals_stepping():
                                rtol=1e-10, atol=1e-9)
 
 
+@pytest.mark.parametrize("method", METHODS)
 @pytest.mark.parametrize("name, duration", [("1rpr", 0.1), ("3rpr", 0.03)])
-def test_two_formulations_agree(name, duration):
+def test_two_formulations_agree(name, duration, method):
     # Minimal coordinates (closed-form closure, scipy DOP853, exact drive, no multipliers)
     # against the DAE (projection, quintic drive): both integrate to rtol ~1e-10, so the
     # platform positions must agree far inside the required 1e-6 m; 1e-9 m leaves 1e3 x
-    # margin over the observed 1e-13 m.
-    m = params.load(name, {"solver.rtol": 1e-10, "solver.atol": 1e-12})
+    # margin over the observed 1e-13 m (either integrator of the DAE).
+    m = params.load(name, {"solver.method": method, "solver.rtol": 1e-10,
+                           "solver.atol": 1e-12})
     dae = solver.simulate(m, duration, 1000.0)
     t, xs = minimal.simulate_minimal(m, dae.t)
     p_min = xs[:, dae.layout.platform][:, :2]
@@ -69,16 +76,20 @@ def test_closure_residual_stays_below_1e_9_over_1_s():
     assert res.residual.max() < 1e-9
 
 
-def test_converges_as_tolerance_tightens():
-    # Global error falls with the tolerance; the default (1e-6) is within 1e-8 m of the
-    # rtol = 1e-12 reference over the study window.
-    dev = {}
-    for tol in (1e-4, 1e-6, 1e-8, 1e-12):
-        m = params.load("3rpr", {"solver.rtol": tol, "solver.atol": tol})
-        dev[tol] = solver.simulate(m, 0.1, 1000.0).deviation
-    err = {tol: np.abs(dev[tol] - dev[1e-12]).max() for tol in (1e-4, 1e-6, 1e-8)}
-    assert err[1e-8] < err[1e-6] < err[1e-4]
-    assert err[1e-6] < 1e-8
+@pytest.mark.parametrize("method", METHODS)
+def test_error_is_proportional_to_the_tolerance(method, reference_run):
+    # Tolerance proportionality: over the study window the deviation error against the
+    # rtol = 1e-12 reference falls with rtol = atol, by at least 10x per two decades and
+    # at most 1e3 x (a global error ~ C tol, C within a decade across the range).
+    ref = reference_run("3rpr", 0.1)
+    err = {}
+    for tol in (1e-4, 1e-6, 1e-8):
+        m = params.load("3rpr", {"solver.method": method, "solver.rtol": tol,
+                                 "solver.atol": tol})
+        err[tol] = np.abs(solver.simulate(m, 0.1, 1000.0).deviation - ref.deviation).max()
+    for loose, tight in ((1e-4, 1e-6), (1e-6, 1e-8)):
+        assert 10 < err[loose] / err[tight] < 1e3
+    assert err[1e-8] < 1e-10
 
 
 def test_converges_as_modes_are_added():
@@ -100,11 +111,12 @@ def _held(name, **extra):
                               "solver.atol": 1e-13, **extra})
 
 
+@pytest.mark.parametrize("method", METHODS)
 @pytest.mark.parametrize("name, axial", [("1rpr", False), ("3rpr", False), ("3rpr", True)])
-def test_energy_is_conserved_with_the_drive_held(name, axial):
+def test_energy_is_conserved_with_the_drive_held(name, axial, method):
     # Scleronomic constraints, no damping, no load: T + V is a constant of the motion (with
     # or without the axial term, which changes T consistently in M and Q).
-    m = _held(name, **{"model.axial_velocity_term": axial})
+    m = _held(name, **{"model.axial_velocity_term": axial, "solver.method": method})
     eta0 = np.zeros((m.n, m.r))
     eta0[:, 0], eta0[:, 1] = 2e-3, -3e-4
     res = solver.simulate(m, 1.0, 200.0, eta0=eta0)

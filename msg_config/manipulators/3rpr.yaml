@@ -37,7 +37,7 @@ load:                       # external platform load F_e (none in the paper)
   harmonic_frequency: 0.0   # Hz
   harmonic_phase: 0.0       # rad
 solver:
-  method: radau             # radau | dop853 (docs/model.md: which to pick when)
+  method: dop853            # dop853 | radau (docs/model.md: which to pick when)
   # rtol, atol unset: the method's own defaults (params.METHOD_TOLERANCES, README)
   max_constraint_residual: 1.0e-9   # m
 study:

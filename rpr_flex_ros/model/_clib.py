@@ -62,7 +62,8 @@ class RunIO(ctypes.Structure):
     """rpr_run_io of kernel.h; pointers into arrays the owner (integrator.Grid) keeps."""
     _fields_ = [("y", _PTR), ("t_grid", _PTR), ("n_grid", _I64), ("drives", _PTR),
                 ("out_y", _PTR), ("out_lam", _PTR), ("out_res", _PTR), ("workspace", _PTR),
-                ("workspace_size", _I64), ("h", _F64), ("k", _I64), ("stats", _I64 * 4)]
+                ("workspace_size", _I64), ("memory", _PTR), ("memory_size", _I64),
+                ("h", _F64), ("k", _I64), ("stats", _I64 * 6)]
 
 
 def declare(name: str, restype, *argtypes):

@@ -123,17 +123,21 @@ class Load:
 
 
 # Each integrator's default (rtol, atol), used where solver.rtol / solver.atol are unset:
-# with them every manipulator keeps the deviation within 1e-7 m, the actuator loads within
-# 0.1 N / N m and the tip rates within 1e-3 m/s of an rtol = 1e-12 run (test_accuracy.py).
-METHOD_TOLERANCES = {"radau": (1e-5, 1e-5), "dop853": (1e-6, 1e-6)}
+# with them every manipulator keeps, at every 1 kHz sample of 2 s, the deviation within
+# 2e-9 m, the actuator loads within 0.1 N / N m and the tip rates within 1e-3 m/s of an
+# rtol = 1e-12 run (test/test_accuracy.py). The loads are the binding figure: they carry the
+# undamped ~830 Hz link modes, whose phase over 2 s needs atol 1e-8 on the (1e-5 m) modal
+# coordinates (DOP853 at 1e-6 / 1e-6 errs by 0.23 N on the 3-RPR; README, docs/model.md).
+METHOD_TOLERANCES = {"dop853": (1e-6, 1e-8), "radau": (1e-7, 1e-7)}
 
 
 @dataclass(frozen=True)
 class Solver:
     """Integrator (with constraint projection), its tolerances and the drift bound."""
-    method: str = _p("-", "integrator: radau (Radau IIA, implicit, order 5; step set by "
-                     "accuracy) or dop853 (explicit, order 8; step bound by the stiffest "
-                     "link mode)", default="radau", choices=tuple(METHOD_TOLERANCES))
+    method: str = _p("-", "integrator: dop853 (explicit, order 8; the cheaper at the "
+                     "default accuracy) or radau (Radau IIA, implicit, order 5; step set by "
+                     "accuracy alone, the cheaper at loose tolerances)", default="dop853",
+                     choices=tuple(METHOD_TOLERANCES))
     rtol: typing.Optional[float] = _p(
         "-", "relative tolerance; null = the method's default (METHOD_TOLERANCES)",
         1e-14, 1e-3, default=None)

@@ -5,6 +5,7 @@
  *   actuation_prescribed.c  the driving constraints of Eqs 23-25 (rho_d, theta_d, phi_p
  *                           follow the drive samples)
  *   dop853.c                adaptive DOP853 over one output interval, step control constants
+ *   radau5.c                adaptive Radau IIA (order 5, implicit) over one output interval
  *   run.c                   the output-grid loop shared by every integrator (integrator.py)
  *   trajectory.c            reference circle, rigid IK, quintic Hermite drive (trajectory.py)
  *   registry.c              the tables: method id -> integrator, actuation id -> actuation
@@ -22,7 +23,8 @@
  *
  * Adding an integrator: write <name>.c defining a `const rpr_integrator rpr_<name>` (a
  * workspace size and an `interval` function with the contract below; use rpr_accelerations
- * for the right-hand side and rpr_project after each accepted step), add its id before
+ * for the right-hand side and rpr_project after each accepted step; `memory` if it carries
+ * state between calls), add its id before
  * RPR_N_METHODS in enum rpr_method and its entry to rpr_integrators[] in registry.c. Python
  * selects it by the name given in the struct (RunOptions.method = _clib.METHODS[name]).
  *
@@ -56,7 +58,7 @@ enum rpr_status {
     RPR_N_STATUS
 };
 
-enum rpr_method { RPR_METHOD_DOP853, RPR_N_METHODS };
+enum rpr_method { RPR_METHOD_DOP853, RPR_METHOD_RADAU, RPR_N_METHODS };
 enum rpr_actuation_mode { RPR_ACTUATION_PRESCRIBED, RPR_N_ACTUATIONS };
 
 /* One manipulator (dynamics.pack builds it from params.Manipulator). SI units. */
@@ -104,9 +106,14 @@ typedef struct {
     double *out_res;       /* (n_grid) closure residual max|Gamma|, m */
     double *workspace;     /* scratch of rpr_run_workspace doubles, or NULL: allocated here */
     i64 workspace_size;
+    double *memory;        /* rpr_run_memory doubles the method carries from one call to the
+                              next (zeroed by the owner once, before the first call), or NULL
+                              when that is 0 */
+    i64 memory_size;
     double h;              /* initial step in, the step to continue with out */
     i64 k;                 /* out: last completed grid index */
-    i64 stats[4];          /* out: accepted, rejected steps, rhs evaluations, stroke chain */
+    i64 stats[6];          /* out: accepted, rejected steps, rhs evaluations, stroke chain,
+                              LU factorisations, Jacobians (implicit methods) */
 } rpr_run_io;
 
 /* ------------------------------------------------- index layout (kinematics.Layout) */
@@ -189,12 +196,16 @@ typedef struct {
     double t0, span;
     double dc[18];
     double h_min; /* step floor: below it the step has underflowed */
+    double *memory; /* the method's memory (rpr_integrator.memory doubles) or NULL */
 } rpr_interval;
 
 typedef struct {
     const char *name;
     /* doubles of scratch `interval` needs (it may use all of it freely) */
     i64 (*workspace)(const rpr_model *m);
+    /* doubles it keeps between intervals and calls (Jacobian, factors, step history; the
+     * owner zeroes them before the first call, so stepping equals batch); NULL: none */
+    i64 (*memory)(const rpr_model *m);
     /* Advance y (2N) over the interval: on RPR_OK y is the (projected) state at t0 + span
      * and lam (mc) its multipliers there; *h is the step to start with in and the step to
      * continue with out; stats[0..2] (accepted, rejected, rhs evaluations) are incremented.
@@ -211,6 +222,8 @@ RPR_API void rpr_dop853_tableau(double *out);
 
 /* ------------------------------------------------- run.c */
 RPR_API i64 rpr_run_workspace(const rpr_model *m, const rpr_run_options *opt);
+/* doubles of rpr_run_io.memory the method needs (0: none), -1 for unknown options */
+RPR_API i64 rpr_run_memory(const rpr_model *m, const rpr_run_options *opt);
 RPR_API i64 rpr_run(const rpr_model *m, const rpr_run_options *opt, rpr_run_io *io);
 
 /* ------------------------------------------------- registry.c */

@@ -12,35 +12,17 @@
  * parts no longer than the controller's step, so a steady step size keeps its LU across the
  * 1 kHz grid.
  *
- * Everything carried from one call to the next (J, both LUs, the collocation polynomial, the
- * controller's memory) lives in a caller-owned buffer of rpr_radau_state_size doubles, zeroed
- * before the first call: a run stepped interval by interval and a batch run over the same
- * grid are then bit-identical. Complex arithmetic is written out in real pairs (no
+ * Everything carried from one interval (and call) to the next (J, both LUs, the collocation
+ * polynomial, the controller's memory) lives in the method's memory (rpr_run_io.memory),
+ * zeroed by its owner before the first call: a run stepped interval by interval and a batch
+ * run over the same grid are then bit-identical. Complex arithmetic is written out in real pairs (no
  * <complex.h>, whose multiplication checks for infinities on every operation).
  */
 #include <math.h>
-#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
-typedef int64_t i64;
-
-/* from kernel.c */
-void rpr_drive_eval(const double *dc, double tau, double *out);
-void rpr_hermite(double h, const double *start, const double *end, double *dc);
-int rpr_accelerations(const double *y, double t, const double *drv, const i64 *ipar,
-                      const double *fpar, const double *chains, const double *modal,
-                      double *ydot, double *lam, double *ws);
-i64 rpr_workspace_size(const i64 *ipar);
-i64 rpr_project_scratch_size(const i64 *ipar);
-double rpr_project_ws(double *y, const double *drv, const i64 *ipar, const double *fpar,
-                      const double *chains, const double *modal, i64 iterations,
-                      double *scratch);
-double rpr_closure_residual_ws(const double *y, const double *drv, const i64 *ipar,
-                               const double *fpar, const double *chains, const double *modal,
-                               double *scratch);
-
-enum { OK, SINGULAR, STEP_UNDERFLOW, TOO_MANY_STEPS, STROKE, DRIFT };
+#include "kernel.h"
 
 /* Newton iterations per attempt, step factor limits, the factor band that keeps h */
 #define NEWTON_MAXITER 6
@@ -63,7 +45,7 @@ static const double TI[3][3] = {
     {-4.17871859155190428, -0.32768282076106237, 0.47662355450055044},
     {0.50287263494578682, -2.57192694985560522, 0.59603920482822492}};
 
-/* state buffer header */
+/* memory header */
 enum { S_HAVE_POLY, S_H_OLD, S_ERR_OLD, S_CURRENT_JAC, S_HAVE_JAC, S_HAVE_LU, S_H_LU,
        S_HEADER };
 
@@ -86,17 +68,19 @@ static radau_consts consts(void)
     return k;
 }
 
-static double py_max(double a, double b) { return b > a ? b : a; }
-static double py_min(double a, double b) { return b < a ? b : a; }
-
-static i64 n_coords(const i64 *ipar) { return 2 * ipar[0] + 3 + ipar[0] * ipar[1]; }
-static i64 n_cons(const i64 *ipar) { return 2 * ipar[0] + 3; }
-
-i64 rpr_radau_state_size(const i64 *ipar)
+/* header, J, real LU + pivots, complex LU (pairs) + pivots, y_old, polynomial Q (3 n) */
+static i64 memory(const rpr_model *m)
 {
-    const i64 n = 2 * n_coords(ipar);
-    /* header, J, real LU + pivots, complex LU (pairs) + pivots, y_old, polynomial Q (3 n) */
+    const i64 n = 2 * rpr_coords(m);
     return S_HEADER + n * n + n * n + n + 2 * n * n + n + n + 3 * n;
+}
+
+/* Z, F, W, dW (3 n each), scale, ynew, f, err, ycol, fcol, ys (n each), lam_fd (mc), then
+ * the scratch of rpr_accelerations and rpr_project */
+static i64 workspace(const rpr_model *m)
+{
+    const i64 n = 2 * rpr_coords(m);
+    return 19 * n + rpr_cons(m) + rpr_accelerations_workspace(m) + rpr_project_workspace(m);
 }
 
 /* LU with partial pivoting in place (real, row-major; whole rows swapped, so P A = L U and
@@ -239,20 +223,18 @@ static double rms(const double *v, const double *scale, i64 n)
 }
 
 typedef struct {
-    const i64 *ipar;
-    const double *fpar, *chains, *modal, *dc;
-    double t0;
+    const rpr_model *m;
+    const rpr_interval *iv;
     double *drv, *lam, *lam_fd, *ws;
     i64 *evaluations;
 } rhs_ctx;
 
-/* f at local time tau of the interval */
-static int rhs(rhs_ctx *c, double tau, const double *y, double *out)
+/* f at local time tau of the interval (multipliers into lam) */
+static int rhs(const rhs_ctx *c, double tau, const double *y, double *out)
 {
-    rpr_drive_eval(c->dc, tau, c->drv);
+    rpr_drive_eval(c->iv->dc, tau, c->drv);
     *c->evaluations += 1;
-    return rpr_accelerations(y, c->t0 + tau, c->drv, c->ipar, c->fpar, c->chains, c->modal,
-                             out, c->lam, c->ws);
+    return rpr_accelerations(c->m, y, c->iv->t0 + tau, c->drv, out, c->lam, c->ws);
 }
 
 /* forward-difference J = df/dy at (tau, y) with f0 = f(tau, y); the upper half [0 I] is
@@ -269,7 +251,7 @@ static int jacobian(const rhs_ctx *ctx, double tau, const double *y, const doubl
         J[i * n + half + i] = 1.0;
     memcpy(ycol, y, sizeof(double) * (size_t)n);
     for (i64 j = 0; j < n; j++) {
-        const double d = eps * py_max(fabs(y[j]), 1e-3);
+        const double d = eps * rpr_max(fabs(y[j]), 1e-3);
         ycol[j] = y[j] + d;
         const double step = ycol[j] - y[j];
         if (!rhs(c, tau, ycol, fcol))
@@ -299,292 +281,246 @@ static int factorise(const radau_consts *k, const double *J, double h, i64 n, do
     return lu_real(lur, pivr, n) && lu_complex(luc, pivc, n);
 }
 
-/* Adaptive Radau IIA over t_grid: same arguments, outputs and statuses as rpr_run (DOP853)
- * without the tableau, plus the caller's state buffer. stats: [accepted, rejected, rhs
- * evaluations, offending chain, LU factorisations (real + complex pairs), Jacobians]. */
-i64 rpr_run_radau(double *y, double *h_io, const double *t_grid, i64 n_grid,
-                  const double *drives, const i64 *ipar, const double *fpar,
-                  const double *chains, const double *modal, double rtol, double atol,
-                  double max_residual, i64 max_steps, i64 projection_iterations,
-                  double *out_y, double *out_lam, double *out_res, i64 *stats, double *state,
-                  i64 *k_out)
+/* One output interval (kernel.h's contract): steps of at most the controller's size, equal
+ * within what is left of the interval; stats[4], stats[5] count LU factorisations (a real
+ * and a complex one) and Jacobians. */
+static i64 interval(const rpr_model *m, const rpr_run_options *opt, const rpr_interval *iv,
+                    double *y, double *lam, double *h_io, i64 *stats, double *wsp)
 {
     const radau_consts K = consts();
-    const i64 N = n_coords(ipar), mc = n_cons(ipar);
-    const i64 nb = ipar[0];
-    const i64 n = 2 * N;
-    const double l = fpar[0];
-    const i64 ws_size = rpr_workspace_size(ipar), proj_size = rpr_project_scratch_size(ipar);
-    /* Z (3n), F (3n), W (3n), dW (3n), scale, ynew, f, err, ycol, fcol, y_stage: 7 n */
-    const size_t total = (size_t)(19 * n + 2 * mc + ws_size + proj_size);
-    double *mem = malloc(sizeof(double) * total);
+    const i64 n = 2 * rpr_coords(m);
+    const double rtol = opt->rtol, atol = opt->atol, span = iv->span;
     double h_want = *h_io;
-    i64 status = OK, k = 0;
-    if (!mem) {
-        *k_out = 0;
-        return SINGULAR;
-    }
-    double *Z = mem, *F = Z + 3 * n, *W = F + 3 * n, *dW = W + 3 * n;
+    double *Z = wsp, *F = Z + 3 * n, *W = F + 3 * n, *dW = W + 3 * n;
     double *scale = dW + 3 * n, *ynew = scale + n, *f = ynew + n, *err = f + n;
     double *ycol = err + n, *fcol = ycol + n, *ys = fcol + n;
-    double *lam = ys + n, *lam_fd = lam + mc, *ws = lam_fd + mc, *proj = ws + ws_size;
-    double *hdr = state, *J = hdr + S_HEADER, *lur = J + n * n, *pivr = lur + n * n;
+    double *lam_fd = ys + n, *ws = lam_fd + rpr_cons(m);
+    double *proj = ws + rpr_accelerations_workspace(m);
+    double *hdr = iv->memory, *J = hdr + S_HEADER, *lur = J + n * n, *pivr = lur + n * n;
     double *luc = pivr + n, *pivc = luc + 2 * n * n, *y_old = pivc + n, *Q = y_old + n;
-    double drv[9], dc[18];
-    const double h_min = 1e-14 * py_max(1.0, fabs(t_grid[n_grid - 1]));
-    const double newton_tol = py_max(10.0 * 2.220446049250313e-16 / rtol,
-                                     py_min(0.03, sqrt(rtol)));
-    rhs_ctx ctx = {ipar, fpar, chains, modal, dc, 0.0, drv, lam, lam_fd, ws, &stats[2]};
+    double drv[9];
+    const double newton_tol = rpr_max(10.0 * 2.220446049250313e-16 / rtol,
+                                      rpr_min(0.03, sqrt(rtol)));
+    const rhs_ctx ctx = {m, iv, drv, lam, lam_fd, ws, &stats[2]};
+    double tau = 0.0;
+    i64 steps = 0;
 
-    for (k = 0; k < n_grid - 1; k++) {
-        const double t0 = t_grid[k], span = t_grid[k + 1] - t0;
-        rpr_hermite(span, drives + 9 * k, drives + 9 * (k + 1), dc);
-        ctx.t0 = t0;
-        double tau = 0.0;
-        if (!rhs(&ctx, 0.0, y, f)) {
-            status = SINGULAR;
-            goto done;
-        }
-        if (hdr[S_HAVE_JAC] == 0.0) {
-            if (!jacobian(&ctx, 0.0, y, f, n, J, ycol, fcol)) {
-                status = SINGULAR;
-                goto done;
+    if (!rhs(&ctx, 0.0, y, f))
+        return RPR_SINGULAR;
+    if (hdr[S_HAVE_JAC] == 0.0) {
+        if (!jacobian(&ctx, 0.0, y, f, n, J, ycol, fcol))
+            return RPR_SINGULAR;
+        stats[5] += 1;
+        hdr[S_HAVE_JAC] = 1.0;
+        hdr[S_CURRENT_JAC] = 1.0;
+        hdr[S_HAVE_LU] = 0.0;
+    }
+    while (tau < span) {
+        int rejected = 0, accepted = 0, n_iter = 0;
+        double rate = 0.0, err_norm = 0.0, h = 0.0, safety = 0.9;
+        while (!accepted) {
+            if (steps >= opt->max_steps) {
+                *h_io = h_want;
+                return RPR_TOO_MANY_STEPS;
             }
-            stats[5] += 1;
-            hdr[S_HAVE_JAC] = 1.0;
-            hdr[S_CURRENT_JAC] = 1.0;
-            hdr[S_HAVE_LU] = 0.0;
+            steps++;
+            if (h_want < iv->h_min) {
+                *h_io = h_want;
+                return RPR_STEP_UNDERFLOW;
+            }
+            const double rest = span - tau;
+            double parts = ceil(rest / h_want - 1e-6);
+            if (parts < 1.0)
+                parts = 1.0;
+            h = rest / parts;
+            for (i64 i = 0; i < n; i++)
+                scale[i] = atol + fabs(y[i]) * rtol;
+            int converged = 0;
+            for (;;) {
+                if (hdr[S_HAVE_LU] == 0.0 || fabs(h / hdr[S_H_LU] - 1.0) > SAME_H) {
+                    if (!factorise(&K, J, h, n, lur, pivr, luc, pivc)) {
+            *h_io = h_want;
+            return RPR_SINGULAR;
         }
-        i64 steps = 0;
-        while (tau < span) {
-            int rejected = 0, accepted = 0, n_iter = 0;
-            double rate = 0.0, err_norm = 0.0, h = 0.0, safety = 0.9;
-            while (!accepted) {
-                if (steps >= max_steps) {
-                    status = TOO_MANY_STEPS;
-                    goto done;
+                    stats[4] += 1;
+                    hdr[S_HAVE_LU] = 1.0;
+                    hdr[S_H_LU] = h;
                 }
-                steps++;
-                if (h_want < h_min) {
-                    status = STEP_UNDERFLOW;
-                    goto done;
-                }
-                const double rest = span - tau;
-                double parts = ceil(rest / h_want - 1e-6);
-                if (parts < 1.0)
-                    parts = 1.0;
-                h = rest / parts;
-                for (i64 i = 0; i < n; i++)
-                    scale[i] = atol + fabs(y[i]) * rtol;
-                int converged = 0;
-                for (;;) {
-                    if (hdr[S_HAVE_LU] == 0.0 || fabs(h / hdr[S_H_LU] - 1.0) > SAME_H) {
-                        if (!factorise(&K, J, h, n, lur, pivr, luc, pivc)) {
-                            status = SINGULAR;
-                            goto done;
+                /* starting values: the last step's collocation polynomial, else zero */
+                for (int s = 0; s < 3; s++)
+                    for (i64 i = 0; i < n; i++) {
+                        double z = 0.0;
+                        if (hdr[S_HAVE_POLY] != 0.0) {
+                            const double x = 1.0 + h * K.c[s] / hdr[S_H_OLD];
+                            z = y_old[i] - y[i]
+                                + x * (Q[i] + x * (Q[n + i] + x * Q[2 * n + i]));
                         }
-                        stats[4] += 1;
-                        hdr[S_HAVE_LU] = 1.0;
-                        hdr[S_H_LU] = h;
+                        Z[s * n + i] = z;
                     }
-                    /* starting values: the last step's collocation polynomial, else zero */
+                for (int s = 0; s < 3; s++)
+                    for (i64 i = 0; i < n; i++)
+                        W[s * n + i] = TI[s][0] * Z[i] + TI[s][1] * Z[n + i]
+                                       + TI[s][2] * Z[2 * n + i];
+                /* simplified Newton on the transformed system */
+                const double mr = K.mu_re / h, mcr = K.mu_c_re / h, mci = K.mu_c_im / h;
+                double dw_old = -1.0;
+                int finite = 1;
+                rate = -1.0;
+                converged = 0;
+                for (n_iter = 1; n_iter <= NEWTON_MAXITER; n_iter++) {
+                    for (int s = 0; s < 3; s++) {
+                        for (i64 i = 0; i < n; i++)
+                            ys[i] = y[i] + Z[s * n + i];
+                        finite &= rhs(&ctx, tau + K.c[s] * h, ys, F + s * n);
+                    }
+                    for (i64 i = 0; i < 3 * n; i++)
+                        finite &= isfinite(F[i]);
+                    if (!finite)
+                        break;
+                    double *dr = dW, *dcr = dW + n, *dci = dW + 2 * n;
+                    for (i64 i = 0; i < n; i++) {
+                        const double f0 = F[i], f1 = F[n + i], f2 = F[2 * n + i];
+                        const double w1 = W[n + i], w2 = W[2 * n + i];
+                        dr[i] = TI[0][0] * f0 + TI[0][1] * f1 + TI[0][2] * f2 - mr * W[i];
+                        dcr[i] = TI[1][0] * f0 + TI[1][1] * f1 + TI[1][2] * f2
+                                 - (mcr * w1 - mci * w2);
+                        dci[i] = TI[2][0] * f0 + TI[2][1] * f1 + TI[2][2] * f2
+                                 - (mcr * w2 + mci * w1);
+                    }
+                    lu_real_solve(lur, pivr, n, dr);
+                    lu_complex_solve(luc, pivc, n, dcr, dci);
+                    double s2 = 0.0;
                     for (int s = 0; s < 3; s++)
                         for (i64 i = 0; i < n; i++) {
-                            double z = 0.0;
-                            if (hdr[S_HAVE_POLY] != 0.0) {
-                                const double x = 1.0 + h * K.c[s] / hdr[S_H_OLD];
-                                z = y_old[i] - y[i]
-                                    + x * (Q[i] + x * (Q[n + i] + x * Q[2 * n + i]));
-                            }
-                            Z[s * n + i] = z;
+                            const double a = dW[s * n + i] / scale[i];
+                            s2 += a * a;
                         }
+                    const double dw = sqrt(s2 / (double)(3 * n));
+                    if (dw_old >= 0.0)
+                        rate = dw / dw_old;
+                    if (rate >= 0.0 && (rate >= 1.0 || pow(rate, NEWTON_MAXITER - n_iter + 1)
+                                                           / (1.0 - rate) * dw > newton_tol))
+                        break;
+                    for (i64 i = 0; i < 3 * n; i++)
+                        W[i] += dW[i];
                     for (int s = 0; s < 3; s++)
                         for (i64 i = 0; i < n; i++)
-                            W[s * n + i] = TI[s][0] * Z[i] + TI[s][1] * Z[n + i]
-                                           + TI[s][2] * Z[2 * n + i];
-                    /* simplified Newton on the transformed system */
-                    const double mr = K.mu_re / h, mcr = K.mu_c_re / h, mci = K.mu_c_im / h;
-                    double dw_old = -1.0;
-                    int finite = 1;
-                    rate = -1.0;
-                    converged = 0;
-                    for (n_iter = 1; n_iter <= NEWTON_MAXITER; n_iter++) {
-                        for (int s = 0; s < 3; s++) {
-                            for (i64 i = 0; i < n; i++)
-                                ys[i] = y[i] + Z[s * n + i];
-                            finite &= rhs(&ctx, tau + K.c[s] * h, ys, F + s * n);
-                        }
-                        for (i64 i = 0; i < 3 * n; i++)
-                            finite &= isfinite(F[i]);
-                        if (!finite)
-                            break;
-                        double *dr = dW, *dcr = dW + n, *dci = dW + 2 * n;
-                        for (i64 i = 0; i < n; i++) {
-                            const double f0 = F[i], f1 = F[n + i], f2 = F[2 * n + i];
-                            const double w1 = W[n + i], w2 = W[2 * n + i];
-                            dr[i] = TI[0][0] * f0 + TI[0][1] * f1 + TI[0][2] * f2 - mr * W[i];
-                            dcr[i] = TI[1][0] * f0 + TI[1][1] * f1 + TI[1][2] * f2
-                                     - (mcr * w1 - mci * w2);
-                            dci[i] = TI[2][0] * f0 + TI[2][1] * f1 + TI[2][2] * f2
-                                     - (mcr * w2 + mci * w1);
-                        }
-                        lu_real_solve(lur, pivr, n, dr);
-                        lu_complex_solve(luc, pivc, n, dcr, dci);
-                        double s2 = 0.0;
-                        for (int s = 0; s < 3; s++)
-                            for (i64 i = 0; i < n; i++) {
-                                const double a = dW[s * n + i] / scale[i];
-                                s2 += a * a;
-                            }
-                        const double dw = sqrt(s2 / (double)(3 * n));
-                        if (dw_old >= 0.0)
-                            rate = dw / dw_old;
-                        if (rate >= 0.0 && (rate >= 1.0 || pow(rate, NEWTON_MAXITER - n_iter + 1)
-                                                               / (1.0 - rate) * dw > newton_tol))
-                            break;
-                        for (i64 i = 0; i < 3 * n; i++)
-                            W[i] += dW[i];
-                        for (int s = 0; s < 3; s++)
-                            for (i64 i = 0; i < n; i++)
-                                Z[s * n + i] = T[s][0] * W[i] + T[s][1] * W[n + i]
-                                               + T[s][2] * W[2 * n + i];
-                        if (dw == 0.0 || (rate >= 0.0 && rate / (1.0 - rate) * dw < newton_tol)) {
-                            converged = 1;
-                            break;
-                        }
-                        dw_old = dw;
-                    }
-                    if (n_iter > NEWTON_MAXITER)
-                        n_iter = NEWTON_MAXITER;
-                    if (converged || hdr[S_CURRENT_JAC] != 0.0)
+                            Z[s * n + i] = T[s][0] * W[i] + T[s][1] * W[n + i]
+                                           + T[s][2] * W[2 * n + i];
+                    if (dw == 0.0 || (rate >= 0.0 && rate / (1.0 - rate) * dw < newton_tol)) {
+                        converged = 1;
                         break;
-                    if (!jacobian(&ctx, tau, y, f, n, J, ycol, fcol)) {
-                        status = SINGULAR;
-                        goto done;
                     }
-                    stats[5] += 1;
-                    hdr[S_CURRENT_JAC] = 1.0;
-                    hdr[S_HAVE_LU] = 0.0;
+                    dw_old = dw;
                 }
-                if (!converged) {
-                    stats[1] += 1;
-                    h_want = 0.5 * h;
-                    continue;
-                }
-                for (i64 i = 0; i < n; i++)
-                    ynew[i] = y[i] + Z[2 * n + i];
-                /* embedded error estimate, filtered by the real LU */
-                for (i64 i = 0; i < n; i++) {
-                    const double ze = (K.e[0] * Z[i] + K.e[1] * Z[n + i] + K.e[2] * Z[2 * n + i]) / h;
-                    fcol[i] = ze;
-                    err[i] = f[i] + ze;
-                    scale[i] = atol + py_max(fabs(y[i]), fabs(ynew[i])) * rtol;
-                }
-                lu_real_solve(lur, pivr, n, err);
-                err_norm = rms(err, scale, n);
-                safety = 0.9 * (2 * NEWTON_MAXITER + 1) / (double)(2 * NEWTON_MAXITER + n_iter);
-                if (rejected && err_norm > 1.0) {
-                    for (i64 i = 0; i < n; i++)
-                        ys[i] = y[i] + err[i];
-                    if (!rhs(&ctx, tau, ys, err)) {
-                        status = SINGULAR;
-                        goto done;
-                    }
-                    for (i64 i = 0; i < n; i++)
-                        err[i] += fcol[i];
-                    lu_real_solve(lur, pivr, n, err);
-                    err_norm = rms(err, scale, n);
-                }
-                if (!isfinite(err_norm) || err_norm > 1.0) {
-                    double factor = 0.2;
-                    if (isfinite(err_norm)) {
-                        factor = pow(err_norm, -0.25);
-                        if (hdr[S_HAVE_POLY] != 0.0 && hdr[S_ERR_OLD] > 0.0)
-                            factor *= py_min(1.0, h / hdr[S_H_OLD]
-                                                      * pow(hdr[S_ERR_OLD] / err_norm, 0.25));
-                    }
-                    h_want = h * py_max(MIN_FACTOR, safety * factor);
-                    stats[1] += 1;
-                    rejected = 1;
-                } else {
-                    accepted = 1;
-                }
-            }
-            /* accepted: step-size prediction, Jacobian policy (scipy.integrate.Radau) */
-            const int recompute_jac = n_iter > 2 && rate > SLOW_RATE;
-            double factor = 1.0;
-            if (err_norm > 0.0) {
-                double mult = 1.0;
-                if (hdr[S_HAVE_POLY] != 0.0 && hdr[S_ERR_OLD] > 0.0)
-                    mult = h / hdr[S_H_OLD] * pow(hdr[S_ERR_OLD] / err_norm, 0.25);
-                factor = py_min(1.0, mult) * pow(err_norm, -0.25);
-            } else {
-                factor = MAX_FACTOR;
-            }
-            factor = py_min(MAX_FACTOR, safety * factor);
-            if (!recompute_jac && factor < KEEP_FACTOR)
-                factor = 1.0;
-            /* collocation polynomial of this step (for the next starting values) */
-            for (i64 i = 0; i < n; i++) {
-                y_old[i] = y[i];
-                for (int d = 0; d < 3; d++)
-                    Q[d * n + i] = Z[i] * K.p[0][d] + Z[n + i] * K.p[1][d] + Z[2 * n + i] * K.p[2][d];
-            }
-            hdr[S_HAVE_POLY] = 1.0;
-            hdr[S_H_OLD] = h;
-            hdr[S_ERR_OLD] = err_norm;
-            h_want = h * factor;
-            tau = (span - tau - h <= 1e-12 * span) ? span : tau + h;
-            memcpy(y, ynew, sizeof(double) * (size_t)n);
-            rpr_drive_eval(dc, tau, drv);
-            rpr_project_ws(y, drv, ipar, fpar, chains, modal, projection_iterations, proj);
-            if (!rhs(&ctx, tau, y, f)) {
-                status = SINGULAR;
-                goto done;
-            }
-            stats[0] += 1;
-            if (recompute_jac) {
+                if (n_iter > NEWTON_MAXITER)
+                    n_iter = NEWTON_MAXITER;
+                if (converged || hdr[S_CURRENT_JAC] != 0.0)
+                    break;
                 if (!jacobian(&ctx, tau, y, f, n, J, ycol, fcol)) {
-                    status = SINGULAR;
-                    goto done;
-                }
+            *h_io = h_want;
+            return RPR_SINGULAR;
+        }
                 stats[5] += 1;
                 hdr[S_CURRENT_JAC] = 1.0;
                 hdr[S_HAVE_LU] = 0.0;
+            }
+            if (!converged) {
+                stats[1] += 1;
+                h_want = 0.5 * h;
+                continue;
+            }
+            for (i64 i = 0; i < n; i++)
+                ynew[i] = y[i] + Z[2 * n + i];
+            /* embedded error estimate, filtered by the real LU */
+            for (i64 i = 0; i < n; i++) {
+                const double ze = (K.e[0] * Z[i] + K.e[1] * Z[n + i] + K.e[2] * Z[2 * n + i]) / h;
+                fcol[i] = ze;
+                err[i] = f[i] + ze;
+                scale[i] = atol + rpr_max(fabs(y[i]), fabs(ynew[i])) * rtol;
+            }
+            lu_real_solve(lur, pivr, n, err);
+            err_norm = rms(err, scale, n);
+            safety = 0.9 * (2 * NEWTON_MAXITER + 1) / (double)(2 * NEWTON_MAXITER + n_iter);
+            if (rejected && err_norm > 1.0) {
+                for (i64 i = 0; i < n; i++)
+                    ys[i] = y[i] + err[i];
+                if (!rhs(&ctx, tau, ys, err)) {
+            *h_io = h_want;
+            return RPR_SINGULAR;
+        }
+                for (i64 i = 0; i < n; i++)
+                    err[i] += fcol[i];
+                lu_real_solve(lur, pivr, n, err);
+                err_norm = rms(err, scale, n);
+            }
+            if (!isfinite(err_norm) || err_norm > 1.0) {
+                double factor = 0.2;
+                if (isfinite(err_norm)) {
+                    factor = pow(err_norm, -0.25);
+                    if (hdr[S_HAVE_POLY] != 0.0 && hdr[S_ERR_OLD] > 0.0)
+                        factor *= rpr_min(1.0, h / hdr[S_H_OLD]
+                                                  * pow(hdr[S_ERR_OLD] / err_norm, 0.25));
+                }
+                h_want = h * rpr_max(MIN_FACTOR, safety * factor);
+                stats[1] += 1;
+                rejected = 1;
             } else {
-                hdr[S_CURRENT_JAC] = 0.0;
+                accepted = 1;
             }
         }
-        /* interval done: y is at t1, f and lam evaluated there */
-        rpr_drive_eval(dc, span, drv);
-        double res = rpr_closure_residual_ws(y, drv, ipar, fpar, chains, modal, proj);
-        memcpy(out_y + (k + 1) * n, y, sizeof(double) * (size_t)n);
-        memcpy(out_lam + (k + 1) * mc, lam, sizeof(double) * (size_t)mc);
-        out_res[k + 1] = res;
-        int finite = 1;
-        for (i64 i = 0; i < n; i++)
-            finite &= isfinite(y[i]);
-        for (i64 i = 0; i < mc; i++)
-            finite &= isfinite(lam[i]);
-        if (!finite) {
-            status = SINGULAR;
-            goto done;
+        /* accepted: step-size prediction, Jacobian policy (scipy.integrate.Radau) */
+        const int recompute_jac = n_iter > 2 && rate > SLOW_RATE;
+        double factor = 1.0;
+        if (err_norm > 0.0) {
+            double mult = 1.0;
+            if (hdr[S_HAVE_POLY] != 0.0 && hdr[S_ERR_OLD] > 0.0)
+                mult = h / hdr[S_H_OLD] * pow(hdr[S_ERR_OLD] / err_norm, 0.25);
+            factor = rpr_min(1.0, mult) * pow(err_norm, -0.25);
+        } else {
+            factor = MAX_FACTOR;
         }
-        if (res > max_residual) {
-            status = DRIFT;
-            goto done;
+        factor = rpr_min(MAX_FACTOR, safety * factor);
+        if (!recompute_jac && factor < KEEP_FACTOR)
+            factor = 1.0;
+        /* collocation polynomial of this step (for the next starting values) */
+        for (i64 i = 0; i < n; i++) {
+            y_old[i] = y[i];
+            for (int d = 0; d < 3; d++)
+                Q[d * n + i] = Z[i] * K.p[0][d] + Z[n + i] * K.p[1][d] + Z[2 * n + i] * K.p[2][d];
         }
-        for (i64 i = 0; i < nb; i++)
-            if (y[i] < 0.0 || y[i] > l) {
-                stats[3] = i;
-                status = STROKE;
-                goto done;
-            }
+        hdr[S_HAVE_POLY] = 1.0;
+        hdr[S_H_OLD] = h;
+        hdr[S_ERR_OLD] = err_norm;
+        h_want = h * factor;
+        tau = (span - tau - h <= 1e-12 * span) ? span : tau + h;
+        memcpy(y, ynew, sizeof(double) * (size_t)n);
+        rpr_drive_eval(iv->dc, tau, drv);
+        rpr_project(m, y, drv, opt->projection_iterations, proj);
+        if (!rhs(&ctx, tau, y, f)) {
+            *h_io = h_want;
+            return RPR_SINGULAR;
+        }
+        stats[0] += 1;
+        if (recompute_jac) {
+            if (!jacobian(&ctx, tau, y, f, n, J, ycol, fcol)) {
+            *h_io = h_want;
+            return RPR_SINGULAR;
+        }
+            stats[5] += 1;
+            hdr[S_CURRENT_JAC] = 1.0;
+            hdr[S_HAVE_LU] = 0.0;
+        } else {
+            hdr[S_CURRENT_JAC] = 0.0;
+        }
     }
-    k = n_grid - 1;
-done:
-    free(mem);
     *h_io = h_want;
-    *k_out = k;
-    return status;
+    return RPR_OK;
 }
+
+const rpr_integrator rpr_radau = {
+    .name = "radau",
+    .workspace = workspace,
+    .memory = memory,
+    .interval = interval,
+};

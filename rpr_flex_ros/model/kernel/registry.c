@@ -6,10 +6,12 @@
 #include "kernel.h"
 
 extern const rpr_integrator rpr_dop853;
+extern const rpr_integrator rpr_radau;
 extern const rpr_actuation rpr_actuation_prescribed;
 
 const rpr_integrator *const rpr_integrators[RPR_N_METHODS] = {
     [RPR_METHOD_DOP853] = &rpr_dop853,
+    [RPR_METHOD_RADAU] = &rpr_radau,
 };
 
 const rpr_actuation *const rpr_actuations[RPR_N_ACTUATIONS] = {

@@ -37,6 +37,14 @@ i64 rpr_run_workspace(const rpr_model *m, const rpr_run_options *opt)
     return rpr_cons(m) + rpr_project_workspace(m) + integ->workspace(m);
 }
 
+i64 rpr_run_memory(const rpr_model *m, const rpr_run_options *opt)
+{
+    const rpr_integrator *integ = integrator_of(m, opt);
+    if (!integ)
+        return -1;
+    return integ->memory ? integ->memory(m) : 0;
+}
+
 i64 rpr_run(const rpr_model *m, const rpr_run_options *opt, rpr_run_io *io)
 {
     const rpr_integrator *integ = integrator_of(m, opt);
@@ -56,10 +64,16 @@ i64 rpr_run(const rpr_model *m, const rpr_run_options *opt, rpr_run_io *io)
     } else if (io->workspace_size < size) {
         return RPR_BAD_OPTION;
     }
+    const i64 memory = integ->memory ? integ->memory(m) : 0;
+    if (memory > 0 && (!io->memory || io->memory_size < memory)) {
+        free(allocated);
+        return RPR_BAD_OPTION;
+    }
     double *lam = mem, *res_ws = lam + mc, *method_ws = res_ws + rpr_project_workspace(m);
     double *y = io->y, h = io->h, drv[9];
     i64 status = RPR_OK, k;
     rpr_interval iv;
+    iv.memory = memory > 0 ? io->memory : NULL;
     iv.h_min = STEP_FLOOR * rpr_max(1.0, fabs(t_grid[n_grid - 1]));
 
     for (k = 0; k < n_grid - 1; k++) {
