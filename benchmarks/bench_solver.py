@@ -100,6 +100,70 @@ def startup_figures(repeat: int, rows: list[dict]) -> dict:
     return figures
 
 
+def child_cpu(cmd: list[str], repeat: int) -> float:
+    """Whole-process CPU time (user + system, s) of a command, best of repeat."""
+    import resource
+    best = float("inf")
+    subprocess.run(cmd, check=True, capture_output=True, cwd=ROOT)  # warm the disk cache
+    for _ in range(repeat):
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        subprocess.run(cmd, check=True, capture_output=True, cwd=ROOT)
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        best = min(best, after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime)
+    return best
+
+
+def method_figures(repeat: int, exudyn: str | None, stepping_s: float = 2.0) -> list[dict]:
+    """Per integrator (solver.method, its default tolerances), 3-RPR: the stepping API at
+    dt = 1 ms over stepping_s, RTF by CPU time (with the largest deviation error against the
+    rtol = 1e-12 reference at every step), and `rpr-flex simulate` over 5 s and 0.5 s as
+    whole processes by CPU time beside Exudyn's (benchmarks/exudyn_3rpr.py) in this run."""
+    from rpr_flex_ros.model import params, solver
+    ref = solver.simulate(params.load("3rpr", {"solver.method": "dop853", "solver.rtol": 1e-12,
+                                               "solver.atol": 1e-14}), stepping_s, 1000.0)
+    rows = []
+    cli = str(Path(sys.executable).with_name("rpr-flex"))
+    script = ROOT / "benchmarks" / "exudyn_3rpr.py"
+    base = {d: child_cpu([exudyn, str(script), "--duration", str(d)], 1) if exudyn else None
+            for d in (5.0, 0.5)}
+    # each method at its defaults, and the defaults before per-method tolerances (baseline)
+    configs = [(method, {"solver.method": method}) for method in params.METHOD_TOLERANCES]
+    configs.append(("dop853 (former 1e-6/1e-6)", {"solver.method": "dop853",
+                                                  "solver.rtol": 1e-6, "solver.atol": 1e-6}))
+    for method, overrides in configs:
+        m = params.load("3rpr", overrides)
+        sim = solver.Simulation(m)
+        steps = int(round(stepping_s * 1000))
+        err = 0.0
+        t0 = time.process_time()
+        for k in range(1, steps + 1):
+            last = sim.advance(k * 1e-3)
+            err = max(err, abs(last.deviation[0] - ref.deviation[k]))
+        cpu = time.process_time() - t0
+        row = {"method": method, "tolerances": m.solver.tolerances, "stepping_rtf_cpu":
+               stepping_s / cpu, "stepping_error_m": err, "evaluations": sim.stats["evaluations"]}
+        for d in (5.0, 0.5):
+            sets = [a for k, v in overrides.items() for a in ("--set", f"{k}={v}")]
+            row[f"process_cpu_{d:g}s"] = child_cpu(
+                [cli, "simulate", "-m", "3rpr", "--duration", str(d), *sets], repeat)
+            row[f"exudyn_cpu_{d:g}s"] = base[d]
+        rows.append(row)
+    return rows
+
+
+def print_method_figures(rows: list[dict]) -> None:
+    print("\n3-RPR per integrator (default tolerances), CPU time; Exudyn measured in this run")
+    for r in rows:
+        text = (f"{r['method']} rtol/atol {r['tolerances'][0]:.0e}/{r['tolerances'][1]:.0e}:"
+                f" stepping dt = 1 ms RTF {r['stepping_rtf_cpu']:.1f} (target 15, goal 30; "
+                f"error {r['stepping_error_m']:.1e} m, {r['evaluations']} rhs)")
+        for d in ("5", "0.5"):
+            ours, exu = r[f"process_cpu_{d}s"], r[f"exudyn_cpu_{d}s"]
+            vs = f"Exudyn {exu:.2f} s -> {exu / ours:.1f}x" if exu else "Exudyn not installed"
+            text += f"\n{'':>9}whole process {d} s: {ours:.2f} s CPU vs {vs}"
+        print(text)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
@@ -107,8 +171,13 @@ def main() -> int:
                     help="python interpreter with exudyn installed")
     ap.add_argument("--quick", action="store_true", help="skip the 1 s runs")
     ap.add_argument("--json", action="store_true", help="print the figures as JSON")
+    ap.add_argument("--methods-only", action="store_true",
+                    help="only the per-integrator figures (stepping RTF, 5 s / 0.5 s vs Exudyn)")
     args = ap.parse_args()
 
+    if args.methods_only:
+        print_method_figures(method_figures(args.repeat, args.exudyn))
+        return 0
     durations = (0.1,) if args.quick else (0.1, 1.0)
     rows = batch_figures(args.repeat, durations)
     cli = [str(Path(sys.executable).with_name("rpr-flex")), "simulate", "--manipulator", "3rpr",
@@ -133,6 +202,7 @@ def main() -> int:
     print(f"start-up, whole process: python {startup['python_s']:.3f} s, + numpy "
           f"{startup['numpy_s']:.3f} s, + rpr_flex_ros.model {startup['model_s']:.3f} s; "
           f"C kernel per rhs evaluation (batch 0.1 s): {per_eval}")
+    print_method_figures(method_figures(args.repeat, args.exudyn))
     return 0
 
 

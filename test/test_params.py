@@ -76,3 +76,17 @@ def test_user_yaml_file(tmp_path):
 def test_missing_file_is_a_clear_error():
     with pytest.raises(ParameterError, match="neither one of 1rpr, 2rpr, 3rpr nor an existing file"):
         params.load("/nonexistent/robot.yaml")
+
+
+def test_solver_method_and_its_default_tolerances():
+    # Unset rtol / atol take the method's own defaults; set ones win; an unknown method is
+    # one clear line naming the value and the choices.
+    for method, tolerances in params.METHOD_TOLERANCES.items():
+        m = params.load("3rpr", {"solver.method": method})
+        assert m.solver.rtol is None and m.solver.tolerances == tolerances
+    m = params.load("3rpr", {"solver.method": "radau", "solver.rtol": 1e-9})
+    assert m.solver.tolerances == (1e-9, params.METHOD_TOLERANCES["radau"][1])
+    assert params.load("3rpr").solver.method == "dop853"
+    with pytest.raises(ParameterError, match=r"solver.method = 'rk4' is not one of: dop853, "
+                                             r"radau"):
+        params.load("3rpr", {"solver.method": "rk4"})

@@ -1,4 +1,5 @@
 """The paper's study with the default parameters (shared/PARAMETERS.md)."""
+import numpy as np
 import pytest
 
 from rpr_flex_ros import study
@@ -31,3 +32,21 @@ def test_deviation_is_the_driven_link_tip_deflection(results):
 def test_closure_residual_below_bound(results):
     for r in results.values():
         assert r["max_constraint_residual_m"] < 1e-9
+
+
+@pytest.mark.parametrize("method", ["dop853", "radau"])
+def test_study_figures_hold_to_four_digits_with_either_method(results, method):
+    # Each integrator at its default tolerances gives every figure of the study table to 4
+    # significant digits of the same study run at rtol = 1e-12 (the deviation errors are
+    # ~1e-10 m on figures of ~10 mm, so the digits cannot move unless a default breaks).
+    # The closure residual is rounding noise (1e-16 m), not a study figure.
+    tight = study.run(overrides={"solver.method": "dop853", "solver.rtol": 1e-12,
+                                 "solver.atol": 1e-14})
+    ours = results if method == "dop853" else study.run(overrides={"solver.method": method})
+    for name, row in tight.items():
+        for key, value in row.items():
+            values = value if isinstance(value, list) else [value]
+            if key == "max_constraint_residual_m" or not isinstance(values[0], float):
+                continue
+            for got, want in zip(np.ravel(ours[name][key]), values):
+                assert float(f"{got:.4g}") == float(f"{want:.4g}"), (name, key)

@@ -15,8 +15,8 @@
  * Everything carried from one interval (and call) to the next (J, both LUs, the collocation
  * polynomial, the controller's memory) lives in the method's memory (rpr_run_io.memory),
  * zeroed by its owner before the first call: a run stepped interval by interval and a batch
- * run over the same grid are then bit-identical. Complex arithmetic is written out in real pairs (no
- * <complex.h>, whose multiplication checks for infinities on every operation).
+ * run over the same grid are then bit-identical. Complex arithmetic is written out in real
+ * pairs (no <complex.h>, whose multiplication checks for infinities on every operation).
  */
 #include <math.h>
 #include <stdlib.h>
@@ -35,7 +35,8 @@
 /* relative change of h below which the LU factors are kept (rounding of span / steps) */
 #define SAME_H 1e-9
 
-/* collocation nodes, error weights, transformation to the real/complex eigenbasis (scipy) */
+/* T and its inverse: the transformation of the stage system to the eigenbasis of the Radau
+ * matrix (one real, one complex pair of eigenvalues), to 17 digits as in scipy */
 static const double T[3][3] = {
     {0.09443876248897524, -0.14125529502095421, 0.03002919410514742},
     {0.25021312296533332, 0.20412935229379994, -0.38294211275726192},
@@ -49,6 +50,8 @@ static const double TI[3][3] = {
 enum { S_HAVE_POLY, S_H_OLD, S_ERR_OLD, S_CURRENT_JAC, S_HAVE_JAC, S_HAVE_LU, S_H_LU,
        S_HEADER };
 
+/* nodes c, error weights e, collocation polynomial p, the eigenvalues mu of the inverse
+ * Radau matrix (real, complex) */
 typedef struct {
     double c[3], e[3], p[3][3], mu_re, mu_c_re, mu_c_im;
 } radau_consts;
@@ -338,10 +341,8 @@ static i64 interval(const rpr_model *m, const rpr_run_options *opt, const rpr_in
             int converged = 0;
             for (;;) {
                 if (hdr[S_HAVE_LU] == 0.0 || fabs(h / hdr[S_H_LU] - 1.0) > SAME_H) {
-                    if (!factorise(&K, J, h, n, lur, pivr, luc, pivc)) {
-            *h_io = h_want;
-            return RPR_SINGULAR;
-        }
+                    if (!factorise(&K, J, h, n, lur, pivr, luc, pivc))
+                        goto singular;
                     stats[4] += 1;
                     hdr[S_HAVE_LU] = 1.0;
                     hdr[S_H_LU] = h;
@@ -417,10 +418,8 @@ static i64 interval(const rpr_model *m, const rpr_run_options *opt, const rpr_in
                     n_iter = NEWTON_MAXITER;
                 if (converged || hdr[S_CURRENT_JAC] != 0.0)
                     break;
-                if (!jacobian(&ctx, tau, y, f, n, J, ycol, fcol)) {
-            *h_io = h_want;
-            return RPR_SINGULAR;
-        }
+                if (!jacobian(&ctx, tau, y, f, n, J, ycol, fcol))
+                    goto singular;
                 stats[5] += 1;
                 hdr[S_CURRENT_JAC] = 1.0;
                 hdr[S_HAVE_LU] = 0.0;
@@ -445,10 +444,8 @@ static i64 interval(const rpr_model *m, const rpr_run_options *opt, const rpr_in
             if (rejected && err_norm > 1.0) {
                 for (i64 i = 0; i < n; i++)
                     ys[i] = y[i] + err[i];
-                if (!rhs(&ctx, tau, ys, err)) {
-            *h_io = h_want;
-            return RPR_SINGULAR;
-        }
+                if (!rhs(&ctx, tau, ys, err))
+                    goto singular;
                 for (i64 i = 0; i < n; i++)
                     err[i] += fcol[i];
                 lu_real_solve(lur, pivr, n, err);
@@ -497,16 +494,12 @@ static i64 interval(const rpr_model *m, const rpr_run_options *opt, const rpr_in
         memcpy(y, ynew, sizeof(double) * (size_t)n);
         rpr_drive_eval(iv->dc, tau, drv);
         rpr_project(m, y, drv, opt->projection_iterations, proj);
-        if (!rhs(&ctx, tau, y, f)) {
-            *h_io = h_want;
-            return RPR_SINGULAR;
-        }
+        if (!rhs(&ctx, tau, y, f))
+            goto singular;
         stats[0] += 1;
         if (recompute_jac) {
-            if (!jacobian(&ctx, tau, y, f, n, J, ycol, fcol)) {
-            *h_io = h_want;
-            return RPR_SINGULAR;
-        }
+            if (!jacobian(&ctx, tau, y, f, n, J, ycol, fcol))
+                goto singular;
             stats[5] += 1;
             hdr[S_CURRENT_JAC] = 1.0;
             hdr[S_HAVE_LU] = 0.0;
@@ -516,6 +509,9 @@ static i64 interval(const rpr_model *m, const rpr_run_options *opt, const rpr_in
     }
     *h_io = h_want;
     return RPR_OK;
+singular:
+    *h_io = h_want;
+    return RPR_SINGULAR;
 }
 
 const rpr_integrator rpr_radau = {
