@@ -6,14 +6,19 @@ import json
 from pathlib import Path
 
 from ..errors import BagError
+from . import examples
+from .argtypes import path as path_arg
 
 
 def register(sub) -> None:
     p = sub.add_parser("bag", help="inspect and recover MCAP bags")
     verbs = p.add_subparsers(dest="verb", required=True, metavar="VERB")
-    c = verbs.add_parser("check", help="report a bag's contents; recover a truncated one")
+    c = verbs.add_parser("check", help="report a bag's contents and verify its CRCs; recover "
+                         "a truncated or damaged one (verified chunks only)",
+                         **examples("rpr-flex bag check bags/3rpr.mcap",
+                                    "rpr-flex bag check bags/1rpr.mcap --format json"))
     c.add_argument("file", metavar="FILE")
-    c.add_argument("--output", "-o", default=None,
+    c.add_argument("--output", "-o", type=path_arg, default=None,
                    help="recovered file (default: FILE's stem + .recovered.mcap)")
     c.add_argument("--no-recover", action="store_true", help="only report")
     c.add_argument("--force", action="store_true", help="replace an existing --output")
@@ -22,14 +27,22 @@ def register(sub) -> None:
 
 
 def describe(info: dict) -> str:
-    state = "complete (summary and indexes present)" if info["complete"] else \
-        f"TRUNCATED: {info['error'] or 'no footer'}"
+    if info["intact"]:
+        state = f"complete (summary and indexes present), {info['chunks']} chunks, CRCs verified"
+    elif info["complete"] and not info["error"]:
+        state = f"DAMAGED: {info['damage']}"
+    else:
+        state = f"TRUNCATED: {info['error'] or 'no footer'}" + \
+            (f"; DAMAGED: {info['damage']}" if info["damage"] else "")
     lines = [f"{info['path']}: {info['bytes']} bytes, {state}",
              f"  profile {info['profile'] or '-'}, written by {info['library'] or '-'}; "
              f"metadata records: {', '.join(info['metadata']) or 'none'}",
              f"  {info['messages']} messages over {info['duration_s']:.3f} s (receive time)"]
     lines += [f"  {topic:<26} {t['type']:<38} {t['messages']:>8}"
               for topic, t in info["topics"].items()]
+    lines += [f"  damaged: chunk at byte {f['offset']} (log time {f['start_ns']}..{f['end_ns']} "
+              f"ns) {f['problem']}; its messages are not counted"
+              for f in info["damaged_chunks"][1:]]
     return "\n".join(lines)
 
 
@@ -37,10 +50,15 @@ def check(args) -> int:
     from ..bag import recover
     path = Path(args.file)
     result = recover.scan(path)
+    if not result.mcap:
+        raise BagError(f"{path}: {result.error}")
+    if result.header and result.foreign:
+        raise BagError(f"{path}: {result.foreign}")
     info = result.as_dict()
-    if not result.complete and not args.no_recover:
+    if not result.intact and not args.no_recover:
         if result.messages == 0:
-            raise BagError(f"{path}: nothing to recover ({result.error or 'no messages'})")
+            why = result.error or result.damage or "no messages"
+            raise BagError(f"{path}: nothing to recover ({why})")
         out = Path(args.output or path.with_name(path.stem + ".recovered.mcap"))
         recover.recover(path, out, overwrite=args.force)
         info["recovered_to"] = str(out)
