@@ -125,12 +125,13 @@ def _held(name, **extra):
                               "solver.atol": 1e-13, **extra})
 
 
-@pytest.mark.parametrize("method", METHODS)
 @pytest.mark.parametrize("name, axial", [("1rpr", False), ("3rpr", False), ("3rpr", True)])
-def test_energy_is_conserved_with_the_drive_held(name, axial, method):
+def test_energy_is_conserved_with_the_drive_held(name, axial):
     # Scleronomic constraints, no damping, no load: T + V is a constant of the motion (with
-    # or without the axial term, which changes T consistently in M and Q).
-    m = _held(name, **{"model.axial_velocity_term": axial, "solver.method": method})
+    # or without the axial term, which changes T consistently in M and Q). DOP853 only:
+    # rtol 1e-11 over 1 s costs Radau (order 5) minutes; its energy test is
+    # test_accuracy.test_free_vibration_loses_under_0p1_percent_per_second.
+    m = _held(name, **{"model.axial_velocity_term": axial, "solver.method": "dop853"})
     eta0 = np.zeros((m.n, m.r))
     eta0[:, 0], eta0[:, 1] = 2e-3, -3e-4
     res = solver.simulate(m, 1.0, 200.0, eta0=eta0)
