@@ -1,5 +1,6 @@
 """The DAE solver against physics: conservation, statics, vibration, and an independent
 second formulation."""
+import functools
 import math
 
 import numpy as np
@@ -9,6 +10,7 @@ from scipy.optimize import brentq
 
 from rpr_flex_ros.errors import IntegrationError
 from rpr_flex_ros.model import _clib, minimal, modes, params, solver
+from rpr_flex_ros.model.kinematics import Layout
 
 
 def test_tableau_equals_scipys():
@@ -68,6 +70,16 @@ def test_builtin_drive_in_the_kernel_equals_the_given_drive():
     np.testing.assert_array_equal(builtin.y, given.y)
 
 
+@functools.lru_cache(maxsize=None)
+def _minimal_platform(name, duration):
+    """Platform (x_p, y_p) of the minimal-coordinates run at 1 kHz (its own integrator, the
+    same for every method of the DAE: computed once)."""
+    m = params.load(name)
+    lay = Layout(m.n, m.r)
+    _, xs = minimal.simulate_minimal(m, solver.time_grid(duration, 1000.0))
+    return xs[:, lay.platform][:, :2]
+
+
 @pytest.mark.parametrize("method", METHODS)
 @pytest.mark.parametrize("name, duration", [("1rpr", 0.1), ("3rpr", 0.03)])
 def test_two_formulations_agree(name, duration, method):
@@ -78,8 +90,7 @@ def test_two_formulations_agree(name, duration, method):
     m = params.load(name, {"solver.method": method, "solver.rtol": 1e-10,
                            "solver.atol": 1e-12})
     dae = solver.simulate(m, duration, 1000.0)
-    t, xs = minimal.simulate_minimal(m, dae.t)
-    p_min = xs[:, dae.layout.platform][:, :2]
+    p_min = _minimal_platform(name, duration)
     dev_min = np.hypot(*(p_min - dae.reference[:, :2]).T)
     assert np.abs(p_min - dae.pose[:, :2]).max() < 1e-9
     assert np.abs(dev_min - dae.deviation).max() < 1e-9
