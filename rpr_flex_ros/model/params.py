@@ -25,9 +25,11 @@ ACTUATION_MODES = ("prescribed", "effort")
 
 
 def _p(unit: str, doc: str, lo: float | None = None, hi: float | None = None,
-       lo_open: bool = False, default=dataclasses.MISSING):
-    """A field with its unit, description and closed/open lower bound and closed upper bound."""
-    meta = {"unit": unit, "doc": doc, "lo": lo, "hi": hi, "lo_open": lo_open}
+       lo_open: bool = False, default=dataclasses.MISSING, choices: tuple | None = None):
+    """A field with its unit, description and closed/open lower bound and closed upper bound
+    (or, for a string, its allowed values)."""
+    meta = {"unit": unit, "doc": doc, "lo": lo, "hi": hi, "lo_open": lo_open,
+            "choices": choices}
     return field(default=default, metadata=meta)
 
 
@@ -121,14 +123,37 @@ class Load:
     harmonic_phase: float = _p("rad", "phase of the harmonic term (sin)", default=0.0)
 
 
+# Each integrator's default (rtol, atol), used where solver.rtol / solver.atol are unset:
+# with them every manipulator keeps, at every 1 kHz sample of 2 s, the deviation within
+# 2e-9 m, the actuator loads within 0.1 N / N m and the tip rates within 1e-3 m/s of an
+# rtol = 1e-12 run (test/test_accuracy.py). The loads are the binding figure: they carry the
+# undamped ~830 Hz link modes, whose phase over 2 s needs atol 1e-8 on the (1e-5 m) modal
+# coordinates (DOP853 at 1e-6 / 1e-6 errs by 0.23 N on the 3-RPR; README, docs/model.md).
+METHOD_TOLERANCES = {"dop853": (1e-6, 1e-8), "radau": (1e-7, 1e-7)}
+
+
 @dataclass(frozen=True)
 class Solver:
-    """Integration tolerances (DOP853 with constraint projection) and the drift bound."""
-    rtol: float = _p("-", "relative tolerance", 1e-14, 1e-3, default=1e-6)
-    atol: float = _p("m, rad", "absolute tolerance on coordinates and their rates (per s)",
-                     0.0, lo_open=True, default=1e-6)
+    """Integrator (with constraint projection), its tolerances and the drift bound."""
+    method: str = _p("-", "integrator: dop853 (explicit, order 8; the cheaper at the "
+                     "default accuracy) or radau (Radau IIA, implicit, order 5; step set by "
+                     "accuracy alone, the cheaper at loose tolerances)", default="dop853",
+                     choices=tuple(METHOD_TOLERANCES))
+    rtol: typing.Optional[float] = _p(
+        "-", "relative tolerance; null = the method's default (METHOD_TOLERANCES)",
+        1e-14, 1e-3, default=None)
+    atol: typing.Optional[float] = _p(
+        "m, rad", "absolute tolerance on coordinates and their rates (per s); null = the "
+        "method's default", 0.0, lo_open=True, default=None)
     max_constraint_residual: float = _p("m", "closure residual that aborts the run",
                                         0.0, lo_open=True, default=1e-9)
+
+    @property
+    def tolerances(self) -> tuple[float, float]:
+        """(rtol, atol) in effect: the ones set, else the method's defaults."""
+        rtol, atol = METHOD_TOLERANCES[self.method]
+        return (rtol if self.rtol is None else self.rtol,
+                atol if self.atol is None else self.atol)
 
 
 @dataclass(frozen=True)
@@ -290,6 +315,9 @@ def _build(cls, data, prefix: str):
         elif isinstance(value, tuple) and f.metadata.get("lo") is not None:
             for i, v in enumerate(value):
                 _check_range(v, f.metadata, f"{key}[{i}]")
+        choices = f.metadata.get("choices")
+        if choices and value not in choices:
+            raise ParameterError(f"{key} = {value!r} is not one of: {', '.join(choices)}")
         kwargs[f.name] = value
     return cls(**kwargs)
 

@@ -22,6 +22,7 @@ from .params import Manipulator
 from .trajectory import driving, reference_struct
 
 MAX_STEPS_PER_INTERVAL = 200_000
+STAT_KEYS = ("accepted", "rejected", "evaluations", "factorisations", "jacobians")
 MAX_SAMPLES = 1_000_000  # output times of one batch run held in memory (~0.6 GB for the 3-RPR)
 DriveSample = tuple  # (pos (3,), vel (3,), acc (3,)) of (rho_d, theta_d, phi_p)
 
@@ -136,9 +137,11 @@ class Simulation:
                  drive0: DriveSample | None = None, t0: float = 0.0):
         self.m = m
         self.packed = Packed(m)
-        self.options = integrator.options(m.solver.rtol, m.solver.atol,
+        self.options = integrator.options(*m.solver.tolerances,
                                           m.solver.max_constraint_residual,
-                                          MAX_STEPS_PER_INTERVAL)
+                                          MAX_STEPS_PER_INTERVAL, m.solver.method)
+        # the method's memory between calls, shared by advance and run_grid
+        self.memory = integrator.new_memory(self.packed, self.options)
         self.t = float(t0)
         start = np.array(drive0 if drive0 is not None else self._builtin(self.t), float)
         self.y = consistent_state(m, start, eta0, eta_dot0)
@@ -151,10 +154,11 @@ class Simulation:
             self.limits = (np.array(m.actuation.limits) if m.actuation.limits
                            else np.full(count, np.inf))
         self.h = 1e-5
-        self.stats = {"accepted": 0, "rejected": 0, "evaluations": 0}
+        self.stats = dict.fromkeys(STAT_KEYS, 0)
         self.multipliers = np.empty(self.packed.layout.constraints)
         integrator.state_derivative(self.packed, self.y, self.t, self.drive, self.multipliers)
-        self.stepper = integrator.Grid(self.packed, self.options, 2)  # the stepping API's
+        self.stepper = integrator.Grid(self.packed, self.options, 2,
+                                       self.memory)  # the stepping API's
         self._reference = reference_struct(m)  # advance's built-in drive, computed in C
         self._reference_address = ctypes.addressof(self._reference)
 
@@ -254,7 +258,7 @@ class Simulation:
         y0, lam0 = self.y.copy(), self.multipliers.copy()
         drives = np.ascontiguousarray(np.stack([pos, vel, acc], 1), dtype=float)
         drives[0] = self.drive
-        grid = integrator.Grid(self.packed, self.options, len(t))
+        grid = integrator.Grid(self.packed, self.options, len(t), self.memory)
         grid.t[:], grid.drives[:], grid.y[:] = t, drives, self.y
         self._finish(grid.run(self.h), grid, grid.y)
         half = len(y0) // 2
@@ -271,6 +275,8 @@ class Simulation:
         stats["accepted"] += counts[0]
         stats["rejected"] += counts[1]
         stats["evaluations"] += counts[2]
+        stats["factorisations"] += counts[4]
+        stats["jacobians"] += counts[5]
         if status != integrator.OK:
             k = io.k
             raise IntegrationError(self._failure(status, grid.t[k], grid.out_y[k + 1],
