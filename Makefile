@@ -36,8 +36,17 @@ $(EXU_VENV)/.installed: benchmarks/requirements-exudyn.txt
 	$(EXU_VENV)/bin/python -m pip install -q --disable-pip-version-check -r benchmarks/requirements-exudyn.txt
 	touch $@
 
+# Issue 8's four speed figures, each beside its baseline from the same run: (a) stepping RTF
+# and (b) whole-process CPU vs Exudyn, per integrator (bench_solver), (c) the unpaced 3-RPR
+# pipeline (bench_topics), (d) sweep throughput (bench_sweep); then the recorder. ~5-10 min.
 bench: setup $(EXU_VENV)/.installed
+	@uptime
 	$(BIN)/python benchmarks/bench_solver.py --exudyn $(EXU_VENV)/bin/python
+	@uptime
+	$(BIN)/python benchmarks/bench_topics.py --manipulator 3rpr --duration 5 --factors 0
+	@uptime
+	$(BIN)/python benchmarks/bench_sweep.py
+	@uptime
 	$(BIN)/python benchmarks/bench_recorder.py
 
 clean:

@@ -1,6 +1,8 @@
 """Sweep throughput (simulations per second) on this machine: the same 48-point sweep (1-, 2-,
 3-RPR x 2..17 Hz, the paper's 0.1 s window at the study's 10 kHz) on the local pool of N
-workers and on a Dask LocalCluster of N single-threaded worker processes on loopback.
+workers and on a Dask LocalCluster of N single-threaded worker processes on loopback, and,
+as the baseline of the same run, the local pool with the former default tolerances
+(rtol = atol = 1e-6, before the per-method defaults of issue 8).
 
     .venv/bin/python benchmarks/bench_sweep.py [--workers 2]
 
@@ -17,6 +19,7 @@ from pathlib import Path
 from rpr_flex_ros.sweep import runner, spec
 from rpr_flex_ros.sweep.store import read_table
 
+BASELINE_SET = {"solver.rtol": 1e-6, "solver.atol": 1e-6}  # the defaults before issue 8
 SPEC = {"name": "bench", "manipulators": ["1rpr", "2rpr", "3rpr"], "duration": 0.1,
         "rate": 10000, "axes": {"trajectory.frequency": {"start": 2, "stop": 17, "step": 1}},
         "metrics": ["max_deviation_mm", "mean_deviation_mm", "first_natural_frequency_Hz"]}
@@ -35,8 +38,11 @@ def main() -> None:
             dask = runner.run(s, Path(tmp) / "dask", scheduler=cluster.scheduler_address,
                               progress=False)
         same = read_table(Path(tmp) / "pool").equals(read_table(Path(tmp) / "dask"))
-    for r in (local, dask):
-        print(f"{r['backend']:<32} {r['computed']} points in {r['seconds']:6.2f} s = "
+        former = runner.run(spec.from_dict({**SPEC, "set": BASELINE_SET}, "bench"),
+                            Path(tmp) / "former", workers=args.workers, progress=False)
+    former["backend"] += " (former 1e-6/1e-6)"
+    for r in (local, dask, former):
+        print(f"{r['backend']:<44} {r['computed']} points in {r['seconds']:6.2f} s = "
               f"{r['points_per_s']:6.2f} simulations/s (setup {r['setup_s']:.2f} s)")
     print(f"tables identical: {same}")
 

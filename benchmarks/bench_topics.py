@@ -24,6 +24,7 @@ from integration.harness import Launcher, assert_clean_exit, read_probe  # noqa:
 
 STATE = (topics.CLOCK, topics.JOINT_STATES, topics.MODAL_STATES, topics.TIP_DEFLECTION,
          topics.PLATFORM_POSE)
+UNPACED_TARGET = 2.0  # issue 8: unpaced 3-RPR pipeline RTF on 2 cores (goal 4)
 MARKER_EVERY = 20  # default marker_rate 50 Hz at 1 kHz
 
 
@@ -82,7 +83,8 @@ def main() -> int:
     for r in rows:
         if r["factor"] == 0:
             print(f"unpaced: real-time factor {r['achieved']:.3f}, "
-                  f"{sum(r['lost'].values())} of {r['sent']} messages lost")
+                  f"{sum(r['lost'].values())} of {r['sent']} messages lost "
+                  f"(issue 8: target >= {UNPACED_TARGET:g}, before 1.0-1.26 for the 3-RPR)")
     return 0
 
 
