@@ -1,6 +1,10 @@
-"""The topic contract (DESIGN.md), defined once: names, message types, frames, joint names.
+"""The topic contract (DESIGN.md), defined once: names, message types, QoS, frames, joints.
 
-Plain data, no rclpy import: nodes, recorder and the offline bag analysis all read it.
+Plain data, no rclpy import: nodes, recorder, replay and the offline bag analysis all read
+it (nodes/qos.py turns a Qos into an rclpy profile). Names are written as a bag and a
+single user without a namespace see them (/rpr/..., /clock); the nodes create them
+relative (Topic.relative), so a pipeline started in a namespace (`-r __ns:=/run1`, what the
+launcher does) keeps all of its topics, its clock included, under that namespace.
 """
 from __future__ import annotations
 
@@ -10,17 +14,47 @@ BASE_FRAME = "base"
 
 
 @dataclass(frozen=True)
+class Qos:
+    """A topic's QoS as plain data: KEEP_LAST history of `depth`, reliable or best effort,
+    latched (transient local) or volatile; a subscriber keeps `subscriber_depth` (default
+    depth) messages queued."""
+    depth: int
+    reliable: bool = True
+    latched: bool = False
+    subscriber_depth: int | None = None
+
+
+# State topics and /clock: reliable, with one second of 1 kHz samples buffered so that a
+# subscriber that falls briefly behind catches up instead of losing samples.
+STATE_QOS = Qos(depth=1000)
+# /rpr/actuator_command: the latest preview is latched (transient local), so a simulator that
+# starts after the trajectory node still receives the preview that covers t = 0.
+COMMAND_QOS = Qos(depth=1, latched=True, subscriber_depth=10)
+# /rpr/effort_command: reliable, every command kept until taken (lockstep answers each state
+# sample with one), volatile: a command is only meaningful for the run it answers.
+EFFORT_QOS = Qos(depth=100)
+
+
+@dataclass(frozen=True)
 class Topic:
     name: str
     type: str  # ROS 2 type name, pkg/msg/Type
     description: str
+    qos: Qos = STATE_QOS
+
+    @property
+    def relative(self) -> str:
+        """The name the nodes create: resolved in the node's namespace (/ without one)."""
+        return self.name.lstrip("/")
 
 
 CLOCK = Topic("/clock", "rosgraph_msgs/msg/Clock", "simulation time")
 JOINT_STATES = Topic("/rpr/joint_states", "sensor_msgs/msg/JointState",
                      "rho_i (m, m/s), theta_i and the platform angle phi_p (rad, rad/s); "
-                     "effort = the driving multipliers: force (N) on rho_d, torque (N m) on "
-                     "theta_d and the torque (N m) holding phi_p, 0 on passive joints")
+                     "effort: prescribed = the driving multipliers: force (N) on rho_d, torque "
+                     "(N m) on theta_d and the torque (N m) holding phi_p; effort mode = the "
+                     "applied (saturated) efforts, in lockstep those held over "
+                     "[t_k-1, t_k]; 0 on passive joints")
 MODAL_STATES = Topic("/rpr/modal_states", "sensor_msgs/msg/JointState",
                      "eta_i_j (m) and rates (m/s) of every link mode")
 TIP_DEFLECTION = Topic("/rpr/tip_deflection", "sensor_msgs/msg/JointState",
@@ -32,22 +66,31 @@ REFERENCE_POSE = Topic("/rpr/reference_pose", "geometry_msgs/msg/PoseStamped",
                        "desired platform pose (Eq 22), frame base")
 ACTUATOR_COMMAND = Topic("/rpr/actuator_command", "trajectory_msgs/msg/JointTrajectory",
                          "rho_d, theta_d, phi_p: positions, velocities, accelerations over "
-                         "a short preview horizon")
+                         "a short preview horizon; header.frame_id names the pipeline "
+                         "(manipulator and trajectory identity)", COMMAND_QOS)
+EFFORT_COMMAND = Topic("/rpr/effort_command", "sensor_msgs/msg/JointState",
+                       "effort mode: efforts (N on rho_i, N m on theta_i and phi_p) of the "
+                       "actuated joints by name, any order; header.stamp = the sim time of "
+                       "the state sample they answer", EFFORT_QOS)
 MARKERS = Topic("/rpr/markers", "visualization_msgs/msg/MarkerArray",
                 "deformed links (line strips) and platform (triangle) for RViz / Foxglove")
 
 # The simulator's status topics, outside the recorded contract (ALL).
 SIMULATION_STATE = Topic("/rpr/simulation_state", "std_msgs/msg/UInt8",
                          "the simulation state, latched: 0 stopped, 1 playing, 2 paused, "
-                         "3 quitting (the numbers of simulation_interfaces/SimulationState)")
+                         "3 quitting (the numbers of simulation_interfaces/SimulationState)",
+                         Qos(depth=1, latched=True))
 DIAGNOSTICS = Topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray",
-                    "the simulator's status at 1 Hz of wall time (ROS diagnostics convention)")
+                    "the simulator's status at 1 Hz of wall time (ROS diagnostics convention)",
+                    Qos(depth=10))
 
 SIMULATOR_TOPICS = (CLOCK, JOINT_STATES, MODAL_STATES, TIP_DEFLECTION, PLATFORM_POSE, MARKERS)
 # The trajectory node's gate topic (/rpr/reference_pose) last, as the simulator's: a recorder
 # subscribes in this order, so a gate matched means the other topics are matched too.
 TRAJECTORY_TOPICS = (ACTUATOR_COMMAND, REFERENCE_POSE)
+CONTROLLER_TOPICS = (EFFORT_COMMAND,)
 ALL = SIMULATOR_TOPICS + TRAJECTORY_TOPICS
+BY_NAME = {t.name: t for t in ALL}
 
 
 PLATFORM_JOINT = "phi_p"  # the platform angle, driven by Eq (25)

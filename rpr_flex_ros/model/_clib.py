@@ -49,7 +49,8 @@ class Model(ctypes.Structure):
                 ("attachment_radius", _F64), ("load", _F64 * 3), ("harmonic", _F64 * 3),
                 ("harmonic_omega", _F64), ("harmonic_phase", _F64),
                 ("chains", _PTR), ("mean", _PTR), ("moment", _PTR), ("tip", _PTR),
-                ("stiffness", _PTR), ("damping", _PTR)]
+                ("stiffness", _PTR), ("damping", _PTR), ("n_actuated", _I64),
+                ("actuated", _I64 * 3)]
 
 
 class RunOptions(ctypes.Structure):
@@ -101,6 +102,8 @@ _check_layout()
 STATUS = _names("rpr_status_name")          # ok, singular, ..., no_memory, bad_option
 METHODS = _names("rpr_method_name")         # integrators: dop853, ...
 ACTUATIONS = _names("rpr_actuation_name")   # actuation modes: prescribed, ...
+_rows = declare("rpr_actuation_rows", LONG, LONG)
+ACTUATION_ROWS = {name: int(_rows(i)) for name, i in ACTUATIONS.items()}  # driving rows
 
 
 def check_status(status: int, what: str) -> None:
