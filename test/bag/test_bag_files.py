@@ -201,7 +201,8 @@ def test_a_bag_with_a_reset_is_analysed_as_two_runs(tmp_path, offline_1rpr):
     for key, res in (("1rpr#1", offline_1rpr), ("1rpr#2", short)):
         want = study.result_metrics(res, 0.1)
         got = results[key]
-        assert got["samples"] == len(res.t) and got["samples_missing"] == 0, key
+        # missing: against the 0.1 s study window of 101 samples; run 2 stopped at 30 ms
+        assert got["samples"] == len(res.t) and got["samples_missing"] == 101 - len(res.t), key
         assert got["max_deviation_mm"] == pytest.approx(want["max_deviation_mm"], rel=1e-9)
 
 
