@@ -34,6 +34,7 @@ import math
 import numpy as np
 
 from . import _clib as C
+from . import params
 from .kinematics import Layout
 from .modes import modal_integrals
 from .params import Manipulator
@@ -44,13 +45,15 @@ class Packed:
     its pointers refer to, kept alive here: chains (n, 3) and the modal rows (r each) mean
     a_j, moment b_j, tip psi_j(1), stiffness k_j (N/m), damping c_j (N s/m)."""
 
-    def __init__(self, m: Manipulator, actuation: str = "prescribed"):
+    def __init__(self, m: Manipulator, actuation: str | None = None):
+        actuation = actuation or m.actuation.mode  # effort: closure rows only, Q_q += u_q
+        act = list(params.joint_indices(m, m.actuated)) if actuation == "effort" else []
         lk, mi = m.link, modal_integrals(m.r)
         mass, ei, l = lk.mass, lk.bending_stiffness, lk.length
         stiff = ei * mi.alpha ** 4 / l ** 3
         omega = np.sqrt(stiff / mass)
         ld = m.load
-        self.layout = Layout(m.n, m.r)
+        self.layout = Layout(m.n, m.r, C.ACTUATION_ROWS[actuation])
         self.chains = np.array([[c.base_joint[0], c.base_joint[1], c.attachment_angle]
                                 for c in m.chains], np.float64)
         self.mean, self.moment, self.tip = (np.ascontiguousarray(a, np.float64)
@@ -70,7 +73,8 @@ class Packed:
             harmonic_omega=2.0 * math.pi * ld.harmonic_frequency,
             harmonic_phase=ld.harmonic_phase,
             **{k: getattr(self, k).ctypes.data
-               for k in ("chains", "mean", "moment", "tip", "stiffness", "damping")})
+               for k in ("chains", "mean", "moment", "tip", "stiffness", "damping")},
+            n_actuated=len(act), actuated=(C.LONG * 3)(*(act + [0, 0, 0])[:3]))
         self.address = ctypes.addressof(self.struct)
 
 
