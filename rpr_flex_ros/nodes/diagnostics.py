@@ -48,8 +48,8 @@ class Monitor:
         with self._lock:
             self._last = (time.monotonic(), self._t, self._steps, self._cpu)
 
-    def status(self, state: int, stamp) -> DiagnosticArray:
-        """The status of the last PERIOD; resets the window."""
+    def status(self, state: int, stamp, extra: dict[str, str]) -> DiagnosticArray:
+        """The status of the last PERIOD (extra: further key/values); resets the window."""
         now = time.monotonic()
         with self._lock:
             wall0, t0, steps0, cpu0 = self._last
@@ -69,7 +69,7 @@ class Monitor:
                   "cpu_time_per_step_s": f"{cpu / steps:.3e}" if steps else "n/a",
                   "closure_residual_m": f"{residual:.3e}",
                   "samples_published": str(samples),
-                  "sim_time_s": f"{t:.6f}"}
+                  "sim_time_s": f"{t:.6f}", **extra}
         return self._array(stamp, level, message, values)
 
     def fault(self, message: str, stamp) -> DiagnosticArray:

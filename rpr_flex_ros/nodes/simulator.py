@@ -111,8 +111,13 @@ class SimulatorNode(Node):
         self.get_logger().info(f"simulation {ctl.NAMES[state]}")
 
     def _diagnose(self) -> None:
+        extra = {}
+        if self.m.effort_mode:  # wall time since the last effort command arrived
+            latest = self.inbox.latest
+            extra["command_age_s"] = (f"{time.monotonic() - latest[2]:.3f}" if latest
+                                      else "none yet")
         self.diag_pub.publish(self.monitor.status(self.control.state,
-                                                  self.get_clock().now().to_msg()))
+                                                  self.get_clock().now().to_msg(), extra))
 
     def fault(self, message: str) -> None:
         """Called by process.run on an error before exit: ERROR on /diagnostics."""
