@@ -28,3 +28,9 @@ class SimulationStateWatch:
     def paused(self) -> bool:
         """The simulator is paused or stopped: no /clock is due, peer timeouts wait."""
         return self.state in (ctl.PAUSED, ctl.STOPPED)
+
+    @property
+    def ended(self) -> bool:
+        """The simulator said its run is over (quitting): a silent /clock is its end, not a
+        stall, however long its publisher takes to leave the graph."""
+        return self.state == ctl.QUITTING

@@ -243,6 +243,7 @@ class SimulatorNode(Node):
         # The run is over: once its last tick is delivered, /clock's publisher leaves the
         # graph at once, so a trajectory node tells this end from a stall (peer_timeout)
         # however long the other topics take to be acknowledged.
+        self.control.end()  # latched "quitting" first: peers tell this end from a stall
         clock = self.pub.pop(topics.CLOCK)
         clock.wait_for_all_acked(process.ACK_TIMEOUT)
         self.destroy_publisher(clock)

@@ -115,8 +115,9 @@ class TrajectoryNode(Node):
         spinner.check()
 
     def _check_clock(self) -> None:
-        """A run's /clock silent for peer_timeout: its simulator is gone. One that left the
-        graph ended its run (wait for the next); one still in it stalled or was killed. A
+        """A run's /clock silent for peer_timeout: its simulator is gone. One that said
+        "quitting" or left the graph ended its run (wait for the next); one still in it
+        stalled or was killed. A
         paused simulation (its latched state says so) stops the clock by design."""
         if self.simulation.paused and self.clock_heard is not None:
             self.clock_heard = time.monotonic()
@@ -124,7 +125,7 @@ class TrajectoryNode(Node):
                 time.monotonic() - self.clock_heard <= self.peer_timeout:
             return
         t = self.get_clock().now().nanoseconds / messages.NS
-        if self.count_publishers(self.clock_topic):
+        if self.count_publishers(self.clock_topic) and not self.simulation.ended:
             raise PeerError(f"{self.clock_topic} silent for {self.peer_timeout:g} s "
                             f"(peer_timeout) at t = {t:g} s while its publisher is still "
                             "there: the simulator stalled or was killed")
