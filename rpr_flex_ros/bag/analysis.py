@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import output, topics
+from .. import output, study, topics
 from ..errors import BagError, ParameterError, quote
 from ..metrics import deviation, run_metrics
 from ..model import params
@@ -75,8 +75,13 @@ class Run:
         out = run_metrics(self.t, self.deviation, self.tip, self.actuator,
                           np.full(len(self.t), np.nan), w)
         out.pop("max_constraint_residual_m")  # the closure residual is not on the topics
+        # the paper's figures only beside a run of the paper's study (its trajectory and
+        # window, known from the recorded parameters), none beside anything else
+        paper = study.paper_figures(self.key, self.manipulator(), w) if self.parameters else {}
         return {"bag": str(self.bag), "manipulator": self.key, **out,
-                "samples_missing": self.missing}
+                "samples_missing": self.missing,
+                "paper_max_deviation_mm": paper.get("max_deviation_mm"),
+                "paper_mean_deviation_mm": paper.get("mean_deviation_mm")}
 
 
 READ = (topics.PLATFORM_POSE, topics.REFERENCE_POSE, topics.TIP_DEFLECTION, topics.JOINT_STATES)

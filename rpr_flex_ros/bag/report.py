@@ -4,7 +4,6 @@ from __future__ import annotations
 import math
 
 from .. import __version__, output
-from ..study import PAPER
 
 
 def _mm(v, digits=3) -> str:
@@ -25,9 +24,9 @@ def table(results: dict[str, dict], offline: dict[str, dict] | None = None,
         head += ["compare max, 10 kHz (mm)"]
     rows = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for key, r in results.items():
-        paper = PAPER.get(key, {})
-        cells = [key, _mm(r["max_deviation_mm"], 4), _mm(paper.get("max_deviation_mm")),
-                 _mm(r["mean_deviation_mm"]), _mm(paper.get("mean_deviation_mm"), 2),
+        paper_max, paper_mean = r["paper_max_deviation_mm"], r["paper_mean_deviation_mm"]
+        cells = [key, _mm(r["max_deviation_mm"], 4), "-" if paper_max is None else _mm(paper_max),
+                 _mm(r["mean_deviation_mm"]), "-" if paper_mean is None else _mm(paper_mean, 2),
                  _mm(r["rms_deviation_mm"]), _mm(r["max_tip_deflection_mm"], 4),
                  _mm(r["peak_actuator_force_N"], 3), _mm(r["peak_actuator_torque_Nm"], 4),
                  _mm(r["peak_platform_torque_Nm"], 4), str(r["samples"]),

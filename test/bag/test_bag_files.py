@@ -201,8 +201,9 @@ def test_a_bag_with_a_reset_is_analysed_as_two_runs(tmp_path, offline_1rpr):
     for key, res in (("1rpr#1", offline_1rpr), ("1rpr#2", short)):
         want = study.result_metrics(res, 0.1)
         got = results[key]
-        # missing: against the 0.1 s study window of 101 samples; run 2 stopped at 30 ms
-        assert got["samples"] == len(res.t) and got["samples_missing"] == 101 - len(res.t), key
+        # run 2 stopped at 30 ms: figured over what it has, `samples` says how many, and
+        # no sample is missing between its first and last
+        assert got["samples"] == len(res.t) and got["samples_missing"] == 0, key
         assert got["max_deviation_mm"] == pytest.approx(want["max_deviation_mm"], rel=1e-9)
 
 
@@ -249,3 +250,19 @@ def test_analyze_truncated_bag_exits_2_with_one_line(tmp_path, capsys):
     assert cli.main(["analyze", str(tmp_path / "a.mcap")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "rpr-flex bag check" in err[0]
+
+
+def test_the_papers_figures_stand_only_beside_the_papers_study(tmp_path, offline_1rpr):
+    # the paper's 8.474 mm belongs to the 1-RPR on the Eq 22 circle at 10 Hz over 100 ms; a
+    # 5 Hz run recorded as 1rpr must not be printed beside it (issue 11, class 6)
+    from rpr_flex_ros.bag.report import table
+    slow = simulate(params.load("1rpr", {"trajectory.frequency": 5.0}), 0.1, rate=1000.0)
+    synthetic.write(tmp_path / "paper.mcap", offline_1rpr, "1rpr")
+    synthetic.write(tmp_path / "slow.mcap", slow, "1rpr")
+    _, results = analysis.analyze([tmp_path / "paper.mcap", tmp_path / "slow.mcap"])
+    assert results["1rpr"]["paper_max_deviation_mm"] == study.PAPER["1rpr"]["max_deviation_mm"]
+    assert results["slow"]["paper_max_deviation_mm"] is None
+    rows = {line.split(" | ")[0].strip("| "): line.split(" | ") for line in
+            table(results).splitlines()[2:]}
+    assert rows["1rpr"][2] == f"{study.PAPER['1rpr']['max_deviation_mm']:.3f}"
+    assert rows["slow"][2] == rows["slow"][4] == "-"
