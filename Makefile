@@ -4,7 +4,8 @@ PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
-# Localhost-only DDS, fast discovery, logs out of $HOME (shared notes/ros2_wheels.md).
+# Localhost-only DDS (no multicast out of eth0), fast discovery (the Fast DDS profile cuts
+# ~3 s to ~0.3 s), logs out of $HOME (rclpy.init fails when HOME is unset without it).
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export FASTRTPS_DEFAULT_PROFILES_FILE := $(CURDIR)/msg_config/fast_announce.xml
 export ROS_LOG_DIR ?= $(CURDIR)/log/ros
