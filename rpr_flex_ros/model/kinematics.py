@@ -91,7 +91,13 @@ def check_trajectory(m: Manipulator, duration: float, samples_per_period: int = 
     span = duration if f == 0 else min(duration, 1.0 / f)
     count = max(2, int(math.ceil(samples_per_period * (span * f if f else 1.0))) + 1)
     t = np.linspace(0.0, span, count)
-    rho, _ = rigid_ik(m, reference(m, t).pos)
+    check_poses(m, t, reference(m, t).pos)
+
+
+def check_poses(m: Manipulator, t: np.ndarray, pos: np.ndarray) -> None:
+    """Raise WorkspaceError naming the chain and the first time t[k] at which the rigid
+    stroke of the platform poses pos (K, 3) leaves [0, l]."""
+    rho, _ = rigid_ik(m, pos)
     lo, hi = 0.0, m.link.length
     for i in range(m.n):
         bad = np.flatnonzero((rho[:, i] < lo) | (rho[:, i] > hi))

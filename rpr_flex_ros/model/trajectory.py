@@ -8,12 +8,12 @@ kinematics of that chain, with their derivatives in closed form. The loops are c
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from . import _clib as C
-from .params import Manipulator
+from .params import Manipulator, Trajectory
 
 # called on every interval of the stepping API: arrays checked here, passed as addresses
 _P, _D, _L = C.VOIDP, C.DBL, C.LONG
@@ -58,7 +58,7 @@ def _pose_rows(pose: PoseDerivatives) -> np.ndarray:
                                           np.reshape(pose.acc, (-1, 3))], 1), dtype=float)
 
 
-def _reference_rows(m: Manipulator, t: np.ndarray) -> np.ndarray:
+def _reference_rows(m: Manipulator, t) -> np.ndarray:
     tr = m.trajectory
     cx, cy = tr.centre_xy
     out = np.empty((t.size, 3, 3))
@@ -96,8 +96,146 @@ def driving(m: Manipulator, t):
     """Driving coordinates (rho_d, theta_d, phi_p) of the driven chain at t: pos, vel, acc,
     each of shape t.shape + (3,). This is what /rpr/actuator_command carries."""
     t = np.asarray(t, float)
-    rows = _reference_rows(m, t)
+    return _driving_rows(m, _reference_rows(m, t), t.shape)
+
+
+def _driving_rows(m: Manipulator, rows: np.ndarray, shape: tuple) -> tuple:
     ik = _ik_rows(m, m.driven_chain - 1, rows)
     out = np.concatenate([ik, rows[:, :, 2:3]], axis=2)  # (K, 3, 3): rho, theta, phi_p
-    shape = t.shape + (3,)
+    shape = shape + (3,)
     return out[:, 0].reshape(shape), out[:, 1].reshape(shape), out[:, 2].reshape(shape)
+
+
+# ---------------------------------------------------------------- live changes (C2 blends)
+
+def smoothstep(tau):
+    """Quintic s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5 on [0, 1] (clipped outside) with its
+    first two derivatives and its integral from 0: s, s', s'' vanish at both ends except
+    s(1) = 1, so a blend weighted by s joins position, velocity and acceleration."""
+    tau = np.clip(tau, 0.0, 1.0)
+    s = tau ** 3 * (10.0 - 15.0 * tau + 6.0 * tau ** 2)
+    ds = 30.0 * tau ** 2 * (1.0 - tau) ** 2
+    dds = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau)
+    integral = tau ** 4 * (2.5 - 3.0 * tau + tau ** 2)
+    return s, ds, dds, integral
+
+
+@dataclass(frozen=True)
+class Change:
+    """From start on, the circle blends from `old` to `new` over blend_time (s): radius,
+    centre and orientation along smoothstep s, the angular rate omega too, and the phase
+    theta is the integral of omega from theta0 = theta(start) (no phase jump when the
+    frequency changes). After the blend the new circle runs on at its own omega."""
+    start: float
+    blend_time: float
+    old: Trajectory
+    new: Trajectory
+    theta0: float
+
+    def phase_end(self) -> float:
+        """theta at start + blend_time."""
+        w0, w1 = (2.0 * math.pi * tr.frequency for tr in (self.old, self.new))
+        return self.theta0 + self.blend_time * (w0 + 0.5 * (w1 - w0))  # int of s over [0,1]
+
+    def rows(self, t: np.ndarray) -> np.ndarray:
+        """(K, 3, 3) rows pos/vel/acc of (x_p, y_p, phi_p) at times t >= start."""
+        T = self.blend_time
+        s, ds, dds, integral = smoothstep((t - self.start) / T)
+        late = t > self.start + T
+        (ax, ay), (bx, by) = self.old.centre_xy, self.new.centre_xy
+        a, b = self.old, self.new
+        w0, w1 = 2.0 * math.pi * a.frequency, 2.0 * math.pi * b.frequency
+        # each blended quantity q = q0 + s dq: value, rate ds/T dq, acceleration dds/T^2 dq
+        def blend(q0, q1):
+            dq = q1 - q0
+            return q0 + s * dq, ds / T * dq, dds / T ** 2 * dq
+        cx, cy, radius, phi = (blend(ax, bx), blend(ay, by), blend(a.radius, b.radius),
+                               blend(a.orientation, b.orientation))
+        w, dw, _ = blend(w0, w1)
+        theta = np.where(late, self.phase_end() + w1 * (t - self.start - T),
+                         self.theta0 + T * (w0 * np.clip((t - self.start) / T, 0, 1)
+                                            + (w1 - w0) * integral))
+        c, sn = np.cos(theta), np.sin(theta)
+        e, e_perp = np.stack([c, sn], -1), np.stack([-sn, c], -1)
+        R, dR, ddR = (q[:, None] for q in radius)
+        W, dW = w[:, None], dw[:, None]
+        out = np.empty((t.size, 3, 3))
+        out[:, 0, :2] = np.stack([cx[0], cy[0]], -1) + R * e
+        out[:, 1, :2] = np.stack([cx[1], cy[1]], -1) + dR * e + R * W * e_perp
+        out[:, 2, :2] = (np.stack([cx[2], cy[2]], -1) + (ddR - R * W ** 2) * e
+                         + (2.0 * dR * W + R * dW) * e_perp)
+        out[:, :, 2] = np.stack(phi, -1)
+        return out
+
+
+class Plan:
+    """The reference over time with live changes: Eq (22) of the manipulator until the
+    first change, then each Change from its start. Immutable: `changed` returns a new plan
+    that equals this one before the change's start, so a preview already sent stays valid."""
+
+    def __init__(self, m: Manipulator, changes: tuple[Change, ...] = ()) -> None:
+        self.m = m
+        self.changes = changes
+
+    @property
+    def trajectory(self) -> Trajectory:
+        """The circle the plan ends on."""
+        return self.changes[-1].new if self.changes else self.m.trajectory
+
+    @property
+    def settled(self) -> float:
+        """Time (s) from which the last change's blend is over (0 without changes)."""
+        return self.changes[-1].start + self.changes[-1].blend_time if self.changes else 0.0
+
+    def changed(self, start: float, blend_time: float, **fields) -> "Plan":
+        """The plan with a blend from the current circle to one with `fields` replaced
+        (radius, frequency, orientation, centre), starting at start (s; not before the end
+        of a blend still in progress). ValueError for a non-positive blend_time."""
+        if not blend_time > 0:
+            raise ValueError(f"blend_time = {blend_time} s must be > 0")
+        start = max(start, self.settled)
+        theta0 = self._phase(start)
+        change = Change(start, blend_time, self.trajectory, replace(self.trajectory, **fields),
+                        theta0)
+        return Plan(self.m, self.changes + (change,))
+
+    def _phase(self, t: float) -> float:
+        """Circle angle theta at t >= settled."""
+        if not self.changes:
+            return 2.0 * math.pi * self.m.trajectory.frequency * t
+        last = self.changes[-1]
+        return last.phase_end() + 2.0 * math.pi * last.new.frequency * (t - self.settled)
+
+    def rows(self, t) -> np.ndarray:
+        """(K, 3, 3) rows pos/vel/acc of the platform pose at the times t (s)."""
+        t = np.ascontiguousarray(t, dtype=float).ravel()
+        out = _reference_rows(self.m, t)  # Eq 22, bit for bit the unchanged reference
+        for change in self.changes:
+            later = t >= change.start
+            if later.any():
+                out[later] = change.rows(t[later])
+        return out
+
+    def reference(self, t) -> PoseDerivatives:
+        """Like reference(m, t), along the plan."""
+        t = np.asarray(t, float)
+        rows, shape = self.rows(t), t.shape + (3,)
+        return PoseDerivatives(rows[:, 0].reshape(shape), rows[:, 1].reshape(shape),
+                               rows[:, 2].reshape(shape))
+
+    def driving(self, t):
+        """Like driving(m, t), along the plan."""
+        t = np.asarray(t, float)
+        return _driving_rows(self.m, self.rows(t), t.shape)
+
+    def check_reachable(self, samples_per_period: int = 720) -> None:
+        """WorkspaceError unless the last change's blend and one revolution of the circle
+        after it (the start pose when f = 0) keep every chain in its stroke."""
+        from .kinematics import check_poses  # kinematics imports this module
+        start = self.changes[-1].start if self.changes else 0.0
+        f = self.trajectory.frequency
+        end = self.settled + (1.0 / f if f > 0 else 0.0)
+        fastest = max([f] + [c.old.frequency for c in self.changes[-1:]])
+        count = max(2, math.ceil(samples_per_period * max((end - start) * fastest, 1.0)) + 1)
+        t = np.linspace(start, end, count)
+        check_poses(self.m, t, self.reference(t).pos)
