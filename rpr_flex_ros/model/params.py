@@ -88,7 +88,7 @@ class Trajectory:
     """Desired platform motion, Eq (22): a circle at constant orientation."""
     radius: float = _p("m", "circle radius R", 0.0)
     frequency: float = _p("Hz", "revolutions per second f (0 holds the start pose)", 0.0)
-    orientation: float = _p("rad", "constant platform angle phi_p")
+    orientation: float = _p("rad", "constant platform angle phi_p", -math.pi, math.pi)
     centre: typing.Optional[tuple[float, float]] = _p(
         "m", "circle centre; null = Eq (22)'s (-R, 0), so the circle starts at O", default=None)
 

@@ -1,15 +1,23 @@
 """ROS parameters of the nodes, declared in one place: type, default, unit, range, description.
 
-Each node declares its list with `declare`, which turns rclpy's type and range rejections
-into one ParameterError line naming the parameter, the value and the limit. Values are
-read-only: a running simulation does not change its model.
+A parameter that sets a manipulator quantity (`key`, a dotted manipulator key) takes its
+unit, range and description from the model's metadata (model/params.py) and its default
+from the manipulator file, so the node, the YAML files and the docs share one range. The
+others are defined here. Each node declares its list with `declare`, which turns rclpy's
+type and range rejections into one ParameterError line naming the parameter, the value and
+the limit. Parameters marked `live` change at run time through `on_set`; every other one
+is refused with the reason it is fixed (`fixed`), not rclpy's bare "read-only" (which
+cannot say why), so their descriptors are not read_only.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
+import typing
 from dataclasses import dataclass
 
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
 from rclpy.exceptions import ParameterException
 from rclpy.parameter import Parameter
 
@@ -17,10 +25,14 @@ from ..errors import ParameterError
 from ..model import params
 from ..model.kinematics import check_trajectory
 
+MODEL = "the simulated model is built from it at start"
+GRID = "the sample times t_k = k / publish_rate are fixed for the run"
+
 
 @dataclass(frozen=True)
 class Spec:
-    """One parameter. default None declares a typed parameter without a value (array_type)."""
+    """One parameter. default None: typed by array_type without a value, or (with key)
+    the manipulator file's value. live: may change at run time; fixed: why it may not."""
     name: str
     default: object
     unit: str
@@ -29,28 +41,60 @@ class Spec:
     hi: float | None = None
     choices: tuple[str, ...] = ()
     array_type: Parameter.Type | None = None
+    key: str = ""
+    live: bool = False
+    fixed: str = MODEL
 
-    def descriptor(self) -> ParameterDescriptor:
+    def descriptor(self, default=None) -> ParameterDescriptor:
         unit = "" if self.unit == "-" else f" [{self.unit}]"
-        d = ParameterDescriptor(name=self.name, description=self.description + unit,
-                                read_only=True)
+        when = " Live: may be set at run time." if self.live else f" Fixed: {self.fixed}."
+        d = ParameterDescriptor(name=self.name, description=self.description + unit + when)
         if self.choices:
             d.additional_constraints = "one of: " + ", ".join(self.choices)
-        if isinstance(self.default, float) and self.lo is not None:
-            d.floating_point_range = [FloatingPointRange(from_value=float(self.lo),
-                                                         to_value=float(self.hi), step=0.0)]
-        elif isinstance(self.default, int) and self.lo is not None:
-            d.integer_range = [IntegerRange(from_value=int(self.lo), to_value=int(self.hi),
-                                            step=1)]
+        value = self.default if default is None else default
+        if self.lo is None and self.hi is None:
+            return d
+        lo = -math.inf if self.lo is None else self.lo
+        hi = math.inf if self.hi is None else self.hi
+        if isinstance(value, float):
+            d.floating_point_range = [FloatingPointRange(from_value=float(lo),
+                                                         to_value=float(hi), step=0.0)]
+        elif isinstance(value, int) and not isinstance(value, bool):
+            d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
         return d
 
     def limits(self) -> str:
         if self.choices:
             return "one of " + ", ".join(self.choices)
-        if self.lo is None:
-            return self.description
         unit = "" if self.unit == "-" else f" {self.unit}"
-        return f"{self.lo:g}..{self.hi:g}{unit}"
+        if self.lo is not None and self.hi is not None:
+            return f"{self.lo:g}..{self.hi:g}{unit}"
+        if self.lo is not None:
+            return f">= {self.lo:g}{unit}"
+        if self.hi is not None:
+            return f"<= {self.hi:g}{unit}"
+        return self.description
+
+
+def _model_field(key: str) -> tuple[dataclasses.Field, object]:
+    """The dataclass field of a dotted manipulator key and its type."""
+    cls, found = params.Manipulator, None
+    for part in key.split("."):
+        found = {f.name: f for f in dataclasses.fields(cls)}[part]
+        tp = typing.get_type_hints(cls)[part]
+        cls = tp
+    return found, tp
+
+
+def model_spec(name: str, key: str, live: bool = False, fixed: str = MODEL,
+               description: str = "") -> Spec:
+    """A parameter for the manipulator quantity `key`: unit, range and description from the
+    model's metadata, default from the manipulator file (at declare time)."""
+    f, tp = _model_field(key)
+    meta = f.metadata
+    array = Parameter.Type.DOUBLE_ARRAY if typing.get_origin(tp) is typing.Union else None
+    return Spec(name, None, meta["unit"], description or f"{meta['doc']} ({key})",
+                meta["lo"], meta["hi"], array_type=array, key=key, live=live, fixed=fixed)
 
 
 SHARED = (
@@ -60,64 +104,121 @@ SHARED = (
          "manipulator parameters as KEY=VALUE with dotted YAML keys, e.g. solver.rtol=1e-8",
          array_type=Parameter.Type.STRING_ARRAY),
     Spec("publish_rate", 1000.0, "Hz", "samples per second of simulation time; samples and "
-         "preview points lie at t_k = k / publish_rate", 1.0, 100_000.0),
+         "preview points lie at t_k = k / publish_rate", 1.0, 100_000.0, fixed=GRID),
     Spec("wait_for_subscribers", 0, "-", "before t = 0, wait until the node's gate topic "
          "(simulator: /rpr/platform_pose, trajectory: /rpr/reference_pose) has this many "
-         "subscribers, so that a recorder or a test misses no sample", 0, 1000),
+         "subscribers, so that a recorder or a test misses no sample", 0, 1000,
+         fixed="it only gates the start"),
 )
 
 SIMULATOR = SHARED + (
-    Spec("modes", 0, "-", "assumed modes per link r; 0 = the manipulator file's value", 0, 6),
+    model_spec("modes", "model.modes"),
     Spec("real_time_factor", 1.0, "-",
-         "simulation seconds per wall-clock second; 0 = as fast as possible", 0.0, 1000.0),
+         "simulation seconds per wall-clock second; 0 = as fast as possible", 0.0, 1000.0,
+         live=True),
     Spec("duration", 0.0, "s", "publish the state at t = duration and exit 0; 0 = run until "
-         "stopped", 0.0, 1.0e6),
+         "stopped", 0.0, 1.0e6, fixed="the run's end is set at start"),
     Spec("reference_source", "topic", "-", "drive from /rpr/actuator_command (topic) or from "
          "the manipulator file's built-in Eq 22 reference (internal)",
-         choices=("topic", "internal")),
+         choices=("topic", "internal"), fixed="the drive is chosen at start"),
     Spec("marker_rate", 50.0, "Hz", "/rpr/markers per second of simulation time, on every "
-         "round(publish_rate / marker_rate)-th sample; 0 = no markers", 0.0, 100_000.0),
+         "round(publish_rate / marker_rate)-th sample; 0 = no markers", 0.0, 100_000.0,
+         live=True),
 )
+# The recorder's copy of the modes (its manipulator is optional, so 0 stands for the file's).
+MODES_OR_FILE = Spec("modes", 0, "-", "assumed modes per link r; 0 = the manipulator "
+                     "file's value", 0, _model_field("model.modes")[0].metadata["hi"])
 
 TRAJECTORY = SHARED + (
-    Spec("radius", 0.03, "m", "circle radius R (Eq 22)", 0.0, 1.0),
-    Spec("frequency", 10.0, "Hz", "revolutions per second f (Eq 22)", 0.0, 1000.0),
-    Spec("orientation", math.pi / 4, "rad", "constant platform angle phi_p (Eq 22)",
-         -math.pi, math.pi),
-    Spec("centre", None, "m", "circle centre [x, y]; unset = Eq 22's (-R, 0), the circle "
-         "starts at the origin", array_type=Parameter.Type.DOUBLE_ARRAY),
+    model_spec("radius", "trajectory.radius", live=True),
+    model_spec("frequency", "trajectory.frequency", live=True),
+    model_spec("orientation", "trajectory.orientation", live=True),
+    model_spec("centre", "trajectory.centre", live=True,
+               description="circle centre [x, y]; unset = Eq 22's (-R, 0), the circle starts "
+                           "at the origin, and follows R when R changes (trajectory.centre)"),
+    Spec("blend_time", 0.05, "s", "a live change of radius, frequency, orientation or centre "
+         "blends C2 (quintic smoothstep, integrated phase) over this time of sim time, from "
+         "the end of the preview already sent", 1.0e-3, 10.0, live=True),
     Spec("preview_horizon", 0.05, "s", "time span of each /rpr/actuator_command preview; "
-         "a new one is sent every half horizon of simulation time", 1.0e-4, 10.0),
+         "a new one is sent every half horizon of simulation time", 1.0e-4, 10.0,
+         fixed="the preview length is set at start"),
 )
 
 
-def declare(node, specs: tuple[Spec, ...]) -> dict[str, object]:
-    """Declare every spec on node and return {name: value}; unset arrays read as None."""
-    values = {}
+def declare(node, specs: tuple[Spec, ...], apply=None) -> dict[str, object]:
+    """Declare every spec on node and return {name: value}; unset arrays read as None.
+    Specs with a key take their default from the manipulator named by the parameters
+    declared before them (manipulator, overrides). `ros2 param set` on the node then goes
+    to apply({name: value}) for live specs, which returns None (accepted) or the reason
+    it refuses; every other spec is refused naming why it is fixed."""
+    values, base = {}, None
     for spec in specs:
-        default = spec.array_type if spec.default is None else spec.default
+        default = spec.default
+        if spec.key:
+            base = base or manipulator(values)
+            default = _file_value(base, spec.key)
+        if default is None:
+            default = spec.array_type
         try:
-            value = node.declare_parameter(spec.name, default, spec.descriptor()).value
+            value = node.declare_parameter(spec.name, default,
+                                           spec.descriptor(_plain(default))).value
         except ParameterException as exc:
             raise ParameterError(f"parameter {spec.name} rejected ({exc}): must be "
-                                 f"{_kind(spec)}, {spec.limits()}") from None
+                                 f"{_kind(spec, default)}, {spec.limits()}") from None
         if spec.choices and value not in spec.choices:
             raise ParameterError(f"parameter {spec.name} = {value!r} is not {spec.limits()}")
-        values[spec.name] = value
+        values[spec.name] = list(value) if spec.array_type and value is not None else value
+    _serve_set(node, specs, apply)
     return values
 
 
-def _kind(spec: Spec) -> str:
+def _file_value(m: params.Manipulator, key: str):
+    value = m
+    for part in key.split("."):
+        value = getattr(value, part)
+    return list(value) if isinstance(value, tuple) else value
+
+
+def _plain(default):
+    return None if isinstance(default, Parameter.Type) else default
+
+
+def model_values(specs: tuple[Spec, ...], values: dict[str, object]) -> dict[str, object]:
+    """{manipulator key: value} of the specs that set a manipulator quantity."""
+    return {s.key: values[s.name] for s in specs if s.key}
+
+
+def _serve_set(node, specs: tuple[Spec, ...], apply) -> None:
+    by_name = {s.name: s for s in specs}
+
+    def callback(changed) -> SetParametersResult:
+        live = {}
+        for p in changed:
+            spec = by_name.get(p.name)
+            if spec is None:  # use_sim_time and other rclpy parameters
+                continue
+            if not (spec.live and apply):
+                return SetParametersResult(successful=False, reason=(
+                    f"{p.name} cannot change while {node.get_name()} runs: {spec.fixed}"))
+            live[p.name] = list(p.value) if spec.array_type else p.value
+        reason = apply(live) if live else None
+        return SetParametersResult(successful=reason is None, reason=reason or "")
+
+    node.add_on_set_parameters_callback(callback)
+
+
+def _kind(spec: Spec, default) -> str:
     if spec.array_type is not None:
         return "a list of " + spec.array_type.name.split("_")[0].lower()
     return {bool: "a bool", int: "an integer", float: "a double (write 5.0, not 5)",
-            str: "a string"}[type(spec.default)]
+            str: "a string", list: "a list"}[type(default)]
 
 
 def manipulator(values: dict[str, object], extra: dict[str, object] | None = None,
                 modes: int | None = None) -> params.Manipulator:
-    """The validated Manipulator named by the shared parameters, with overrides applied."""
-    overrides = dict(params.parse_override(text) for text in values["overrides"] or ())
+    """The validated Manipulator named by the shared parameters, with overrides applied,
+    then extra ({dotted key: value}, e.g. model_values)."""
+    overrides = dict(params.parse_override(text) for text in values.get("overrides") or ())
     overrides.update(extra or {})
     return params.load(values["manipulator"], overrides, modes)
 

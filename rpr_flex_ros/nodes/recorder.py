@@ -51,7 +51,7 @@ RECORDER = (
     Spec("manipulator", "", "-", "1rpr | 2rpr | 3rpr | YAML path whose parameters are "
          "recorded as metadata ('' = none)"),
     next(s for s in parameters.SHARED if s.name == "overrides"),
-    next(s for s in parameters.SIMULATOR if s.name == "modes"),
+    parameters.MODES_OR_FILE,
     Spec("gate_topic", topics.PLATFORM_POSE.name, "-", "subscribed last, once every other "
          "topic has a matched publisher ('' = no gate)"),
     Spec("gate_timeout", 30.0, "s", "open the gate anyway after this long", 0.0, 3600.0),

@@ -3,7 +3,9 @@
 Sample k is computed at t_k = k / publish_rate, from the drive of /rpr/actuator_command
 (reference_source=topic: waits while the preview does not reach t_k) or from the built-in
 reference, so the result never depends on message timing. Publishing is paced to
-real_time_factor (or as fast as the model runs). The node holds no physics.
+real_time_factor (or as fast as the model runs). real_time_factor and marker_rate are live
+(`ros2 param set`): they change what the wall clock sees, never a sample's values. The node
+holds no physics.
 """
 from __future__ import annotations
 
@@ -19,26 +21,26 @@ from ..errors import IntegrationError, ParameterError
 from ..model.kinematics import Layout, deformed_links, platform_corners
 from ..model.solver import Result, Simulation
 from . import messages, parameters, process, qos
+from .pacing import POLL, Pacer
 from .preview import Preview
 from .stop import Stop
 
 NAME = "simulator_node"
-POLL = 0.1          # s, longest a wait goes without looking at the stop flag
 WAIT_NOTICE = 5.0   # s of waiting between two log lines about it
 
 
 class SimulatorNode(Node):
     def __init__(self) -> None:
         super().__init__(NAME)
-        v = parameters.declare(self, parameters.SIMULATOR)
-        self.m = parameters.manipulator(v, modes=v["modes"] or None)
-        self.rate, self.rtf = v["publish_rate"], v["real_time_factor"]
+        v = parameters.declare(self, parameters.SIMULATOR, self._on_set)
+        self.m = parameters.manipulator(v, parameters.model_values(parameters.SIMULATOR, v))
+        self.rate = v["publish_rate"]
+        self.pacer = Pacer(self.rate, v["real_time_factor"])
         self.last_k = round(v["duration"] * self.rate) if v["duration"] > 0 else None
         if self.last_k == 0:
             raise ParameterError(f"parameter duration = {v['duration']} s holds no sample at "
                                  f"publish_rate = {self.rate:g} Hz")
-        marker_rate = v["marker_rate"]
-        self.marker_every = max(1, round(self.rate / marker_rate)) if marker_rate > 0 else 0
+        self._on_set({"marker_rate": v["marker_rate"]})
         self.subscribers = v["wait_for_subscribers"]
         self.source = v["reference_source"]
         if self.source == "internal":
@@ -73,13 +75,22 @@ class SimulatorNode(Node):
             return
         self.preview.add(*messages.command_samples(msg))
 
+    def _on_set(self, live: dict) -> None:
+        """Live parameters (ranges already checked by their descriptors): always accepted."""
+        if "real_time_factor" in live:
+            self.pacer.rtf = live["real_time_factor"]
+        if "marker_rate" in live:
+            rate = live["marker_rate"]
+            self.marker_every = max(1, round(self.rate / rate)) if rate > 0 else 0
+        return None
+
     # ------------------------------------------------------------------ main loop
 
     def run(self, stop: Stop) -> None:
         m = self.m
         self.get_logger().info(
             f"{m.name}: n = {m.n}, r = {m.r}, {self.rate:g} Hz, real-time factor "
-            f"{self.rtf:g}, reference {self.source}, "
+            f"{self.pacer.rtf:g}, reference {self.source}, "
             + (f"until t = {self.last_k / self.rate:g} s" if self.last_k else "until stopped"))
         if not process.wait_for_subscribers(self, self.pub[topics.PLATFORM_POSE],
                                             self.subscribers, stop):
@@ -97,13 +108,14 @@ class SimulatorNode(Node):
         self._publish(0, sim.current())
         self.get_logger().info("publishing from t = 0")
         wall0, k = time.monotonic(), 0
+        self.pacer.start()
         while not stop.requested and (self.last_k is None or k < self.last_k):
             drive = self._drive(k + 1, stop)
             if stop.requested:
                 break
             k += 1
             res = sim.advance(k / self.rate, drive)
-            self._pace(wall0, k, stop)
+            self.pacer.wait(k, stop)
             self._publish(k, res)
         wall = time.monotonic() - wall0
         self.get_logger().info(
@@ -126,13 +138,6 @@ class SimulatorNode(Node):
             sample, polls = self.preview.wait(t_ns, POLL), polls + 1
         self.preview.discard_before(t_ns)
         return sample
-
-    def _pace(self, wall0: float, k: int, stop) -> None:
-        if self.rtf <= 0:
-            return
-        deadline = wall0 + k / self.rate / self.rtf
-        while not stop.requested and (left := deadline - time.monotonic()) > 0:
-            time.sleep(min(left, POLL))
 
     def _publish(self, k: int, res: Result) -> None:
         x, xd, act = res.x[0], res.xd[0], res.actuator[0]

@@ -8,6 +8,11 @@ later) and a new one each half horizon of sim time; /rpr/reference_pose carries 
 pose at every sample time the clock has passed, each once. With wait_for_subscribers = N the
 first preview waits until /rpr/reference_pose has N matched subscribers: the simulator,
 waiting for that preview, cannot start t = 0 before a recorder hears the reference too.
+
+radius, frequency, orientation and centre are live (`ros2 param set`): the change is checked
+for reachability (the blend and one revolution of the new circle, model.trajectory.Plan)
+and, if accepted, blends C2 over blend_time from the end of the preview already sent, so
+that preview stays valid; rclpy announces it on /parameter_events, which the recorder keeps.
 """
 from __future__ import annotations
 
@@ -19,7 +24,8 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from .. import topics
-from ..model.trajectory import driving, reference
+from ..errors import WorkspaceError
+from ..model.trajectory import Plan
 from . import messages, parameters, process, qos
 from .simulator import POLL
 from .stop import Stop
@@ -31,13 +37,11 @@ class TrajectoryNode(Node):
     def __init__(self) -> None:
         # The preview is defined in simulation time: sim time is not optional here.
         super().__init__(NAME, parameter_overrides=[Parameter("use_sim_time", value=True)])
-        v = parameters.declare(self, parameters.TRAJECTORY)
-        centre = v["centre"]
-        self.m = parameters.manipulator(v, {
-            "trajectory.radius": v["radius"], "trajectory.frequency": v["frequency"],
-            "trajectory.orientation": v["orientation"],
-            "trajectory.centre": None if centre is None else list(centre)})
+        v = parameters.declare(self, parameters.TRAJECTORY, self._on_set)
+        self.m = parameters.manipulator(v, parameters.model_values(parameters.TRAJECTORY, v))
         parameters.check_reachable(self.m)
+        self.plan = Plan(self.m)
+        self.blend_time = v["blend_time"]
         self.rate = v["publish_rate"]
         self.points = max(2, math.ceil(v["preview_horizon"] * self.rate) + 1)
         self.names = topics.drive_names(self.m.driven_chain)
@@ -63,7 +67,7 @@ class TrajectoryNode(Node):
             self.next_reference = k
         for j in range(self.next_reference, k + 1):
             t_ns = messages.sample_ns(j, self.rate)
-            p = reference(self.m, j / self.rate).pos
+            p = self.plan.reference(j / self.rate).pos
             self.ref_pub.publish(messages.set_pose(self.ref_msg, t_ns, *p))
         self.next_reference = max(self.next_reference, k + 1)
         first, last = self.preview_span
@@ -72,11 +76,31 @@ class TrajectoryNode(Node):
 
     def _send_preview(self, k0: int) -> None:
         ks = range(k0, k0 + self.points)
-        pos, vel, acc = driving(self.m, [k / self.rate for k in ks])
+        pos, vel, acc = self.plan.driving([k / self.rate for k in ks])
         t0 = messages.sample_ns(k0, self.rate)
         offsets = [messages.sample_ns(k, self.rate) - t0 for k in ks]
         self.cmd_pub.publish(messages.command(t0, offsets, self.names, pos, vel, acc))
         self.preview_span = (k0, ks[-1])
+
+    def _on_set(self, live: dict) -> str | None:
+        """A live change: None if accepted, else the reason (nothing changes then)."""
+        blend_time = live.pop("blend_time", self.blend_time)
+        fields = {name: tuple(value) if name == "centre" else value
+                  for name, value in live.items()}
+        if fields:
+            start = (self.preview_span[1] if self.preview_span[1] >= 0 else 0) / self.rate
+            plan = self.plan.changed(start, blend_time, **fields)
+            try:
+                plan.check_reachable()
+            except WorkspaceError as exc:
+                return f"refused, the trajectory is unchanged: {exc}"
+            change = plan.changes[-1]
+            self.get_logger().info(
+                f"trajectory change {', '.join(f'{k} = {v}' for k, v in live.items())}: "
+                f"blend from t = {change.start:g} s over {blend_time:g} s")
+            self.plan = plan
+        self.blend_time = blend_time
+        return None
 
     def run(self, stop: Stop) -> None:
         c = self.m.trajectory.centre_xy

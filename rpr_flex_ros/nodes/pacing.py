@@ -1,0 +1,34 @@
+"""Wall-clock pacing of the simulation loop at a real-time factor that may change while it runs.
+
+Sample k is due at wall + (k - k_a) / (rate rtf) from an anchor (wall, k_a) taken when the
+factor last changed, so a new factor acts from the next sample on (no catch-up burst and no
+stall for the samples already published). No rclpy here.
+"""
+from __future__ import annotations
+
+import time
+
+POLL = 0.1  # s, longest sleep without looking at the stop flag
+
+
+class Pacer:
+    def __init__(self, rate: float, rtf: float) -> None:
+        self.rate = rate
+        self.rtf = rtf          # target; set from another thread (a parameter callback)
+        self._anchor = None     # (wall s, sample index, rtf) of the current pace
+
+    def start(self, k: int = 0) -> None:
+        """Sample k is published now: later samples are paced from here."""
+        self._anchor = (time.monotonic(), k, self.rtf)
+
+    def wait(self, k: int, stop) -> None:
+        """Sleep until sample k is due (at once for rtf 0), or a stop is requested."""
+        wall, k_a, rtf = self._anchor
+        if rtf != self.rtf:     # changed since: re-anchor at the previous sample, due now
+            self.start(k - 1)
+            wall, k_a, rtf = self._anchor
+        if rtf <= 0:
+            return
+        deadline = wall + (k - k_a) / self.rate / rtf
+        while not stop.requested and (left := deadline - time.monotonic()) > 0:
+            time.sleep(min(left, POLL))

@@ -1,0 +1,87 @@
+"""Node parameters in-process (no DDS peer needed): descriptors from the model's metadata,
+defaults from the manipulator file, live changes through rclpy's set_parameters, refusals."""
+from __future__ import annotations
+
+import math
+
+import pytest
+import rclpy
+import yaml
+from rclpy.exceptions import ParameterUninitializedException
+from rclpy.parameter import Parameter
+
+from rpr_flex_ros.errors import ParameterError
+from rpr_flex_ros.model import params
+from rpr_flex_ros.nodes import trajectory
+from rpr_flex_ros.ros_env import ros_env
+
+
+@pytest.fixture
+def ros(tmp_path, monkeypatch):
+    for key, value in ros_env(log_dir=tmp_path / "roslog").items():
+        monkeypatch.setenv(key, value)
+    rclpy.init(args=[])
+    yield
+    rclpy.try_shutdown()
+
+
+def _node(*overrides: str):
+    rclpy.try_shutdown()
+    rclpy.init(args=["--ros-args", *[a for o in overrides for a in ("-p", o)]])
+    return trajectory.TrajectoryNode()
+
+
+def test_defaults_come_from_the_manipulator_file(ros, tmp_path):
+    data = params.load("1rpr").to_dict()
+    data["trajectory"].update(radius=0.02, frequency=4.0)
+    path = tmp_path / "m.yaml"
+    path.write_text(yaml.safe_dump(data))
+    node = _node(f"manipulator:={path}")
+    assert node.get_parameter("radius").value == 0.02
+    assert node.get_parameter("frequency").value == 4.0
+    with pytest.raises(ParameterUninitializedException):  # the file's centre: null
+        node.get_parameter("centre")
+    node.destroy_node()
+
+
+def test_the_range_is_the_models(ros):
+    # the YAML's limit (radius >= 0, model/params.py) is the node's: no 0..1 m of its own
+    node = _node("manipulator:=1rpr")
+    d = node.describe_parameter("radius")
+    assert (d.floating_point_range[0].from_value, d.floating_point_range[0].to_value) == \
+        (0.0, math.inf)
+    d = node.describe_parameter("orientation")
+    assert d.floating_point_range[0].to_value == pytest.approx(math.pi, abs=0)
+    node.destroy_node()
+    with pytest.raises(ParameterError, match=r"parameter radius rejected .* >= 0 m"):
+        _node("manipulator:=1rpr", "radius:=-0.01")
+
+
+def test_a_reachable_change_is_taken_and_blends_after_the_preview(ros):
+    node = _node("manipulator:=1rpr")
+    end = node.preview_span[1] / node.rate     # the t = 0 preview is out
+    result = node.set_parameters([Parameter("radius", value=0.02)])[0]
+    assert result.successful, result.reason
+    change = node.plan.changes[-1]
+    assert (change.start, change.blend_time, change.new.radius) == (end, 0.05, 0.02)
+    node.destroy_node()
+
+
+def test_an_unreachable_change_is_refused_and_nothing_moves(ros):
+    node = _node("manipulator:=1rpr")
+    result = node.set_parameters([Parameter("radius", value=0.3)])[0]
+    assert not result.successful
+    assert result.reason.startswith("refused, the trajectory is unchanged: trajectory leaves "
+                                    "the workspace: chain 1")
+    assert node.plan.changes == () and node.get_parameter("radius").value == 0.03
+    node.destroy_node()
+
+
+def test_a_fixed_parameter_is_refused_naming_why(ros):
+    node = _node("manipulator:=1rpr")
+    result = node.set_parameters([Parameter("preview_horizon", value=0.1)])[0]
+    assert not result.successful
+    assert result.reason == ("preview_horizon cannot change while trajectory_node runs: "
+                             "the preview length is set at start")
+    assert node.get_parameter("preview_horizon").value == 0.05
+    node.destroy_node()
