@@ -120,7 +120,7 @@ def test_trajectory_outside_the_workspace_names_the_chain(launch):
 
 
 def test_parameters_out_of_range_are_rejected_by_name(launch):
-    cases = [("publish_rate", "-5.0", "1..100000 Hz"), ("modes", "9", "0..6"),
+    cases = [("publish_rate", "-5.0", "1..100000 Hz"), ("modes", "9", "1..6"),
              ("reference_source", "bogus", "one of topic, internal"),
              ("duration", "1", "a double")]
     procs = [(launch("simulator_node", **{name: value}), name, hint)
