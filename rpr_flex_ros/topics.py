@@ -41,6 +41,11 @@ SIMULATOR_TOPICS = (CLOCK, JOINT_STATES, MODAL_STATES, TIP_DEFLECTION, PLATFORM_
 # subscribes in this order, so a gate matched means the other topics are matched too.
 TRAJECTORY_TOPICS = (ACTUATOR_COMMAND, REFERENCE_POSE)
 ALL = SIMULATOR_TOPICS + TRAJECTORY_TOPICS
+# rclpy's own: every node announces its parameter changes here, so a bag of it records the
+# live changes (`ros2 param set`) with their time; recorded by default, published by rclpy.
+PARAMETER_EVENTS = Topic("/parameter_events", "rcl_interfaces/msg/ParameterEvent",
+                         "parameters declared or changed by any node (rclpy), wall-clock stamps")
+RECORDED = ALL + (PARAMETER_EVENTS,)
 
 
 PLATFORM_JOINT = "phi_p"  # the platform angle, driven by Eq (25)

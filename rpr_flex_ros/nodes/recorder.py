@@ -40,8 +40,8 @@ def qos_dict(qos) -> dict:
 
 RECORDER = (
     Spec("output", "", "-", "bag file (.mcap); '' = rpr_<date>-<time>.mcap here"),
-    Spec("topics", [t.name for t in topics.ALL], "-",
-         "topics to record (default: every /rpr/* topic and /clock)"),
+    Spec("topics", [t.name for t in topics.RECORDED], "-",
+         "topics to record (default: every /rpr/* topic, /clock and /parameter_events)"),
     Spec("overwrite", False, "-", "replace an existing output file"),
     Spec("compression", "zstd", "-", "chunk compression", choices=tuple(COMPRESSION)),
     Spec("flush_period", 0.5, "s", "longest time data stays unwritten (loss on SIGKILL)",
