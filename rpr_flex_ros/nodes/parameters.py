@@ -23,7 +23,7 @@ from rclpy.parameter import Parameter
 
 from ..errors import ParameterError
 from ..model import params
-from ..model.kinematics import check_trajectory
+from ..model.trajectory import Plan
 
 MODEL = "the simulated model is built from it at start"
 GRID = "the sample times t_k = k / publish_rate are fixed for the run"
@@ -226,5 +226,4 @@ def manipulator(values: dict[str, object], extra: dict[str, object] | None = Non
 def check_reachable(m: params.Manipulator) -> None:
     """WorkspaceError unless the Eq 22 circle stays in every chain's stroke; the circle is
     periodic, so one revolution (the start pose when f = 0) covers every later time."""
-    f = m.trajectory.frequency
-    check_trajectory(m, 1.0 / f if f > 0 else 0.0)
+    Plan(m).check_reachable()
