@@ -8,23 +8,24 @@ from scipy.integrate._ivp import dop853_coefficients as scipy_dop853
 from scipy.optimize import brentq
 
 from rpr_flex_ros.errors import IntegrationError
-from rpr_flex_ros.model import _dop853_tableau as tab
-from rpr_flex_ros.model import minimal, modes, params, solver
+from rpr_flex_ros.model import _clib, minimal, modes, params, solver
 
 
 def test_tableau_equals_scipys():
-    s = tab.N_STAGES
-    assert s == scipy_dop853.N_STAGES
-    for ours, theirs in [(tab.A, scipy_dop853.A[:s, :s]), (tab.B, scipy_dop853.B),
-                         (tab.C, scipy_dop853.C[:s]), (tab.E3, scipy_dop853.E3),
-                         (tab.E5, scipy_dop853.E5)]:
-        np.testing.assert_array_equal(ours, theirs)
+    # The tableau compiled into kernel/dop853.c, bit for bit scipy's.
+    s = scipy_dop853.N_STAGES
+    out = np.empty(s * s + 2 * s + 2 * (s + 1))
+    _clib.declare("rpr_dop853_tableau", None, _clib.F64W)(out)
+    ours = np.split(out, np.cumsum([s * s, s, s, s + 1]))
+    for got, theirs in zip(ours, [scipy_dop853.A[:s, :s].ravel(), scipy_dop853.B,
+                                  scipy_dop853.C[:s], scipy_dop853.E3, scipy_dop853.E5]):
+        np.testing.assert_array_equal(got, theirs)
 
 
 def test_hermite_drive_matches_both_ends():
     start = (np.array([1.0, -2.0, 0.5]), np.array([0.3, 0.1, -1.0]), np.array([2.0, 0.0, 4.0]))
     end = (np.array([1.1, -1.7, 0.4]), np.array([-0.2, 0.5, 0.0]), np.array([1.0, -3.0, 2.0]))
-    from rpr_flex_ros.model.dynamics import hermite
+    from rpr_flex_ros.model.trajectory import hermite
     h = 0.05
     c = np.empty((3, 6))
     hermite(h, np.array(start), np.array(end), c)
@@ -46,6 +47,20 @@ def test_batch_equals_stepping():
     np.testing.assert_allclose(x, batch.x[1:], rtol=0, atol=1e-13)
     np.testing.assert_allclose([s.multipliers[0] for s in steps], batch.multipliers[1:],
                                rtol=1e-10, atol=1e-9)
+
+
+def test_builtin_drive_in_the_kernel_equals_the_given_drive():
+    # advance() without a drive computes the reference inside the kernel call; given the
+    # same samples from trajectory.driving (the batch API's), the run is the same bit for bit.
+    from rpr_flex_ros.model.trajectory import driving
+    m = params.load("2rpr")
+    builtin, given = solver.Simulation(m), solver.Simulation(m)
+    for k in range(1, 11):
+        a, b = builtin.advance(k / 1000.0), given.advance(k / 1000.0, driving(m, k / 1000.0))
+        np.testing.assert_array_equal(a.drive, b.drive)
+        np.testing.assert_array_equal(a.x, b.x)
+        np.testing.assert_array_equal(a.multipliers, b.multipliers)
+    np.testing.assert_array_equal(builtin.y, given.y)
 
 
 @pytest.mark.parametrize("name, duration", [("1rpr", 0.1), ("3rpr", 0.03)])
