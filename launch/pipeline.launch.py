@@ -1,30 +1,91 @@
-"""ROS 2 launch file (Jazzy workspace, `ros2 launch rpr_flex_ros pipeline.launch.py`):
-trajectory_node and simulator_node with msg_config/pipeline.yaml. Same as
-`python -m rpr_flex_ros.nodes.launcher`, which needs no launch package; nothing in this
-repository uses this file."""
+"""ROS 2 launch file of the study pipeline (`ros2 launch rpr_flex_ros pipeline.launch.py`):
+trajectory_node and simulator_node with msg_config/pipeline.yaml, optionally recorder_node.
+
+The launch ends when the simulator does (after `duration`, on a fault, or on Ctrl-C), or
+when the trajectory node fails (e.g. a circle outside the workspace), and `ros2 launch`
+exits with that node's code: 0 done, 2 a rejected parameter, an unreachable circle or a
+failed integration. Arguments left empty keep the params file's values, and what that file
+leaves out the manipulator file's (no default is restated here). With record:=true the
+recorder writes every topic to `output` and both nodes wait for it (wait_for_subscribers).
+Same as `python -m rpr_flex_ros.nodes.launcher`, which needs no launch package.
+"""
+import atexit
+import logging
 import os
+import sys
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument
+from launch.actions import (DeclareLaunchArgument, EmitEvent, LogInfo, OpaqueFunction,
+                            RegisterEventHandler)
+from launch.event_handlers import OnProcessExit
+from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
+ARGUMENTS = {  # name: (default, description)
+    "params_file": (os.path.join(get_package_share_directory("rpr_flex_ros"), "msg_config",
+                                 "pipeline.yaml"), "ROS params file of both nodes"),
+    "manipulator": ("", "1rpr | 2rpr | 3rpr or a manipulator YAML path ('' = params file's)"),
+    "duration": ("", "s of sim time, e.g. 0.5; 0 = until stopped ('' = params file's)"),
+    "real_time_factor": ("", "sim seconds per wall second ('' = params file's)"),
+    "record": ("false", "true: also run recorder_node, writing `output`"),
+    "output": ("", "bag file (.mcap) of the recorder ('' = rpr_<date>-<time>.mcap)"),
+}
+
+
+def _exit_with(code: int) -> None:
+    """Make `ros2 launch` exit with code (launch itself only knows 0 and 1): after launch
+    has shut down and returned, at interpreter exit, with the logs flushed first."""
+    def finish():
+        logging.shutdown()
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    atexit.register(finish)
+
+
+def _ends_launch(name: str, only_on_failure: bool):
+    def on_exit(event, _context):
+        code = event.returncode
+        if only_on_failure and code == 0:
+            return None
+        if code:
+            _exit_with(code)
+        return [LogInfo(msg=f"{name} exited with code {code}: shutting the launch down"),
+                EmitEvent(event=Shutdown(reason=f"{name} exited with code {code}"))]
+    return on_exit
+
+
+def _nodes(context):
+    value = {name: LaunchConfiguration(name).perform(context) for name in ARGUMENTS}
+    params = {k: (float(v) if k != "manipulator" else v)
+              for k, v in value.items() if k in ("manipulator", "duration", "real_time_factor")
+              and v != ""}
+    record = value["record"].lower() in ("true", "1", "yes")
+    gate = {"wait_for_subscribers": 1} if record else {}
+    trajectory = Node(package="rpr_flex_ros", executable="trajectory_node", output="screen",
+                      parameters=[value["params_file"],
+                                  {k: v for k, v in params.items() if k == "manipulator"},
+                                  gate])
+    simulator = Node(package="rpr_flex_ros", executable="simulator_node", output="screen",
+                     parameters=[value["params_file"], params, gate])
+    actions = [trajectory, simulator,
+               RegisterEventHandler(OnProcessExit(target_action=simulator,
+                                                  on_exit=_ends_launch("simulator_node", False))),
+               RegisterEventHandler(OnProcessExit(target_action=trajectory,
+                                                  on_exit=_ends_launch("trajectory_node", True)))]
+    if record:
+        # the params file and the manipulator too: the bag's metadata names what was simulated
+        recorder = {k: v for k, v in params.items() if k == "manipulator"}
+        if value["output"]:
+            recorder["output"] = value["output"]
+        actions.insert(0, Node(package="rpr_flex_ros", executable="recorder_node",
+                               output="screen", parameters=[value["params_file"], recorder]))
+    return actions
+
 
 def generate_launch_description():
-    share = get_package_share_directory("rpr_flex_ros")
-    params_file = LaunchConfiguration("params_file")
-    overrides = {"manipulator": LaunchConfiguration("manipulator"),
-                 "duration": LaunchConfiguration("duration")}
-    return LaunchDescription([
-        DeclareLaunchArgument("params_file",
-                              default_value=os.path.join(share, "msg_config", "pipeline.yaml")),
-        DeclareLaunchArgument("manipulator", default_value="3rpr",
-                              description="1rpr | 2rpr | 3rpr or a manipulator YAML path"),
-        DeclareLaunchArgument("duration", default_value="0.1",
-                              description="s of sim time; 0 = until stopped"),
-        Node(package="rpr_flex_ros", executable="trajectory_node", output="screen",
-             parameters=[params_file, {"manipulator": overrides["manipulator"]}]),
-        Node(package="rpr_flex_ros", executable="simulator_node", output="screen",
-             parameters=[params_file, overrides]),
-    ])
+    return LaunchDescription(
+        [DeclareLaunchArgument(name, default_value=default, description=text)
+         for name, (default, text) in ARGUMENTS.items()] + [OpaqueFunction(function=_nodes)])

@@ -3,6 +3,7 @@ await their log lines, read what the probe recorded. Used by the tests and the b
 from __future__ import annotations
 
 import itertools
+import os
 import pickle
 import queue
 import random
@@ -33,18 +34,26 @@ def process_env(log_dir: Path) -> dict:
 
 
 class Proc:
-    """A child process whose stderr is read by a thread, so lines can be awaited."""
+    """A child process whose stderr is read by a thread, so lines can be awaited (stdout
+    too with merged=True: `ros2 launch` prints its nodes' logs there). group=True: a
+    process group of its own, and signals go to the whole group, as a terminal's Ctrl-C
+    does (`ros2 run` passes none on to its node)."""
 
-    def __init__(self, argv: list[str], env: dict) -> None:
+    def __init__(self, argv: list[str], env: dict, merged: bool = False,
+                 group: bool = False) -> None:
         self.argv = argv
-        self.popen = subprocess.Popen(argv, env=env, stdout=subprocess.DEVNULL,
-                                      stderr=subprocess.PIPE, text=True)
+        self.group = group
+        self.popen = subprocess.Popen(
+            argv, env=env, stdout=subprocess.PIPE if merged else subprocess.DEVNULL,
+            stderr=subprocess.STDOUT if merged else subprocess.PIPE, text=True,
+            start_new_session=group)
+        self._stream = self.popen.stdout if merged else self.popen.stderr
         self.lines: list[str] = []
         self._new: queue.Queue[str | None] = queue.Queue()
         threading.Thread(target=self._read, daemon=True).start()
 
     def _read(self) -> None:
-        for line in self.popen.stderr:
+        for line in self._stream:
             self.lines.append(line)
             self._new.put(line)
         self._new.put(None)
@@ -66,7 +75,13 @@ class Proc:
                 raise AssertionError(f"no {pattern!r} within {timeout} s:\n{self.stderr}")
 
     def signal(self, sig: int = signal.SIGINT) -> None:
-        self.popen.send_signal(sig)
+        if self.group:
+            try:
+                os.killpg(self.popen.pid, sig)
+            except ProcessLookupError:  # the whole group is gone already
+                pass
+        else:
+            self.popen.send_signal(sig)
 
     def wait(self, timeout: float = START_TIMEOUT) -> int:
         return self.popen.wait(timeout=timeout)
@@ -77,11 +92,11 @@ class Proc:
 
     def kill(self) -> None:
         if self.popen.poll() is None:
-            self.popen.terminate()  # SIGTERM: a clean rclpy exit leaves no /dev/shm behind
+            self.signal(signal.SIGTERM)  # a clean rclpy exit leaves no /dev/shm behind
             try:
                 self.popen.wait(timeout=10)
             except subprocess.TimeoutExpired:
-                self.popen.kill()
+                self.signal(signal.SIGKILL)
                 self.popen.wait()
 
 

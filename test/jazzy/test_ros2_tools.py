@@ -1,0 +1,165 @@
+"""The package as a Jazzy user meets it: colcon-built, started by `ros2 launch` / `ros2 run`,
+changed and inspected by `ros2 param`, watched by `ros2 topic hz` (conftest.py)."""
+from __future__ import annotations
+
+import dataclasses
+import re
+import signal
+import time
+
+import numpy as np
+import pytest
+
+from rpr_flex_ros import topics
+from rpr_flex_ros.bag.reader import Bag
+from rpr_flex_ros.model import params
+from rpr_flex_ros.model.trajectory import Plan
+from rpr_flex_ros.nodes import messages
+
+from ..integration.harness import assert_clean_exit, read_probe, stamp_ns
+from .tools import TIMEOUT, rate, rates
+
+LAUNCH = ("launch", "rpr_flex_ros", "pipeline.launch.py")
+EXIT_ERROR = 2
+
+
+def test_the_pipeline_launch_ends_after_duration_with_code_0(jazzy):
+    done = jazzy.ros2(*LAUNCH, "manipulator:=1rpr", "duration:=0.05", "real_time_factor:=0.0")
+    out = done.stdout + done.stderr
+    assert done.returncode == 0, out
+    assert "stopped at t = 0.05 s after 51 samples" in out
+    assert "simulator_node exited with code 0" in out
+    assert "Traceback" not in out
+
+
+def test_the_pipeline_launch_ends_with_the_simulators_fault_code(jazzy, tmp_path,
+                                                                 stroke_exit_centre):
+    # chain 2 of the 2-RPR 0.05 mm inside its stroke (test/conftest.py): the flexible motion
+    # pushes it out, the simulator exits 2 and so does ros2 launch, trajectory node and all
+    x, y = stroke_exit_centre
+    params_file = tmp_path / "fault.yaml"
+    params_file.write_text("/**:\n  ros__parameters:\n    manipulator: 2rpr\n"
+                           f"    duration: 0.1\n    real_time_factor: 0.0\n"
+                           f"    centre: [{x!r}, {y!r}]\n")
+    done = jazzy.ros2(*LAUNCH, f"params_file:={params_file}")
+    out = done.stdout + done.stderr
+    assert done.returncode == EXIT_ERROR, out
+    assert "chain 2 left its stroke" in out
+    assert f"simulator_node exited with code {EXIT_ERROR}" in out
+    assert "Traceback" not in out
+
+
+def test_real_time_factor_is_live(jazzy):
+    # 1-RPR, built-in reference, 1 kHz: /clock at 250 Hz paced at 0.25, 500 Hz at 0.5.
+    sim = jazzy.start("run", "rpr_flex_ros", "simulator_node", "--ros-args", "-p",
+                      "manipulator:=1rpr", "-p", "reference_source:=internal", "-p",
+                      "real_time_factor:=0.25", "-p", "duration:=0.0")
+    sim.wait_for_line("publishing from t = 0")
+    hz = jazzy.start("topic", "hz", "/clock", "--window", "100")
+    before = rate(hz, 1)  # the second report: a full window at 0.25
+    done = jazzy.param("set", "/simulator_node", "real_time_factor", "0.5")
+    assert "Set parameter successful" in done.stdout, done.stdout + done.stderr
+    # ros2 topic hz reports once a second on its last 100 messages (0.2 s at 500 Hz): the
+    # first report from 0.25 s after the set returned on (so by 1.25 s) is all new pace
+    time.sleep(0.25)
+    after = rate(hz, len(rates(hz)))
+    # the pacing is exact on average; 10 % for the reception jitter on a loaded machine
+    assert before == pytest.approx(250.0, rel=0.1)
+    assert after / before == pytest.approx(2.0, rel=0.1), (before, after)
+    sim.signal(signal.SIGINT)
+    assert_clean_exit(sim)
+
+
+def _start_pipeline(jazzy, tmp_path, duration: str):
+    """Probe, trajectory node (waiting for the probe), simulator (1-RPR, paced at 0.25)."""
+    out = tmp_path / "probe.pkl"
+    probe = jazzy.probe(out, f"{topics.REFERENCE_POSE.name}=0",
+                        f"{topics.ACTUATOR_COMMAND.name}=0")
+    traj = jazzy.start("run", "rpr_flex_ros", "trajectory_node", "--ros-args", "-p",
+                       "manipulator:=1rpr", "-p", "wait_for_subscribers:=1")
+    sim = jazzy.start("run", "rpr_flex_ros", "simulator_node", "--ros-args", "-p",
+                      "manipulator:=1rpr", "-p", f"duration:={duration}", "-p",
+                      "real_time_factor:=0.25")
+    sim.wait_for_line("publishing from t = 0")
+    return out, probe, traj, sim
+
+
+def test_a_radius_change_blends_c2_and_an_unreachable_one_is_refused(jazzy, tmp_path):
+    out, probe, traj, sim = _start_pipeline(jazzy, tmp_path, "3.0")
+    refused = jazzy.param("set", "/trajectory_node", "radius", "0.3")
+    assert re.search(r"Setting parameter failed: refused, the trajectory is unchanged: "
+                     r"trajectory leaves the workspace: chain 1", refused.stderr), refused
+    assert "Double value is: 0.03" in jazzy.param("get", "/trajectory_node", "radius").stdout
+    done = jazzy.param("set", "/trajectory_node", "radius", "0.02")
+    assert "Set parameter successful" in done.stdout, done.stdout + done.stderr
+    start = float(traj.wait_for_line(r"blend from t = ([0-9.e-]+) s over 0.05 s").group(1))
+    assert_clean_exit(sim, timeout=TIMEOUT)
+    for proc in (traj, probe):
+        proc.signal(signal.SIGINT)
+        assert_clean_exit(proc)
+    got, _ = read_probe(out)
+    # Everything the trajectory node sent is the model's plan with the one accepted change
+    # (the refused one moved nothing); the plan is C2 (test_trajectory_blend.py). Previews
+    # sent before the change are on it too: they stayed valid. 1e-12 m: the change's start
+    # is logged with 6 digits, on the 1 ms grid, so it is exact; the rest is rounding.
+    m = params.load("1rpr")
+    plan = Plan(m).changed(round(start * 1000) / 1000, 0.05, radius=0.02)
+    refs = got[topics.REFERENCE_POSE.name]
+    t = np.array([stamp_ns(r) for r in refs]) / messages.NS
+    xy = np.array([[r.pose.position.x, r.pose.position.y] for r in refs])
+    assert t[-1] == pytest.approx(3.0) and start < 2.5
+    assert np.abs(xy - plan.reference(t).pos[:, :2]).max() < 1e-12
+    assert np.abs(xy[t > plan.settled] - (-0.02, 0.0)).max() < 0.02 + 1e-12
+    for cmd in got[topics.ACTUATOR_COMMAND.name]:
+        times, pos, vel, acc = messages.command_samples(cmd)
+        want = plan.driving(np.asarray(times) / messages.NS)
+        for have, expected in zip((pos, vel, acc), want):
+            assert np.abs(np.asarray(have) - expected).max() < 1e-9 * max(1.0, np.abs(expected).max())
+
+
+def test_ros2_param_describes_ranges_from_the_model_and_refuses_fixed_ones(jazzy):
+    traj = jazzy.start("run", "rpr_flex_ros", "trajectory_node", "--ros-args", "-p",
+                       "manipulator:=1rpr")
+    sim = jazzy.start("run", "rpr_flex_ros", "simulator_node", "--ros-args", "-p",
+                      "manipulator:=1rpr")  # waits for a /clock subscriber: stays up
+    sim.wait_for_line("waiting for")
+    described = jazzy.param("describe", "/trajectory_node", "radius", "orientation").stdout
+    meta = {f.name: f.metadata for f in dataclasses.fields(params.Trajectory)}
+    radius, orientation = described.split("Parameter name: orientation")
+    assert f"Min value: {meta['radius']['lo']}" in radius and "Max value: inf" in radius
+    assert "Live" in radius and "[m]" in radius
+    assert f"Min value: {meta['orientation']['lo']}" in orientation
+    assert f"Max value: {meta['orientation']['hi']}" in orientation
+    modes = jazzy.param("describe", "/simulator_node", "modes").stdout
+    lo, hi = (params.ModelOptions.__dataclass_fields__["modes"].metadata[k] for k in ("lo", "hi"))
+    assert f"Min value: {lo}" in modes and f"Max value: {hi}" in modes, modes
+    # the default is the manipulator file's, not restated by the node
+    assert f"Integer value is: {params.load('1rpr').model.modes}" in \
+        jazzy.param("get", "/simulator_node", "modes").stdout
+    refused = jazzy.param("set", "/trajectory_node", "publish_rate", "500.0")
+    assert ("Setting parameter failed: publish_rate cannot change while trajectory_node "
+            "runs: the sample times t_k = k / publish_rate are fixed for the run") \
+        in refused.stderr, refused
+    refused = jazzy.param("set", "/simulator_node", "modes", "2")
+    assert "modes cannot change while simulator_node runs: the simulated model is built " \
+        "from it at start" in refused.stderr, refused
+    for proc in (traj, sim):
+        proc.signal(signal.SIGINT)
+        assert_clean_exit(proc)
+
+
+def test_the_launch_records_a_live_change_in_the_bag(jazzy, tmp_path):
+    bag_path = tmp_path / "run.mcap"
+    launch = jazzy.start(*LAUNCH, "manipulator:=1rpr", "duration:=2.0",
+                         "real_time_factor:=0.25", "record:=true", f"output:={bag_path}")
+    launch.wait_for_line("publishing from t = 0")
+    done = jazzy.param("set", "/trajectory_node", "radius", "0.025")
+    assert "Set parameter successful" in done.stdout, done.stdout + done.stderr
+    assert_clean_exit(launch, timeout=TIMEOUT)
+    with Bag(bag_path) as bag:
+        counts = bag.counts
+        events = [msg for _, msg in bag.decoded([topics.PARAMETER_EVENTS.name])]
+    assert counts[topics.CLOCK.name] == 2001  # the recorder gate: every sample, from t = 0
+    changed = [(e.node, p.name, p.value.double_value) for e in events
+               for p in e.changed_parameters]
+    assert ("/trajectory_node", "radius", 0.025) in changed
