@@ -1,7 +1,8 @@
 """The Jazzy tools layer: this checkout built by colcon in a temporary workspace and driven
 with `ros2 launch | run | param | topic` as subprocesses, the way a Jazzy user runs it.
 
-The tools come from a real Jazzy install (/opt/ros/jazzy) or, on a PyPI-only machine, from
+The tools come from a real Jazzy install (/opt/ros/jazzy, or the setup script named by
+$RPR_JAZZY_SETUP) or, on a PyPI-only machine, from
 ../shared/jazzy/install.sh in a venv of its own cached outside the clone (venv.sh). Where
 neither is there, every test here skips with one line naming what is missing. Each test
 gets its own DDS domain on loopback (test/integration/harness.py)."""
@@ -17,13 +18,22 @@ from .tools import Jazzy
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
-SYSTEM_SETUP = Path("/opt/ros/jazzy/setup.bash")
+# a Jazzy install's setup script: $RPR_JAZZY_SETUP, else the standard place
+SYSTEM_SETUP = Path(os.environ.get("RPR_JAZZY_SETUP", "/opt/ros/jazzy/setup.bash"))
 # where install.sh is: $RPR_JAZZY_TOOLS, else ../shared/jazzy beside the clone (as in CI)
 SHARED = Path(os.environ.get("RPR_JAZZY_TOOLS", ROOT.parent / "shared" / "jazzy"))
 
 
+# what the project venv's ros-wheels-bootstrapper set up for this process: the tools' own
+# Python would take those libraries (and skip its own bootstrap on seeing the marker)
+OWN_VENV = ("LD_LIBRARY_PATH", "_ROS_WHEELS_BOOTSTRAP_COMPLETE", "PYTHONPATH", "VIRTUAL_ENV",
+            "AMENT_PREFIX_PATH")
+
+
 def _sourced(script: Path, env: dict | None = None) -> dict:
-    """The environment after `source script` in bash."""
+    """The environment after `source script` in bash (from this process's environment
+    without what belongs to its own venv)."""
+    env = env or {k: v for k, v in os.environ.items() if k not in OWN_VENV}
     out = subprocess.run(["bash", "-c", f"set +u; source '{script}' >&2 && env -0"],
                          env=env, check=True, capture_output=True).stdout
     return dict(item.split("=", 1) for item in out.decode().split("\0") if "=" in item)

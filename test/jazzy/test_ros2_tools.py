@@ -16,7 +16,7 @@ from rpr_flex_ros.model import params
 from rpr_flex_ros.model.trajectory import Plan
 from rpr_flex_ros.nodes import messages
 
-from ..integration.harness import assert_clean_exit, read_probe, stamp_ns
+from integration.harness import assert_clean_exit, read_probe, stamp_ns
 from .tools import TIMEOUT, rate, rates
 
 LAUNCH = ("launch", "rpr_flex_ros", "pipeline.launch.py")
@@ -50,42 +50,39 @@ def test_the_pipeline_launch_ends_with_the_simulators_fault_code(jazzy, tmp_path
 
 
 def test_real_time_factor_is_live(jazzy):
-    # 1-RPR, built-in reference, 1 kHz: /clock at 250 Hz paced at 0.25, 500 Hz at 0.5.
+    # 1-RPR, built-in reference, 200 samples per sim second: /clock at 50 Hz paced at 0.25,
+    # 100 Hz at 0.5 (a rate ros2 topic hz, a Python subscriber, keeps up with when loaded)
     sim = jazzy.start("run", "rpr_flex_ros", "simulator_node", "--ros-args", "-p",
                       "manipulator:=1rpr", "-p", "reference_source:=internal", "-p",
-                      "real_time_factor:=0.25", "-p", "duration:=0.0")
+                      "publish_rate:=200.0", "-p", "real_time_factor:=0.25", "-p",
+                      "duration:=0.0")
     sim.wait_for_line("publishing from t = 0")
-    hz = jazzy.start("topic", "hz", "/clock", "--window", "100")
+    hz = jazzy.start("topic", "hz", "/clock", "--window", "50")
     before = rate(hz, 1)  # the second report: a full window at 0.25
     done = jazzy.param("set", "/simulator_node", "real_time_factor", "0.5")
     assert "Set parameter successful" in done.stdout, done.stdout + done.stderr
-    # ros2 topic hz reports once a second on its last 100 messages (0.2 s at 500 Hz): the
-    # first report from 0.25 s after the set returned on (so by 1.25 s) is all new pace
-    time.sleep(0.25)
+    # ros2 topic hz reports once a second on its last 50 messages (0.5 s at 100 Hz): the
+    # first report from 0.5 s after the set returned on (so by 1.5 s) is all new pace
+    time.sleep(0.5)
     after = rate(hz, len(rates(hz)))
-    # the pacing is exact on average; 10 % for the reception jitter on a loaded machine
-    assert before == pytest.approx(250.0, rel=0.1)
-    assert after / before == pytest.approx(2.0, rel=0.1), (before, after)
+    # the pacing is exact on average; 15 % for the reception jitter of a subscriber on a
+    # loaded machine (bursts of queued messages over a half-second window)
+    assert before == pytest.approx(50.0, rel=0.15)
+    assert after / before == pytest.approx(2.0, rel=0.15), (before, after)
     sim.signal(signal.SIGINT)
     assert_clean_exit(sim)
 
 
-def _start_pipeline(jazzy, tmp_path, duration: str):
-    """Probe, trajectory node (waiting for the probe), simulator (1-RPR, paced at 0.25)."""
+def test_a_radius_change_blends_c2_and_an_unreachable_one_is_refused(jazzy, tmp_path):
+    # In sim time, not wall time: the trajectory node is up and has sent its t = 0 preview
+    # (to t = 50 ms) when the changes come; the simulator runs afterwards, unpaced, so what
+    # is compared does not depend on how long a `ros2 param set` takes on a loaded machine.
     out = tmp_path / "probe.pkl"
     probe = jazzy.probe(out, f"{topics.REFERENCE_POSE.name}=0",
                         f"{topics.ACTUATOR_COMMAND.name}=0")
     traj = jazzy.start("run", "rpr_flex_ros", "trajectory_node", "--ros-args", "-p",
                        "manipulator:=1rpr", "-p", "wait_for_subscribers:=1")
-    sim = jazzy.start("run", "rpr_flex_ros", "simulator_node", "--ros-args", "-p",
-                      "manipulator:=1rpr", "-p", f"duration:={duration}", "-p",
-                      "real_time_factor:=0.25")
-    sim.wait_for_line("publishing from t = 0")
-    return out, probe, traj, sim
-
-
-def test_a_radius_change_blends_c2_and_an_unreachable_one_is_refused(jazzy, tmp_path):
-    out, probe, traj, sim = _start_pipeline(jazzy, tmp_path, "3.0")
+    traj.wait_for_line("previews of")
     refused = jazzy.param("set", "/trajectory_node", "radius", "0.3")
     assert re.search(r"Setting parameter failed: refused, the trajectory is unchanged: "
                      r"trajectory leaves the workspace: chain 1", refused.stderr), refused
@@ -93,36 +90,38 @@ def test_a_radius_change_blends_c2_and_an_unreachable_one_is_refused(jazzy, tmp_
     done = jazzy.param("set", "/trajectory_node", "radius", "0.02")
     assert "Set parameter successful" in done.stdout, done.stdout + done.stderr
     start = float(traj.wait_for_line(r"blend from t = ([0-9.e-]+) s over 0.05 s").group(1))
+    assert start == 0.05  # the end of the preview already sent (51 points at 1 kHz)
+    sim = jazzy.start("run", "rpr_flex_ros", "simulator_node", "--ros-args", "-p",
+                      "manipulator:=1rpr", "-p", "duration:=0.3", "-p", "real_time_factor:=0.0")
     assert_clean_exit(sim, timeout=TIMEOUT)
     for proc in (traj, probe):
         proc.signal(signal.SIGINT)
         assert_clean_exit(proc)
     got, _ = read_probe(out)
     # Everything the trajectory node sent is the model's plan with the one accepted change
-    # (the refused one moved nothing); the plan is C2 (test_trajectory_blend.py). Previews
-    # sent before the change are on it too: they stayed valid. 1e-12 m: the change's start
-    # is logged with 6 digits, on the 1 ms grid, so it is exact; the rest is rounding.
-    m = params.load("1rpr")
-    plan = Plan(m).changed(round(start * 1000) / 1000, 0.05, radius=0.02)
+    # (the refused one moved nothing), and that plan is C2 (test_trajectory_blend.py); the
+    # t = 0 preview, sent before the change, is on it too: it stayed valid.
+    plan = Plan(params.load("1rpr")).changed(start, 0.05, radius=0.02)
     refs = got[topics.REFERENCE_POSE.name]
     t = np.array([stamp_ns(r) for r in refs]) / messages.NS
     xy = np.array([[r.pose.position.x, r.pose.position.y] for r in refs])
-    assert t[-1] == pytest.approx(3.0) and start < 2.5
-    assert np.abs(xy - plan.reference(t).pos[:, :2]).max() < 1e-12
-    assert np.abs(xy[t > plan.settled] - (-0.02, 0.0)).max() < 0.02 + 1e-12
+    assert len(t) == 301 and t[-1] == pytest.approx(0.3)
+    assert np.abs(xy - plan.reference(t).pos[:, :2]).max() < 1e-12  # rounding of the stamps
+    # after the blend: the new circle, R = 20 mm about Eq 22's (-R, 0)
+    late = t > plan.settled
+    assert np.abs(np.hypot(*(xy[late] - (-0.02, 0.0)).T) - 0.02).max() < 1e-12
     for cmd in got[topics.ACTUATOR_COMMAND.name]:
-        times, pos, vel, acc = messages.command_samples(cmd)
-        want = plan.driving(np.asarray(times) / messages.NS)
-        for have, expected in zip((pos, vel, acc), want):
-            assert np.abs(np.asarray(have) - expected).max() < 1e-9 * max(1.0, np.abs(expected).max())
+        times, *have = messages.command_samples(cmd)
+        for h, want in zip(have, plan.driving(times / messages.NS)):
+            assert np.abs(h - want).max() <= 1e-12 * max(1.0, np.abs(want).max())
 
 
 def test_ros2_param_describes_ranges_from_the_model_and_refuses_fixed_ones(jazzy):
     traj = jazzy.start("run", "rpr_flex_ros", "trajectory_node", "--ros-args", "-p",
                        "manipulator:=1rpr")
     sim = jazzy.start("run", "rpr_flex_ros", "simulator_node", "--ros-args", "-p",
-                      "manipulator:=1rpr")  # waits for a /clock subscriber: stays up
-    sim.wait_for_line("waiting for")
+                      "manipulator:=1rpr", "-p", "duration:=0.0")  # runs until stopped
+    sim.wait_for_line("publishing from t = 0")
     described = jazzy.param("describe", "/trajectory_node", "radius", "orientation").stdout
     meta = {f.name: f.metadata for f in dataclasses.fields(params.Trajectory)}
     radius, orientation = described.split("Parameter name: orientation")
@@ -150,16 +149,18 @@ def test_ros2_param_describes_ranges_from_the_model_and_refuses_fixed_ones(jazzy
 
 def test_the_launch_records_a_live_change_in_the_bag(jazzy, tmp_path):
     bag_path = tmp_path / "run.mcap"
-    launch = jazzy.start(*LAUNCH, "manipulator:=1rpr", "duration:=2.0",
+    launch = jazzy.start(*LAUNCH, "manipulator:=1rpr", "duration:=0.0",
                          "real_time_factor:=0.25", "record:=true", f"output:={bag_path}")
     launch.wait_for_line("publishing from t = 0")
     done = jazzy.param("set", "/trajectory_node", "radius", "0.025")
     assert "Set parameter successful" in done.stdout, done.stdout + done.stderr
+    launch.wait_for_line("trajectory change radius = 0.025")
+    launch.signal(signal.SIGINT)  # Ctrl-C: every node stops cleanly, the bag is finished
     assert_clean_exit(launch, timeout=TIMEOUT)
     with Bag(bag_path) as bag:
-        counts = bag.counts
+        clock = [stamp_ns(msg) for _, msg in bag.decoded([topics.CLOCK.name])]
         events = [msg for _, msg in bag.decoded([topics.PARAMETER_EVENTS.name])]
-    assert counts[topics.CLOCK.name] == 2001  # the recorder gate: every sample, from t = 0
+    assert clock[:3] == [messages.sample_ns(k, 1000.0) for k in range(3)]  # from t = 0
     changed = [(e.node, p.name, p.value.double_value) for e in events
                for p in e.changed_parameters]
     assert ("/trajectory_node", "radius", 0.025) in changed

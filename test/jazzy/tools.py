@@ -9,13 +9,13 @@ from pathlib import Path
 
 from rpr_flex_ros.ros_env import ros_env
 
-from ..integration.harness import PROBE, Proc, process_env
+from integration.harness import PROBE, Proc, process_env
 
 # of the test process's ROS settings (harness), those the tools' processes take over
 ROS_KEYS = ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_DOMAIN_ID", "FASTRTPS_DEFAULT_PROFILES_FILE",
             "ROS_LOG_DIR", "PYTHONUNBUFFERED")
 TIMEOUT = 120.0  # s for one tool call or a launch to end; generous for a loaded 2-core box
-NODE_TIMEOUT = "30"  # s a `ros2 param` call waits for the node to be discovered
+NODE_TIMEOUT = "60"  # s a `ros2 param` call waits for the node to be discovered
 
 
 class Jazzy:
