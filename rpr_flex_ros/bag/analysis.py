@@ -1,6 +1,10 @@
 """Offline error analysis of recorded runs (no rclpy): platform pose aligned with the
 reference by stamp, figures through metrics.run_metrics (the one definition `compare` uses),
-and the paper's figures (Figs 4, 5, 7-11) drawn from the bags."""
+and the paper's figures (Figs 4, 5, 7-11) drawn from the bags.
+
+One bag may hold several runs: a simulator reset (or a new simulator on a running pipeline)
+starts again at t = 0, so a topic's stamps going back begin a new run, analysed on its own
+(key `1rpr#2`, label "... (run 2)")."""
 from __future__ import annotations
 
 import math
@@ -38,6 +42,7 @@ class Run:
     joints: dict              # name -> (N,) position (m or rad)
     actuator: np.ndarray      # (N, 3) force (N), torque (N m), platform torque (N m); NaN: not recorded
     missing: int              # grid samples absent between the first and the last pose
+    step: float = 0.0         # s between samples (median stamp difference; 0: one sample)
 
     @property
     def deviation(self) -> np.ndarray:
@@ -46,10 +51,9 @@ class Run:
 
     @property
     def window(self) -> float:
-        """The study window of the recorded parameters (the paper: the first 100 ms)."""
-        study = self.parameters.get("study", {})
-        freq = self.parameters.get("trajectory", {}).get("frequency")
-        return float(study.get("window") or (1.0 / freq if freq else self.t[-1]))
+        """The study window of the recorded parameters, else the default one (the paper's
+        first 100 ms, params.Study)."""
+        return float(self.parameters.get("study", {}).get("window", params.Study().window))
 
     def manipulator(self) -> params.Manipulator:
         if not self.parameters:
@@ -58,7 +62,16 @@ class Run:
         return params.from_dict(self.parameters)
 
     def metrics(self, window: float | None = None) -> dict:
+        """Figures over [0, window]; an explicit window must lie inside the recording (a
+        run that ended early, e.g. by a reset, is figured over what it has; `samples` says
+        how many, `samples_missing` counts the gaps)."""
         w = self.window if window is None else window
+        if not (math.isfinite(w) and w > 0):
+            raise BagError(f"{self.bag}: window = {w} s must be a finite number > 0")
+        end = float(self.t[-1])
+        if window is not None and w - end > 0.5 * self.step + 1e-9:
+            raise BagError(f"{self.bag}: --window {w:g} s exceeds the recording, which ends "
+                           f"at t = {end:g} s")
         out = run_metrics(self.t, self.deviation, self.tip, self.actuator,
                           np.full(len(self.t), np.nan), w)
         out.pop("max_constraint_residual_m")  # the closure residual is not on the topics
@@ -69,12 +82,22 @@ class Run:
 READ = (topics.PLATFORM_POSE, topics.REFERENCE_POSE, topics.TIP_DEFLECTION, topics.JOINT_STATES)
 
 
-def _series(bag: Bag, topic: str) -> dict[int, object]:
-    return {_ns(ros.header.stamp): ros for _, ros in bag.decoded([topic])}
+def _series(bag: Bag, topic: str) -> list[dict[int, object]]:
+    """The topic's messages by stamp, one dict per run: a stamp earlier than the one before
+    it (the clock went back) starts the next run."""
+    runs, last = [{}], None
+    for _, ros in bag.decoded([topic]):
+        t = _ns(ros.header.stamp)
+        if last is not None and t < last:
+            runs.append({})
+        runs[-1][t] = ros
+        last = t
+    return runs
 
 
-def load(path) -> Run:
-    """Read and align one bag. Clear errors for a bag without pose or reference samples."""
+def load(path) -> list[Run]:
+    """Read one bag and align each run in it. Clear errors for a bag without pose or
+    reference samples, or whose topics disagree on the number of runs."""
     path = Path(path)
     with Bag(path) as bag:
         present = bag.counts
@@ -95,10 +118,23 @@ def load(path) -> Run:
             except ParameterError as exc:
                 raise BagError(f"{path}: recorded manipulator parameters (metadata record "
                                f"rpr_flex_ros) are invalid: {exc}") from None
-        poses = _series(bag, topics.PLATFORM_POSE.name)
-        refs = _series(bag, topics.REFERENCE_POSE.name)
-        tips = _series(bag, topics.TIP_DEFLECTION.name)
-        joints = _series(bag, topics.JOINT_STATES.name)
+        series = {t: _series(bag, t.name) for t in READ}
+    count = len(series[topics.PLATFORM_POSE])
+    for topic, runs in series.items():
+        if runs != [{}] and len(runs) != count:
+            raise BagError(f"{path}: {topic.name} holds {len(runs)} runs (its stamps go back "
+                           f"{len(runs) - 1} times), {topics.PLATFORM_POSE.name} {count}")
+    out = []
+    for i in range(count):
+        run = _align(path, pkg, *(runs[i] if runs != [{}] else {} for runs in series.values()))
+        if count > 1:
+            run.key, run.label = f"{run.key}#{i + 1}", f"{run.label} (run {i + 1})"
+        out.append(run)
+    return out
+
+
+def _align(path, pkg, poses, refs, tips, joints) -> Run:
+    """One run's series aligned by stamp."""
     stamps = sorted(set(poses) & set(refs))
     if not stamps:
         raise BagError(f"{path}: no {topics.PLATFORM_POSE.name} stamp matches a "
@@ -126,18 +162,18 @@ def load(path) -> Run:
     grid = np.diff(stamps)
     step = int(np.median(grid)) if len(grid) else 0
     missing = int(round((stamps[-1] - stamps[0]) / step)) + 1 - len(stamps) if step else 0
-    key = pkg["manipulator"] if pkg["manipulator"] in params.MANIPULATORS else path.stem
+    key = pkg["manipulator"] if pkg["manipulator"] in params.NAMED else path.stem
     return Run(bag=path, key=key, label=parameters.get("name", key), parameters=parameters,
                t=t, pose=np.array([pose_row(poses[s]) for s in stamps]),
                reference=np.array([pose_row(refs[s]) for s in stamps]), tip=tip,
                joints={nm: np.array([row.get(nm, nan2)[0] for row in joint_rows])
                        for nm in names},
-               actuator=actuator, missing=missing)
+               actuator=actuator, missing=missing, step=step * 1e-9)
 
 
 def analyze(paths, window: float | None = None) -> tuple[list[Run], dict[str, dict]]:
     """Runs and their figures keyed by manipulator (bag stem if repeated or unknown)."""
-    runs = [load(p) for p in paths]
+    runs = [run for p in paths for run in load(p)]
     results = {}
     for run in runs:
         key = run.key if run.key not in results else run.bag.stem

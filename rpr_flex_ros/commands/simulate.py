@@ -7,16 +7,30 @@ import numpy as np
 
 from .. import output
 from ..errors import RprFlexError
-from . import add_model_args, model_from_args
+from ..model import params
+from . import add_model_args, examples, model_from_args
+from .argtypes import number, path
 
 
 def register(sub) -> None:
-    p = sub.add_parser("simulate", help="simulate one manipulator and write a CSV time series")
+    p = sub.add_parser("simulate", help="simulate one manipulator and write a CSV time series",
+                       **examples("rpr-flex simulate -m 1rpr --duration 0.05 -o run.csv",
+                                  "rpr-flex simulate -m 2rpr --set link.diameter=0.012 "
+                                  "--set trajectory.frequency=5"))
     add_model_args(p)
-    p.add_argument("--duration", type=float, default=0.1, help="simulated time, s (default 0.1)")
-    p.add_argument("--rate", type=float, default=1000.0, help="output samples per second (Hz)")
-    p.add_argument("--output", "-o", default=None,
-                   help="CSV file, '-' = standard output (default: the summary only)")
+    p.add_argument("--duration", type=number(0.0, lo_open=True, unit="s"), default=0.1,
+                   help="simulated time, s (default 0.1)")
+    p.add_argument("--rate", type=number(0.0, lo_open=True, unit="Hz"), default=1000.0,
+                   help="output samples per second (Hz); with --controller the control rate")
+    p.add_argument("--output", "-o", type=path, default=None,
+                   help="CSV file, '-' = standard output (default: none); the one-line "
+                        "summary goes to stdout, or to stderr when a CSV is written")
+    p.add_argument("--controller", choices=("pd", "tip"), default=None,
+                   help="closed loop (needs actuation.mode=effort): pd = PD + rigid "
+                        "feedforward, tip = errors measured at the platform via the tip "
+                        "deflections")
+    p.add_argument("--gain", dest="gains", action="append", default=[], metavar="KEY=VALUE",
+                   help="controller gain, e.g. kp_rho=2e4 (control.laws.Gains)")
     p.set_defaults(func=run)
 
 
@@ -29,12 +43,16 @@ def columns(res) -> tuple[list[str], np.ndarray]:
     names += [f"rho_{i}_m" for i in range(1, n + 1)] + [f"theta_{i}_rad" for i in range(1, n + 1)]
     names += [f"w_{i}_l_m" for i in range(1, n + 1)]
     names += [f"lambda_closure_{k}_N" for k in range(1, 2 * n + 1)]
-    names += ["actuator_force_N", "actuator_torque_Nm", "platform_torque_Nm", "residual_m"]
+    if m.effort_mode:  # the applied efforts (held over the interval ending at the row)
+        names += [f"effort_{j}_{'N' if j.startswith('rho') else 'Nm'}" for j in m.actuated]
+    else:
+        names += ["actuator_force_N", "actuator_torque_Nm", "platform_torque_Nm"]
+    names.append("residual_m")
     lay = res.layout
     data = np.column_stack([
         res.t, res.pose, res.reference, res.deviation,
         res.x[:, [lay.rho(i) for i in range(n)]], res.x[:, [lay.theta(i) for i in range(n)]],
-        res.tip_deflection, res.multipliers, res.residual])
+        res.tip_deflection, res.multipliers[:, :2 * n], res.actuator, res.residual])
     return names, data
 
 
@@ -52,14 +70,21 @@ def run(args) -> int:
     if args.output:
         output.target(args.output)  # a directory or a missing folder: refused before the run
     m = model_from_args(args)
-    if not args.rate > 0:
-        raise RprFlexError(f"--rate = {args.rate} Hz must be > 0")
-    res = simulate(m, args.duration, args.rate)
+    if args.controller:
+        from ..control.laws import Controller, gains_from
+        from ..control.loop import closed_loop
+        gains = gains_from(dict(params.parse_override(g) for g in args.gains))
+        res = closed_loop(m, Controller(m, args.controller, gains), args.duration, args.rate)
+    else:
+        if args.gains:
+            raise RprFlexError("--gain needs --controller")
+        res = simulate(m, args.duration, args.rate)
     if args.output:
         write_csv(args.output, res)
     f = result_metrics(res, args.duration)
     print(f"{m.name}: {len(res.t)} samples over {args.duration:g} s; max deviation "
           f"{f['max_deviation_mm']:.4f} mm, mean {f['mean_deviation_mm']:.4f} mm, "
           f"max closure residual {f['max_constraint_residual_m']:.1e} m"
-          + (f"; wrote {args.output}" if args.output else ""), file=sys.stderr)
+          + (f"; wrote {args.output}" if args.output else ""),
+          file=sys.stderr if args.output else sys.stdout)
     return 0

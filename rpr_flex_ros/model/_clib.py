@@ -49,7 +49,8 @@ class Model(ctypes.Structure):
                 ("attachment_radius", _F64), ("load", _F64 * 3), ("harmonic", _F64 * 3),
                 ("harmonic_omega", _F64), ("harmonic_phase", _F64),
                 ("chains", _PTR), ("mean", _PTR), ("moment", _PTR), ("tip", _PTR),
-                ("stiffness", _PTR), ("damping", _PTR)]
+                ("stiffness", _PTR), ("damping", _PTR), ("n_actuated", _I64),
+                ("actuated", _I64 * 3)]
 
 
 class RunOptions(ctypes.Structure):
@@ -67,8 +68,9 @@ class Reference(ctypes.Structure):
 class RunIO(ctypes.Structure):
     """rpr_run_io of kernel.h; pointers into arrays the owner (integrator.Grid) keeps."""
     _fields_ = [("y", _PTR), ("t_grid", _PTR), ("n_grid", _I64), ("drives", _PTR),
-                ("reference", _PTR), ("out_y", _PTR), ("out_lam", _PTR), ("out_res", _PTR), ("workspace", _PTR),
-                ("workspace_size", _I64), ("h", _F64), ("k", _I64), ("stats", _I64 * 4)]
+                ("reference", _PTR), ("out_y", _PTR), ("out_lam", _PTR), ("out_res", _PTR),
+                ("workspace", _PTR), ("workspace_size", _I64), ("memory", _PTR),
+                ("memory_size", _I64), ("h", _F64), ("k", _I64), ("stats", _I64 * 6)]
 
 
 def declare(name: str, restype, *argtypes):
@@ -100,6 +102,8 @@ _check_layout()
 STATUS = _names("rpr_status_name")          # ok, singular, ..., no_memory, bad_option
 METHODS = _names("rpr_method_name")         # integrators: dop853, ...
 ACTUATIONS = _names("rpr_actuation_name")   # actuation modes: prescribed, ...
+_rows = declare("rpr_actuation_rows", LONG, LONG)
+ACTUATION_ROWS = {name: int(_rows(i)) for name, i in ACTUATIONS.items()}  # driving rows
 
 
 def check_status(status: int, what: str) -> None:

@@ -12,6 +12,11 @@ DOP853 (kernel/dop853.c): step-size control and error norm of scipy.integrate.DO
 (Hairer's 5th/3rd-order combined estimate). After each accepted step the state is projected
 onto Phi = 0 and Phi_q qd = v_drive (drift control), so the closure residual stays at
 rounding level.
+
+Radau IIA (kernel/radau5.c): implicit, order 5, simplified Newton with a finite-difference
+Jacobian and LU factors reused across steps, the same projection. Its Jacobian, factors and
+step history are the method's memory (`new_memory`), owned by the caller and shared by every
+Grid of one Simulation, so stepping and batch stay bit-identical for it too.
 """
 from __future__ import annotations
 
@@ -38,6 +43,8 @@ PROJECTION_ITERATIONS = 3  # Gauss-Newton from an O(tol) drift: converged after 
 _P = C.VOIDP
 _run = C.declare("rpr_run", C.LONG, _P, _P, _P)
 _run_workspace = C.declare("rpr_run_workspace", C.LONG, _P, _P)
+_run_memory = C.declare("rpr_run_memory", C.LONG, _P, _P)
+STATS = ("accepted", "rejected", "evaluations", "stroke_chain", "factorisations", "jacobians")
 
 
 def options(rtol: float, atol: float, max_residual: float, max_steps: int,
@@ -51,21 +58,30 @@ def options(rtol: float, atol: float, max_residual: float, max_steps: int,
                         projection_iterations=PROJECTION_ITERATIONS)
 
 
+def new_memory(packed: Packed, opts: C.RunOptions) -> np.ndarray:
+    """The zeroed memory the method carries between calls (empty for DOP853)."""
+    size = int(_run_memory(packed.address, ctypes.addressof(opts)))
+    if size < 0:
+        raise ValueError(f"run options {opts.method} unknown to the kernel")
+    return np.zeros(size)
+
+
 class Grid:
     """The buffers of one rpr_run over `count` output times and its rpr_run_io struct, which
     points into them: made (and checked) once, so a run is one C call on three addresses.
 
     Fill t (count), drives (count, 3, 3: rows pos, vel, acc of rho_d, theta_d, phi_p at
-    t[k]) and y (the consistent state at t[0]), then `run`."""
+    t[k]) and y (the consistent state at t[0]), then `run`. memory: the method's
+    (new_memory), kept by the caller across Grids."""
 
-    def __init__(self, packed: Packed, opts: C.RunOptions, count: int):
+    def __init__(self, packed: Packed, opts: C.RunOptions, count: int, memory: np.ndarray):
         lay = packed.layout
         size = 2 * lay.size
         self.y, self.t, self.drives = np.zeros(size), np.zeros(count), np.zeros((count, 3, 3))
         self.out_y = np.zeros((count, size))
         self.out_lam = np.zeros((count, lay.constraints))
         self.out_res = np.zeros(count)
-        self._keep = (packed, opts)  # the struct addresses below point into them
+        self._keep = (packed, opts, memory)  # the struct addresses below point into them
         ws = int(_run_workspace(packed.address, ctypes.addressof(opts)))
         if ws < 0:
             raise ValueError(f"run options {opts.method} or actuation "
@@ -74,15 +90,16 @@ class Grid:
         self.io = C.RunIO(y=C.addr(self.y), t_grid=C.addr(self.t), n_grid=count,
                           drives=C.addr(self.drives), out_y=C.addr(self.out_y),
                           out_lam=C.addr(self.out_lam), out_res=C.addr(self.out_res),
-                          workspace=C.addr(self.workspace), workspace_size=ws)
+                          workspace=C.addr(self.workspace), workspace_size=ws,
+                          memory=C.addr(memory) if memory.size else None,
+                          memory_size=memory.size)
         self._args = (packed.address, ctypes.addressof(opts), ctypes.addressof(self.io))
 
     def run(self, h: float) -> int:
         """Integrate from t[0] through every t[k], starting with step h. Fills out_y[k],
         out_lam[k], out_res[k] for k >= 1 (row 0 is the caller's), leaves y at the last state
         reached and in io: k (last completed grid index), h (the step to continue with),
-        stats (accepted, rejected steps, rhs evaluations, chain out of stroke). Returns the
-        status (STATUS)."""
+        stats (STATS). Returns the status (STATUS)."""
         self.io.h = h
         return _run(*self._args)
 

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import WorkspaceError
+from ..errors import ParameterError, WorkspaceError
 from .modes import modal_integrals
 from .params import Manipulator
 from .trajectory import PoseDerivatives, chain_ik, reference
@@ -18,10 +18,12 @@ from .trajectory import PoseDerivatives, chain_ik, reference
 @dataclass(frozen=True)
 class Layout:
     """Index layout of X for n chains and r modes, and of the constraint rows (2n closure
-    rows, Eqs 18-19, then the three driving rows of Eqs 23-25). The one place of this
-    arithmetic on the Python side (kernel.h holds the C side's)."""
+    rows, Eqs 18-19, then the actuation's `driving` rows: three for the prescribed drive of
+    Eqs 23-25, _clib.ACTUATION_ROWS for the others). The one place of this arithmetic on the
+    Python side (kernel.h holds the C side's)."""
     n: int
     r: int
+    driving: int = 3
 
     @property
     def size(self) -> int:
@@ -39,7 +41,7 @@ class Layout:
 
     @property
     def constraints(self) -> int:
-        return 2 * self.n + 3
+        return 2 * self.n + self.driving
 
     @property
     def closure_rows(self) -> slice:
@@ -47,9 +49,10 @@ class Layout:
 
     @property
     def driving_rows(self) -> slice:
-        """Rows of the moving constraints on rho_d, theta_d, phi_p; their multipliers are
-        the actuator force, the actuator torque and the torque holding phi_p."""
-        return slice(2 * self.n, 2 * self.n + 3)
+        """Rows of the driving constraints (prescribed: on rho_d, theta_d, phi_p; their
+        multipliers are the actuator force, the actuator torque and the torque holding
+        phi_p)."""
+        return slice(2 * self.n, 2 * self.n + self.driving)
 
     def rho(self, i: int) -> int:
         return i
@@ -137,6 +140,8 @@ def check_poses(m: Manipulator, t: np.ndarray, pos: np.ndarray) -> None:
 
 # ---------------------------------------------------------------- workspace
 
+MAX_GRID_CELLS = 4_000_000  # sampled workspace points (a 2000 x 2000 grid, ~0.5 GB of masks)
+
 def geometric_radii(m: Manipulator) -> dict[str, float]:
     """Eqs (1)-(5): R1 = l + b/sqrt3, R2 = 2l + b/sqrt3, R3 = l - b/sqrt3 (m)."""
     l, r_pc = m.link.length, m.platform.attachment_radius
@@ -168,6 +173,12 @@ def workspace_grid(m: Manipulator, orientation: float, resolution: float = 0.002
     """Sampled workspace on a square grid: (xs, ys, mask_exact, mask_geometric), m."""
     half = extent or (np.max(np.abs(np.array([c.base_joint for c in m.chains]))) +
                       2 * m.link.length + m.platform.attachment_radius)
+    if not (math.isfinite(resolution) and resolution > 0):
+        raise ParameterError(f"workspace resolution = {resolution} m must be a finite number > 0")
+    cells = (2 * half / resolution + 1) ** 2
+    if cells > MAX_GRID_CELLS:
+        raise ParameterError(f"workspace resolution {resolution:g} m over +-{half:g} m is "
+                             f"{cells:.3g} grid points, above the limit of {MAX_GRID_CELLS:g}")
     xs = np.arange(-half, half + resolution / 2, resolution)
     gx, gy = np.meshgrid(xs, xs)
     pts = np.stack([gx, gy], -1)

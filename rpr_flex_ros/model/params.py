@@ -19,13 +19,17 @@ from pathlib import Path
 from .. import inputs
 from ..errors import ParameterError, quote
 
-MANIPULATORS = ("1rpr", "2rpr", "3rpr")
+MANIPULATORS = ("1rpr", "2rpr", "3rpr")  # the paper's study set (compare and demo iterate it)
+NAMED = MANIPULATORS + ("3rpr_prismatic",)  # every name accepted wherever a manipulator is
+ACTUATION_MODES = ("prescribed", "effort")
 
 
 def _p(unit: str, doc: str, lo: float | None = None, hi: float | None = None,
-       lo_open: bool = False, default=dataclasses.MISSING):
-    """A field with its unit, description and closed/open lower bound and closed upper bound."""
-    meta = {"unit": unit, "doc": doc, "lo": lo, "hi": hi, "lo_open": lo_open}
+       lo_open: bool = False, default=dataclasses.MISSING, choices: tuple | None = None):
+    """A field with its unit, description and closed/open lower bound and closed upper bound
+    (or, for a string, its allowed values)."""
+    meta = {"unit": unit, "doc": doc, "lo": lo, "hi": hi, "lo_open": lo_open,
+            "choices": choices}
     return field(default=default, metadata=meta)
 
 
@@ -99,7 +103,7 @@ class Trajectory:
 @dataclass(frozen=True)
 class ModelOptions:
     """Model choices. The paper's model: no damping, no axial term."""
-    modes: int = _p("-", "assumed modes per link r", 1, 6)
+    modes: int = _p("-", "assumed modes per link r (0 = rigid links)", 0, 6)
     damping_ratio: float = _p("-", "modal damping ratio zeta of every link mode", 0.0, 1.0,
                               default=0.0)
     axial_velocity_term: bool = _p(
@@ -119,20 +123,61 @@ class Load:
     harmonic_phase: float = _p("rad", "phase of the harmonic term (sin)", default=0.0)
 
 
+# Each integrator's default (rtol, atol), used where solver.rtol / solver.atol are unset:
+# with them every manipulator keeps, at every 1 kHz sample of 2 s, the deviation within
+# 2e-9 m, the actuator loads within 0.1 N / N m and the tip rates within 1e-3 m/s of an
+# rtol = 1e-12 run (test/test_accuracy.py). The loads are the binding figure: they carry the
+# undamped ~830 Hz link modes, whose phase over 2 s needs atol 1e-8 on the (1e-5 m) modal
+# coordinates (DOP853 at 1e-6 / 1e-6 errs by 0.23 N on the 3-RPR; README, docs/model.md).
+METHOD_TOLERANCES = {"dop853": (1e-6, 1e-8), "radau": (1e-7, 1e-7)}
+
+
 @dataclass(frozen=True)
 class Solver:
-    """Integration tolerances (DOP853 with constraint projection) and the drift bound."""
-    rtol: float = _p("-", "relative tolerance", 1e-14, 1e-3, default=1e-6)
-    atol: float = _p("m, rad", "absolute tolerance on coordinates and their rates (per s)",
-                     0.0, lo_open=True, default=1e-6)
+    """Integrator (with constraint projection), its tolerances and the drift bound."""
+    method: str = _p("-", "integrator: dop853 (explicit, order 8; the cheaper at the "
+                     "default accuracy) or radau (Radau IIA, implicit, order 5; step set by "
+                     "accuracy alone, the cheaper at loose tolerances)", default="dop853",
+                     choices=tuple(METHOD_TOLERANCES))
+    rtol: typing.Optional[float] = _p(
+        "-", "relative tolerance; null = the method's default (METHOD_TOLERANCES)",
+        1e-14, 1e-3, default=None)
+    atol: typing.Optional[float] = _p(
+        "m, rad", "absolute tolerance on coordinates and their rates (per s); null = the "
+        "method's default", 0.0, lo_open=True, default=None)
     max_constraint_residual: float = _p("m", "closure residual that aborts the run",
                                         0.0, lo_open=True, default=1e-9)
+
+    @property
+    def tolerances(self) -> tuple[float, float]:
+        """(rtol, atol) in effect: the ones set, else the method's defaults."""
+        rtol, atol = METHOD_TOLERANCES[self.method]
+        return (rtol if self.rtol is None else self.rtol,
+                atol if self.atol is None else self.atol)
 
 
 @dataclass(frozen=True)
 class Study:
     """Evaluation window of the paper's study (max and time-averaged deviation)."""
     window: float = _p("s", "deviation window from t = 0", 0.0, lo_open=True, default=0.1)
+
+
+@dataclass(frozen=True)
+class Actuation:
+    """Who moves the robot. prescribed (the paper): the driving constraints (Eqs 23-25) force
+    rho_d, theta_d, phi_p along the reference and the efforts come out as multipliers.
+    effort: those constraints are removed (the closure ones stay) and the effort u_q of each
+    actuated joint q enters as a generalised force on its coordinate, Q_q += u_q: a force (N)
+    along the cylinder axis for rho_i, a torque (N m) about the base joint A_i for theta_i,
+    and for phi_p a torque (N m) on the platform about P from the ground frame (an ideal
+    actuator, the effort counterpart of the paper's phi_p drive)."""
+    mode: str = _p("-", "prescribed | effort", default="prescribed")
+    joints: typing.Optional[tuple[str, ...]] = _p(
+        "-", "actuated joints as named on /rpr/joint_states (rho_i, theta_i, phi_p); "
+        "null = [rho_d, theta_d, phi_p] with d = driven_chain", default=None)
+    limits: typing.Optional[tuple[float, ...]] = _p(
+        "N (rho_i), N m (theta_i, phi_p)", "effort limit |u| per actuated joint (saturation); "
+        "null = none", 0.0, lo_open=True, default=None)
 
 
 @dataclass(frozen=True)
@@ -149,6 +194,7 @@ class Manipulator:
     load: Load = _p("-", "external platform load", default=Load())
     solver: Solver = _p("-", "solver settings", default=Solver())
     study: Study = _p("-", "study window", default=Study())
+    actuation: Actuation = _p("-", "actuation mode and actuated joints", default=Actuation())
 
     @property
     def n(self) -> int:
@@ -157,6 +203,16 @@ class Manipulator:
     @property
     def r(self) -> int:
         return self.model.modes
+
+    @property
+    def actuated(self) -> tuple[str, ...]:
+        """Names of the actuated joints (the default set when the file names none)."""
+        d = self.driven_chain
+        return self.actuation.joints or (f"rho_{d}", f"theta_{d}", "phi_p")
+
+    @property
+    def effort_mode(self) -> bool:
+        return self.actuation.mode == "effort"
 
     def replace(self, **changes) -> "Manipulator":
         return dataclasses.replace(self, **changes)
@@ -256,8 +312,46 @@ def _build(cls, data, prefix: str):
         value = _convert(hints[f.name], data[f.name], key)
         if isinstance(value, (int, float)) and not isinstance(value, bool):
             _check_range(value, f.metadata, key)
+        elif isinstance(value, tuple) and f.metadata.get("lo") is not None:
+            for i, v in enumerate(value):
+                _check_range(v, f.metadata, f"{key}[{i}]")
+        choices = f.metadata.get("choices")
+        if choices and value not in choices:
+            raise ParameterError(f"{key} = {value!r} is not one of: {', '.join(choices)}")
         kwargs[f.name] = value
     return cls(**kwargs)
+
+
+# Derived quantities the model can represent. Each input may be in its own range and the
+# combination still overflow, underflow or leave the integrator nothing to resolve (which
+# ends in "KKT system became singular"); checked at load time, naming the inputs.
+MAX_MODE_FREQUENCY = 1e6  # Hz: highest assumed bending mode of a link (explicit integrator)
+MAX_MASS_RATIO = 1e9      # platform mass / link mass and back: the mass matrix stays solvable
+
+
+def _check_physics(m: Manipulator) -> None:
+    from .modes import alpha_root
+    link = m.link
+    inputs = (f"link.length = {link.length:g} m, link.diameter = {link.diameter:g} m, "
+              f"link.density = {link.density:g} kg/m^3")
+    mass, ei = link.mass, link.bending_stiffness
+    if not (math.isfinite(mass) and mass > 0 and mass >= sys.float_info.min):
+        raise ParameterError(f"link mass = {mass:g} kg is not representable (from {inputs})")
+    if not (math.isfinite(ei) and ei >= sys.float_info.min):
+        raise ParameterError(f"link bending stiffness EI = {ei:g} N m^2 is not representable "
+                             f"(from link.youngs_modulus = {link.youngs_modulus:g} Pa, "
+                             f"link.diameter = {link.diameter:g} m)")
+    ratio = m.platform.mass / mass
+    if not 1 / MAX_MASS_RATIO <= ratio <= MAX_MASS_RATIO:
+        raise ParameterError(f"platform.mass = {m.platform.mass:g} kg is {ratio:.3g} times the "
+                             f"link mass {mass:g} kg ({inputs}): outside 1/{MAX_MASS_RATIO:g}.."
+                             f"{MAX_MASS_RATIO:g}, the mass matrix would be singular")
+    top = alpha_root(m.r) ** 2 / (2 * math.pi) * math.sqrt(ei / link.mass_per_length) \
+        / link.length ** 2
+    if not top <= MAX_MODE_FREQUENCY:
+        raise ParameterError(f"link bending mode {m.r} at {top:.3g} Hz exceeds the limit "
+                             f"{MAX_MODE_FREQUENCY:g} Hz (from link.youngs_modulus = "
+                             f"{link.youngs_modulus:g} Pa, {inputs})")
 
 
 def _check_manipulator(m: Manipulator) -> Manipulator:
@@ -265,7 +359,40 @@ def _check_manipulator(m: Manipulator) -> Manipulator:
         raise ParameterError("chains: at least one chain is needed")
     if not 1 <= m.driven_chain <= m.n:
         raise ParameterError(f"driven_chain = {m.driven_chain} is out of range: must be 1..{m.n}")
+    a = m.actuation
+    if a.mode not in ACTUATION_MODES:
+        raise ParameterError(f"actuation.mode = {a.mode!r}: must be one of "
+                             f"{', '.join(ACTUATION_MODES)}")
+    if a.joints is not None:
+        joint_indices(m, a.joints, "actuation.joints")
+        if not a.joints:
+            raise ParameterError("actuation.joints: at least one joint is needed (or null)")
+    if a.limits is not None and len(a.limits) != len(m.actuated):
+        raise ParameterError(f"actuation.limits: expected {len(m.actuated)} values (one per "
+                             f"actuated joint {', '.join(m.actuated)}), got {len(a.limits)}")
+    _check_physics(m)
     return m
+
+
+def joint_names(m: Manipulator) -> tuple[str, ...]:
+    """Every joint as named on /rpr/joint_states, in coordinate order."""
+    return (tuple(f"rho_{i}" for i in range(1, m.n + 1))
+            + tuple(f"theta_{i}" for i in range(1, m.n + 1)) + ("phi_p",))
+
+
+def joint_indices(m: Manipulator, names, what: str = "joints") -> tuple[int, ...]:
+    """Coordinate indices in X of joints given by name (rho_i -> i-1, theta_i -> n+i-1,
+    phi_p -> 2n+2); an unknown or repeated name is a ParameterError naming it."""
+    known = joint_names(m)
+    index = {name: (k if k < 2 * m.n else 2 * m.n + 2) for k, name in enumerate(known)}
+    seen = set()
+    for name in names:
+        if name not in index:
+            raise ParameterError(f"{what}: unknown joint {name!r} (known: {', '.join(known)})")
+        if name in seen:
+            raise ParameterError(f"{what}: joint {name!r} is named twice")
+        seen.add(name)
+    return tuple(index[name] for name in names)
 
 
 def from_dict(data: dict) -> Manipulator:
@@ -343,12 +470,12 @@ def apply_overrides(data: dict, overrides: dict[str, object]) -> dict:
 
 def load(manipulator: str | os.PathLike, overrides: dict[str, object] | None = None,
          modes: int | None = None) -> Manipulator:
-    """Load '1rpr' | '2rpr' | '3rpr' or a YAML path, apply overrides, validate."""
+    """Load a named manipulator (NAMED) or a YAML path, apply overrides, validate."""
     name = str(manipulator)
-    path = config_dir() / "manipulators" / f"{name}.yaml" if name in MANIPULATORS else Path(name)
-    if name not in MANIPULATORS and not path.exists():
+    path = config_dir() / "manipulators" / f"{name}.yaml" if name in NAMED else Path(name)
+    if name not in NAMED and not path.exists():
         raise ParameterError(
-            f"manipulator {quote(name)}: neither one of {', '.join(MANIPULATORS)} nor an "
+            f"manipulator {quote(name)}: neither one of {', '.join(NAMED)} nor an "
             f"existing file")
     data = _read_yaml(path)
     overrides = dict(overrides or {})

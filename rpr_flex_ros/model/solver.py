@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import IntegrationError
+from ..errors import IntegrationError, ParameterError
 from ..metrics import deviation
 from . import integrator
 from .dynamics import Packed, closure_residual, constraints, energy
@@ -22,6 +22,8 @@ from .params import Manipulator
 from .trajectory import driving, reference_struct
 
 MAX_STEPS_PER_INTERVAL = 200_000
+STAT_KEYS = ("accepted", "rejected", "evaluations", "factorisations", "jacobians")
+MAX_SAMPLES = 1_000_000  # output times of one batch run held in memory (~0.6 GB for the 3-RPR)
 DriveSample = tuple  # (pos (3,), vel (3,), acc (3,)) of (rho_d, theta_d, phi_p)
 
 
@@ -35,7 +37,7 @@ def consistent_state(m: Manipulator, drive: DriveSample, eta=None, eta_dot=None)
     x = coordinates_from_modes(m, drive[0], eta)
     mc = lay.constraints
     phi, jac = np.empty(mc), np.empty((mc, lay.size))
-    constraints(Packed(m), x, np.array(drive, float), phi, jac)
+    constraints(Packed(m, "prescribed"), x, np.array(drive, float), phi, jac)
     rhs = np.zeros(mc)
     rhs[lay.driving_rows] = drive[1]
     flex = eta_dot.ravel()
@@ -51,14 +53,17 @@ class Result:
     t: np.ndarray
     x: np.ndarray            # coordinates X
     xd: np.ndarray           # rates
-    multipliers: np.ndarray  # lambda: 2n closure, then force rho_d (N), torque theta_d, phi_p (N m)
+    multipliers: np.ndarray  # lambda: 2n closure, then (prescribed mode only) force rho_d (N),
+    #                          torque theta_d, phi_p (N m)
     residual: np.ndarray     # max |Gamma| (m)
-    drive: np.ndarray        # (rho_d, theta_d, phi_p) prescribed
+    drive: np.ndarray        # (rho_d, theta_d, phi_p) prescribed, or of the reference (effort)
     stats: dict = field(default_factory=dict)
+    effort: np.ndarray | None = None     # effort mode: applied (saturated) efforts, m.actuated
+    saturated: np.ndarray | None = None  # effort mode: which of them hit their limit
 
     @property
     def layout(self) -> Layout:
-        return Layout(self.manipulator.n, self.manipulator.r)
+        return Packed(self.manipulator).layout
 
     @property
     def tip_deflection(self) -> np.ndarray:
@@ -93,8 +98,10 @@ class Result:
 
     @property
     def actuator(self) -> np.ndarray:
-        """Force on rho_d (N), torque on theta_d (N m), torque holding phi_p (N m)."""
-        return self.multipliers[:, self.layout.driving_rows]
+        """Prescribed: force on rho_d (N), torque on theta_d (N m), torque holding phi_p
+        (N m). Effort mode: the applied efforts of m.actuated."""
+        return (self.effort if self.effort is not None
+                else self.multipliers[:, self.layout.driving_rows])
 
     def energy(self) -> np.ndarray:
         p = Packed(self.manipulator)
@@ -102,32 +109,58 @@ class Result:
 
     def window(self, t_end: float) -> "Result":
         keep = self.t <= t_end + 1e-12
+        cut = lambda a: None if a is None else a[keep]
         return Result(self.manipulator, self.t[keep], self.x[keep], self.xd[keep],
-                      self.multipliers[keep], self.residual[keep], self.drive[keep], self.stats)
+                      self.multipliers[keep], self.residual[keep], self.drive[keep], self.stats,
+                      cut(self.effort), cut(self.saturated))
+
+
+def concatenate(rows: list[Result]) -> Result:
+    """One Result from consecutive ones (e.g. the rows of a stepped run)."""
+    cat = lambda name: (None if getattr(rows[0], name) is None
+                        else np.concatenate([getattr(r, name) for r in rows]))
+    return Result(rows[0].manipulator, cat("t"), cat("x"), cat("xd"), cat("multipliers"),
+                  cat("residual"), cat("drive"), rows[-1].stats, cat("effort"),
+                  cat("saturated"))
 
 
 class Simulation:
     """Stepping API: advance the DAE interval by interval (reproducible, no wall time).
 
     drive0 / each advance's drive are (pos, vel, acc) of (rho_d, theta_d, phi_p); omitted,
-    they come from the manipulator's built-in reference."""
+    they come from the manipulator's built-in reference. In effort mode (m.effort_mode)
+    drive0 only places the initial state (as in prescribed mode) and each advance takes the
+    efforts of m.actuated, held over the interval (zero-order hold), saturated to
+    actuation.limits; the kernel's drive rows then carry the efforts (at most 3)."""
 
     def __init__(self, m: Manipulator, *, eta0=None, eta_dot0=None,
                  drive0: DriveSample | None = None, t0: float = 0.0):
         self.m = m
         self.packed = Packed(m)
-        self.options = integrator.options(m.solver.rtol, m.solver.atol,
+        self.options = integrator.options(*m.solver.tolerances,
                                           m.solver.max_constraint_residual,
-                                          MAX_STEPS_PER_INTERVAL)
+                                          MAX_STEPS_PER_INTERVAL, m.solver.method)
+        # the method's memory between calls, shared by advance and run_grid
+        self.memory = integrator.new_memory(self.packed, self.options)
         self.t = float(t0)
-        self.drive = np.array(drive0 if drive0 is not None else self._builtin(self.t), float)
-        self.y = consistent_state(m, self.drive, eta0, eta_dot0)
+        start = np.array(drive0 if drive0 is not None else self._builtin(self.t), float)
+        self.y = consistent_state(m, start, eta0, eta_dot0)
+        self.drive = np.zeros((3, 3)) if m.effort_mode else start
+        if m.effort_mode:
+            count = len(m.actuated)
+            if count > 3:
+                raise ParameterError(f"actuation.joints: {count} joints, at most 3 (the "
+                                     f"platform's degrees of freedom) can be actuated")
+            self.limits = (np.array(m.actuation.limits) if m.actuation.limits
+                           else np.full(count, np.inf))
         self.h = 1e-5
-        self.stats = {"accepted": 0, "rejected": 0, "evaluations": 0}
+        self.stats = dict.fromkeys(STAT_KEYS, 0)
         self.multipliers = np.empty(self.packed.layout.constraints)
         integrator.state_derivative(self.packed, self.y, self.t, self.drive, self.multipliers)
-        self.stepper = integrator.Grid(self.packed, self.options, 2)  # the stepping API's
+        self.stepper = integrator.Grid(self.packed, self.options, 2,
+                                       self.memory)  # the stepping API's
         self._reference = reference_struct(m)  # advance's built-in drive, computed in C
+        self._reference_address = ctypes.addressof(self._reference)
 
     def _builtin(self, t: float) -> DriveSample:
         pos, vel, acc = driving(self.m, t)
@@ -137,21 +170,57 @@ class Simulation:
         """The current state (at self.t) as a one-row Result, like `advance` returns."""
         half = len(self.y) // 2
         residual = closure_residual(self.packed, self.y, self.drive)
+        effort = self._effort_rows(self.drive[0][:len(self.m.actuated)][None]) \
+            if self.m.effort_mode else {}
         return Result(self.m, np.array([self.t]), self.y[None, :half].copy(),
                       self.y[None, half:].copy(), self.multipliers[None].copy(),
-                      np.array([residual]), self.drive[0][None].copy(), self.stats)
+                      np.array([residual]), self._reference_drive(self.t), self.stats, **effort)
 
-    def advance(self, t_next: float, drive: DriveSample | None = None) -> Result:
-        """Integrate to t_next; returns a one-row Result at t_next.
+    def _reference_drive(self, t) -> np.ndarray:
+        """Rows of the drive in the Result: prescribed, or the reference's (effort mode)."""
+        return self.drive[0][None].copy() if not self.m.effort_mode else \
+            np.atleast_2d(driving(self.m, t)[0])
+
+    def _effort_rows(self, u, saturated=None) -> dict:
+        return {"effort": u.copy(),
+                "saturated": np.zeros(u.shape, bool) if saturated is None else saturated}
+
+    def saturate(self, effort) -> tuple[np.ndarray, np.ndarray]:
+        """(applied, saturated) of a requested effort vector (order m.actuated); a wrong
+        length or a non-finite value is a ParameterError naming it, before any integration."""
+        u = np.asarray(effort, float).ravel()
+        names = self.m.actuated
+        if u.shape != (len(names),):
+            raise ParameterError(f"effort: expected {len(names)} efforts ({', '.join(names)}), "
+                                 f"got {u.size}")
+        bad = np.flatnonzero(~np.isfinite(u))
+        if bad.size:
+            raise ParameterError(f"effort {names[bad[0]]} = {u[bad[0]]}: must be finite")
+        applied = np.clip(u, -self.limits, self.limits)
+        return applied, applied != u
+
+    def advance(self, t_next: float, drive: DriveSample | None = None,
+                effort=None) -> Result:
+        """Integrate to t_next; returns a one-row Result at t_next. Effort mode: `effort`
+        (order m.actuated, N / N m) is held over [t, t_next].
 
         The simulator node's per-millisecond call: one kernel call on buffers made once
         (the built-in drive is computed inside it), then copies of the new row."""
-        st = self.stepper
+        st, extra = self.stepper, {}
+        if self.m.effort_mode:
+            if effort is None:
+                raise ParameterError("effort mode: advance needs the efforts of "
+                                     + ", ".join(self.m.actuated))
+            u, sat = self.saturate(effort)
+            drive = np.zeros((3, 3))
+            drive[0, :len(u)] = u
+            extra = self._effort_rows(u[None], sat[None])
+            self.drive = drive  # held: the same rows at both ends
         st.y[:] = self.y
         st.t[0], st.t[1] = self.t, t_next
         st.drives[0] = self.drive
         if drive is None:
-            st.io.reference = ctypes.addressof(self._reference)
+            st.io.reference = self._reference_address
         else:
             st.io.reference = None
             st.drives[1] = drive
@@ -159,15 +228,37 @@ class Simulation:
         self.drive = st.drives[1].copy()
         row, half = st.out_y[1:].copy(), len(self.y) // 2  # the Result's own copy
         return Result(self.m, st.t[1:].copy(), row[:, :half], row[:, half:],
-                      st.out_lam[1:].copy(), st.out_res[1:].copy(), self.drive[0][None],
-                      self.stats)
+                      st.out_lam[1:].copy(), st.out_res[1:].copy(), self._reference_drive(self.t),
+                      self.stats, **extra)
+
+    def run_efforts(self, t: np.ndarray, u, du, ddu) -> Result:
+        """Effort mode, batch over a grid whose first time is the current time: efforts u
+        (K, a) with their rates du and second derivatives ddu at the grid times, each
+        interval's effort the quintic matching them at both ends (C2; ZOH is `advance`).
+        Samples beyond a limit are clipped (their rates then zero)."""
+        u, du, ddu = (np.array(a, float).reshape(len(t), -1) for a in (u, du, ddu))
+        applied = np.empty_like(u)
+        sat = np.empty(u.shape, bool)
+        for k in range(len(t)):
+            applied[k], sat[k] = self.saturate(u[k])
+        for a in (du, ddu):
+            if not np.all(np.isfinite(a)):
+                raise ParameterError("effort rates: must be finite")
+            a[sat] = 0.0
+        rows = np.zeros((len(t), 3, 3))
+        count = u.shape[1]
+        rows[:, 0, :count], rows[:, 1, :count], rows[:, 2, :count] = applied, du, ddu
+        self.drive = rows[0]
+        res = self.run_grid(t, rows[:, 0], rows[:, 1], rows[:, 2])
+        res.drive, res.effort, res.saturated = driving(self.m, t)[0], applied, sat
+        return res
 
     def run_grid(self, t: np.ndarray, pos, vel, acc) -> Result:
         """Batch over a grid whose first time is the current time (same kernel, one call)."""
         y0, lam0 = self.y.copy(), self.multipliers.copy()
         drives = np.ascontiguousarray(np.stack([pos, vel, acc], 1), dtype=float)
         drives[0] = self.drive
-        grid = integrator.Grid(self.packed, self.options, len(t))
+        grid = integrator.Grid(self.packed, self.options, len(t), self.memory)
         grid.t[:], grid.drives[:], grid.y[:] = t, drives, self.y
         self._finish(grid.run(self.h), grid, grid.y)
         half = len(y0) // 2
@@ -184,6 +275,8 @@ class Simulation:
         stats["accepted"] += counts[0]
         stats["rejected"] += counts[1]
         stats["evaluations"] += counts[2]
+        stats["factorisations"] += counts[4]
+        stats["jacobians"] += counts[5]
         if status != integrator.OK:
             k = io.k
             raise IntegrationError(self._failure(status, grid.t[k], grid.out_y[k + 1],
@@ -209,9 +302,21 @@ class Simulation:
         return float(energy(self.packed, self.y))
 
 
+def check_samples(duration: float, rate: float) -> float:
+    """duration * rate output samples, refused above MAX_SAMPLES (O(1), before allocating)."""
+    if not (math.isfinite(rate) and rate > 0):
+        raise IntegrationError(f"rate = {rate} Hz must be a finite number > 0")
+    samples = duration * rate  # checked as a float, before anything is allocated
+    if samples > MAX_SAMPLES:
+        raise IntegrationError(f"duration {duration:g} s at {rate:g} Hz is {samples:.3g} output "
+                               f"samples, above the limit of {MAX_SAMPLES:g} held in memory "
+                               f"(shorten the duration or lower the rate)")
+    return samples
+
+
 def time_grid(duration: float, rate: float) -> np.ndarray:
     """t_k = k / rate for k = 0..round(duration * rate) (exact multiples, as the node uses)."""
-    count = int(round(duration * rate))
+    count = int(round(check_samples(duration, rate)))
     if count < 1:
         raise IntegrationError(f"duration {duration:g} s holds no sample at {rate:g} Hz")
     return np.arange(count + 1) / rate
@@ -220,6 +325,9 @@ def time_grid(duration: float, rate: float) -> np.ndarray:
 def simulate(m: Manipulator, duration: float, rate: float = 10_000.0, *, eta0=None,
              eta_dot0=None, check_workspace: bool = True) -> Result:
     """Batch run of the built-in reference from t = 0, sampled at t_k = k / rate."""
+    if m.effort_mode:
+        raise ParameterError("actuation.mode = effort: the efforts come from a controller "
+                             "(rpr-flex simulate --controller pd) or Simulation.advance")
     if not math.isfinite(duration) or duration <= 0:
         raise IntegrationError(f"duration = {duration} s must be > 0")
     if check_workspace:

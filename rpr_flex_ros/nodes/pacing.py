@@ -1,14 +1,15 @@
 """Wall-clock pacing of the simulation loop at a real-time factor that may change while it runs.
 
 Sample k is due at wall + (k - k_a) / (rate rtf) from an anchor (wall, k_a) taken when the
-factor last changed, so a new factor acts from the next sample on (no catch-up burst and no
-stall for the samples already published). No rclpy here.
+factor last changed or pacing last resumed (release: paused, stepped or reset), so a new
+factor or a play acts from the next sample on (no catch-up burst and no stall for the
+samples already published). No rclpy here.
 """
 from __future__ import annotations
 
 import time
 
-POLL = 0.1  # s, longest sleep without looking at the stop flag
+from .stop import POLL
 
 
 class Pacer:
@@ -21,8 +22,14 @@ class Pacer:
         """Sample k is published now: later samples are paced from here."""
         self._anchor = (time.monotonic(), k, self.rtf)
 
+    def release(self) -> None:
+        """Not paced now (paused, stepped, reset): the next wait paces from its sample."""
+        self._anchor = None
+
     def wait(self, k: int, stop) -> None:
         """Sleep until sample k is due (at once for rtf 0), or a stop is requested."""
+        if self._anchor is None:
+            self.start(k - 1)
         wall, k_a, rtf = self._anchor
         if rtf != self.rtf:     # changed since: re-anchor at the previous sample, due now
             self.start(k - 1)

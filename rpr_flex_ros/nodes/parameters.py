@@ -12,6 +12,7 @@ cannot say why), so their descriptors are not read_only.
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import math
 import typing
 from dataclasses import dataclass
@@ -26,6 +27,7 @@ from ..model import params
 from ..model.trajectory import Plan
 
 MODEL = "the simulated model is built from it at start"
+LAW = "the control law is built from it at start"
 GRID = "the sample times t_k = k / publish_rate are fixed for the run"
 
 
@@ -109,6 +111,11 @@ SHARED = (
          "(simulator: /rpr/platform_pose, trajectory: /rpr/reference_pose) has this many "
          "subscribers, so that a recorder or a test misses no sample", 0, 1000,
          fixed="it only gates the start"),
+    Spec("peer_timeout", 5.0, "s", "wall-clock time a peer of a running pipeline may stay "
+         "silent before the node exits 2 naming the topic (simulator: /rpr/actuator_command "
+         "once a trajectory node is there; trajectory: /clock while its publisher is still "
+         "there); 0 = wait forever", 0.0, 3600.0,
+         fixed="the peer watch is set at start"),
 )
 
 SIMULATOR = SHARED + (
@@ -121,13 +128,36 @@ SIMULATOR = SHARED + (
     Spec("reference_source", "topic", "-", "drive from /rpr/actuator_command (topic) or from "
          "the manipulator file's built-in Eq 22 reference (internal)",
          choices=("topic", "internal"), fixed="the drive is chosen at start"),
+    Spec("start_paused", False, "-", "start paused at t = 0 (play, step or reset through "
+         "the simulation services)", fixed="it only sets the start"),
+    Spec("step_count", 1, "-", "samples one call of ~/step advances (std_srvs services)",
+         1, 1_000_000, live=True),
     Spec("marker_rate", 50.0, "Hz", "/rpr/markers per second of simulation time, on every "
          "round(publish_rate / marker_rate)-th sample; 0 = no markers", 0.0, 100_000.0,
          live=True),
+    Spec("actuation", "prescribed", "-", "prescribed: the drive moves rho_d, theta_d, phi_p "
+         "(the paper); effort: the actuated joints of the manipulator file take "
+         "/rpr/effort_command (overrides the file's actuation.mode)",
+         choices=params.ACTUATION_MODES, fixed="the drive is chosen at start"),
+    Spec("sync", "free", "-", "effort mode: free = paced by real_time_factor, the latest "
+         "command held; lockstep = publish t_k, wait for the command stamped t_k, integrate "
+         "[t_k, t_k+1] with it (independent of wall-clock speed)", choices=("free", "lockstep"),
+         fixed="the drive is chosen at start"),
+    Spec("effort_timeout", 0.1, "s", "sync free: a command older than this (wall clock) "
+         "drops the efforts to zero, with one warning", 1.0e-3, 1.0e3,
+         fixed="the drive is chosen at start"),
 )
-# The recorder's copy of the modes (its manipulator is optional, so 0 stands for the file's).
-MODES_OR_FILE = Spec("modes", 0, "-", "assumed modes per link r; 0 = the manipulator "
-                     "file's value", 0, _model_field("model.modes")[0].metadata["hi"])
+
+CONTROLLER = SHARED + (
+    model_spec("modes", "model.modes", description="assumed modes per link r of the model "
+               "the law reads (model.modes, as the simulator's)"),
+    Spec("law", "pd", "-", "pd = PD on the actuated joints + rigid feedforward; tip = with "
+         "the errors measured at the platform through the tip deflections",
+         choices=("pd", "tip"), fixed=LAW),
+    Spec("gains", None, "-", "controller gains as KEY=VALUE, e.g. kp_rho=2e4 "
+         "(control.laws.Gains: names, units, ranges)", array_type=Parameter.Type.STRING_ARRAY,
+         fixed=LAW),
+)
 
 TRAJECTORY = SHARED + (
     model_spec("radius", "trajectory.radius", live=True),
@@ -148,15 +178,18 @@ TRAJECTORY = SHARED + (
 def declare(node, specs: tuple[Spec, ...], apply=None) -> dict[str, object]:
     """Declare every spec on node and return {name: value}; unset arrays read as None.
     Specs with a key take their default from the manipulator named by the parameters
-    declared before them (manipulator, overrides). `ros2 param set` on the node then goes
+    declared before them (manipulator, overrides), or are unset
+    where the node names none (the recorder). `ros2 param set` on the node then goes
     to apply({name: value}) for live specs, which returns None (accepted) or the reason
     it refuses; every other spec is refused naming why it is fixed."""
     values, base = {}, None
     for spec in specs:
         default = spec.default
-        if spec.key:
+        if spec.key and values.get("manipulator"):
             base = base or manipulator(values)
             default = _file_value(base, spec.key)
+        elif spec.key:  # the recorder names no manipulator: nothing to default from, unset
+            default = spec.array_type or _UNSET[_model_field(spec.key)[1]]
         if default is None:
             default = spec.array_type
         try:
@@ -169,6 +202,7 @@ def declare(node, specs: tuple[Spec, ...], apply=None) -> dict[str, object]:
             raise ParameterError(f"parameter {spec.name} = {value!r} is not {spec.limits()}")
         values[spec.name] = list(value) if spec.array_type and value is not None else value
     _serve_set(node, specs, apply)
+    warn_unknown(node)
     return values
 
 
@@ -177,6 +211,9 @@ def _file_value(m: params.Manipulator, key: str):
     for part in key.split("."):
         value = getattr(value, part)
     return list(value) if isinstance(value, tuple) else value
+
+
+_UNSET = {int: Parameter.Type.INTEGER, float: Parameter.Type.DOUBLE}
 
 
 def _plain(default):
@@ -207,9 +244,31 @@ def _serve_set(node, specs: tuple[Spec, ...], apply) -> None:
     node.add_on_set_parameters_callback(callback)
 
 
+def warn_unknown(node) -> None:
+    """One warning per parameter given to node (-p, --params-file) that neither it nor any
+    node of the pipeline declares, naming the nearest declared one: a misspelt name would
+    otherwise be ignored in silence. Names another pipeline node declares are quiet, as one
+    parameter file serves them all (msg_config/pipeline.yaml)."""
+    declared = set(node._parameters)  # rclpy keeps no public list of either
+    known = declared | {s.name for s in SIMULATOR + TRAJECTORY}
+    for name in sorted(node._parameter_overrides):
+        if name in known or name.startswith("qos_overrides."):
+            continue
+        near = difflib.get_close_matches(name, sorted(declared), n=1, cutoff=0.6)
+        node.get_logger().warning(
+            f"unknown parameter {name!r} ignored: {node.get_name()} declares no such "
+            + (f"parameter (did you mean {near[0]!r}?)" if near else
+               f"parameter (it declares {', '.join(sorted(declared))})"))
+
+
 def _kind(spec: Spec, default) -> str:
+    if isinstance(default, Parameter.Type) and spec.array_type is None:
+        return "an integer" if default is Parameter.Type.INTEGER else "a double"
     if spec.array_type is not None:
         return "a list of " + spec.array_type.name.split("_")[0].lower()
+    if isinstance(spec.default, list):  # a default list sets the type (recorder topics)
+        return "a list of " + Parameter.Type.from_parameter_value(spec.default).name.split(
+            "_")[0].lower()
     return {bool: "a bool", int: "an integer", float: "a double (write 5.0, not 5)",
             str: "a string", list: "a list"}[type(default)]
 

@@ -17,17 +17,19 @@ that preview stays valid; rclpy announces it on /parameter_events, which the rec
 from __future__ import annotations
 
 import math
+import time
+import uuid
 
-from rclpy.clock import JumpThreshold
-from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from .. import topics
-from ..errors import WorkspaceError
+from ..errors import PeerError, WorkspaceError
 from ..model.trajectory import Plan
 from . import messages, parameters, process, qos
-from .simulator import POLL
+from .preview import identity
+from .sim_state import SimulationStateWatch
+from .stop import POLL
 from .stop import Stop
 
 NAME = "trajectory_node"
@@ -45,25 +47,37 @@ class TrajectoryNode(Node):
         self.rate = v["publish_rate"]
         self.points = max(2, math.ceil(v["preview_horizon"] * self.rate) + 1)
         self.names = topics.drive_names(self.m.driven_chain)
+        self.pipeline = messages.pipeline_frame(self.m.name, *identity(self.m),
+                                                uuid.uuid4().hex[:12])
+        self.peer_timeout = v["peer_timeout"]
+        self.clock_heard = None          # monotonic time of the last /clock sample of a run
+        self.clock_topic = self.resolve_topic_name(topics.CLOCK.name)  # after remapping
         # the gate topic's publisher last: a recorder that sees it has seen the other one
-        self.cmd_pub = self.create_publisher(messages.message_type(topics.ACTUATOR_COMMAND),
-                                             topics.ACTUATOR_COMMAND.name, qos.COMMAND)
-        self.ref_pub = self.create_publisher(messages.message_type(topics.REFERENCE_POSE),
-                                             topics.REFERENCE_POSE.name, qos.STATE)
+        self.cmd_pub, self.ref_pub = (
+            self.create_publisher(messages.message_type(t), t.relative, qos.publisher(t))
+            for t in (topics.ACTUATOR_COMMAND, topics.REFERENCE_POSE))
         self.ref_msg = messages.new(topics.REFERENCE_POSE)  # refilled for every sample
         self.next_reference = 0          # first sample whose reference pose is not yet sent
         self.preview_span = (0, -1)      # sample indices covered by the last preview
         self.subscribers = v["wait_for_subscribers"]
+        self.simulation = SimulationStateWatch(self)  # .paused suspends peer timeouts
         if not self.subscribers:
             self._send_preview(0)
-        self.jump_handle = self.get_clock().create_jump_callback(  # held: unregistered when freed
-            JumpThreshold(min_forward=Duration(nanoseconds=1),
-                          min_backward=Duration(nanoseconds=-1), on_clock_change=True),
-            post_callback=self._on_clock)
+        # Every /clock sample, in order (reliable, as published): rclpy's own time source
+        # takes /clock best effort with depth 1, and a burst collapsed into its last sample
+        # can hide a reset (t = 10 ms ... then 0 again, seen as 0 -> 0). The absolute name,
+        # remapped as the time source's is.
+        self.create_subscription(messages.message_type(topics.CLOCK), topics.CLOCK.name,
+                                 self._on_clock, qos.subscriber(topics.CLOCK))
 
-    def _on_clock(self, _jump) -> None:
-        k = messages.sample_index(self.get_clock().now().nanoseconds, self.rate)
-        if k < self.next_reference - 1:      # the clock went back: a new simulation run
+    def _on_clock(self, msg) -> None:
+        k = messages.sample_index(messages.to_ns(msg.clock), self.rate)
+        self.clock_heard = time.monotonic()
+        # The clock went back: a new simulation run (a simulator reset, or a new simulator).
+        # Its preview is sent from k whatever the last one covered: the simulator dropped
+        # what it held.
+        restart = k < self.next_reference - 1
+        if restart:
             self.next_reference = k
         for j in range(self.next_reference, k + 1):
             t_ns = messages.sample_ns(j, self.rate)
@@ -71,7 +85,7 @@ class TrajectoryNode(Node):
             self.ref_pub.publish(messages.set_pose(self.ref_msg, t_ns, *p))
         self.next_reference = max(self.next_reference, k + 1)
         first, last = self.preview_span
-        if k < first or k + self.points // 2 >= last:
+        if restart or k < first or k + self.points // 2 >= last:
             self._send_preview(k)
 
     def _send_preview(self, k0: int) -> None:
@@ -79,7 +93,8 @@ class TrajectoryNode(Node):
         pos, vel, acc = self.plan.driving([k / self.rate for k in ks])
         t0 = messages.sample_ns(k0, self.rate)
         offsets = [messages.sample_ns(k, self.rate) - t0 for k in ks]
-        self.cmd_pub.publish(messages.command(t0, offsets, self.names, pos, vel, acc))
+        self.cmd_pub.publish(messages.command(t0, offsets, self.names, pos, vel, acc,
+                                              self.pipeline))
         self.preview_span = (k0, ks[-1])
 
     def _on_set(self, live: dict) -> str | None:
@@ -102,19 +117,42 @@ class TrajectoryNode(Node):
         self.blend_time = blend_time
         return None
 
-    def run(self, stop: Stop) -> None:
+    def run(self, stop: Stop, spinner: process.Spinner) -> None:
         c = self.m.trajectory.centre_xy
         self.get_logger().info(
             f"{self.m.name}: circle R = {self.m.trajectory.radius:g} m about "
             f"({c[0]:g}, {c[1]:g}) m at {self.m.trajectory.frequency:g} Hz, phi_p = "
             f"{self.m.trajectory.orientation:g} rad; previews of {self.points} points")
         if self.subscribers:
-            if not process.wait_for_subscribers(self, self.ref_pub, self.subscribers, stop):
+            hint = (f"; the simulator waits for this node's first {self.cmd_pub.topic_name}: "
+                    f"record {self.ref_pub.topic_name} too, or set wait_for_subscribers:=0")
+            if not process.wait_for_subscribers(self, self.ref_pub, self.subscribers, stop,
+                                                hint):
                 return
             self._send_preview(0)
-        executor = process.executor(self)
+        spinner.start()  # the clock's jump callbacks from here on, after the first preview
         while not stop.requested:
-            executor.spin_once(timeout_sec=POLL)
+            spinner.check()
+            self._check_clock()
+            time.sleep(POLL)
+        spinner.check()
+
+    def _check_clock(self) -> None:
+        """A run's /clock silent for peer_timeout: its simulator is gone. One that left the
+        graph ended its run (wait for the next); one still in it stalled or was killed. A
+        paused simulation (its latched state says so) stops the clock by design."""
+        if self.simulation.paused and self.clock_heard is not None:
+            self.clock_heard = time.monotonic()
+        if not self.peer_timeout or self.clock_heard is None or \
+                time.monotonic() - self.clock_heard <= self.peer_timeout:
+            return
+        t = self.get_clock().now().nanoseconds / messages.NS
+        if self.count_publishers(self.clock_topic):
+            raise PeerError(f"{self.clock_topic} silent for {self.peer_timeout:g} s "
+                            f"(peer_timeout) at t = {t:g} s while its publisher is still "
+                            "there: the simulator stalled or was killed")
+        self.get_logger().info(f"the simulator left at t = {t:g} s; waiting for the next run")
+        self.clock_heard = None
 
     def close(self) -> None:
         self.destroy_node()

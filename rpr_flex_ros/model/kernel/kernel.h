@@ -5,6 +5,7 @@
  *   actuation_prescribed.c  the driving constraints of Eqs 23-25 (rho_d, theta_d, phi_p
  *                           follow the drive samples)
  *   dop853.c                adaptive DOP853 over one output interval, step control constants
+ *   radau5.c                adaptive Radau IIA (order 5, implicit) over one output interval
  *   run.c                   the output-grid loop shared by every integrator (integrator.py)
  *   trajectory.c            reference circle, rigid IK, quintic Hermite drive (trajectory.py)
  *   registry.c              the tables: method id -> integrator, actuation id -> actuation
@@ -22,7 +23,8 @@
  *
  * Adding an integrator: write <name>.c defining a `const rpr_integrator rpr_<name>` (a
  * workspace size and an `interval` function with the contract below; use rpr_accelerations
- * for the right-hand side and rpr_project after each accepted step), add its id before
+ * for the right-hand side and rpr_project after each accepted step; `memory` if it carries
+ * state between calls), add its id before
  * RPR_N_METHODS in enum rpr_method and its entry to rpr_integrators[] in registry.c. Python
  * selects it by the name given in the struct (RunOptions.method = _clib.METHODS[name]).
  *
@@ -31,7 +33,8 @@
  * the 2n closure rows, their Phi / Phi_q / gamma / velocity target, and any generalised
  * actuator forces added to Q), add its id before RPR_N_ACTUATIONS and its entry to
  * rpr_actuations[] in registry.c. rpr_model.actuation selects it; everything in model.c
- * (constraint count, Schur solve, projection) follows from the entry.
+ * (constraint count, Schur solve, projection) follows from the entry, and on the Python side
+ * dynamics.Packed(m, actuation=<name>) sizes its Layout from rpr_actuation_rows.
  */
 #ifndef RPR_KERNEL_H
 #define RPR_KERNEL_H
@@ -56,8 +59,8 @@ enum rpr_status {
     RPR_N_STATUS
 };
 
-enum rpr_method { RPR_METHOD_DOP853, RPR_N_METHODS };
-enum rpr_actuation_mode { RPR_ACTUATION_PRESCRIBED, RPR_N_ACTUATIONS };
+enum rpr_method { RPR_METHOD_DOP853, RPR_METHOD_RADAU, RPR_N_METHODS };
+enum rpr_actuation_mode { RPR_ACTUATION_PRESCRIBED, RPR_ACTUATION_EFFORT, RPR_N_ACTUATIONS };
 
 /* One manipulator (dynamics.pack builds it from params.Manipulator). SI units. */
 typedef struct {
@@ -82,6 +85,8 @@ typedef struct {
     const double *tip;        /* (r) psi_j(1) */
     const double *stiffness;  /* (r) k_j = EI alpha_j^4 / l^3, N/m */
     const double *damping;    /* (r) c_j = 2 zeta m omega_j, N s/m */
+    i64 n_actuated;           /* effort actuation: joints taking efforts (<= 3) */
+    i64 actuated[3];          /* their coordinates in X, in the order of the drive columns */
 } rpr_model;
 
 /* How to integrate (integrator.py fills it from params.Solver). */
@@ -113,9 +118,14 @@ typedef struct {
     double *out_res;       /* (n_grid) closure residual max|Gamma|, m */
     double *workspace;     /* scratch of rpr_run_workspace doubles, or NULL: allocated here */
     i64 workspace_size;
+    double *memory;        /* rpr_run_memory doubles the method carries from one call to the
+                              next (zeroed by the owner once, before the first call), or NULL
+                              when that is 0 */
+    i64 memory_size;
     double h;              /* initial step in, the step to continue with out */
     i64 k;                 /* out: last completed grid index */
-    i64 stats[4];          /* out: accepted, rejected steps, rhs evaluations, stroke chain */
+    i64 stats[6];          /* out: accepted, rejected steps, rhs evaluations, stroke chain,
+                              LU factorisations, Jacobians (implicit methods) */
 } rpr_run_io;
 
 /* ------------------------------------------------- index layout (kinematics.Layout) */
@@ -202,12 +212,16 @@ typedef struct {
     double t0, span;
     double dc[18];
     double h_min; /* step floor: below it the step has underflowed */
+    double *memory; /* the method's memory (rpr_integrator.memory doubles) or NULL */
 } rpr_interval;
 
 typedef struct {
     const char *name;
     /* doubles of scratch `interval` needs (it may use all of it freely) */
     i64 (*workspace)(const rpr_model *m);
+    /* doubles it keeps between intervals and calls (Jacobian, factors, step history; the
+     * owner zeroes them before the first call, so stepping equals batch); NULL: none */
+    i64 (*memory)(const rpr_model *m);
     /* Advance y (2N) over the interval: on RPR_OK y is the (projected) state at t0 + span
      * and lam (mc) its multipliers there; *h is the step to start with in and the step to
      * continue with out; stats[0..2] (accepted, rejected, rhs evaluations) are incremented.
@@ -224,12 +238,16 @@ RPR_API void rpr_dop853_tableau(double *out);
 
 /* ------------------------------------------------- run.c */
 RPR_API i64 rpr_run_workspace(const rpr_model *m, const rpr_run_options *opt);
+/* doubles of rpr_run_io.memory the method needs (0: none), -1 for unknown options */
+RPR_API i64 rpr_run_memory(const rpr_model *m, const rpr_run_options *opt);
 RPR_API i64 rpr_run(const rpr_model *m, const rpr_run_options *opt, rpr_run_io *io);
 
 /* ------------------------------------------------- registry.c */
 RPR_API const char *rpr_status_name(i64 status);
 RPR_API const char *rpr_method_name(i64 method);
 RPR_API const char *rpr_actuation_name(i64 actuation);
+/* driving-constraint rows of an actuation mode (kinematics.Layout.driving), -1 if unknown */
+RPR_API i64 rpr_actuation_rows(i64 actuation);
 /* sizeof rpr_model, rpr_run_options, rpr_run_io, rpr_reference: _clib.py checks its
  * mirrors */
 RPR_API void rpr_struct_sizes(i64 *out);

@@ -6,14 +6,18 @@
 #include "kernel.h"
 
 extern const rpr_integrator rpr_dop853;
+extern const rpr_integrator rpr_radau;
 extern const rpr_actuation rpr_actuation_prescribed;
+extern const rpr_actuation rpr_actuation_effort;
 
 const rpr_integrator *const rpr_integrators[RPR_N_METHODS] = {
     [RPR_METHOD_DOP853] = &rpr_dop853,
+    [RPR_METHOD_RADAU] = &rpr_radau,
 };
 
 const rpr_actuation *const rpr_actuations[RPR_N_ACTUATIONS] = {
     [RPR_ACTUATION_PRESCRIBED] = &rpr_actuation_prescribed,
+    [RPR_ACTUATION_EFFORT] = &rpr_actuation_effort,
 };
 
 static const char *const status_names[RPR_N_STATUS] = {
@@ -42,6 +46,11 @@ const char *rpr_actuation_name(i64 actuation)
 {
     return actuation >= 0 && actuation < RPR_N_ACTUATIONS ? rpr_actuations[actuation]->name
                                                           : NULL;
+}
+
+i64 rpr_actuation_rows(i64 actuation)
+{
+    return actuation >= 0 && actuation < RPR_N_ACTUATIONS ? rpr_actuations[actuation]->rows : -1;
 }
 
 void rpr_struct_sizes(i64 *out)
