@@ -9,7 +9,7 @@ from pathlib import Path
 
 from rpr_flex_ros.ros_env import ros_env
 
-from integration.harness import PROBE, Proc, process_env
+from integration.harness import SCRIPTS, Proc, process_env
 
 # of the test process's ROS settings (harness), those the tools' processes take over
 ROS_KEYS = ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_DOMAIN_ID", "FASTRTPS_DEFAULT_PROFILES_FILE",
@@ -41,7 +41,7 @@ class Jazzy:
 
     def probe(self, out: Path, *topics: str) -> Proc:
         """test/integration/probe.py (the project's Python) recording topics to out."""
-        proc = Proc([sys.executable, str(PROBE), str(out), *topics],
+        proc = Proc([sys.executable, str(SCRIPTS["probe"]), str(out), *topics],
                     ros_env(int(self.env["ROS_DOMAIN_ID"]), self.log_dir))
         self.procs.append(proc)
         return proc
