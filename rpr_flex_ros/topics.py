@@ -91,6 +91,11 @@ TRAJECTORY_TOPICS = (ACTUATOR_COMMAND, REFERENCE_POSE)
 CONTROLLER_TOPICS = (EFFORT_COMMAND,)
 ALL = SIMULATOR_TOPICS + TRAJECTORY_TOPICS
 BY_NAME = {t.name: t for t in ALL}
+# rclpy's own: every node announces its parameter changes here, so a bag of it records the
+# live changes (`ros2 param set`) with their time; recorded by default, published by rclpy.
+# Absolute: rclpy publishes it at /parameter_events whatever the node's namespace.
+PARAMETER_EVENTS = Topic("/parameter_events", "rcl_interfaces/msg/ParameterEvent",
+                         "parameters declared or changed by any node (rclpy), wall-clock stamps")
 
 
 PLATFORM_JOINT = "phi_p"  # the platform angle, driven by Eq (25)

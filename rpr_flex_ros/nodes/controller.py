@@ -29,7 +29,7 @@ class ControllerNode(Node):
         super().__init__(NAME)
         v = parameters.declare(self, parameters.CONTROLLER)
         self.m = parameters.manipulator(v, {"actuation.mode": "effort"},
-                                        modes=v["modes"] or None)
+                                        modes=v["modes"])
         gains = gains_from(dict(params.parse_override(g) for g in v["gains"] or ()))
         self.law = Controller(self.m, v["law"], gains)
         self.rate = v["publish_rate"]

@@ -40,9 +40,9 @@ def qos_dict(qos) -> dict:
 
 RECORDER = (
     Spec("output", "", "-", "bag file (.mcap); '' = rpr_<date>-<time>.mcap here"),
-    Spec("topics", [t.relative for t in topics.ALL], "-",
+    Spec("topics", [t.relative for t in topics.ALL] + [topics.PARAMETER_EVENTS.name], "-",
          "topics to record, relative names in the node's namespace (default: every rpr/* "
-         "topic and clock, i.e. /rpr/..., /clock without a namespace)"),
+         "topic and clock, i.e. /rpr/..., /clock without a namespace, and /parameter_events)"),
     Spec("overwrite", False, "-", "replace an existing output file"),
     Spec("compression", "zstd", "-", "chunk compression", choices=tuple(COMPRESSION)),
     Spec("flush_period", 0.5, "s", "longest time data stays unwritten (loss on SIGKILL)",
@@ -64,7 +64,7 @@ class Recorder(Node):
         super().__init__(NAME)
         p = parameters.declare(self, RECORDER)
         package = package_metadata(p["manipulator"], parameters.manipulator(
-            p, modes=p["modes"] or None).to_dict()) if p["manipulator"] else package_metadata()
+            p, modes=p["modes"]).to_dict()) if p["manipulator"] else package_metadata()
         self.wanted = self._topic_list(p["topics"])  # before a bag exists
         output = p["output"] or time.strftime("rpr_%Y%m%d-%H%M%S.mcap")
         self.bag = BagWriter(output, overwrite=p["overwrite"], compression=p["compression"],

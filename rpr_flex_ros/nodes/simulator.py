@@ -3,7 +3,9 @@
 Sample k is computed at t_k = k / publish_rate, from the drive of /rpr/actuator_command
 (reference_source=topic: waits while the preview does not reach t_k) or from the built-in
 reference, so the result never depends on message timing. Publishing is paced to
-real_time_factor (or as fast as the model runs). The node holds no physics.
+real_time_factor (or as fast as the model runs). real_time_factor and marker_rate are live
+(`ros2 param set`): they change what the wall clock sees, never a sample's values. The node
+holds no physics.
 
 Play, pause, step and reset come through the simulation services (sim_services; the loop
 takes them between two samples, control.Control); the state is latched on
@@ -37,6 +39,7 @@ from ..model.kinematics import Layout, deformed_links, platform_corners
 from ..model.solver import Result, Simulation
 from . import control as ctl
 from . import diagnostics, messages, parameters, process, qos, sim_services
+from .pacing import Pacer
 from .preview import Preview, identity
 from .stop import POLL, Stop
 
@@ -52,18 +55,18 @@ class SimulatorNode(Node):
     def __init__(self) -> None:
         super().__init__(NAME)
         self.created = time.monotonic()
-        v = parameters.declare(self, parameters.SIMULATOR)
-        m = parameters.manipulator(v, modes=v["modes"] or None)
+        v = parameters.declare(self, parameters.SIMULATOR, self._on_set)
+        m = parameters.manipulator(v, parameters.model_values(parameters.SIMULATOR, v))
         # the node's actuation parameter overrides the file's mode
         self.m = m.replace(actuation=dataclasses.replace(m.actuation, mode=v["actuation"]))
         self.sync, self.effort_timeout = v["sync"], v["effort_timeout"]
-        self.rate, self.rtf = v["publish_rate"], v["real_time_factor"]
+        self.rate = v["publish_rate"]
+        self.pacer = Pacer(self.rate, v["real_time_factor"])
         self.last_k = round(v["duration"] * self.rate) if v["duration"] > 0 else None
         if self.last_k == 0:
             raise ParameterError(f"parameter duration = {v['duration']} s holds no sample at "
                                  f"publish_rate = {self.rate:g} Hz")
-        marker_rate = v["marker_rate"]
-        self.marker_every = max(1, round(self.rate / marker_rate)) if marker_rate > 0 else 0
+        self._on_set({"marker_rate": v["marker_rate"]})
         self.subscribers, self.peer_timeout = v["wait_for_subscribers"], v["peer_timeout"]
         self.source = v["reference_source"]
         if self.source == "internal" or self.m.effort_mode:
@@ -99,7 +102,7 @@ class SimulatorNode(Node):
         self.state_pub, self.diag_pub = (
             self.create_publisher(messages.message_type(t), t.relative, qos.publisher(t))
             for t in (topics.SIMULATION_STATE, topics.DIAGNOSTICS))
-        self.monitor = diagnostics.Monitor(NAME, self.rtf)
+        self.monitor = diagnostics.Monitor(NAME, self.pacer.rtf)
         self.control = ctl.Control(v["start_paused"], self._on_state)
         self.service_set = sim_services.serve(self, self.control)
         self.create_timer(diagnostics.PERIOD, self._diagnose,
@@ -132,6 +135,17 @@ class SimulatorNode(Node):
         if not self._accepted(msg.header.frame_id):
             return
         self.preview.add(*messages.command_samples(msg))
+
+    def _on_set(self, live: dict) -> None:
+        """Live parameters (ranges already checked by their descriptors): always accepted;
+        step_count is read when ~/step is called (sim_services)."""
+        if "real_time_factor" in live:
+            self.pacer.rtf = self.monitor.target = live["real_time_factor"]
+            self.monitor.rebase()  # a window at the old target is no real-time miss
+        if "marker_rate" in live:
+            rate = live["marker_rate"]
+            self.marker_every = max(1, round(self.rate / rate)) if rate > 0 else 0
+        return None
 
     def _on_effort(self, msg) -> None:
         t_ns = messages.to_ns(msg.header.stamp)
@@ -174,7 +188,7 @@ class SimulatorNode(Node):
         spinner.start()
         self.get_logger().info(
             f"{m.name}: n = {m.n}, r = {m.r}, {self.rate:g} Hz, real-time factor "
-            f"{self.rtf:g}, reference {self.source}, "
+            f"{self.pacer.rtf:g}, reference {self.source}, "
             + (f"until t = {self.last_k / self.rate:g} s" if self.last_k else "until stopped")
             + f"; {ctl.NAMES[self.control.state]}, services: {self.service_set}")
         try:
@@ -203,14 +217,14 @@ class SimulatorNode(Node):
             return
         self.get_logger().info("publishing from t = 0")
         matched = {t: p.get_subscription_count() for t, p in self.pub.items()}
-        anchor = None  # (wall, k) the pacing counts from while playing; None: not playing
         while self.last_k is None or k < self.last_k:
             spinner.check()
             todo, paced = self.control.take(lambda: stop.requested)
             if todo is None:
                 break
             if todo == ctl.RESET:
-                sim, k, anchor = self._start(stop, reset=k > 0), 0, None
+                sim, k = self._start(stop, reset=k > 0), 0
+                self.pacer.release()
                 self.control.restarted()
                 if sim is None:
                     break
@@ -228,10 +242,9 @@ class SimulatorNode(Node):
                    else sim.advance(k / self.rate, drive))
             cpu = time.thread_time() - cpu
             if paced:
-                anchor = anchor or (time.monotonic(), k - 1)
-                self._pace(anchor, k, stop)
+                self.pacer.wait(k, stop)
             else:
-                anchor = None
+                self.pacer.release()
             self._publish(k, res, cpu)
             self.control.advanced()
             if k % LATE_CHECK == 0:
@@ -357,13 +370,6 @@ class SimulatorNode(Node):
                                    f"{t_ns / messages.NS:g} s within peer_timeout = "
                                    f"{self.peer_timeout:g} s")
         return None
-
-    def _pace(self, anchor: tuple[float, int], k: int, stop) -> None:
-        if self.rtf <= 0:
-            return
-        deadline = anchor[0] + (k - anchor[1]) / self.rate / self.rtf
-        while not stop.requested and (left := deadline - time.monotonic()) > 0:
-            time.sleep(min(left, POLL))
 
     def _publish(self, k: int, res: Result, cpu: float | None) -> None:
         """Sample k on every state topic; cpu: integrator CPU time (s) of its step, None at
