@@ -116,21 +116,18 @@ def ros_args(**values) -> list[str]:
 def jazzy_env(env: dict) -> tuple[str, dict]:
     """(python, environment) of a venv with the Jazzy tools and simulation_interfaces
     (../shared/jazzy/install.sh), running this checkout; made on first use. The venv:
-    $RPR_JAZZY_VENV, else one cached outside the clone. Raises LookupError (one line) where
-    ../shared is absent."""
+    $RPR_JAZZY_VENV, else test/jazzy/venv.sh's, cached outside the clone. Raises LookupError
+    (one line) where ../shared is absent."""
     if not (SHARED_JAZZY / "install.sh").is_file():
         raise LookupError(f"no Jazzy tools installer at {SHARED_JAZZY}/install.sh "
                           "(simulation_interfaces)")
-    cache = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-    venv = Path(os.environ.get("RPR_JAZZY_VENV") or cache / "rpr_flex_ros" / "jazzy-venv")
+    if os.environ.get("RPR_JAZZY_VENV"):
+        venv = Path(os.environ["RPR_JAZZY_VENV"])
+    else:  # the one cached venv of the Jazzy tools tests (test/jazzy/venv.sh builds it once)
+        made = subprocess.run([str(ROOT / "test" / "jazzy" / "venv.sh"), str(SHARED_JAZZY)],
+                              check=True, capture_output=True, text=True)
+        venv = Path(made.stdout.strip().splitlines()[-1])
     python = venv / "bin" / "python"
-    if not python.exists():
-        subprocess.run([sys.executable, "-m", "venv", str(venv)],
-                       check=True)
-        subprocess.run([str(python), "-m", "pip", "install", "-q", "-r",
-                        str(ROOT / "requirements.txt")], check=True)
-    subprocess.run([str(SHARED_JAZZY / "install.sh"), str(venv)], check=True,
-                   stdout=subprocess.DEVNULL)
     setup = subprocess.run(["bash", "-c", f"source {venv}/jazzy_setup.bash && env -0"],
                            check=True, capture_output=True, env={"PATH": os.environ["PATH"]})
     sourced = dict(line.split("=", 1) for line in setup.stdout.decode().split("\0") if line)
