@@ -105,10 +105,15 @@ def test_a_fifo_is_streamed_to_and_stays_a_fifo(tmp_path, ctx, writer):
     try:
         WRITERS[writer](fifo, ctx)
     finally:
-        if reader.is_alive():  # the writer failed before opening: release the reader
-            with open(fifo, "wb"):
+        # a writer that failed before opening leaves the reader waiting in open(): open and
+        # close the write end without blocking until the reader is done (a blocking open here
+        # hung in CI when the reader finished just after the writer had closed)
+        while reader.is_alive():
+            try:
+                os.close(os.open(fifo, os.O_WRONLY | os.O_NONBLOCK))
+            except OSError:  # ENXIO: the reader is not in open(), not yet or no longer
                 pass
-        reader.join()
+            reader.join(0.05)
     assert stat.S_ISFIFO(os.lstat(fifo).st_mode)
     assert len(got[0]) > 100 and _entries(tmp_path) == ["pipe"]
 
