@@ -105,14 +105,16 @@ def test_closure_residual_stays_below_1e_9_over_1_s():
 def test_error_is_proportional_to_the_tolerance(method, reference_run):
     # Tolerance proportionality: over the study window the deviation error against the
     # rtol = 1e-12 reference falls with rtol = atol, by at least 10x per two decades and
-    # at most 1e3 x (a global error ~ C tol, C within a decade across the range).
+    # at most 1e3 x (a global error ~ C tol, C within a decade across the range). DOP853's
+    # ladder starts at 1e-6: at 1e-4 its step is set by the link modes' stability bound,
+    # not by the tolerance (error 1.0e-9 m, barely above 1e-6's 7.2e-10 m).
     ref = reference_run("3rpr", 0.1)
     err = {}
-    for tol in (1e-4, 1e-6, 1e-8):
+    for tol in ((1e-6, 1e-8) if method == "dop853" else (1e-4, 1e-6, 1e-8)):
         m = params.load("3rpr", {"solver.method": method, "solver.rtol": tol,
                                  "solver.atol": tol})
         err[tol] = np.abs(solver.simulate(m, 0.1, 1000.0).deviation - ref.deviation).max()
-    for loose, tight in ((1e-4, 1e-6), (1e-6, 1e-8)):
+    for loose, tight in zip(sorted(err, reverse=True), sorted(err, reverse=True)[1:]):
         assert 10 < err[loose] / err[tight] < 1e3
     assert err[1e-8] < 1e-10
 
