@@ -120,6 +120,11 @@ def check_trajectory(m: Manipulator, duration: float, samples_per_period: int = 
     span = duration if f == 0 else min(duration, 1.0 / f)
     count = max(2, int(math.ceil(samples_per_period * (span * f if f else 1.0))) + 1)
     t = np.linspace(0.0, span, count)
+    stop = m.trajectory.stop_time
+    if stop is not None and stop < duration:  # the deceleration and the held pose too
+        t = np.concatenate([t[t < stop], np.linspace(stop, min(duration, stop
+                                                                + m.trajectory.stop_duration),
+                                                      samples_per_period + 1)])
     check_poses(m, t, reference(m, t).pos)
 
 

@@ -94,6 +94,12 @@ class Trajectory:
     orientation: float = _p("rad", "constant platform angle phi_p", -math.pi, math.pi)
     centre: typing.Optional[tuple[float, float]] = _p(
         "m", "circle centre; null = Eq (22)'s (-R, 0), so the circle starts at O", default=None)
+    stop_time: typing.Optional[float] = _p(
+        "s", "stop-and-hold: from this time the angular rate falls to 0 along a quintic "
+        "smoothstep over stop_duration (C2: position, velocity, acceleration continuous), "
+        "then the pose is held; null = never", 0.0, default=None)
+    stop_duration: float = _p("s", "length of the stop's deceleration (stop_time)", 0.0,
+                              lo_open=True, default=0.05)
 
     @property
     def centre_xy(self) -> tuple[float, float]:

@@ -219,6 +219,8 @@ class Simulation:
         st.y[:] = self.y
         st.t[0], st.t[1] = self.t, t_next
         st.drives[0] = self.drive
+        if drive is None and self.m.trajectory.stop_time is not None:
+            drive = np.array(self._builtin(t_next))  # the kernel's own drive knows no stop
         if drive is None:
             st.io.reference = self._reference_address
         else:

@@ -77,13 +77,32 @@ def reference_struct(m: Manipulator) -> C.Reference:
 
 
 def _reference_rows(m: Manipulator, t) -> np.ndarray:
+    t = np.ascontiguousarray(t, dtype=float).ravel()
     out = np.empty((t.size, 3, 3))
-    _circle(np.ascontiguousarray(t, dtype=float).ravel(), *_circle_of(m), out)
+    _circle(t, *_circle_of(m), out)
+    stop = stop_change(m)
+    if stop is not None:
+        later = t >= stop.start
+        if later.any():
+            out[later] = stop.rows(t[later])
     return out
 
 
+def stop_change(m: Manipulator) -> "Change | None":
+    """The stop-and-hold of trajectory.stop_time as a blend to the same circle at f = 0:
+    the angular rate falls from 2 pi f to 0 along the smoothstep over stop_duration, so
+    position, velocity and acceleration stay continuous (C2) and the platform then rests
+    where the phase ended (on the circle: the stop adds no pose outside it). None: never."""
+    tr = m.trajectory
+    if tr.stop_time is None:
+        return None
+    return Change(tr.stop_time, tr.stop_duration, tr, replace(tr, frequency=0.0),
+                  2.0 * math.pi * tr.frequency * tr.stop_time)
+
+
 def reference(m: Manipulator, t) -> PoseDerivatives:
-    """Eq (22): P = c + R (cos wt, sin wt), phi_p constant; t scalar or array (s)."""
+    """Eq (22): P = c + R (cos wt, sin wt), phi_p constant; t scalar or array (s); with
+    trajectory.stop_time, the stop-and-hold from then on (stop_change)."""
     t = np.asarray(t, float)
     rows = _reference_rows(m, t)
     shape = t.shape + (3,)
@@ -221,6 +240,9 @@ class Plan:
         of a blend still in progress). ValueError for a non-positive blend_time."""
         if not blend_time > 0:
             raise ValueError(f"blend_time = {blend_time} s must be > 0")
+        if self.m.trajectory.stop_time is not None:
+            raise ValueError(f"trajectory.stop_time = {self.m.trajectory.stop_time:g} s is "
+                             f"set: the stopping reference takes no live change")
         start = max(start, self.settled)
         theta0 = self._phase(start)
         change = Change(start, blend_time, self.trajectory, replace(self.trajectory, **fields),

@@ -104,10 +104,10 @@ class TrajectoryNode(Node):
                   for name, value in live.items()}
         if fields:
             start = (self.preview_span[1] if self.preview_span[1] >= 0 else 0) / self.rate
-            plan = self.plan.changed(start, blend_time, **fields)
             try:
+                plan = self.plan.changed(start, blend_time, **fields)
                 plan.check_reachable()
-            except WorkspaceError as exc:
+            except (ValueError, WorkspaceError) as exc:
                 return f"refused, the trajectory is unchanged: {exc}"
             change = plan.changes[-1]
             self.get_logger().info(
