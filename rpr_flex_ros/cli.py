@@ -12,7 +12,7 @@ import sys
 from .errors import RprFlexError
 
 COMMANDS = ("simulate", "compare", "workspace", "sweep", "sweep_report", "modes",  # module names
-            "analyze", "replay", "bag", "demo")
+            "analyze", "replay", "bag", "demo", "closedloop")
 
 
 class Parser(argparse.ArgumentParser):

@@ -42,3 +42,33 @@ def run_metrics(t, deviation, tip_deflection, actuator, residual, window: float)
         "window_s": float(window),
         "samples": int(keep.sum()),
     }
+
+
+def closed_loop_metrics(t, deviation, tip_deflection, efforts: dict, window: float,
+                        rest_time: float | None) -> dict:
+    """Closed-loop figures. Over 0 <= t <= window: max, mean and RMS deviation (m -> mm),
+    the largest |w_i(l)| of any link, the peak |u| of each actuated joint (efforts: name ->
+    series, N or N m). With rest_time (the reference is at rest from then, a stop-and-hold),
+    the residual vibration over the residual window rest_time <= t <= end of the run: RMS and
+    peak deviation from the held pose, RMS and peak tip deflection (largest link)."""
+    t = np.asarray(t, float)
+    dev, tips = np.asarray(deviation, float), np.abs(np.asarray(tip_deflection, float))
+    keep = window_mask(t, window)
+    out = {"window_s": float(window), "samples": int(keep.sum()),
+           "max_deviation_mm": float(dev[keep].max() * 1e3),
+           "mean_deviation_mm": time_average(t[keep], dev[keep]) * 1e3,
+           "rms_deviation_mm": float(np.sqrt(time_average(t[keep], dev[keep] ** 2)) * 1e3),
+           "max_tip_deflection_mm": float(tips[keep].max() * 1e3),
+           "peak_effort": {name: float(np.abs(np.asarray(u, float)[keep]).max())
+                           for name, u in efforts.items()}}
+    rest = t >= rest_time - 1e-9 if rest_time is not None else np.zeros(len(t), bool)
+    if rest.sum() >= 2:
+        tip_rest = tips[rest].max(axis=1)
+        out.update({"residual_window_s": [float(t[rest][0]), float(t[rest][-1])],
+                    "residual_rms_deviation_mm":
+                        float(np.sqrt(time_average(t[rest], dev[rest] ** 2)) * 1e3),
+                    "residual_peak_deviation_mm": float(dev[rest].max() * 1e3),
+                    "residual_rms_tip_mm":
+                        float(np.sqrt(time_average(t[rest], tip_rest ** 2)) * 1e3),
+                    "residual_peak_tip_mm": float(tip_rest.max() * 1e3)})
+    return out

@@ -84,6 +84,25 @@ def time_figure(curves, ylabel: str, title: str, path: str, scale: float = 1.0):
     save(fig, path)
 
 
+def panels_figure(panels, ylabel: str, path: str, scale: float = 1.0, mark=None):
+    """One panel per (title, curves) side by side, sharing y; curves are (label, t (s),
+    y (SI), colour) against time in ms, y times `scale`; `mark` (s): a dotted vertical."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, len(panels), figsize=(6 * len(panels), 4), squeeze=False,
+                             sharey=True, layout="constrained")
+    for ax, (title, curves) in zip(axes[0], panels):
+        for label, t, y, c in curves:
+            ax.plot(np.asarray(t) * 1e3, np.asarray(y) * scale, label=label, lw=1.1, color=c)
+        if mark is not None:
+            ax.axvline(mark * 1e3, color="k", ls=":", lw=1, label="reference at rest")
+        ax.set_xlabel("t (ms)")
+        ax.set_title(title)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    axes[0][0].set_ylabel(ylabel)
+    save(fig, path)
+
+
 def path_figure(paths, path: str):
     """Fig 10: desired (dashed) and actual end-effector path (mm), one panel per run of
     (label, desired xy (m), actual xy (m))."""

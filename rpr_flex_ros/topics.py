@@ -88,8 +88,10 @@ SIMULATOR_TOPICS = (CLOCK, JOINT_STATES, MODAL_STATES, TIP_DEFLECTION, PLATFORM_
 # The trajectory node's gate topic (/rpr/reference_pose) last, as the simulator's: a recorder
 # subscribes in this order, so a gate matched means the other topics are matched too.
 TRAJECTORY_TOPICS = (ACTUATOR_COMMAND, REFERENCE_POSE)
+# Published by a controller, so only in effort mode: a recorder waits for them before its
+# gate only when the manipulator it records is in effort mode.
 CONTROLLER_TOPICS = (EFFORT_COMMAND,)
-ALL = SIMULATOR_TOPICS + TRAJECTORY_TOPICS
+ALL = SIMULATOR_TOPICS + TRAJECTORY_TOPICS + CONTROLLER_TOPICS
 BY_NAME = {t.name: t for t in ALL}
 # rclpy's own: every node announces its parameter changes here, so a bag of it records the
 # live changes (`ros2 param set`) with their time; recorded by default, published by rclpy.

@@ -7,6 +7,7 @@ starts again at t = 0, so a topic's stamps going back begin a new run, analysed 
 (key `1rpr#2`, label "... (run 2)")."""
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -15,7 +16,7 @@ import numpy as np
 
 from .. import output, study, topics
 from ..errors import BagError, ParameterError, quote
-from ..metrics import deviation, run_metrics
+from ..metrics import closed_loop_metrics, deviation, run_metrics
 from ..model import params
 from .reader import Bag
 
@@ -43,6 +44,8 @@ class Run:
     actuator: np.ndarray      # (N, 3) force (N), torque (N m), platform torque (N m); NaN: not recorded
     missing: int              # grid samples absent between the first and the last pose
     step: float = 0.0         # s between samples (median stamp difference; 0: one sample)
+    efforts: dict = dataclasses.field(default_factory=dict)  # joint -> (N,) effort, N / N m
+    control: dict = dataclasses.field(default_factory=dict)  # sync, law, gains (effort mode)
 
     @property
     def deviation(self) -> np.ndarray:
@@ -84,6 +87,30 @@ class Run:
                 "paper_mean_deviation_mm": paper.get("mean_deviation_mm")}
 
 
+    @property
+    def effort_mode(self) -> bool:
+        return self.parameters.get("actuation", {}).get("mode") == "effort"
+
+    def actuation(self) -> dict:
+        """What drove the run: actuation mode, actuated joints, limits, and for a closed loop
+        sync, law and gains (the recorded metadata)."""
+        m = self.manipulator()
+        return {"mode": m.actuation.mode, "joints": list(m.actuated),
+                "limits": list(m.actuation.limits) if m.actuation.limits else None,
+                **self.control}
+
+    def closed_loop(self, window: float | None = None) -> dict:
+        """Closed-loop figures (metrics.closed_loop_metrics) over [0, window] (default: the
+        whole run) and the residual vibration after the reference comes to rest
+        (trajectory.stop_time + stop_duration), of an effort-mode run."""
+        m = self.manipulator()
+        tr = m.trajectory
+        rest = None if tr.stop_time is None else tr.stop_time + tr.stop_duration
+        return closed_loop_metrics(self.t, self.deviation, self.tip,
+                                   {j: self.efforts[j] for j in m.actuated},
+                                   float(self.t[-1]) if window is None else window, rest)
+
+
 READ = (topics.PLATFORM_POSE, topics.REFERENCE_POSE, topics.TIP_DEFLECTION, topics.JOINT_STATES)
 
 
@@ -117,6 +144,7 @@ def load(path) -> list[Run]:
                 raise BagError(f"{path}: {topic.name} has type {quote(found)}, expected "
                                f"{topic.type}")
         pkg = bag.package()
+        control = bag.control()
         if pkg["parameters"]:
             try:
                 params.from_dict(pkg["parameters"])
@@ -132,6 +160,7 @@ def load(path) -> list[Run]:
     out = []
     for i in range(count):
         run = _align(path, pkg, *(runs[i] if runs != [{}] else {} for runs in series.values()))
+        run.control = control
         if count > 1:
             run.key, run.label = f"{run.key}#{i + 1}", f"{run.label} (run {i + 1})"
         out.append(run)
@@ -173,7 +202,9 @@ def _align(path, pkg, poses, refs, tips, joints) -> Run:
                reference=np.array([pose_row(refs[s]) for s in stamps]), tip=tip,
                joints={nm: np.array([row.get(nm, nan2)[0] for row in joint_rows])
                        for nm in names},
-               actuator=actuator, missing=missing, step=step * 1e-9)
+               actuator=actuator, missing=missing, step=step * 1e-9,
+               efforts={nm: np.array([row.get(nm, nan2)[1] for row in joint_rows])
+                        for nm in names})
 
 
 def analyze(paths, window: float | None = None) -> tuple[list[Run], dict[str, dict]]:
@@ -183,6 +214,11 @@ def analyze(paths, window: float | None = None) -> tuple[list[Run], dict[str, di
     for run in runs:
         key = run.key if run.key not in results else run.bag.stem
         results[key] = run.metrics(window)
+        if run.parameters:
+            results[key]["actuation"] = run.actuation()
+        if run.effort_mode:  # a closed loop: its window and the whole run (residual)
+            results[key]["closed_loop"] = {"paper": run.closed_loop(run.metrics(window)[
+                "window_s"]), "whole": run.closed_loop()}
     return runs, results
 
 

@@ -18,7 +18,7 @@ from mcap_ros2.decoder import DecoderFactory
 from .. import inputs
 from ..errors import BagError, quote
 from .verify import CHUNK_ERRORS, reason, scan
-from .writer import PACKAGE_RECORD
+from .writer import CONTROL_RECORD, PACKAGE_RECORD
 
 READ_ERRORS = CHUNK_ERRORS + (IndexError, KeyError, NotImplementedError)  # + CDR decoding
 
@@ -103,6 +103,18 @@ class Bag:
     def package(self) -> dict:
         """The rpr_flex_ros record: package_version, manipulator, parameters (dict)."""
         return self._package
+
+    def control(self) -> dict:
+        """The rpr_flex_ros_control record of a closed-loop run: sync, law, gains (dict);
+        {} for a bag without one (a prescribed run)."""
+        rec = self.metadata().get(CONTROL_RECORD)
+        if not rec:
+            return {}
+        where = f"{self.path}: metadata record {CONTROL_RECORD}, gains"
+        gains = inputs.parse_json(rec.get("gains", "{}"), where, BagError)
+        if not isinstance(gains, dict):
+            raise BagError(f"{where}: expected a JSON object, got {quote(gains)}")
+        return {"sync": rec.get("sync", ""), "law": rec.get("law", ""), "gains": gains}
 
     def _read_package(self) -> dict:
         rec = self.metadata().get(PACKAGE_RECORD, {})

@@ -63,3 +63,71 @@ def markdown(results: dict[str, dict], figures: dict[str, str], *, title: str, i
 
 def write(path, text: str) -> None:
     output.write_text(path, text)
+
+
+# ---------------------------------------------------------------- closed loop
+
+def _efforts(peaks: dict) -> str:
+    return ", ".join(f"{j} {v:.3g}" for j, v in peaks.items())
+
+
+def closed_loop_table(rows: list[dict]) -> str:
+    """Markdown table of closed-loop runs (rpr-flex closedloop, analyze): the paper's
+    window, then the whole run with the residual vibration after the stop."""
+    head = ["manipulator", "law", "max dev (mm) paper window", "mean dev (mm)",
+            "max tip (mm)", "peak efforts (N, N m)", "max dev (mm) whole run",
+            "residual RMS dev (um)", "residual peak dev (um)", "residual RMS tip (um)",
+            "residual peak tip (um)", "missing"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in rows:
+        p, w = r["paper"], r["whole"]
+        res = [_mm(w[k] * 1e3 if k in w else None, 2) for k in
+               ("residual_rms_deviation_mm", "residual_peak_deviation_mm",
+                "residual_rms_tip_mm", "residual_peak_tip_mm")]
+        lines.append("| " + " | ".join(
+            [r["manipulator"], r["law"], _mm(p["max_deviation_mm"], 4),
+             _mm(p["mean_deviation_mm"], 4), _mm(p["max_tip_deflection_mm"], 4),
+             _efforts(w["peak_effort"]), _mm(w["max_deviation_mm"], 4), *res,
+             str(r.get("samples_missing", 0))]) + " |")
+    return "\n".join(lines)
+
+
+def actuation_line(a: dict) -> str:
+    """One line of what drove a run: mode, joints, limits, and sync, law, gains if any."""
+    text = f"actuation {a['mode']} on {', '.join(a['joints'])}, limits " + \
+        (", ".join(f"{v:g}" for v in a["limits"]) if a.get("limits") else "none")
+    if a.get("law"):
+        gains = ", ".join(f"{k} {v:g}" for k, v in a["gains"].items())
+        text += f"; sync {a['sync']}, law {a['law']}, gains {gains}"
+    return text
+
+
+def closed_loop_markdown(rows: list[dict], settings: dict, figures: dict[str, str],
+                         command: str) -> str:
+    s = settings
+    rest = s["stop_time_s"] + s["stop_duration_s"]
+    parts = [
+        "# rpr_flex_ros closed-loop study: PD vs tip feedback through the ROS nodes", "",
+        f"Each row is one MCAP bag recorded by `recorder_node` while `controller_node` drove "
+        f"`simulator_node` (actuation effort, sync lockstep, {s['rate_hz']:.0f} Hz control "
+        f"rate, zero-order hold) and `trajectory_node` published the reference: the 30 mm / "
+        f"10 Hz circle of Eq 22 until trajectory.stop_time = {s['stop_time_s']:g} s, then a "
+        f"C2 stop over trajectory.stop_duration = {s['stop_duration_s']:g} s and the pose "
+        f"held to {s['duration_s']:g} s (`{command}`). Paper window: "
+        f"0..{s['paper_window_s']:g} s (the reference is the same as without the stop there). "
+        f"Whole run: 0..{s['duration_s']:g} s. Residual vibration: over the residual window "
+        f"{rest:g} s (reference at rest) .. {s['duration_s']:g} s, RMS (time average) and "
+        f"peak of the platform deviation from the held pose and of the largest link tip "
+        f"deflection |w_i(l)|. Peak efforts: max |u| of each actuated joint over the whole "
+        f"run. Every figure equals the offline closed loop (`rpr-flex simulate --controller`) "
+        f"on the same grid to {s['tolerance']:g} (m, N, N m; largest difference here "
+        f"{s['largest_bag_minus_offline']:.1e}, results.json). Links undamped "
+        f"(damping_ratio 0, the paper's model).", "",
+        closed_loop_table(rows), "", "## What drove each run (bag metadata)", ""]
+    parts += [f"- `{r['bag']}`: {actuation_line(r['actuation'])}" for r in rows]
+    parts.append("")
+    captions = {"closedloop_deviation": "End-effector deviation |P - P_des|",
+                "closedloop_tip1": "Tip deflection w_1(l) of link 1"}
+    for key in sorted(figures):
+        parts += [f"## {captions.get(key, key)}", "", f"![{key}]({figures[key]})", ""]
+    return "\n".join(parts)

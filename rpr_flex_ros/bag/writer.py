@@ -23,6 +23,7 @@ from . import schema
 ROS_DISTRO = "jazzy"
 METADATA_VERSION = 9  # rosbag2 BagMetadata version written by Jazzy (QoS policies as strings)
 PACKAGE_RECORD = "rpr_flex_ros"  # metadata record: package version and manipulator parameters
+CONTROL_RECORD = "rpr_flex_ros_control"  # effort mode: sync, control law and its gains
 ROSBAG2_RECORD = "rosbag2"
 MIN_FREE_BYTES = 16 * 2 ** 20
 COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
@@ -332,3 +333,13 @@ def package_metadata(manipulator: str = "", parameters: dict | None = None) -> d
     import json
     return {"package_version": __version__, "manipulator": manipulator,
             "parameters": json.dumps(parameters or {}, sort_keys=True)}
+
+
+def control_metadata(sync: str, law: str, gains: dict) -> dict[str, str]:
+    """The rpr_flex_ros_control record of a closed-loop run: sync, law and every gain (the
+    given ones over control.laws.Gains' defaults, validated)."""
+    import dataclasses
+    import json
+    from ..control.laws import gains_from
+    return {"sync": sync, "law": law,
+            "gains": json.dumps(dataclasses.asdict(gains_from(gains)), sort_keys=True)}

@@ -49,12 +49,22 @@ def report(runs, results, report_path, plots_dir, *, title, intro, offline=None,
 
 def run(args) -> int:
     from ..bag import analysis
-    from ..bag.report import table
+    from ..bag.report import actuation_line, closed_loop_table, table
     runs, results = analysis.analyze(args.bags, args.window)
     if args.format == "json":
         print(json.dumps(plain(results), indent=2))
     else:
         print(table(results))
+        closed = [{"manipulator": key, "law": r["actuation"].get("law", "-"),
+                   "samples_missing": r["samples_missing"], **r["closed_loop"]}
+                  for key, r in results.items() if "closed_loop" in r]
+        for key, r in results.items():
+            if "actuation" in r:
+                print(f"{key}: {actuation_line(r['actuation'])}")
+        if closed:
+            print("\nclosed loop (first columns over the window, the rest over the whole run; "
+                  "residual: from the reference at rest to the end)")
+            print(closed_loop_table(closed))
     if args.plots or args.report:
         report(runs, results, args.report, args.plots, title="Recorded runs beside the paper",
                intro="Figures measured from the bags " + ", ".join(f"`{b}`" for b in args.bags)

@@ -18,8 +18,10 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from .. import topics
-from ..bag.writer import COMPRESSION, PACKAGE_RECORD, BagWriter, package_metadata, qos_yaml
+from ..bag.writer import (COMPRESSION, CONTROL_RECORD, PACKAGE_RECORD, BagWriter,
+                          control_metadata, package_metadata, qos_yaml)
 from ..errors import ParameterError
+from ..model import params
 from . import parameters, process
 from .messages import message_class
 from .parameters import Spec
@@ -53,6 +55,11 @@ RECORDER = (
          "recorded as metadata ('' = none)"),
     next(s for s in parameters.SHARED if s.name == "overrides"),
     next(s for s in parameters.SIMULATOR if s.name == "modes"),
+    # what a closed loop ran with, recorded (record rpr_flex_ros_control) when the recorded
+    # manipulator is in effort mode (overrides actuation.mode=effort, or its file)
+    next(s for s in parameters.SIMULATOR if s.name == "sync"),
+    next(s for s in parameters.CONTROLLER if s.name == "law"),
+    next(s for s in parameters.CONTROLLER if s.name == "gains"),
     Spec("gate_topic", topics.PLATFORM_POSE.relative, "-", "subscribed last, once every other "
          "topic has a matched publisher ('' = no gate)"),
     Spec("gate_timeout", 30.0, "s", "open the gate anyway after this long", 0.0, 3600.0),
@@ -63,13 +70,20 @@ class Recorder(Node):
     def __init__(self):
         super().__init__(NAME)
         p = parameters.declare(self, RECORDER)
-        package = package_metadata(p["manipulator"], parameters.manipulator(
-            p, modes=p["modes"]).to_dict()) if p["manipulator"] else package_metadata()
+        m = parameters.manipulator(p, modes=p["modes"]) if p["manipulator"] else None
+        package = package_metadata(p["manipulator"], m.to_dict()) if m else package_metadata()
+        control = control_metadata(p["sync"], p["law"], dict(
+            params.parse_override(g) for g in p["gains"] or ())) if m and m.effort_mode else None
         self.wanted = self._topic_list(p["topics"])  # before a bag exists
+        # the gate waits for a controller's topics only where one is expected (effort mode)
+        self.optional = set() if control else {self.resolve_topic_name(t.relative)
+                                               for t in topics.CONTROLLER_TOPICS}
         output = p["output"] or time.strftime("rpr_%Y%m%d-%H%M%S.mcap")
         self.bag = BagWriter(output, overwrite=p["overwrite"], compression=p["compression"],
                              chunk_size=p["chunk_size"], flush_period=p["flush_period"])
         self.bag.add_metadata(PACKAGE_RECORD, package)
+        if control:
+            self.bag.add_metadata(CONTROL_RECORD, control)
         self.depth = p["queue_depth"]
         gate = self.resolve_topic_name(p["gate_topic"]) if p["gate_topic"] else ""
         self.gate = gate if gate in self.wanted else ""
@@ -108,7 +122,7 @@ class Recorder(Node):
             if name not in self.subs and name != self.gate:
                 self._subscribe(name)
         if self.gate and self.gate not in self.subs:
-            missing = [n for n in self.wanted if n != self.gate and
+            missing = [n for n in self.wanted if n != self.gate and n not in self.optional and
                        (n not in self.subs or self.subs[n].get_publisher_count() == 0)]
             late = time.monotonic() > self.gate_deadline
             if (not missing or late) and self._subscribe(self.gate):

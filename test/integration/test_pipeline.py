@@ -57,6 +57,9 @@ def stamps(msgs) -> np.ndarray:
 
 def test_every_topic_has_its_contract_type(run):
     for t in topics.ALL:
+        if t in topics.CONTROLLER_TOPICS:  # prescribed pipeline: no controller
+            assert t.name not in run["types"], t.name
+            continue
         assert run["types"].get(t.name) == [t.type], t.name
 
 
