@@ -11,7 +11,7 @@ export FASTRTPS_DEFAULT_PROFILES_FILE := $(CURDIR)/msg_config/fast_announce.xml
 export ROS_LOG_DIR ?= $(CURDIR)/log/ros
 unexport RMW_IMPLEMENTATION
 
-.PHONY: setup demo test bench clean
+.PHONY: setup demo closedloop test bench clean
 
 setup: $(STAMP)
 
@@ -26,6 +26,10 @@ $(STAMP): requirements.txt setup.py $(wildcard rpr_flex_ros/model/kernel/*)
 # Into out/demo/ (untracked): the committed reference bags in bags/ stay as they are.
 demo: setup
 	$(BIN)/rpr-flex demo --output out/demo
+
+# The closed-loop study through the nodes (lockstep); bags/closedloop is the committed one.
+closedloop: setup
+	$(BIN)/rpr-flex closedloop --output out/closedloop
 
 test: setup
 	$(BIN)/python -m pytest -q test

@@ -144,10 +144,10 @@ def run(args) -> int:
     from ..bag.report import closed_loop_markdown, closed_loop_table
     from ..model import params
 
-    out = output.make_dir(Path(args.output))
-    if args.stop_time >= args.duration:
+    if args.stop_time >= args.duration:  # before anything is written
         raise RprFlexError(f"--stop-time {args.stop_time:g} s: must be before the end of the "
                            f"run (--duration {args.duration:g} s)")
+    out = output.make_dir(Path(args.output))
     extra = overrides(args)
     paper = params.Study().window
     env = ros_env()

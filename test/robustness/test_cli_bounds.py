@@ -74,6 +74,9 @@ def assert_refused(p, *fragments, preamble=0):
                                                           "not a scheduler address"]),
     (["sweep-report", "out", "-o", ""], ["--output", "empty path"]),
     (["demo", "--real-time-factor", "nan"], ["--real-time-factor", "not a finite number"]),
+    (["closedloop", "--stop-time", "0.6"], ["--stop-time 0.6 s", "--duration 0.5 s"]),
+    (["closedloop", "--stop-duration", "0"], ["--stop-duration", "must be > 0 s"]),
+    (["closedloop", "--duration", "nan"], ["--duration", "not a finite number"]),
     # physical nonsense named at load time, not "KKT system became singular" after the start
     (["simulate", "--set", "link.youngs_modulus=1e308"], ["EI = inf N m^2 is not representable",
                                                           "link.youngs_modulus = 1e+308 Pa"]),
