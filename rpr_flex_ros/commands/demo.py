@@ -11,6 +11,7 @@ from pathlib import Path
 
 from .. import output
 from ..errors import RprFlexError
+from ..nodes.pacing import MAX_REAL_TIME_FACTOR
 from ..ros_env import ros_env
 from . import examples
 from .argtypes import number, path
@@ -29,7 +30,7 @@ def register(sub) -> None:
                    help=f"folder for 1rpr/2rpr/3rpr.mcap, report.md and figures (default "
                         f"{DEFAULT_OUTPUT}, untracked; its bags are replaced; the committed "
                         f"reference bags are in bags/)")
-    p.add_argument("--real-time-factor", type=number(0.0), default=1.0,
+    p.add_argument("--real-time-factor", type=number(0.0, MAX_REAL_TIME_FACTOR), default=1.0,
                    help="simulator pacing (sim s per wall s; 0 = unpaced)")
     p.set_defaults(func=run)
 

@@ -11,6 +11,10 @@ import time
 
 from .stop import POLL
 
+# The fastest pace asked for (sim s per wall s): at 1 kHz output a sample every microsecond,
+# beyond which no loop paces anything; 0 (unpaced) is the way to ask for more.
+MAX_REAL_TIME_FACTOR = 1000.0
+
 
 class Pacer:
     def __init__(self, rate: float, rtf: float) -> None:

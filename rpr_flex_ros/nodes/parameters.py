@@ -25,6 +25,7 @@ from rclpy.parameter import Parameter
 from ..errors import ParameterError
 from ..model import params
 from ..model.trajectory import Plan
+from .pacing import MAX_REAL_TIME_FACTOR
 
 MODEL = "the simulated model is built from it at start"
 LAW = "the control law is built from it at start"
@@ -121,7 +122,8 @@ SHARED = (
 SIMULATOR = SHARED + (
     model_spec("modes", "model.modes"),
     Spec("real_time_factor", 1.0, "-",
-         "simulation seconds per wall-clock second; 0 = as fast as possible", 0.0, 1000.0,
+         "simulation seconds per wall-clock second; 0 = as fast as possible", 0.0,
+         MAX_REAL_TIME_FACTOR,
          live=True),
     Spec("duration", 0.0, "s", "publish the state at t = duration and exit 0; 0 = run until "
          "stopped", 0.0, 1.0e6, fixed="the run's end is set at start"),

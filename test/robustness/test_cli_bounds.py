@@ -74,6 +74,7 @@ def assert_refused(p, *fragments, preamble=0):
                                                           "not a scheduler address"]),
     (["sweep-report", "out", "-o", ""], ["--output", "empty path"]),
     (["demo", "--real-time-factor", "nan"], ["--real-time-factor", "not a finite number"]),
+    (["demo", "--real-time-factor", "1e4"], ["--real-time-factor", "must be <= 1000"]),
     # physical nonsense named at load time, not "KKT system became singular" after the start
     (["simulate", "--set", "link.youngs_modulus=1e308"], ["EI = inf N m^2 is not representable",
                                                           "link.youngs_modulus = 1e+308 Pa"]),
