@@ -12,7 +12,7 @@ import pytest
 
 from rpr_flex_ros import topics
 from rpr_flex_ros.bag.reader import Bag
-from rpr_flex_ros.control.laws import Controller
+from rpr_flex_ros.control.laws import Controller, measure
 from rpr_flex_ros.control.loop import closed_loop
 from rpr_flex_ros.model import params
 from rpr_flex_ros.ros_env import ros_env
@@ -78,10 +78,13 @@ def test_bag_records_the_commands_and_what_drove_the_run(study, name, law):
     assert control["gains"]["kp_rho"] == Controller(m, law).gains.kp_rho
     assert parameters["actuation"]["mode"] == "effort"
     assert parameters["trajectory"]["stop_time"] == STOP
-    # the command stamped t_k is held over [t_k, t_k+1]: the offline effort of row k + 1
-    assert len(commands) == len(res.t) - 1
+    # the command stamped t_k is held over [t_k, t_k+1]: the offline effort of row k + 1;
+    # the last one answers the final state (the law on it, never applied)
+    assert len(commands) == len(res.t)
     got = np.array([[dict(zip(c.name, c.effort))[j] for j in m.actuated] for c in commands])
-    np.testing.assert_array_equal(got, res.effort[1:])
+    np.testing.assert_array_equal(got[:-1], res.effort[1:])
+    last = Controller(m, law)(res.t[-1], measure(m, np.concatenate([res.x[-1], res.xd[-1]])))
+    np.testing.assert_array_equal(got[-1], last)
 
 
 def test_analyze_reports_actuation_law_gains_and_residual(study):
