@@ -217,8 +217,8 @@ def analyze(paths, window: float | None = None) -> tuple[list[Run], dict[str, di
         if run.parameters:
             results[key]["actuation"] = run.actuation()
         if run.effort_mode:  # a closed loop: its window and the whole run (residual)
-            results[key]["closed_loop"] = {"paper": run.closed_loop(run.metrics(window)[
-                "window_s"]), "whole": run.closed_loop()}
+            results[key]["closed_loop"] = {"paper": run.closed_loop(results[key]["window_s"]),
+                                           "whole": run.closed_loop()}
     return runs, results
 
 
