@@ -39,6 +39,12 @@ class Control:
     def state(self) -> int:
         return self._state
 
+    @property
+    def interrupted(self) -> bool:
+        """A reset or quit is asked for: a wait of the loop within a sample (lockstep's for
+        its command) gives way, and the loop's next take() does it."""
+        return self._reset or self._quit
+
     def _set(self, state: int) -> None:
         if state != self._state:
             self._state = state

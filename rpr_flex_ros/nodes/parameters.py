@@ -113,8 +113,9 @@ SHARED = (
          fixed="it only gates the start"),
     Spec("peer_timeout", 5.0, "s", "wall-clock time a peer of a running pipeline may stay "
          "silent before the node exits 2 naming the topic (simulator: /rpr/actuator_command "
-         "once a trajectory node is there; trajectory: /clock while its publisher is still "
-         "there); 0 = wait forever", 0.0, 3600.0,
+         "once a trajectory node is there, /rpr/effort_command in lockstep, for a controller "
+         "and for each command; trajectory: /clock while its publisher is still there); "
+         "0 = wait forever", 0.0, 3600.0,
          fixed="the peer watch is set at start"),
 )
 

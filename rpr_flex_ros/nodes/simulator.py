@@ -86,7 +86,9 @@ class SimulatorNode(Node):
         self.preview = Preview()
         if m.effort_mode:
             self.inbox = Inbox()
-            self.expected_ns = 0  # lockstep: the stamp of the command awaited
+            self.expected_ns = 0     # lockstep: the stamp of the last sample published
+            self.leftover_ns = None  # lockstep: the sample unanswered when a reset came
+            self.refusal = None      # the last command refused, for the timeout's line
             self.effort_slots = [topics.joint_names(m.n).index(j) for j in m.actuated]
             self.create_subscription(messages.message_type(topics.EFFORT_COMMAND),
                                      topics.EFFORT_COMMAND.name, self._on_effort,
@@ -148,15 +150,18 @@ class SimulatorNode(Node):
         return None
 
     def _on_effort(self, msg) -> None:
-        t_ns = messages.to_ns(msg.header.stamp)
+        t_ns, expected = messages.to_ns(msg.header.stamp), self.expected_ns
+        if self.sync == "lockstep" and t_ns == self.leftover_ns and t_ns > expected:
+            self.leftover_ns = None  # the answer to the last sample before a reset: late
+            return
         try:
             u = effort_vector(self.m, msg.name, msg.effort)
-            if self.sync == "lockstep" and t_ns != self.expected_ns:
-                when = "past" if t_ns < self.expected_ns else "future"
+            if self.sync == "lockstep" and t_ns != expected:
+                when = "past" if t_ns < expected else "future"
                 raise ParameterError(f"effort command stamped t = {t_ns / messages.NS:g} s is "
-                                     f"in the {when}: awaiting t = "
-                                     f"{self.expected_ns / messages.NS:g} s")
+                                     f"in the {when}: awaiting t = {expected / messages.NS:g} s")
         except ParameterError as exc:
+            self.refusal = str(exc)
             self.get_logger().error(f"ignoring {topics.EFFORT_COMMAND.name}: {exc}",
                                     throttle_duration_sec=process.NOTICE)
             return
@@ -232,6 +237,8 @@ class SimulatorNode(Node):
                 continue
             if m.effort_mode:
                 effort = self._effort(k, stop)
+                if effort is None and not stop.requested:
+                    continue  # a reset or quit came while waiting for the command
             else:
                 drive = self._drive(k + 1, stop)
             if stop.requested:
@@ -279,8 +286,13 @@ class SimulatorNode(Node):
         A reset from t > 0 takes back the preview held at the first start: the trajectory
         node sends the next ones once it sees the clock go back, which it may see late
         (its /clock subscription is rclpy's best effort, depth 1). Effort runs have no drive:
-        the state at t = 0 lies on the built-in reference."""
+        the state at t = 0 lies on the built-in reference, the efforts are zero until a
+        command comes (lockstep: the one stamped 0; the controller's late answer to the
+        last sample before a reset is dropped without a line)."""
         effort = self.m.effort_mode
+        if effort:  # no command of the run before is held or awaited
+            self.leftover_ns = self.expected_ns if reset else None
+            self.inbox.clear()
         if self.source == "topic" and not effort:
             if reset:
                 self.preview.restore(self.first_preview)
@@ -323,8 +335,9 @@ class SimulatorNode(Node):
 
     def _wait_for_controller(self, stop) -> bool:
         """Lockstep: until a node publishes /rpr/effort_command and every state topic it
-        reads has it matched (writer side), so it hears t = 0; False if a stop came first."""
-        polls = 0
+        reads has it matched (writer side), so it hears t = 0; False if a stop came first.
+        A hint every NOTICE s; PeerError after peer_timeout."""
+        hints = Hints()
         while not stop.requested:
             nodes = {i.node_name for i in
                      self.get_publishers_info_by_topic(topics.EFFORT_COMMAND.name)}
@@ -335,10 +348,15 @@ class SimulatorNode(Node):
                           and self.pub[topic].get_subscription_count() >= len(subs))
             if ready:
                 return True
-            if polls % round(process.NOTICE / POLL) == 0:
+            if hints.due():
                 self.get_logger().info(f"lockstep: waiting for a controller (a publisher of "
-                                       f"{topics.EFFORT_COMMAND.name})")
-            polls += 1
+                                       f"{topics.EFFORT_COMMAND.name} reading "
+                                       f"{topics.JOINT_STATES.name} and "
+                                       f"{topics.TIP_DEFLECTION.name})")
+            if hints.expired(self.peer_timeout):
+                raise PeerError(f"lockstep: no controller within peer_timeout = "
+                                f"{self.peer_timeout:g} s: nothing publishes "
+                                f"{topics.EFFORT_COMMAND.name}")
             time.sleep(POLL)
         return False
 
@@ -355,20 +373,19 @@ class SimulatorNode(Node):
                     f"{self.effort_timeout:g} s at t = {t_ns / messages.NS:g} s: efforts zero")
             self.inbox.stale = not fresh
             return latest[1] if fresh else np.zeros(len(self.m.actuated))
-        self.expected_ns = t_ns
-        waited, wall0 = 0, time.monotonic()
-        while not stop.requested:
+        hints = Hints(first=False)
+        while not stop.requested and not self.control.interrupted:
             u = self.inbox.take(t_ns, POLL)
             if u is not None:
                 return u
-            waited += 1
-            if waited % round(process.NOTICE / POLL) == 0:
+            if hints.due():
                 self.get_logger().info(f"waiting for {topics.EFFORT_COMMAND.name} stamped "
                                        f"t = {t_ns / messages.NS:g} s (is a controller running?)")
-            if self.peer_timeout > 0 and time.monotonic() - wall0 > self.peer_timeout:
-                raise PeerError(f"no {topics.EFFORT_COMMAND.name} for t = "
-                                   f"{t_ns / messages.NS:g} s within peer_timeout = "
-                                   f"{self.peer_timeout:g} s")
+            if hints.expired(self.peer_timeout):
+                refused = f" (last refused: {self.refusal})" if self.refusal else ""
+                raise PeerError(f"no valid {topics.EFFORT_COMMAND.name} for t = "
+                                f"{t_ns / messages.NS:g} s within peer_timeout = "
+                                f"{self.peer_timeout:g} s{refused}")
         return None
 
     def _publish(self, k: int, res: Result, cpu: float | None) -> None:
@@ -383,6 +400,7 @@ class SimulatorNode(Node):
         effort = np.zeros(len(joints))
         if m.effort_mode:  # the applied (saturated) efforts
             effort[self.effort_slots] = act
+            self.expected_ns = t_ns  # before the sample goes out: its answer may come at once
         else:  # force on rho_d (N), torque on theta_d (N m), torque holding phi_p (N m)
             d = m.driven_chain - 1
             effort[d], effort[m.n + d], effort[-1] = act
@@ -420,6 +438,12 @@ class Inbox:
             self.latest = (t_ns, u, time.monotonic())
             self.cond.notify_all()
 
+    def clear(self) -> None:
+        """Nothing held (a start or a reset): zero efforts until a command comes."""
+        with self.cond:
+            self.by_stamp.clear()
+            self.latest, self.stale = None, False
+
     def take(self, t_ns: int, timeout: float):
         """The command stamped t_ns (removed, with every older one), or None after timeout."""
         with self.cond:
@@ -428,6 +452,25 @@ class Inbox:
             for old in [s for s in self.by_stamp if s < t_ns]:
                 del self.by_stamp[old]
             return u
+
+
+class Hints:
+    """Wall-clock schedule of a wait: a hint due every NOTICE s (first: at once), and
+    whether the wait has outlasted a timeout (0 = never)."""
+
+    def __init__(self, first: bool = True) -> None:
+        self.start = time.monotonic()
+        self.next = 0.0 if first else process.NOTICE
+
+    def due(self) -> bool:
+        waited = time.monotonic() - self.start
+        if waited < self.next:
+            return False
+        self.next = (waited // process.NOTICE + 1) * process.NOTICE
+        return True
+
+    def expired(self, timeout: float) -> bool:
+        return timeout > 0 and time.monotonic() - self.start > timeout
 
 
 def main(args=None, stop=None) -> int:

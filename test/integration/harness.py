@@ -25,7 +25,8 @@ from rpr_flex_ros.ros_env import ros_env
 ROOT = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
 SCRIPTS = {"probe": Path(__file__).with_name("probe.py"),      # records topics
-           "control": Path(__file__).with_name("control.py")}  # calls the control services
+           "control": Path(__file__).with_name("control.py"),  # calls the control services
+           "commander": Path(__file__).with_name("commander.py")}  # sends effort commands
 # the Jazzy tools installer: ../shared/jazzy beside the clone (CI has it), or $RPR_JAZZY_TOOLS
 SHARED_JAZZY = Path(os.environ.get("RPR_JAZZY_TOOLS") or ROOT.parent / "shared" / "jazzy")
 START_TIMEOUT = 60.0  # s: node start-up (~1 s) with generous room for a loaded 2-core machine
