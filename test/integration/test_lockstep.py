@@ -45,12 +45,8 @@ def test_lockstep_is_the_offline_closed_loop_bit_for_bit(launch, tmp_path, manip
     slots = [topics.joint_names(m.n).index(j) for j in m.actuated]
     effort = np.array([np.array(j.effort)[slots] for j in joints])
     np.testing.assert_array_equal(effort[1:], offline.effort[1:])
-    # and a second run at real time gives the same payloads
+    # and a second run at real time gives the same payloads, field for field (not the
+    # serialised bytes: CDR padding is not initialised, it differs from run to run)
     again = lockstep_run(launch, tmp_path, manipulator, law, 1.0)
-    assert [bytes(_raw(p)) for p in again[topics.PLATFORM_POSE.name]] == \
-        [bytes(_raw(p)) for p in poses]
-
-
-def _raw(msg):
-    from rclpy.serialization import serialize_message
-    return serialize_message(msg)
+    assert again[topics.PLATFORM_POSE.name] == poses
+    assert again[topics.JOINT_STATES.name] == joints
