@@ -85,10 +85,8 @@ class SimulatorNode(Node):
         self.modal = slice(lay.eta(0).start, lay.size)
         self.preview = Preview()
         if m.effort_mode:
-            self.inbox = Inbox()
-            self.expected_ns = 0     # lockstep: the stamp of the last sample published
-            self.leftover_ns = None  # lockstep: the sample unanswered when a reset came
-            self.refusal = None      # the last command refused, for the timeout's line
+            self.inbox = Inbox(lockstep=self.sync == "lockstep")
+            self.refusal = None  # the last command refused, for the timeout's line
             self.effort_slots = [topics.joint_names(m.n).index(j) for j in m.actuated]
             self.create_subscription(messages.message_type(topics.EFFORT_COMMAND),
                                      topics.EFFORT_COMMAND.name, self._on_effort,
@@ -150,22 +148,13 @@ class SimulatorNode(Node):
         return None
 
     def _on_effort(self, msg) -> None:
-        t_ns, expected = messages.to_ns(msg.header.stamp), self.expected_ns
-        if self.sync == "lockstep" and t_ns == self.leftover_ns and t_ns > expected:
-            self.leftover_ns = None  # the answer to the last sample before a reset: late
-            return
         try:
-            u = effort_vector(self.m, msg.name, msg.effort)
-            if self.sync == "lockstep" and t_ns != expected:
-                when = "past" if t_ns < expected else "future"
-                raise ParameterError(f"effort command stamped t = {t_ns / messages.NS:g} s is "
-                                     f"in the {when}: awaiting t = {expected / messages.NS:g} s")
+            self.inbox.put(messages.to_ns(msg.header.stamp),
+                           effort_vector(self.m, msg.name, msg.effort))
         except ParameterError as exc:
             self.refusal = str(exc)
             self.get_logger().error(f"ignoring {topics.EFFORT_COMMAND.name}: {exc}",
                                     throttle_duration_sec=process.NOTICE)
-            return
-        self.inbox.put(t_ns, u)
 
     def _accepted(self, frame_id: str) -> bool:
         """A preview of this pipeline: computed for this manipulator's kinematics, by the
@@ -291,8 +280,7 @@ class SimulatorNode(Node):
         last sample before a reset is dropped without a line)."""
         effort = self.m.effort_mode
         if effort:  # no command of the run before is held or awaited
-            self.leftover_ns = self.expected_ns if reset else None
-            self.inbox.clear()
+            self.inbox.restart(reset)
         if self.source == "topic" and not effort:
             if reset:
                 self.preview.restore(self.first_preview)
@@ -400,7 +388,7 @@ class SimulatorNode(Node):
         effort = np.zeros(len(joints))
         if m.effort_mode:  # the applied (saturated) efforts
             effort[self.effort_slots] = act
-            self.expected_ns = t_ns  # before the sample goes out: its answer may come at once
+            self.inbox.awaited = t_ns  # before the sample goes out: its answer may come at once
         else:  # force on rho_d (N), torque on theta_d (N m), torque holding phi_p (N m)
             d = m.driven_chain - 1
             effort[d], effort[m.n + d], effort[-1] = act
@@ -423,24 +411,43 @@ class SimulatorNode(Node):
 
 
 class Inbox:
-    """Effort commands from the subscription thread: by stamp (lockstep) and the latest one
-    with its wall-clock arrival (free)."""
+    """Effort commands from the subscription thread. Lockstep: by stamp, only the one for
+    the sample last published (`awaited`, set before it goes out) accepted; free: the latest
+    one with its wall-clock arrival."""
 
-    def __init__(self) -> None:
+    def __init__(self, lockstep: bool) -> None:
         self.cond = threading.Condition()
+        self.lockstep = lockstep
         self.by_stamp: dict[int, np.ndarray] = {}
-        self.latest = None   # (stamp ns, efforts, time.monotonic() of arrival)
-        self.stale = False   # free: the efforts are zero since the last warning
+        self.awaited = 0         # lockstep: the stamp of the last sample published
+        self.leftover = None     # lockstep: the sample left unanswered by a reset
+        self.latest = None       # (stamp ns, efforts, time.monotonic() of arrival)
+        self.stale = False       # free: the efforts are zero since the last warning
 
     def put(self, t_ns: int, u: np.ndarray) -> None:
+        """Take a checked command; ParameterError for a lockstep stamp in the past or the
+        future. The controller's answer to the last sample before a reset, late, is dropped
+        without a word."""
         with self.cond:
-            self.by_stamp[t_ns] = u
+            if self.lockstep:
+                if t_ns == self.leftover and t_ns > self.awaited:
+                    self.leftover = None
+                    return
+                if t_ns != self.awaited:
+                    when = "past" if t_ns < self.awaited else "future"
+                    raise ParameterError(
+                        f"effort command stamped t = {t_ns / messages.NS:g} s is in the "
+                        f"{when}: awaiting t = {self.awaited / messages.NS:g} s")
+                self.by_stamp[t_ns] = u
             self.latest = (t_ns, u, time.monotonic())
             self.cond.notify_all()
 
-    def clear(self) -> None:
-        """Nothing held (a start or a reset): zero efforts until a command comes."""
+    def restart(self, reset: bool) -> None:
+        """A start or a reset: nothing held or awaited (zero efforts until a command comes,
+        lockstep: the one stamped 0), all under the lock, so no late answer slips in."""
         with self.cond:
+            self.leftover = self.awaited if reset else None
+            self.awaited = 0
             self.by_stamp.clear()
             self.latest, self.stale = None, False
 

@@ -5,6 +5,7 @@ run payload for payload; a reset also ends a lockstep wait for a command that ne
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from rpr_flex_ros import topics
 from rpr_flex_ros.control.laws import Controller
@@ -60,10 +61,21 @@ def test_reset_in_lockstep_restarts_a_run_equal_to_a_fresh_one(launch, tmp_path)
     np.testing.assert_array_equal(effort[1:], offline.effort[1:])
 
 
-def test_a_reset_ends_a_lockstep_wait_for_a_command_that_does_not_come(launch, tmp_path):
+RESETS = {  # the reset of each service set: (fixture, control op, its answer)
+    "std_srvs": ("launch", "reset", {"success": True, "message": "done"}),
+    "simulation_interfaces": ("launch_jazzy", "sireset", {"result": 1, "message": ""}),
+}
+
+
+@pytest.mark.parametrize("services", RESETS)
+def test_a_reset_ends_a_lockstep_wait_for_a_command_that_does_not_come(request, tmp_path,
+                                                                       services):
     """The commander answers samples 0..4 only: the simulator waits at t = 5 ms (peer_timeout
-    0: for ever, the hint every 5 s). A reset there is done at once and the new run is the
-    old one again, payload for payload, up to the same wait."""
+    0: for ever, the hint every 5 s). A reset there (std_srvs ~/reset or Simulation
+    Interfaces' reset_simulation, RESULT_OK = 1) is done at once and the new run is the old
+    one again, payload for payload, up to the same wait."""
+    fixture, op, answer = RESETS[services]
+    launch = request.getfixturevalue(fixture)
     last = 5
     out = tmp_path / "probe.pkl"
     probe = recorded(launch, out, {t: 2 * (last + 1) for t in RECORDED})
@@ -72,9 +84,9 @@ def test_a_reset_ends_a_lockstep_wait_for_a_command_that_does_not_come(launch, t
     sim = launch("simulator_node", manipulator="3rpr_prismatic", actuation="effort",
                  sync="lockstep", peer_timeout=0.0, wait_for_subscribers=1)
     sim.wait_for_line(rf"waiting for {topics.EFFORT_COMMAND.name} stamped t = 0.005 s")
-    client = launch("control", "reset")
+    client = launch("control", op)
     assert_clean_exit(client)
-    assert results(client)["reset"] == [{"success": True, "message": "done"}]
+    assert results(client)[op] == [answer]
     assert_clean_exit(probe)  # it has both runs' samples 0..5
     for proc in (sim, ctrl):
         proc.signal()
