@@ -387,11 +387,11 @@ class SimulatorNode(Node):
         t_ns = messages.sample_ns(k, self.rate)
         effort = np.zeros(len(joints))
         if m.effort_mode:  # the applied (saturated) efforts
-            # awaited from now on: a controller may answer before _effort starts waiting
-            # (set there only, its answer was refused as "in the future" and the run hung)
-            self.expected_ns = t_ns
             effort[self.effort_slots] = act
-            self.inbox.awaited = t_ns  # before the sample goes out: its answer may come at once
+            # awaited from now on, before the sample goes out: a controller may answer before
+            # _effort starts waiting (set there only, its answer was refused as "in the
+            # future" and the run hung)
+            self.inbox.awaited = t_ns
         else:  # force on rho_d (N), torque on theta_d (N m), torque holding phi_p (N m)
             d = m.driven_chain - 1
             effort[d], effort[m.n + d], effort[-1] = act
