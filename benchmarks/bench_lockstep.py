@@ -68,7 +68,7 @@ def offline_loop(manipulator: str, law: str, duration: float, rate: float) -> di
     """The same loop without ROS (control.loop.closed_loop's steps, timed apart): CPU time
     per sample of the law and of the model's step (this thread's process time), ms."""
     m = params.load(manipulator, {"actuation.mode": "effort"})
-    controller, sim = Controller(m, law), Simulation(m)
+    controller, sim = Controller(m, law, rate=rate), Simulation(m)
     spent = {"law": 0.0, "step": 0.0}
     samples = round(duration * rate)
     for k in range(1, samples + 1):

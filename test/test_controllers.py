@@ -5,12 +5,12 @@ import pytest
 
 from rpr_flex_ros.control import reference as ref
 from rpr_flex_ros.control.command import effort_vector
-from rpr_flex_ros.control.laws import Controller, gains_from
+from rpr_flex_ros.control.laws import Controller, gains_from, measure
 from rpr_flex_ros.control.loop import closed_loop
 from rpr_flex_ros.errors import ParameterError
 from rpr_flex_ros.model import params, solver
 from rpr_flex_ros.model.kinematics import rigid_ik
-from rpr_flex_ros.model.trajectory import reference
+from rpr_flex_ros.model.trajectory import Plan, reference
 
 
 @pytest.mark.parametrize("name", ["1rpr", "2rpr", "3rpr"])
@@ -60,6 +60,48 @@ def test_tip_feedback_beats_pd_at_equal_peak_effort(name):
     assert np.all(np.abs(tip.effort).max(0) <= peak)
     rms = lambda r: float(np.sqrt(np.mean(r.deviation ** 2)))
     assert rms(tip) <= 0.8 * rms(base), (rms(tip), rms(base))
+
+
+def _states(m, count):
+    """count states of a short PD closed loop at 1 kHz: measurements off the reference."""
+    run = closed_loop(m, Controller(m, "pd"), count / 1000.0, 1000.0)
+    return [measure(m, np.concatenate([x, xd])) for x, xd in zip(run.x, run.xd)]
+
+
+@pytest.mark.parametrize("name, law", [("3rpr", "pd"), ("3rpr", "tip"),
+                                       ("3rpr_prismatic", "tip")])
+def test_blocks_of_reference_terms_give_the_per_sample_numbers(name, law):
+    # The lockstep node and the studies call the law with rate (terms a block of samples at
+    # a time, vectorised); a law without rate computes each sample alone. Same operations
+    # per row, so the efforts agree bit for bit, across a block boundary too (the lockstep
+    # run is checked against the offline loop at that level).
+    m = params.load(name, {"actuation.mode": "effort"})
+    meas = _states(m, 4)[-1]
+    blocked, single = Controller(m, law, rate=1000.0), Controller(m, law)
+    for k in [0, 1, ref.BLOCK - 1, ref.BLOCK, ref.BLOCK + 1, 3]:
+        t = k / 1000.0
+        np.testing.assert_array_equal(blocked(t, meas), single(t, meas))
+    off_grid = 0.0015  # not a sample time: computed alone, like the law without rate
+    np.testing.assert_array_equal(blocked(off_grid, meas), single(off_grid, meas))
+
+
+@pytest.mark.parametrize("law", ["pd", "tip"])
+def test_a_new_plan_drops_the_terms_of_the_old_one(law):
+    # A live change (a new Plan) assigned to a law that has already computed a block along
+    # the old reference: from the change on it tracks the new plan exactly as a law built on
+    # it, before it the two plans agree (Plan keeps the past), and the new terms differ from
+    # the stale ones by the change itself (2 mm of radius: far above rounding).
+    m = params.load("3rpr", {"actuation.mode": "effort"})
+    meas = _states(m, 4)[-1]
+    ctrl = Controller(m, law, rate=1000.0)
+    t_late, t_early = 0.06, 0.005
+    stale = ctrl(t_late, meas)
+    plan = Plan(m).changed(0.01, 0.04, radius=m.trajectory.radius + 2e-3)
+    ctrl.plan = plan
+    fresh = Controller(m, law, rate=1000.0, plan=plan)
+    np.testing.assert_array_equal(ctrl(t_late, meas), fresh(t_late, meas))
+    np.testing.assert_array_equal(ctrl(t_early, meas), Controller(m, law)(t_early, meas))
+    assert np.abs(ctrl(t_late, meas) - stale).max() > 1e-3
 
 
 @pytest.mark.parametrize("names, values, message", [

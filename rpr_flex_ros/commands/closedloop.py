@@ -112,7 +112,7 @@ def offline(name: str, law: str, duration: float, extra: list[str]):
     from ..model import params
     m = params.load(name, dict(params.parse_override(o) for o in
                                extra + ["actuation.mode=effort"]))
-    return m, closed_loop(m, Controller(m, law), duration, RATE)
+    return m, closed_loop(m, Controller(m, law, rate=RATE), duration, RATE)
 
 
 def offline_figures(m, res, window: float | None) -> dict:

@@ -74,7 +74,8 @@ def run(args) -> int:
         from ..control.laws import Controller, gains_from
         from ..control.loop import closed_loop
         gains = gains_from(dict(params.parse_override(g) for g in args.gains))
-        res = closed_loop(m, Controller(m, args.controller, gains), args.duration, args.rate)
+        res = closed_loop(m, Controller(m, args.controller, gains, rate=args.rate), args.duration,
+                          args.rate)
     else:
         if args.gains:
             raise RprFlexError("--gain needs --controller")

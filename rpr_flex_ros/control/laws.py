@@ -21,7 +21,6 @@ w_i(l) and their rates of /rpr/tip_deflection. It returns the efforts of the act
 """
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -31,8 +30,8 @@ from ..errors import ParameterError
 from ..model import params
 from ..model.kinematics import tip_deflections
 from ..model.params import Manipulator, _p
-from ..model.trajectory import PoseDerivatives, chain_ik, reference
-from .reference import feedforward, joint_reference
+from ..model.trajectory import Plan
+from .reference import Table
 
 LAWS = ("pd", "tip")
 
@@ -108,46 +107,44 @@ def platform_rate(m: Manipulator, meas: Measurement) -> np.ndarray:
     return np.array([v[0], v[1], phpd])
 
 
-def rigid_jacobian(m: Manipulator, pose: np.ndarray, names) -> np.ndarray:
-    """J (a, 3) with q_a' = J p' for the rigid inverse kinematics at a platform pose."""
-    cols = []
-    zero = np.zeros(3)
-    for k in range(3):
-        rates = np.zeros(3)
-        rates[k] = 1.0
-        pd = PoseDerivatives(pose[None], rates[None], zero[None])
-        ik = [chain_ik(m, i, pd)[1] for i in range(m.n)]  # velocity rows (rho', theta')
-        q = np.array([*(c[0][0] for c in ik), *(c[1][0] for c in ik), rates[2]])
-        cols.append(q)
-    full = np.stack(cols, 1)  # (2n+1, 3)
-    return full[_joint_slot(m, names)]
-
-
 class Controller:
-    """Law (a) 'pd' or (b) 'tip' for manipulator m: call with (t, Measurement) -> efforts."""
+    """Law (a) 'pd' or (b) 'tip' for manipulator m: call with (t, Measurement) -> efforts.
 
-    def __init__(self, m: Manipulator, law: str = "pd", gains: Gains | None = None):
+    rate: the sample rate it is called at (t = k / rate), so the reference terms come from a
+    Table a block of samples at a time (the same numbers as without; None: per call).
+    plan: the reference it tracks (default m's own); assigning `plan` follows a live change."""
+
+    def __init__(self, m: Manipulator, law: str = "pd", gains: Gains | None = None, *,
+                 rate: float | None = None, plan: Plan | None = None):
         if law not in LAWS:
             raise ParameterError(f"controller = {law!r}: must be one of {', '.join(LAWS)}")
         self.m, self.law, self.gains = m, law, gains or Gains()
         self.names = m.actuated
-        self.slot = _joint_slot(m, self.names)
+        self.slot = np.array(_joint_slot(m, self.names))
         g = self.gains
         kinds = [name.split("_")[0] for name in self.names]
         table = {"rho": (g.kp_rho, g.kd_rho), "theta": (g.kp_theta, g.kd_theta),
                  "phi": (g.kp_phi, g.kd_phi)}
         self.kp = np.array([table[k][0] for k in kinds])
         self.kd = np.array([table[k][1] for k in kinds])
+        self.table = Table(m, rate, platform=law == "tip", plan=plan)
+
+    @property
+    def plan(self) -> Plan:
+        return self.table.plan
+
+    @plan.setter
+    def plan(self, plan: Plan) -> None:
+        self.table.plan = plan
 
     def __call__(self, t: float, meas: Measurement) -> np.ndarray:
-        pos, vel, _ = (a[0] for a in joint_reference(self.m, t))
-        q, qd = meas.q[self.slot], meas.qd[self.slot]
-        error, rate_error = pos - q, vel - qd
+        ref, k = self.table.at(t)
+        error = ref.pos[k] - meas.q[self.slot]
+        rate_error = ref.vel[k] - meas.qd[self.slot]
         if self.law == "tip":
-            g = self.gains
-            ref = reference(self.m, t)
-            jac = rigid_jacobian(self.m, ref.pos, self.names)
-            error = (1.0 - g.alpha) * error + g.alpha * jac @ (ref.pos - platform_pose(self.m, meas))
+            g, jac = self.gains, ref.jacobian[k]
+            error = (1.0 - g.alpha) * error + g.alpha * jac @ (ref.pose[k]
+                                                              - platform_pose(self.m, meas))
             rate_error = ((1.0 - g.beta) * rate_error
-                          + g.beta * jac @ (ref.vel - platform_rate(self.m, meas)))
-        return feedforward(self.m, t)[0] + self.kp * error + self.kd * rate_error
+                          + g.beta * jac @ (ref.rate[k] - platform_rate(self.m, meas)))
+        return ref.feedforward[k] + self.kp * error + self.kd * rate_error

@@ -31,8 +31,8 @@ class ControllerNode(Node):
         self.m = parameters.manipulator(v, {"actuation.mode": "effort"},
                                         modes=v["modes"])
         gains = gains_from(dict(params.parse_override(g) for g in v["gains"] or ()))
-        self.law = Controller(self.m, v["law"], gains)
         self.rate = v["publish_rate"]
+        self.law = Controller(self.m, v["law"], gains, rate=self.rate)
         self.pub = self.create_publisher(messages.message_type(topics.EFFORT_COMMAND),
                                          topics.EFFORT_COMMAND.name,
                                          qos.publisher(topics.EFFORT_COMMAND))
