@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model import params
-from ..model.dynamics import Packed, constraints, mass_and_forces
+from ..model.dynamics import Packed, systems
 from ..model.params import Manipulator
 from ..model.trajectory import Plan, PoseDerivatives, chain_ik
 
@@ -69,16 +69,11 @@ class _InverseDynamics:
         """Efforts (K, a) along rigid coordinates q, qd, qdd (K, N) at times t (K,): the K
         systems assembled, then solved at once when square (three actuators), else each by
         least squares (least-norm u)."""
-        K, N, nc = len(t), q.shape[1], self.nc
-        mass, force = np.empty((N, N)), np.empty(N)
-        phi, jac = np.empty(nc + 3), np.empty((nc + 3, N))
-        lhs, rhs = np.empty((K, N, nc + len(self.idx))), np.empty((K, N))
-        lhs[:, :, nc:] = self.basis
-        for k in range(K):
-            mass_and_forces(self.packed, q[k], qd[k], t[k], mass, force)
-            constraints(self.packed, q[k], np.zeros((3, 3)), phi, jac)
-            lhs[k, :, :nc] = jac[:nc].T
-            rhs[k] = mass @ qdd[k] - force
+        nc = self.nc
+        mass, force, jac = systems(self.packed, q, qd, t)
+        lhs = np.concatenate([np.swapaxes(jac[:, :nc], 1, 2),
+                              np.broadcast_to(self.basis, (len(t), *self.basis.shape))], 2)
+        rhs = (mass @ qdd[:, :, None])[:, :, 0] - force
         if lhs.shape[1] == lhs.shape[2]:
             sol = np.linalg.solve(lhs, rhs[:, :, None])[:, :, 0]
         else:

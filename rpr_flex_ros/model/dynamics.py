@@ -90,6 +90,18 @@ _closure_residual = C.declare("rpr_closure_residual", _L, _P, _F, _F, C.DBLP)
 _energy = C.declare("rpr_energy", _L, _P, _F, C.DBLP)
 
 
+def _by_address(name: str, *argtypes):
+    """A second function object of a kernel entry point taking addresses (C.addr): the
+    checked wrappers' argtypes stay as they are."""
+    fn = C.lib[name]
+    fn.restype, fn.argtypes = _L, list(argtypes)
+    return fn
+
+
+_constraints_at = _by_address("rpr_constraints", _P, _P, _P, _P, _P)
+_mass_and_forces_at = _by_address("rpr_mass_and_forces", _P, _P, _P, _D, _P, _P)
+
+
 def _drv(drv) -> np.ndarray:
     return C.arg_in(drv, "drv", shape=(3, 3))
 
@@ -108,6 +120,25 @@ def mass_and_forces(p: Packed, q, qd, t, mass, force):
     C.check_status(_mass_and_forces(p.address, C.arg_in(q, "q", N), C.arg_in(qd, "qd", N),
                                     float(t), C.arg_out(mass, "mass", shape=(N, N)),
                                     C.arg_out(force, "force", N)), "mass_and_forces")
+
+
+def systems(p: Packed, q, qd, t):
+    """M (K, N, N), Q (K, N) and Phi_q (K, 2n+3, N) at K states (rows of q, qd at times t,
+    drive rows at zero): mass_and_forces and constraints over many states with the arrays
+    checked once (~1 us a call instead of ~20; control.reference's inverse dynamics)."""
+    N, mc = p.layout.size, p.layout.constraints
+    t = C.arg_in(t, "t")
+    q, qd = (C.arg_in(a, name, shape=(len(t), N)) for a, name in ((q, "q"), (qd, "qd")))
+    mass, force = np.empty((len(t), N, N)), np.empty((len(t), N))
+    phi, jac, drv = np.empty(mc), np.empty((len(t), mc, N)), np.zeros((3, 3))
+    rows = [C.addr(a) for a in (q, qd, mass, force, jac)]
+    steps = [a.strides[0] for a in (q, qd, mass, force, jac)]
+    for k in range(len(t)):
+        aq, aqd, am, af, aj = (a + k * s for a, s in zip(rows, steps))
+        C.check_status(_mass_and_forces_at(p.address, aq, aqd, float(t[k]), am, af),
+                       "mass_and_forces")
+        _constraints_at(p.address, aq, C.addr(drv), C.addr(phi), aj)
+    return mass, force, jac
 
 
 def gamma(p: Packed, q, qd, drv, out):
