@@ -99,12 +99,11 @@ def platform_rate(m: Manipulator, meas: Measurement) -> np.ndarray:
     rhod, thd, phpd = meas.qd[d], meas.qd[n + d], meas.qd[2 * n]
     w, wd = meas.w[d], meas.wd[d]
     L, r = rho + m.link.length, m.platform.attachment_radius
-    e = np.array([math.cos(th), math.sin(th)])
-    nrm = np.array([-e[1], e[0]])
+    c, s = math.cos(th), math.sin(th)  # e = (c, s), its normal (-s, c): plain floats (3 us)
     ang = m.chains[d].attachment_angle + php
-    v = (rhod - w * thd) * e + (L * thd + wd) * nrm \
-        + r * phpd * np.array([math.sin(ang), -math.cos(ang)])
-    return np.array([v[0], v[1], phpd])
+    along, across, spin = rhod - w * thd, L * thd + wd, r * phpd
+    return np.array([along * c + across * -s + spin * math.sin(ang),
+                     along * s + across * c + spin * -math.cos(ang), phpd])
 
 
 class Controller:
