@@ -19,7 +19,7 @@ def _declared(mark: str) -> set[str]:
 def test_every_export_is_used_and_nothing_else_is_visible():
     api, internal = _declared("RPR_API"), _declared("RPR_INTERNAL")
     assert {"rpr_run", "rpr_accelerations", "rpr_constraints"} <= api
-    assert {"rpr_project", "rpr_lu_solve", "rpr_integrators"} <= internal
+    assert {"rpr_project", "rpr_cholesky", "rpr_integrators"} <= internal
     python = "\n".join(p.read_text() for p in [*(ROOT / "rpr_flex_ros").rglob("*.py"),
                                                *(ROOT / "test").rglob("*.py")])
     unused = {name for name in api if f'"{name}"' not in python}

@@ -182,8 +182,10 @@ RPR_API int rpr_accelerations(const rpr_model *m, const double *y, double t,
 RPR_API i64 rpr_closure_residual(const rpr_model *m, const double *y, const double *drv,
                                  double *out);
 RPR_API i64 rpr_energy(const rpr_model *m, const double *y, double *out);
-/* in-place LU with partial pivoting; solves a x = b into b; 0 if singular */
-RPR_INTERNAL int rpr_lu_solve(double *a, double *b, i64 n);
+/* in-place Cholesky factor of an SPD a (n x n), 0 if not positive definite; the solve of
+ * a x = b into b with that factor */
+RPR_INTERNAL int rpr_cholesky(double *a, i64 n);
+RPR_INTERNAL void rpr_cholesky_solve(const double *a, double *b, i64 n);
 /* doubles of scratch rpr_project / rpr_closure_residual_ws need */
 RPR_INTERNAL i64 rpr_project_workspace(const rpr_model *m);
 /* drift control: Gauss-Newton projection of q onto Phi = 0, then of qd onto the velocity

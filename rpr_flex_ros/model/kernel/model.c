@@ -18,90 +18,200 @@ const rpr_actuation *rpr_actuation_of(const rpr_model *m)
 
 i64 rpr_cons(const rpr_model *m) { return rpr_closure_rows(m) + rpr_actuation_of(m)->rows; }
 
-i64 rpr_constraints(const rpr_model *m, const double *q, const double *drv, double *phi,
-                    double *jac)
+/* The grouped layout of the right-hand side and the projection: X reordered chain by chain,
+ * [rho_i, theta_i, eta_i1..eta_ir] (block i, 2 + r wide) for i = 0..n-1, then the platform
+ * [x_p, y_p, phi_p] (group n). M is block diagonal in it and a constraint row touches few
+ * groups (a closure row its chain's and the platform's), so every product below runs over
+ * the groups a row touches (its mask) instead of all N columns. */
+static i64 block(const rpr_model *m) { return 2 + m->r; }
+
+/* column of (group g, entry k): in the grouped layout, or in X when !grouped */
+static i64 column(const rpr_model *m, i64 g, i64 k, int grouped)
 {
-    const i64 n = m->n, r = m->r;
-    const double l = m->length, rpc = m->attachment_radius;
-    const i64 N = rpr_coords(m);
-    const i64 mc = rpr_cons(m);
-    const i64 ip = rpr_platform(m);
-    const double *tip = m->tip;
-    memset(jac, 0, sizeof(double) * (size_t)(mc * N));
-    const double php = q[ip + 2];
+    if (grouped)
+        return g * block(m) + k;
+    if (g == m->n)
+        return rpr_platform(m) + k;
+    return k == 0 ? g : k == 1 ? rpr_theta(m, g) : rpr_eta(m, g) + k - 2;
+}
+
+/* offset and width of group g in the grouped layout */
+static i64 group_width(const rpr_model *m, i64 g) { return g == m->n ? 3 : block(m); }
+
+/* x (N, X order) into out (grouped), or back when to_x */
+static void regroup(const rpr_model *m, const double *x, double *out, int to_x)
+{
+    const i64 n = m->n, r = m->r, bs = block(m), ip = rpr_platform(m);
     for (i64 i = 0; i < n; i++) {
-        const i64 ti = rpr_theta(m, i);
-        double rho = q[i], th = q[ti];
-        i64 e0 = rpr_eta(m, i);
+        const i64 e0 = rpr_eta(m, i);
+        if (to_x) {
+            out[i] = x[i * bs];
+            out[n + i] = x[i * bs + 1];
+            memcpy(out + e0, x + i * bs + 2, sizeof(double) * (size_t)r);
+        } else {
+            out[i * bs] = x[i];
+            out[i * bs + 1] = x[n + i];
+            memcpy(out + i * bs + 2, x + e0, sizeof(double) * (size_t)r);
+        }
+    }
+    if (to_x)
+        memcpy(out + ip, x + n * bs, 3 * sizeof(double));
+    else
+        memcpy(out + n * bs, x + ip, 3 * sizeof(double));
+}
+
+/* the groups of a mask, lowest first: for (bits = mask; bits; bits &= bits - 1) with
+ * g = next_group(bits) */
+static inline i64 next_group(i64 bits) { return (i64)__builtin_ctzll((unsigned long long)bits); }
+
+/* The 2n closure rows (Eqs 18-19) with one cos/sin per angle: Phi into phi, Phi_q into the
+ * rows of jac (zeroed here; columns grouped or in X order) and, when qd is given, gamma into
+ * gam. NULL outputs are skipped. */
+static void closure(const rpr_model *m, const double *q, const double *qd, double *phi,
+                    double *jac, double *gam, int grouped)
+{
+    const i64 n = m->n, r = m->r, N = rpr_coords(m), ip = rpr_platform(m);
+    const double l = m->length, rpc = m->attachment_radius, *tip = m->tip;
+    const double php = q[ip + 2];
+    if (jac)
+        memset(jac, 0, sizeof(double) * (size_t)(2 * n * N));
+    for (i64 i = 0; i < n; i++) {
+        const i64 ti = rpr_theta(m, i), e0 = rpr_eta(m, i);
+        const double rho = q[i], th = q[ti];
         double w = 0.0;
         for (i64 j = 0; j < r; j++)
             w += tip[j] * q[e0 + j];
-        double c = cos(th), s = sin(th);
-        double ang = m->chains[3 * i + 2] + php;
-        double ca = cos(ang), sa = sin(ang);
-        double L = rho + l;
-        double *jx = jac + (2 * i) * N, *jy = jac + (2 * i + 1) * N;
-        phi[2 * i] = m->chains[3 * i] + L * c - w * s - q[ip] - rpc * ca;
-        phi[2 * i + 1] = m->chains[3 * i + 1] + L * s + w * c - q[ip + 1] - rpc * sa;
-        jx[i] = c;
-        jy[i] = s;
-        jx[ti] = -L * s - w * c;
-        jy[ti] = L * c - w * s;
-        jx[ip] = -1.0;
-        jy[ip + 1] = -1.0;
-        jx[ip + 2] = rpc * sa;
-        jy[ip + 2] = -rpc * ca;
-        for (i64 j = 0; j < r; j++) {
-            jx[e0 + j] = -s * tip[j];
-            jy[e0 + j] = c * tip[j];
+        const double c = cos(th), s = sin(th);
+        const double ang = m->chains[3 * i + 2] + php;
+        const double ca = cos(ang), sa = sin(ang);
+        const double L = rho + l;
+        if (phi) {
+            phi[2 * i] = m->chains[3 * i] + L * c - w * s - q[ip] - rpc * ca;
+            phi[2 * i + 1] = m->chains[3 * i + 1] + L * s + w * c - q[ip + 1] - rpc * sa;
+        }
+        if (jac) {
+            double *jx = jac + (2 * i) * N, *jy = jac + (2 * i + 1) * N;
+            jx[column(m, i, 0, grouped)] = c;
+            jy[column(m, i, 0, grouped)] = s;
+            jx[column(m, i, 1, grouped)] = -L * s - w * c;
+            jy[column(m, i, 1, grouped)] = L * c - w * s;
+            for (i64 j = 0; j < r; j++) {
+                jx[column(m, i, 2 + j, grouped)] = -s * tip[j];
+                jy[column(m, i, 2 + j, grouped)] = c * tip[j];
+            }
+            jx[column(m, n, 0, grouped)] = -1.0;
+            jy[column(m, n, 1, grouped)] = -1.0;
+            jx[column(m, n, 2, grouped)] = rpc * sa;
+            jy[column(m, n, 2, grouped)] = -rpc * ca;
+        }
+        if (qd && gam) {
+            const double rhod = qd[i], thd = qd[ti], phpd = qd[ip + 2];
+            double wd = 0.0;
+            for (i64 j = 0; j < r; j++)
+                wd += tip[j] * qd[e0 + j];
+            const double along = -L * thd * thd - 2.0 * wd * thd;
+            const double normal = 2.0 * rhod * thd - w * thd * thd;
+            const double qx = along * c - normal * s + rpc * phpd * phpd * ca;
+            const double qy = along * s + normal * c + rpc * phpd * phpd * sa;
+            gam[2 * i] = -qx;
+            gam[2 * i + 1] = -qy;
         }
     }
-    const i64 rows = rpr_closure_rows(m);
-    rpr_actuation_of(m)->constraints(m, q, drv, phi + rows, jac + rows * N);
+}
+
+i64 rpr_constraints(const rpr_model *m, const double *q, const double *drv, double *phi,
+                    double *jac)
+{
+    const i64 N = rpr_coords(m), rows = rpr_closure_rows(m);
+    closure(m, q, NULL, phi, jac, NULL, 0);
+    const rpr_actuation *act = rpr_actuation_of(m);
+    memset(jac + rows * N, 0, sizeof(double) * (size_t)(act->rows * N));
+    act->constraints(m, q, drv, phi + rows, jac + rows * N);
     return N;
 }
 
-int rpr_lu_solve(double *a, double *b, i64 n)
+/* All constraint rows in the grouped layout: phi (may be NULL), jac (mc, N grouped), the
+ * group mask of each row (bit g: the row touches group g), gamma into gam when qd is given;
+ * drv_rows: scratch of the actuation's rows x N. */
+static void constraints_grouped(const rpr_model *m, const double *q, const double *qd,
+                                const double *drv, double *phi, double *jac, double *gam,
+                                i64 *mask, double *drv_rows)
 {
-    for (i64 k = 0; k < n; k++) {
-        i64 p = k;
-        double big = fabs(a[k * n + k]);
-        for (i64 i = k + 1; i < n; i++) {
-            if (fabs(a[i * n + k]) > big) {
-                big = fabs(a[i * n + k]);
-                p = i;
-            }
-        }
-        if (big == 0.0)
-            return 0;
-        if (p != k) {
-            for (i64 j = 0; j < n; j++) {
-                double t = a[k * n + j];
-                a[k * n + j] = a[p * n + j];
-                a[p * n + j] = t;
-            }
-            double t = b[k];
-            b[k] = b[p];
-            b[p] = t;
-        }
-        double piv = a[k * n + k];
-        for (i64 i = k + 1; i < n; i++) {
-            double f = a[i * n + k] / piv;
-            if (f != 0.0) {
-                a[i * n + k] = f;
-                for (i64 j = k + 1; j < n; j++)
-                    a[i * n + j] -= f * a[k * n + j];
-                b[i] -= f * b[k];
-            }
-        }
+    const i64 n = m->n, N = rpr_coords(m), rows = rpr_closure_rows(m);
+    const rpr_actuation *act = rpr_actuation_of(m);
+    double phi_drv[act->rows > 0 ? act->rows : 1];
+    closure(m, q, qd, phi, jac, gam, 1);
+    for (i64 a = 0; a < rows; a++)
+        mask[a] = ((i64)1 << (a / 2)) | ((i64)1 << n);
+    if (act->rows == 0)
+        return;
+    memset(drv_rows, 0, sizeof(double) * (size_t)(act->rows * N));
+    act->constraints(m, q, drv, phi ? phi + rows : phi_drv, drv_rows);
+    if (qd && gam)
+        act->gamma(m, q, qd, drv, gam + rows);
+    for (i64 a = 0; a < act->rows; a++) {
+        double *row = jac + (rows + a) * N;
+        regroup(m, drv_rows + a * N, row, 0);
+        mask[rows + a] = 0;
+        for (i64 g = 0; g <= n; g++)
+            for (i64 k = 0; k < group_width(m, g); k++)
+                if (row[column(m, g, k, 1)] != 0.0)
+                    mask[rows + a] |= (i64)1 << g;
     }
-    for (i64 k = n - 1; k >= 0; k--) {
-        double acc = b[k];
-        for (i64 j = k + 1; j < n; j++)
-            acc -= a[k * n + j] * b[j];
-        b[k] = acc / a[k * n + k];
+}
+
+/* sum of a[k] b[k] over the groups of mask (grouped layout) */
+static double masked_dot(const rpr_model *m, i64 mask, const double *a, const double *b)
+{
+    const i64 bs = block(m);
+    double acc = 0.0;
+    for (i64 bits = mask; bits; bits &= bits - 1) {
+        const i64 g = next_group(bits), o = g * bs, w = group_width(m, g);
+        for (i64 k = 0; k < w; k++)
+            acc += a[o + k] * b[o + k];
+    }
+    return acc;
+}
+
+/* In-place Cholesky factor (lower triangle) of a symmetric positive definite a (n x n);
+ * 0 if a pivot is not positive (singular or indefinite). S = J M^-1 J^T and the Gram
+ * J J^T are SPD whenever J has full rank. */
+int rpr_cholesky(double *a, i64 n)
+{
+    for (i64 j = 0; j < n; j++) {
+        double d = a[j * n + j];
+        for (i64 k = 0; k < j; k++)
+            d -= a[j * n + k] * a[j * n + k];
+        if (!(d > 0.0))
+            return 0;
+        d = sqrt(d);
+        a[j * n + j] = d;
+        const double inv = 1.0 / d;
+        for (i64 i = j + 1; i < n; i++) {
+            double v = a[i * n + j];
+            for (i64 k = 0; k < j; k++)
+                v -= a[i * n + k] * a[j * n + k];
+            a[i * n + j] = v * inv;
+        }
     }
     return 1;
+}
+
+/* b = (L L^T)^-1 b with the factor of rpr_cholesky */
+void rpr_cholesky_solve(const double *a, double *b, i64 n)
+{
+    for (i64 i = 0; i < n; i++) {
+        double v = b[i];
+        for (i64 k = 0; k < i; k++)
+            v -= a[i * n + k] * b[k];
+        b[i] = v / a[i * n + i];
+    }
+    for (i64 i = n - 1; i >= 0; i--) {
+        double v = b[i];
+        for (i64 k = i + 1; k < n; k++)
+            v -= a[k * n + i] * b[k];
+        b[i] = v / a[i * n + i];
+    }
 }
 
 /* Per chain the nonzero blocks of M (mu = M_rt, mtt = M_tt, cpl = M_te rows of r) and all of
@@ -187,68 +297,79 @@ i64 rpr_mass_and_forces(const rpr_model *m, const double *q, const double *qd, d
     return RPR_OK;
 }
 
-/* out = M^-1 x in O(N): each chain's block is an arrow matrix around theta_i */
-static void mass_solve(const rpr_model *m, const double *x, double *out, const double *mu,
-                       const double *mtt, const double *cpl)
+/* 1 / (m_s M_tt - M_rt^2 - sum_j M_te,j^2) per chain: the arrow block's pivot, scaled */
+static void mass_pivots(const rpr_model *m, const double *mu, const double *mtt,
+                        const double *cpl, double *inv)
 {
-    const i64 n = m->n, r = m->r;
-    const double ms = m->mass;
-    for (i64 i = 0; i < n; i++) {
-        const i64 ti = rpr_theta(m, i);
-        i64 e0 = rpr_eta(m, i);
-        const double *ci = cpl + i * r;
-        double num = x[ti] - mu[i] * x[i] / ms;
-        double den = mtt[i] - mu[i] * mu[i] / ms;
-        for (i64 j = 0; j < r; j++) {
-            num -= ci[j] * x[e0 + j] / ms;
-            den -= ci[j] * ci[j] / ms;
-        }
-        double th = num / den;
-        out[ti] = th;
-        out[i] = (x[i] - mu[i] * th) / ms;
+    const i64 r = m->r;
+    for (i64 i = 0; i < m->n; i++) {
+        double d = m->mass * mtt[i] - mu[i] * mu[i];
         for (i64 j = 0; j < r; j++)
-            out[e0 + j] = (x[e0 + j] - ci[j] * th) / ms;
+            d -= cpl[i * r + j] * cpl[i * r + j];
+        inv[i] = 1.0 / d;
     }
-    const i64 ip = rpr_platform(m);
-    out[ip] = x[ip] / m->platform_mass;
-    out[ip + 1] = x[ip + 1] / m->platform_mass;
-    out[ip + 2] = x[ip + 2] / m->platform_inertia;
+}
+
+/* out = M^-1 x over the groups of mask (grouped layout; other groups of out untouched):
+ * each chain's block is an arrow matrix around theta_i, the platform's diagonal */
+static void mass_solve(const rpr_model *m, i64 mask, const double *x, double *out,
+                       const double *mu, const double *cpl, const double *inv)
+{
+    const i64 n = m->n, r = m->r, bs = block(m);
+    const double ms = m->mass, inv_ms = 1.0 / ms;
+    for (i64 i = 0; i < n; i++) {
+        if (!(mask >> i & 1))
+            continue;
+        const double *xi = x + i * bs, *ci = cpl + i * r;
+        double *oi = out + i * bs;
+        double num = ms * xi[1] - mu[i] * xi[0];
+        for (i64 j = 0; j < r; j++)
+            num -= ci[j] * xi[2 + j];
+        const double th = num * inv[i];
+        oi[1] = th;
+        oi[0] = (xi[0] - mu[i] * th) * inv_ms;
+        for (i64 j = 0; j < r; j++)
+            oi[2 + j] = (xi[2 + j] - ci[j] * th) * inv_ms;
+    }
+    if (mask >> n & 1) {
+        const i64 o = n * bs;
+        out[o] = x[o] / m->platform_mass;
+        out[o + 1] = x[o + 1] / m->platform_mass;
+        out[o + 2] = x[o + 2] / m->platform_inertia;
+    }
 }
 
 void rpr_gamma(const rpr_model *m, const double *q, const double *qd, const double *drv,
                double *out)
 {
-    const i64 n = m->n, r = m->r;
-    const double l = m->length, rpc = m->attachment_radius;
-    const double *tip = m->tip;
-    const i64 ip = rpr_platform(m);
-    const double php = q[ip + 2], phpd = qd[ip + 2];
-    for (i64 i = 0; i < n; i++) {
-        const i64 ti = rpr_theta(m, i);
-        double rho = q[i], th = q[ti], rhod = qd[i], thd = qd[ti];
-        i64 e0 = rpr_eta(m, i);
-        double w = 0.0, wd = 0.0;
-        for (i64 j = 0; j < r; j++) {
-            w += tip[j] * q[e0 + j];
-            wd += tip[j] * qd[e0 + j];
-        }
-        double c = cos(th), s = sin(th);
-        double ang = m->chains[3 * i + 2] + php;
-        double L = rho + l;
-        double along = -L * thd * thd - 2.0 * wd * thd;
-        double normal = 2.0 * rhod * thd - w * thd * thd;
-        double qx = along * c - normal * s + rpc * phpd * phpd * cos(ang);
-        double qy = along * s + normal * c + rpc * phpd * phpd * sin(ang);
-        out[2 * i] = -qx;
-        out[2 * i + 1] = -qy;
-    }
+    closure(m, q, qd, NULL, NULL, out, 0);
     rpr_actuation_of(m)->gamma(m, q, qd, drv, out + rpr_closure_rows(m));
+}
+
+/* doubles of the actuation's driving rows in X order (constraints_grouped's scratch) */
+static i64 driving_scratch(const rpr_model *m)
+{
+    return rpr_actuation_of(m)->rows * rpr_coords(m);
 }
 
 i64 rpr_accelerations_workspace(const rpr_model *m)
 {
     const i64 N = rpr_coords(m), mc = rpr_cons(m);
-    return chain_scratch(m) + 2 * N + 2 * mc * N + 2 * mc + mc * mc;
+    return chain_scratch(m) + m->n + 3 * N + 2 * mc * N + mc + mc * mc + driving_scratch(m);
+}
+
+/* acc (grouped) += sum_a rows_a lam_a over each row's groups */
+static void add_rows(const rpr_model *m, const double *rows, const i64 *mask, const double *lam,
+                     i64 count, double *acc)
+{
+    const i64 N = rpr_coords(m), bs = block(m);
+    for (i64 a = 0; a < count; a++)
+        for (i64 bits = mask[a]; bits; bits &= bits - 1) {
+            const i64 g = next_group(bits), o = g * bs, w = group_width(m, g);
+            const double *row = rows + a * N;
+            for (i64 k = 0; k < w; k++)
+                acc[o + k] += row[o + k] * lam[a];
+        }
 }
 
 int rpr_accelerations(const rpr_model *m, const double *y, double t, const double *drv,
@@ -262,76 +383,50 @@ int rpr_accelerations(const rpr_model *m, const double *y, double t, const doubl
     double *mu = o; o += n;
     double *mtt = o; o += n;
     double *cpl = o; o += n * r;
+    double *inv = o; o += n;
     double *force = o; o += N;
+    double *fg = o; o += N;
     double *acc = o; o += N;
     double *jac = o; o += mc * N;
     double *jminv = o; o += mc * N;
-    double *phi = o; o += mc;
     double *rhs = o; o += mc;
-    double *s = o;
+    double *s = o; o += mc * mc;
+    double *drv_rows = o;
+    i64 mask[mc];
     chain_terms(m, q, qd, t, mu, mtt, cpl, force);
     if (act->forces)
         act->forces(m, q, qd, drv, force);
-    rpr_constraints(m, q, drv, phi, jac);
-    rpr_gamma(m, q, qd, drv, rhs);
+    mass_pivots(m, mu, mtt, cpl, inv);
+    constraints_grouped(m, q, qd, drv, NULL, jac, rhs, mask, drv_rows);
+    regroup(m, force, fg, 0);
+    mass_solve(m, ((i64)1 << (n + 1)) - 1, fg, acc, mu, cpl, inv);
     for (i64 a = 0; a < mc; a++)
-        mass_solve(m, jac + a * N, jminv + a * N, mu, mtt, cpl);
-    mass_solve(m, force, acc, mu, mtt, cpl);
+        mass_solve(m, mask[a], jac + a * N, jminv + a * N, mu, cpl, inv);
     for (i64 a = 0; a < mc; a++) {
-        double v = rhs[a];
-        for (i64 k = 0; k < N; k++)
-            v -= jac[a * N + k] * acc[k];
-        rhs[a] = v;
+        rhs[a] -= masked_dot(m, mask[a], jac + a * N, acc);
         for (i64 b = a; b < mc; b++) {
-            v = 0.0;
-            for (i64 k = 0; k < N; k++)
-                v += jminv[a * N + k] * jac[b * N + k];
+            const i64 both = mask[a] & mask[b];
+            const double v = both ? masked_dot(m, both, jminv + a * N, jac + b * N) : 0.0;
             s[a * mc + b] = v;
             s[b * mc + a] = v;
         }
     }
-    int ok = rpr_lu_solve(s, rhs, mc);
-    for (i64 a = 0; a < mc; a++)
-        for (i64 k = 0; k < N; k++)
-            acc[k] += jminv[a * N + k] * rhs[a];
+    const int ok = rpr_cholesky(s, mc);
+    if (ok) {
+        rpr_cholesky_solve(s, rhs, mc);
+        add_rows(m, jminv, mask, rhs, mc, acc);
+    }
     memcpy(ydot, qd, sizeof(double) * (size_t)N);
-    memcpy(ydot + N, acc, sizeof(double) * (size_t)N);
+    regroup(m, acc, ydot + N, 1);
     memcpy(lam, rhs, sizeof(double) * (size_t)mc);
     return ok;
 }
 
-/* g = jac jac^T (mc square) */
-static void gram(const double *jac, i64 mc, i64 N, double *g)
-{
-    for (i64 a = 0; a < mc; a++)
-        for (i64 b = a; b < mc; b++) {
-            double acc = 0.0;
-            for (i64 k = 0; k < N; k++)
-                acc += jac[a * N + k] * jac[b * N + k];
-            g[a * mc + b] = acc;
-            g[b * mc + a] = acc;
-        }
-}
-
-/* out = a x, or a^T x with transpose; a (rows, cols) */
-static void matvec(const double *a, i64 rows, i64 cols, const double *x, double *out,
-                   int transpose)
-{
-    memset(out, 0, sizeof(double) * (size_t)(transpose ? cols : rows));
-    for (i64 i = 0; i < rows; i++)
-        for (i64 k = 0; k < cols; k++) {
-            if (transpose)
-                out[k] += a[i * cols + k] * x[i];
-            else
-                out[i] += a[i * cols + k] * x[k];
-        }
-}
-
-/* jac (mc N), phi (mc), dq (N), gram (mc mc), v (mc) */
+/* jac (mc N), phi (mc), dq (2 N), gram (mc mc), v (mc), qd grouped (N), driving rows */
 i64 rpr_project_workspace(const rpr_model *m)
 {
     const i64 N = rpr_coords(m), mc = rpr_cons(m);
-    return mc * N + mc + N + mc * mc + mc;
+    return mc * N + mc + 2 * N + mc * mc + mc + N + driving_scratch(m);
 }
 
 /* max |Gamma| over the closure rows of phi */
@@ -343,38 +438,73 @@ static double closure_max(const rpr_model *m, const double *phi)
     return out;
 }
 
+/* max |Phi| over all rows */
+static double constraint_max(const double *phi, i64 mc)
+{
+    double out = 0.0;
+    for (i64 k = 0; k < mc; k++)
+        out = rpr_max(out, fabs(phi[k]));
+    return out;
+}
+
+/* x (X order) -= J^T v, with J grouped */
+static void subtract_transpose(const rpr_model *m, const double *jac, const i64 *mask,
+                               const double *v, double *dq, double *x)
+{
+    const i64 N = rpr_coords(m);
+    memset(dq, 0, sizeof(double) * (size_t)N);
+    add_rows(m, jac, mask, v, rpr_cons(m), dq);
+    regroup(m, dq, dq + N, 1);
+    for (i64 k = 0; k < N; k++)
+        x[k] -= dq[N + k];
+}
+
+/* Gauss-Newton (chord) iterations on Phi(q) = 0 with the Gram matrix J J^T of the state as
+ * it comes, factorised once (one step's drift is O(tol), so J hardly moves and the
+ * iteration contracts by that much per step); they stop once max |Phi| is at rounding
+ * level (PROJECTION_CONVERGED). Then qd is projected onto the velocity constraints with the
+ * same factor and J at the projected q. */
 double rpr_project(const rpr_model *m, double *y, const double *drv, i64 iterations,
                    double *ws)
 {
+    static const double PROJECTION_CONVERGED = 1e-14; /* m (rad for angle rows) */
     const i64 N = rpr_coords(m), mc = rpr_cons(m);
     double *q = y, *qd = y + N;
-    double *jac = ws, *phi = jac + mc * N, *dq = phi + mc, *g = dq + N, *v = g + mc * mc;
-    for (i64 it = 0; it < iterations; it++) {
-        rpr_constraints(m, q, drv, phi, jac);
-        gram(jac, mc, N, g);
-        rpr_lu_solve(g, phi, mc);
-        matvec(jac, mc, N, phi, dq, 1);
-        for (i64 k = 0; k < N; k++)
-            q[k] -= dq[k];
+    double *jac = ws, *phi = jac + mc * N, *dq = phi + mc, *g = dq + 2 * N, *v = g + mc * mc;
+    double *qdg = v + mc, *drv_rows = qdg + N;
+    i64 mask[mc];
+    constraints_grouped(m, q, NULL, drv, phi, jac, NULL, mask, drv_rows);
+    for (i64 a = 0; a < mc; a++)
+        for (i64 b = a; b < mc; b++) {
+            const i64 both = mask[a] & mask[b];
+            const double x = both ? masked_dot(m, both, jac + a * N, jac + b * N) : 0.0;
+            g[a * mc + b] = x;
+            g[b * mc + a] = x;
+        }
+    if (!rpr_cholesky(g, mc))
+        return closure_max(m, phi); /* rank-deficient J: the next right-hand side fails */
+    for (i64 it = 0; it < iterations && constraint_max(phi, mc) > PROJECTION_CONVERGED; it++) {
+        memcpy(v, phi, sizeof(double) * (size_t)mc);
+        rpr_cholesky_solve(g, v, mc);
+        subtract_transpose(m, jac, mask, v, dq, q);
+        constraints_grouped(m, q, NULL, drv, phi, jac, NULL, mask, drv_rows);
     }
-    rpr_constraints(m, q, drv, phi, jac);
-    double residual = closure_max(m, phi);
-    matvec(jac, mc, N, qd, v, 0);
+    const double residual = closure_max(m, phi);
+    regroup(m, qd, qdg, 0);
+    for (i64 a = 0; a < mc; a++)
+        v[a] = masked_dot(m, mask[a], jac + a * N, qdg);
     rpr_actuation_of(m)->velocity(m, drv, v + rpr_closure_rows(m));
-    gram(jac, mc, N, g);
-    rpr_lu_solve(g, v, mc);
-    matvec(jac, mc, N, v, dq, 1);
-    for (i64 k = 0; k < N; k++)
-        qd[k] -= dq[k];
+    rpr_cholesky_solve(g, v, mc);
+    subtract_transpose(m, jac, mask, v, dq, qd);
     return residual;
 }
 
 double rpr_closure_residual_ws(const rpr_model *m, const double *y, const double *drv,
                                double *ws)
 {
-    const i64 N = rpr_coords(m), mc = rpr_cons(m);
-    double *jac = ws, *phi = ws + mc * N;
-    rpr_constraints(m, y, drv, phi, jac);
+    (void)drv; /* the closure rows do not depend on the drive */
+    double *phi = ws;
+    closure(m, y, NULL, phi, NULL, NULL, 0);
     return closure_max(m, phi);
 }
 
@@ -405,7 +535,11 @@ i64 rpr_energy(const rpr_model *m, const double *y, double *out)
             double e = q[rpr_eta(m, i) + j];
             v += 0.5 * m->stiffness[j] * (e * e);
         }
-    matvec(mass, N, N, qd, mv, 0);
+    for (i64 i = 0; i < N; i++) {
+        mv[i] = 0.0;
+        for (i64 k = 0; k < N; k++)
+            mv[i] += mass[i * N + k] * qd[k];
+    }
     double t = 0.0;
     for (i64 k = 0; k < N; k++)
         t += 0.5 * qd[k] * mv[k];
