@@ -1,8 +1,10 @@
 """Accuracy/cost curve of each integrator: the figures its default tolerances were set from.
 
     .venv/bin/python benchmarks/bench_accuracy.py [--manipulator 3rpr] [--durations 0.1 2]
+        [--pairs 1e-6:5e-8 ...] [--set model.damping_ratio=0.02]
 
-For each method (solver.method) and tolerance (rtol = atol), a batch run at 1 kHz from the
+For each method (solver.method) and tolerance (rtol = atol, or the rtol:atol pairs given), a
+batch run at 1 kHz from the
 built-in reference against an rtol = 1e-12 DOP853 run: the largest error of the deviation
 (m), the actuator loads (N, N m) and the tip rates (m/s) over every sample, the right-hand
 side evaluations, LU factorisations and Jacobians, and the CPU time. Then the energy lost
@@ -48,24 +50,33 @@ def main() -> int:
     ap.add_argument("--durations", type=float, nargs="+", default=[0.1, 2.0])
     ap.add_argument("--methods", nargs="+", default=list(TOLERANCES))
     ap.add_argument("--tolerances", type=float, nargs="+", help="default: a decade sweep")
+    ap.add_argument("--pairs", nargs="+", metavar="RTOL:ATOL",
+                    help="(rtol, atol) pairs in place of rtol = atol")
+    ap.add_argument("--set", nargs="+", default=[], metavar="KEY=VALUE",
+                    help="manipulator overrides for every run, e.g. model.damping_ratio=0.02")
     ap.add_argument("--no-energy", action="store_true", help="skip the free vibration")
     args = ap.parse_args()
     name = args.manipulator
-    ref = solver.simulate(params.load(name, {"solver.method": "dop853", "solver.rtol": 1e-12,
-                                             "solver.atol": 1e-14}), max(args.durations), 1000.0)
+    extra = dict(item.split("=", 1) for item in args.set)
+    extra = {k: float(v) for k, v in extra.items()}
+    ref = solver.simulate(params.load(name, {**extra, "solver.method": "dop853",
+                                             "solver.rtol": 1e-12, "solver.atol": 1e-14}),
+                          max(args.durations), 1000.0)
     print(f"{name}: errors against DOP853 rtol = 1e-12 at every 1 kHz sample")
-    print(f"{'method':>7} {'tol':>6} {'T s':>5} {'deviation m':>12} {'actuator':>10} "
+    print(f"{'method':>7} {'rtol':>6} {'atol':>6} {'T s':>5} {'deviation m':>12} {'actuator':>10} "
           f"{'tip rate':>10} {'rhs':>8} {'LU':>6} {'jac':>5} {'CPU s':>7}")
     for method in args.methods:
-        for tol in args.tolerances or TOLERANCES[method]:
-            m = params.load(name, {"solver.method": method, "solver.rtol": tol,
-                                   "solver.atol": tol})
+        pairs = ([tuple(float(x) for x in p.split(":")) for p in args.pairs] if args.pairs
+                 else [(tol, tol) for tol in args.tolerances or TOLERANCES[method]])
+        for rtol, atol in pairs:
+            m = params.load(name, {**extra, "solver.method": method, "solver.rtol": rtol,
+                                   "solver.atol": atol})
             for duration in args.durations:
                 t0 = time.process_time()
                 res = solver.simulate(m, duration, 1000.0)
                 cpu = time.process_time() - t0
                 e, s = errors(res, ref), res.stats
-                print(f"{method:>7} {tol:6.0e} {duration:5.2g} {e['deviation_m']:12.2e} "
+                print(f"{method:>7} {rtol:6.0e} {atol:6.0e} {duration:5.2g} {e['deviation_m']:12.2e} "
                       f"{e['actuator']:10.2e} {e['tip_rate_m_s']:10.2e} {s['evaluations']:8d} "
                       f"{s['factorisations']:6d} {s['jacobians']:5d} {cpu:7.3f}", flush=True)
     if args.no_energy:

@@ -6,7 +6,7 @@ Prints, per manipulator (r = 3, default tolerances), the wall time and real-time
 0.1 s and 1 s batch runs with their deviation error against an rtol = 1e-12 reference, and
 of the stepping API (Simulation.advance) at dt = 1 ms over 2 s, with its real-time factor by
 CPU time (time.process_time, robust to a loaded machine) and its overhead per interval: the
-CPU time beyond a batch run of the same grid, which does the same kernel work in one call;
+CPU time outside the kernel call (the kernel's time measured around each call);
 then `rpr-flex simulate --manipulator 3rpr --duration 0.5`
 as a whole process (best of --repeat) beside the Exudyn baseline run in the same session
 (benchmarks/exudyn_3rpr.py with the interpreter given by --exudyn or $EXUDYN_PYTHON; the
@@ -58,31 +58,55 @@ def batch_figures(repeat: int, durations, batch: bool = True) -> list[dict]:
     return rows
 
 
+def _timed_kernel(sim) -> tuple[list, float]:
+    """Wrap the Simulation's stepping Grid.run so the CPU time inside the kernel call is
+    summed into the returned one-element list; and the CPU cost of the two clock reads
+    around each call (not the API's: subtracted from both sides)."""
+    pair = min(_clock_pair() for _ in range(5))
+    inner, run = [0.0], sim.stepper.run
+
+    def timed(h):
+        c0 = time.process_time()
+        status = run(h)
+        inner[0] += time.process_time() - c0 - pair
+        return status
+    sim.stepper.run = timed
+    return inner, pair
+
+
+def _clock_pair(count: int = 1000) -> float:
+    c0 = time.process_time()
+    for _ in range(count):
+        time.process_time()
+    return (time.process_time() - c0) / count
+
+
 def stepping_figures(name: str, m, ref, repeat: int, duration: float = 2.0,
                      dt: float = 1e-3) -> dict:
-    """Simulation.advance every dt over duration (best of repeat, CPU and wall time), and
-    the batch run of the same grid (same kernel work, same numbers, one call). The
+    """Simulation.advance every dt over duration (best of repeat, CPU and wall time). The
+    overhead per interval is the CPU time spent outside the kernel call (Python: the
+    buffers in, the Result out), the kernel's own time measured around each call. The
     deviation error is taken at 1 s, the end of the reference."""
     from rpr_flex_ros.model import solver
     steps, k_ref = int(round(duration / dt)), int(round(1.0 / dt))
-    best = {"cpu_s": float("inf"), "wall_s": float("inf"), "batch_cpu_s": float("inf")}
+    best = {"cpu_s": float("inf"), "wall_s": float("inf"), "kernel_cpu_s": float("inf")}
     for _ in range(repeat):
         sim = solver.Simulation(m)
+        inner, pair = _timed_kernel(sim)
         c0, w0 = time.process_time(), time.perf_counter()
         for k in range(1, steps + 1):
             res = sim.advance(k * dt)
             if k == k_ref:
                 at_ref = res
-        best["cpu_s"] = min(best["cpu_s"], time.process_time() - c0)
+        cpu = time.process_time() - c0 - pair * steps
         best["wall_s"] = min(best["wall_s"], time.perf_counter() - w0)
-        c0 = time.process_time()
-        solver.simulate(m, duration, 1.0 / dt, check_workspace=False)
-        best["batch_cpu_s"] = min(best["batch_cpu_s"], time.process_time() - c0)
+        if cpu < best["cpu_s"]:
+            best["cpu_s"], best["kernel_cpu_s"] = cpu, inner[0]
     err = abs(at_ref.deviation[0] - ref.deviation[k_ref])
     return {"manipulator": name, "mode": "stepping dt=1ms", "sim_s": duration,
             "wall_s": best["wall_s"], "rtf": duration / best["wall_s"],
             "cpu_s": best["cpu_s"], "rtf_cpu": duration / best["cpu_s"],
-            "overhead_us": 1e6 * (best["cpu_s"] - best["batch_cpu_s"]) / steps,
+            "overhead_us": 1e6 * (best["cpu_s"] - best["kernel_cpu_s"]) / steps,
             "deviation_error_m": float(err), "evaluations": sim.stats["evaluations"]}
 
 

@@ -16,8 +16,8 @@ def test_default_tolerances_meet_the_accuracy(name, method, reference_run):
     # causal steps). Required: deviation within 1e-7 m, actuator force / torques within
     # 0.1 N / N m, tip rates within 1e-3 m/s; the deviation meets the tighter 2e-9 m at the
     # defaults too (observed <= 3e-10 m). The loads are the binding figure (observed
-    # 0.004-0.04 N): they carry the undamped ~830 Hz link modes, whose phase over 2 s is
-    # what the defaults' atol buys.
+    # 0.005-0.042 N): they carry the undamped ~830 Hz link modes, whose phase over 2 s is
+    # what the defaults' atol buys (DOP853 at atol 1e-6: 0.23 N).
     ref = reference_run(name, 2.0)
     res = solver.simulate(params.load(name, {"solver.method": method}), 2.0, 1000.0)
     assert np.array_equal(res.t, ref.t)
@@ -26,19 +26,16 @@ def test_default_tolerances_meet_the_accuracy(name, method, reference_run):
     assert np.abs(res.tip_rate - ref.tip_rate).max() < 1e-3
 
 
-DOP853_DAMPS = pytest.mark.xfail(strict=True, reason=(
-    "DOP853 runs at its stability bound, where it damps the 2.6 kHz link mode by 0.13 %/s "
-    "(0.12 %/s still at atol 1e-9: the step is set by stability, not by the tolerance)"))
-
-
-@pytest.mark.parametrize("method, mode", [
-    ("dop853", 0), ("radau", 0), pytest.param("dop853", 2, marks=DOP853_DAMPS), ("radau", 2)])
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("mode", [0, 2])
 def test_free_vibration_loses_under_0p1_percent_per_second(method, mode):
     # Drive held, no damping, no load: T + V is a constant of the motion, so whatever is lost
     # is numerical damping. From rest with link mode 1 (~180 Hz family) or 3 (~2.6 kHz) of
     # every link displaced, default tolerances, 1 s: the loss must stay below 0.1 % (an
     # L-stable method with steps set by a loose tolerance would damp the link modes away).
-    # Observed relative losses: mode 1 below 1e-5 (both); mode 3 1.3e-3 (dop853), 4.5e-5 (radau).
+    # Observed relative losses: mode 1 below 1e-5 (both); mode 3 3.5e-4 (dop853; 1.3e-3 with
+    # scipy's step safety factor 0.9, whose rejected steps kept it at the stability bound),
+    # 4.5e-5 (radau).
     m = params.load("3rpr", {"trajectory.frequency": 0.0, "solver.method": method})
     eta0 = np.zeros((m.n, m.r))
     eta0[:, mode] = 1e-3 if mode == 0 else 5e-5  # about equal strain energy

@@ -127,9 +127,13 @@ class Load:
 # with them every manipulator keeps, at every 1 kHz sample of 2 s, the deviation within
 # 2e-9 m, the actuator loads within 0.1 N / N m and the tip rates within 1e-3 m/s of an
 # rtol = 1e-12 run (test/test_accuracy.py). The loads are the binding figure: they carry the
-# undamped ~830 Hz link modes, whose phase over 2 s needs atol 1e-8 on the (1e-5 m) modal
-# coordinates (DOP853 at 1e-6 / 1e-6 errs by 0.23 N on the 3-RPR; README, docs/model.md).
-METHOD_TOLERANCES = {"dop853": (1e-6, 1e-8), "radau": (1e-7, 1e-7)}
+# undamped link modes (~830 Hz to ~2.6 kHz), whose phase over 2 s is set by the atol on the
+# modal rates; the rigid entries are rtol-bound, so a separate atol per coordinate class
+# buys nothing (measured). DOP853 at 5e-8 errs by <= 0.021 N (3-RPR; 0.039 N at 1e-7,
+# 0.23 N at 1e-6) in 290k evaluations per 2 s; Radau needs more evaluations than that at any
+# tolerance meeting the loads (507k at 1e-7, 0.042 N), plus its LU factorisations:
+# benchmarks/bench_accuracy.py prints the curve, README and docs/model.md the figures.
+METHOD_TOLERANCES = {"dop853": (1e-6, 5e-8), "radau": (1e-7, 1e-7)}
 
 
 @dataclass(frozen=True)

@@ -1,7 +1,7 @@
 /* Adaptive DOP853 (Dormand-Prince 8(5,3)) over one output interval, the explicit integrator.
  *
  * Step-size control and error norm follow scipy.integrate.DOP853 (Hairer's combined 5th/3rd
- * order estimate); the tableau is scipy's dop853_coefficients, compiled in here
+ * order estimate), with a smaller safety factor (SAFETY below); the tableau is scipy's dop853_coefficients, compiled in here
  * (test/test_solver.py compares it with scipy's, exactly). After each accepted step the state
  * is projected onto Phi = 0 and the velocity constraints (rpr_project). The step size ends up
  * set by the stability of the stiffest link modes, not by the tolerance. */
@@ -13,7 +13,11 @@
 #define S 12 /* stages; the 13th evaluation is the first of the next step (FSAL) */
 
 /* step control */
-static const double SAFETY = 0.9;           /* of the optimal step factor */
+/* of the optimal step factor: 0.7, not scipy's 0.9, because the error estimate of the
+ * ringing link modes fluctuates from step to step; at 0.9 a fifth of the steps (3-RPR, atol
+ * 1e-8) were rejected, at 0.7 under 1 %, for 20 % fewer evaluations at equal accuracy
+ * (benchmarks/bench_accuracy.py) */
+static const double SAFETY = 0.7;
 static const double MIN_FACTOR = 0.2;       /* smallest shrink after a rejected step */
 static const double MAX_FACTOR = 10.0;      /* largest growth after an accepted step */
 static const double ERROR_EXPONENT = -1.0 / 8.0; /* 1 / (order + 1) of the error estimate */
