@@ -180,12 +180,11 @@ def method_figures(repeat: int, exudyn: str | None, stepping_s: float = 2.0) -> 
         m = params.load("3rpr", overrides)
         sim = solver.Simulation(m)
         steps = int(round(stepping_s * 1000))
-        err = 0.0
         t0 = time.process_time()
-        for k in range(1, steps + 1):
-            last = sim.advance(k * 1e-3)
-            err = max(err, abs(last.deviation[0] - ref.deviation[k]))
-        cpu = time.process_time() - t0
+        rows_out = [sim.advance(k * 1e-3) for k in range(1, steps + 1)]
+        cpu = time.process_time() - t0  # the API alone; the errors are taken after
+        dev = solver.concatenate(rows_out).deviation
+        err = float(np.abs(dev - ref.deviation[1:steps + 1]).max())
         row = {"method": method, "tolerances": m.solver.tolerances, "stepping_rtf_cpu":
                stepping_s / cpu, "stepping_error_m": err, "evaluations": sim.stats["evaluations"]}
         for d in (5.0, 0.5):

@@ -51,9 +51,9 @@ def test_batch_equals_stepping(method):
     sim = solver.Simulation(m)
     steps = [sim.advance(k / 1000.0) for k in range(1, 21)]
     x = np.array([s.x[0] for s in steps])
-    np.testing.assert_allclose(x, batch.x[1:], rtol=0, atol=1e-13)
-    np.testing.assert_allclose([s.multipliers[0] for s in steps], batch.multipliers[1:],
-                               rtol=1e-10, atol=1e-9)
+    # bit for bit: the same C operations in the same order on the same inputs
+    np.testing.assert_array_equal(x, batch.x[1:])
+    np.testing.assert_array_equal([s.multipliers[0] for s in steps], batch.multipliers[1:])
 
 
 def test_builtin_drive_in_the_kernel_equals_the_given_drive():
