@@ -61,7 +61,7 @@ static void regroup(const rpr_model *m, const double *x, double *out, int to_x)
 }
 
 /* the groups of a mask, lowest first: for (bits = mask; bits; bits &= bits - 1) with
- * g = next_group(bits) */
+ * g = next_group(bits) (__builtin_ctzll: the one compiler extension here, GCC and Clang) */
 static inline i64 next_group(i64 bits) { return (i64)__builtin_ctzll((unsigned long long)bits); }
 
 /* The 2n closure rows (Eqs 18-19) with one cos/sin per angle: Phi into phi, Phi_q into the
