@@ -43,16 +43,16 @@ def _rigid_coordinates(m: Manipulator, pose: PoseDerivatives):
                  for d, p in enumerate((pose.pos, pose.vel, pose.acc)))
 
 
-def rigid_coordinates(m: Manipulator, t, plan: Plan | None = None):
-    """Rigid-link coordinates [rho_1..n, theta_1..n, x_p, y_p, phi_p] of the reference (m's
-    own, or a Plan's) at times t (K,): pos, vel, acc, each (K, 2n + 3)."""
-    return _rigid_coordinates(m, (plan or Plan(m)).reference(_times(t)))
+def rigid_coordinates(m: Manipulator, t):
+    """Rigid-link coordinates [rho_1..n, theta_1..n, x_p, y_p, phi_p] of the reference at
+    times t (K,): pos, vel, acc, each (K, 2n + 3)."""
+    return _rigid_coordinates(m, Plan(m).reference(_times(t)))
 
 
-def joint_reference(m: Manipulator, t, plan: Plan | None = None):
+def joint_reference(m: Manipulator, t):
     """References of the actuated joints (order m.actuated) at times t: pos, vel, acc (K, a)."""
     idx = list(params.joint_indices(m, m.actuated))
-    return tuple(c[:, idx] for c in rigid_coordinates(m, t, plan))
+    return tuple(c[:, idx] for c in rigid_coordinates(m, t))
 
 
 class _InverseDynamics:
@@ -81,11 +81,11 @@ class _InverseDynamics:
         return sol[:, nc:]
 
 
-def feedforward(m: Manipulator, t, plan: Plan | None = None) -> np.ndarray:
+def feedforward(m: Manipulator, t) -> np.ndarray:
     """Rigid inverse dynamics: efforts (K, a) on the actuated joints that move the rigid
     model along the reference (external load included)."""
     t = _times(t)
-    return _InverseDynamics(m)(t, *rigid_coordinates(m, t, plan))
+    return _InverseDynamics(m)(t, *rigid_coordinates(m, t))
 
 
 def rigid_jacobian(m: Manipulator, pose: np.ndarray, names) -> np.ndarray:
