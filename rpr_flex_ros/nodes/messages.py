@@ -123,20 +123,31 @@ def yaw(msg: PoseStamped) -> float:
     return 2.0 * math.atan2(q.z, q.w)
 
 
-def markers(stamp: Time, links: np.ndarray, corners: np.ndarray) -> MarkerArray:
+def markers(links: np.ndarray, corners: np.ndarray) -> MarkerArray:
     """Deformed links (n, samples, 2) as line strips (ns 'links', id i) and the platform
-    corners (3, 2) as one filled triangle (ns 'platform'), in the base frame (m)."""
+    corners (3, 2) as one filled triangle (ns 'platform'), in the base frame (m); stamped 0:
+    made once and refilled by set_markers (its ~70 Points cost far more to build than to
+    refill)."""
     out = MarkerArray()
     for i, polyline in enumerate(links):
-        out.markers.append(_marker(stamp, "links", i, Marker.LINE_STRIP, polyline, LINK_COLOUR))
-    out.markers.append(_marker(stamp, "platform", 0, Marker.TRIANGLE_LIST, corners,
-                               PLATFORM_COLOUR))
+        out.markers.append(_marker("links", i, Marker.LINE_STRIP, polyline, LINK_COLOUR))
+    out.markers.append(_marker("platform", 0, Marker.TRIANGLE_LIST, corners, PLATFORM_COLOUR))
     return out
 
 
-def _marker(stamp, ns, ident, kind, points, colour) -> Marker:
+def set_markers(msg: MarkerArray, t_ns: int, links: np.ndarray,
+                corners: np.ndarray) -> MarkerArray:
+    """A markers() array refilled with the sample at t_ns (same shapes)."""
+    for marker, points in zip(msg.markers, (*links, corners)):
+        _stamp(marker.header.stamp, t_ns)
+        for point, (x, y) in zip(marker.points, points.tolist()):
+            point.x, point.y = x, y
+    return msg
+
+
+def _marker(ns, ident, kind, points, colour) -> Marker:
     m = Marker(ns=ns, id=ident, type=kind, action=Marker.ADD, color=colour)
-    m.header.stamp, m.header.frame_id = stamp, BASE_FRAME
+    m.header.frame_id = BASE_FRAME
     m.pose.orientation.w = 1.0
     m.scale.x = m.scale.y = m.scale.z = LINK_WIDTH if kind == Marker.LINE_STRIP else 1.0
     m.points = [Point(x=float(x), y=float(y)) for x, y in points]

@@ -35,7 +35,7 @@ from rclpy.node import Node
 from .. import topics
 from ..control.command import effort_vector
 from ..errors import IntegrationError, ParameterError, PeerError
-from ..model.kinematics import Layout, deformed_links, platform_corners
+from ..model.kinematics import Layout, deformed_links, platform_corners, tip_deflections
 from ..model.solver import Result, Simulation
 from . import control as ctl
 from . import diagnostics, messages, parameters, process, qos, sim_services
@@ -80,9 +80,11 @@ class SimulatorNode(Node):
                     for t in topics.SIMULATOR_TOPICS}
         self.msg = {t: messages.new(t, names.get(t, ())) for t in topics.SIMULATOR_TOPICS
                     if t is not topics.MARKERS}  # refilled for every sample
+        self.marker_msg = None  # made from the first marker sample, then refilled
         lay = Layout(m.n, m.r)  # where each published joint sits in X, found once
         self.joints = np.array(messages.joint_indices(lay))
         self.modal = slice(lay.eta(0).start, lay.size)
+        self.layout = None  # the Result's (driving rows too), taken once at the start
         self.preview = Preview()
         if m.effort_mode:
             self.inbox = Inbox()
@@ -291,7 +293,11 @@ class SimulatorNode(Node):
         if not reset:
             self.first_preview = self.preview.snapshot()
         sim = Simulation(self.m, drive0=drive)
-        self._publish(0, sim.current(), None)
+        first = sim.current()
+        # Result.pose / .actuator build the kernel's model to find their rows, each call
+        # (~0.1 ms): the node takes the layout once and indexes the rows itself
+        self.layout = self.layout or first.layout
+        self._publish(0, first, None)
         return sim
 
     def _drive(self, k: int, stop):
@@ -374,7 +380,10 @@ class SimulatorNode(Node):
     def _publish(self, k: int, res: Result, cpu: float | None) -> None:
         """Sample k on every state topic; cpu: integrator CPU time (s) of its step, None at
         a start."""
-        x, xd, act = res.x[0], res.xd[0], res.actuator[0]
+        lay = self.layout
+        x, xd = res.x[0], res.xd[0]
+        # Result.actuator's rows: the applied efforts, or the driving multipliers
+        act = res.effort[0] if res.effort is not None else res.multipliers[0, lay.driving_rows]
         if not np.isfinite(x.sum() + xd.sum() + act.sum()):  # a NaN or inf anywhere
             raise IntegrationError(f"non-finite state at t = {k / self.rate:g} s; nothing "
                                    "published for it")
@@ -389,16 +398,20 @@ class SimulatorNode(Node):
         self.monitor.sample(k / self.rate, float(res.residual[0]), cpu)
         if k or self.source == "internal" or m.effort_mode:  # topic runs sent clock 0 first
             pub[topics.CLOCK].publish(messages.set_clock(msg[topics.CLOCK], t_ns))
+        tip, tip_rate = tip_deflections(m, np.stack([x, xd]))  # Result.tip_*, in one call
         for topic, *values in (
                 (topics.JOINT_STATES, x[joints], xd[joints], effort),
                 (topics.MODAL_STATES, x[modal], xd[modal]),
-                (topics.TIP_DEFLECTION, res.tip_deflection[0], res.tip_rate[0])):
+                (topics.TIP_DEFLECTION, tip, tip_rate)):
             pub[topic].publish(messages.set_joint_state(msg[topic], t_ns, *values))
         pub[topics.PLATFORM_POSE].publish(messages.set_pose(msg[topics.PLATFORM_POSE], t_ns,
-                                                            *res.pose[0]))
+                                                            *x[lay.platform]))
         if self.marker_every and k % self.marker_every == 0:
-            pub[topics.MARKERS].publish(messages.markers(
-                messages.time_msg(t_ns), deformed_links(m, x), platform_corners(m, x)))
+            links, corners = deformed_links(m, x), platform_corners(m, x)
+            if self.marker_msg is None:
+                self.marker_msg = messages.markers(links, corners)
+            pub[topics.MARKERS].publish(messages.set_markers(self.marker_msg, t_ns, links,
+                                                             corners))
 
     def close(self) -> None:
         self.destroy_node()
