@@ -127,6 +127,8 @@ def test_tip_deflection_and_modes_match_the_model(run, offline):
 
 def test_markers_draw_the_closed_mechanism(run):
     m = params.load(MANIPULATOR)
+    poses = {stamp_ns(p): p.pose.position for p in run["got"][topics.PLATFORM_POSE.name]}
+    assert len({stamp_ns(a.markers[0]) for a in run["got"][topics.MARKERS.name]}) > 1
     for array in run["got"][topics.MARKERS.name]:
         links = [mk for mk in array.markers if mk.ns == "links"]
         (platform,) = [mk for mk in array.markers if mk.ns == "platform"]
@@ -134,6 +136,10 @@ def test_markers_draw_the_closed_mechanism(run):
                                          for mk in array.markers)
         corners = np.array([[p.x, p.y] for p in platform.points])
         assert corners.shape == (3, 2)
+        # The state of its own stamp (the array is refilled for each): the corners of the
+        # equilateral platform lie about P, their mean is P (to rounding, 1e-12 m).
+        pose = poses[stamp_ns(platform)]
+        assert np.hypot(*(corners.mean(0) - [pose.x, pose.y])) < 1e-12
         # Closure: each deformed link ends at its platform corner C_i (to 1e-9 m).
         for i, mk in enumerate(links):
             tip = np.array([mk.points[-1].x, mk.points[-1].y])
