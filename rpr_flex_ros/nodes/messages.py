@@ -159,10 +159,9 @@ def command(t0_ns: int, offsets_ns, names, pos, vel, acc, pipeline: str) -> Join
     header.frame_id = pipeline_frame(...) (a joint trajectory has no spatial frame)."""
     msg = JointTrajectory(joint_names=list(names))
     msg.header.stamp, msg.header.frame_id = time_msg(t0_ns), pipeline
-    for off, p, v, a in zip(offsets_ns, pos, vel, acc):
+    for off, p, v, a in zip(offsets_ns, *(np.asarray(x, float).tolist() for x in (pos, vel, acc))):
         msg.points.append(JointTrajectoryPoint(
-            positions=[float(x) for x in p], velocities=[float(x) for x in v],
-            accelerations=[float(x) for x in a],
+            positions=p, velocities=v, accelerations=a,
             time_from_start=Duration(sec=int(off) // NS, nanosec=int(off) % NS)))
     return msg
 

@@ -57,6 +57,7 @@ class TrajectoryNode(Node):
             self.create_publisher(messages.message_type(t), t.relative, qos.publisher(t))
             for t in (topics.ACTUATOR_COMMAND, topics.REFERENCE_POSE))
         self.ref_msg = messages.new(topics.REFERENCE_POSE)  # refilled for every sample
+        self.references = {}             # sample -> desired pose, computed with a preview
         self.next_reference = 0          # first sample whose reference pose is not yet sent
         self.preview_span = (0, -1)      # sample indices covered by the last preview
         self.subscribers = v["wait_for_subscribers"]
@@ -79,18 +80,25 @@ class TrajectoryNode(Node):
         restart = k < self.next_reference - 1
         if restart:
             self.next_reference = k
+            self.references.clear()
         for j in range(self.next_reference, k + 1):
-            t_ns = messages.sample_ns(j, self.rate)
-            p = self.plan.reference(j / self.rate).pos
-            self.ref_pub.publish(messages.set_pose(self.ref_msg, t_ns, *p))
+            p = self.references.pop(j, None)
+            if p is None:  # not in a preview of the current plan
+                p = self.plan.reference(j / self.rate).pos
+            self.ref_pub.publish(messages.set_pose(self.ref_msg, messages.sample_ns(
+                j, self.rate), *p))
         self.next_reference = max(self.next_reference, k + 1)
         first, last = self.preview_span
         if restart or k < first or k + self.points // 2 >= last:
             self._send_preview(k)
 
     def _send_preview(self, k0: int) -> None:
+        """The preview from sample k0; the desired poses of its samples are computed with it,
+        in one vectorised call (one call per sample cost the node as much as its publish)."""
         ks = range(k0, k0 + self.points)
-        pos, vel, acc = self.plan.driving([k / self.rate for k in ks])
+        times = [k / self.rate for k in ks]
+        pos, vel, acc = self.plan.driving(times)
+        self.references.update(zip(ks, self.plan.reference(times).pos.tolist()))
         t0 = messages.sample_ns(k0, self.rate)
         offsets = [messages.sample_ns(k, self.rate) - t0 for k in ks]
         self.cmd_pub.publish(messages.command(t0, offsets, self.names, pos, vel, acc,
@@ -114,6 +122,7 @@ class TrajectoryNode(Node):
                 f"trajectory change {', '.join(f'{k} = {v}' for k, v in live.items())}: "
                 f"blend from t = {change.start:g} s over {blend_time:g} s")
             self.plan = plan
+            self.references.clear()  # computed along the former plan
         self.blend_time = blend_time
         return None
 
