@@ -275,8 +275,7 @@ class SimulatorNode(Node):
         """Sample 0 from the initial state (the first start and every reset); None if a
         stop came first. Topic runs publish /clock 0 before waiting for the drive at t = 0.
         A reset from t > 0 takes back the preview held at the first start: the trajectory
-        node sends the next ones once it sees the clock go back, which it may see late
-        (its /clock subscription is rclpy's best effort, depth 1). Effort runs have no drive:
+        node sends the next ones once it sees the clock go back, which it may see late. Effort runs have no drive:
         the state at t = 0 lies on the built-in reference, the efforts are zero until a
         command comes (lockstep: the one stamped 0; the controller's late answer to the
         last sample before a reset is dropped without a line)."""
