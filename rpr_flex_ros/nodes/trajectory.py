@@ -22,7 +22,6 @@ import uuid
 
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.time import Time
 
 from .. import topics
 from ..errors import PeerError, WorkspaceError
@@ -69,17 +68,10 @@ class TrajectoryNode(Node):
         # takes /clock best effort with depth 1, and a burst collapsed into its last sample
         # can hide a reset (t = 10 ms ... then 0 again, seen as 0 -> 0). The absolute name,
         # remapped as the time source's is.
-        own = self.create_subscription(messages.message_type(topics.CLOCK), topics.CLOCK.name,
-                                       self._on_clock, qos.subscriber(topics.CLOCK))
-        # That time source's subscription would be a second delivery of every tick (~1/7 of
-        # the pipeline's messages): this one sets the node's sim time instead (as the time
-        # source does, ROSClock.set_ros_time_override), and that one goes.
-        for sub in list(self.subscriptions):
-            if sub is not own and sub.topic_name == own.topic_name:
-                self.destroy_subscription(sub)
+        self.create_subscription(messages.message_type(topics.CLOCK), topics.CLOCK.name,
+                                 self._on_clock, qos.subscriber(topics.CLOCK))
 
     def _on_clock(self, msg) -> None:
-        self.get_clock().set_ros_time_override(Time.from_msg(msg.clock))
         k = messages.sample_index(messages.to_ns(msg.clock), self.rate)
         self.clock_heard = time.monotonic()
         # The clock went back: a new simulation run (a simulator reset, or a new simulator).
