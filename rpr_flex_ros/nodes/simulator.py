@@ -15,16 +15,17 @@ state at t = 0: every topic's stamps, /clock included, go back to 0 (a backward 
 jump marks the restart for subscribers and in bags).
 
 actuation = effort: no drive; the actuated joints take /rpr/effort_command (efforts by
-name). sync = lockstep: the state at t_k is published, the command stamped t_k awaited and
-held over [t_k, t_k+1], so the run is the offline closed loop (control.loop) message for
-message; sync = free: paced by real_time_factor, the latest command held, one older than
-effort_timeout (wall clock) drops the efforts to zero with one warning.
+name), which the loop takes itself between two samples (nodes.taker: no executor in the
+command's path). sync = lockstep: the state at t_k is published (the controller's inputs
+first), the command stamped t_k awaited and held over [t_k, t_k+1], so the run is the
+offline closed loop (control.loop) message for message; sync = free: paced by
+real_time_factor, the latest command held, one older than effort_timeout (wall clock) drops
+the efforts to zero with one warning.
 """
 from __future__ import annotations
 
 import dataclasses
 import functools
-import threading
 import time
 
 import numpy as np
@@ -42,14 +43,17 @@ from . import diagnostics, messages, parameters, process, qos, sim_services
 from .pacing import Pacer
 from .preview import Preview, identity
 from .stop import POLL, Stop
+from .taker import Taker
 
 NAME = "simulator_node"
 SERVICE_THREADS = 8  # callbacks at once: blocking requests must leave the preview its thread
+CONTROLLER_INPUTS = (topics.JOINT_STATES, topics.TIP_DEFLECTION)  # what a controller reads
 LATE_CHECK = 50     # samples between two looks for subscribers that joined after t = 0
 
 
 class SimulatorNode(Node):
-    # service callbacks block until the loop has done their request (sim_services)
+    # service callbacks block until the loop has done their request (sim_services); a
+    # wait-set executor, so that it leaves the effort commands to the loop (nodes.taker)
     executor_class = functools.partial(MultiThreadedExecutor, num_threads=SERVICE_THREADS)
 
     def __init__(self) -> None:
@@ -90,9 +94,9 @@ class SimulatorNode(Node):
             self.inbox = Inbox(lockstep=self.sync == "lockstep")
             self.refusal = None  # the last command refused, for the timeout's line
             self.effort_slots = [topics.joint_names(m.n).index(j) for j in m.actuated]
-            self.create_subscription(messages.message_type(topics.EFFORT_COMMAND),
-                                     topics.EFFORT_COMMAND.name, self._on_effort,
-                                     qos.subscriber(topics.EFFORT_COMMAND))
+            self.commands = Taker(self, messages.message_type(topics.EFFORT_COMMAND),
+                                  topics.EFFORT_COMMAND.relative,
+                                  qos.subscriber(topics.EFFORT_COMMAND))
         elif self.source == "topic":
             self.drive_names = topics.drive_names(m.driven_chain)
             self.kinematics = identity(m)[0]
@@ -149,14 +153,17 @@ class SimulatorNode(Node):
             self.marker_every = max(1, round(self.rate / rate)) if rate > 0 else 0
         return None
 
-    def _on_effort(self, msg) -> None:
-        try:
-            self.inbox.put(messages.to_ns(msg.header.stamp),
-                           effort_vector(self.m, msg.name, msg.effort))
-        except ParameterError as exc:
-            self.refusal = str(exc)
-            self.get_logger().error(f"ignoring {topics.EFFORT_COMMAND.name}: {exc}",
-                                    throttle_duration_sec=process.NOTICE)
+    def _receive(self, timeout: float) -> None:
+        """Every effort command waiting (after waiting up to timeout s for one) into the
+        inbox; a bad one is refused with a line."""
+        for msg, arrival in self.commands.take(timeout):
+            try:
+                self.inbox.put(messages.to_ns(msg.header.stamp),
+                               effort_vector(self.m, msg.name, msg.effort), arrival)
+            except ParameterError as exc:
+                self.refusal = str(exc)
+                self.get_logger().error(f"ignoring {self.commands.topic_name}: {exc}",
+                                        throttle_duration_sec=process.NOTICE)
 
     def _accepted(self, frame_id: str) -> bool:
         """A preview of this pipeline: computed for this manipulator's kinematics, by the
@@ -331,25 +338,22 @@ class SimulatorNode(Node):
         reads has it matched (writer side), so it hears t = 0; False if a stop came first.
         A hint every NOTICE s; PeerError after peer_timeout."""
         hints = Hints()
+        command, joints = self.commands.topic_name, self.pub[topics.JOINT_STATES].topic_name
         while not stop.requested:
-            nodes = {i.node_name for i in
-                     self.get_publishers_info_by_topic(topics.EFFORT_COMMAND.name)}
-            ready = bool(nodes)
-            for topic in (topics.JOINT_STATES, topics.TIP_DEFLECTION):
-                subs = self.get_subscriptions_info_by_topic(topic.name)
-                ready &= (nodes <= {i.node_name for i in subs}
-                          and self.pub[topic].get_subscription_count() >= len(subs))
+            nodes = {i.node_name for i in self.get_publishers_info_by_topic(command)}
+            ready = bool(nodes) and nodes <= {
+                i.node_name for i in self.get_subscriptions_info_by_topic(joints)}
+            for topic in CONTROLLER_INPUTS:  # every reader matched, so it hears t = 0
+                pub = self.pub[topic]
+                ready &= pub.get_subscription_count() >= self.count_subscribers(pub.topic_name)
             if ready:
                 return True
             if hints.due():
                 self.get_logger().info(f"lockstep: waiting for a controller (a publisher of "
-                                       f"{topics.EFFORT_COMMAND.name} reading "
-                                       f"{topics.JOINT_STATES.name} and "
-                                       f"{topics.TIP_DEFLECTION.name})")
+                                       f"{command} reading {joints})")
             if hints.expired(self.peer_timeout):
                 raise PeerError(f"lockstep: no controller within peer_timeout = "
-                                f"{self.peer_timeout:g} s: nothing publishes "
-                                f"{topics.EFFORT_COMMAND.name}")
+                                f"{self.peer_timeout:g} s: nothing publishes {command}")
             time.sleep(POLL)
         return False
 
@@ -358,25 +362,27 @@ class SimulatorNode(Node):
         for); free, the latest one, or zeros once it is older than effort_timeout."""
         t_ns = messages.sample_ns(k, self.rate)
         if self.sync == "free":
+            self._receive(0.0)
             latest = self.inbox.latest
             fresh = latest is not None and time.monotonic() - latest[2] <= self.effort_timeout
             if not fresh and not self.inbox.stale:
                 self.get_logger().warning(
-                    f"no {topics.EFFORT_COMMAND.name} within effort_timeout = "
+                    f"no {self.commands.topic_name} within effort_timeout = "
                     f"{self.effort_timeout:g} s at t = {t_ns / messages.NS:g} s: efforts zero")
             self.inbox.stale = not fresh
             return latest[1] if fresh else np.zeros(len(self.m.actuated))
         hints = Hints(first=False)
         while not stop.requested and not self.control.interrupted:
-            u = self.inbox.take(t_ns, POLL)
+            self._receive(POLL)
+            u = self.inbox.take(t_ns)
             if u is not None:
                 return u
             if hints.due():
-                self.get_logger().info(f"waiting for {topics.EFFORT_COMMAND.name} stamped "
+                self.get_logger().info(f"waiting for {self.commands.topic_name} stamped "
                                        f"t = {t_ns / messages.NS:g} s (is a controller running?)")
             if hints.expired(self.peer_timeout):
                 refused = f" (last refused: {self.refusal})" if self.refusal else ""
-                raise PeerError(f"no valid {topics.EFFORT_COMMAND.name} for t = "
+                raise PeerError(f"no valid {self.commands.topic_name} for t = "
                                 f"{t_ns / messages.NS:g} s within peer_timeout = "
                                 f"{self.peer_timeout:g} s{refused}")
         return None
@@ -403,15 +409,16 @@ class SimulatorNode(Node):
         else:  # force on rho_d (N), torque on theta_d (N m), torque holding phi_p (N m)
             d = m.driven_chain - 1
             effort[d], effort[m.n + d], effort[-1] = act
-        self.monitor.sample(k / self.rate, float(res.residual[0]), cpu)
-        if k or self.source == "internal" or m.effort_mode:  # topic runs sent clock 0 first
-            pub[topics.CLOCK].publish(messages.set_clock(msg[topics.CLOCK], t_ns))
         tip, tip_rate = tip_deflections(m, np.stack([x, xd]))  # Result.tip_*, in one call
+        # a lockstep controller's inputs first: it computes while the rest goes out
         for topic, *values in (
                 (topics.JOINT_STATES, x[joints], xd[joints], effort),
-                (topics.MODAL_STATES, x[modal], xd[modal]),
-                (topics.TIP_DEFLECTION, tip, tip_rate)):
+                (topics.TIP_DEFLECTION, tip, tip_rate),
+                (topics.MODAL_STATES, x[modal], xd[modal])):
             pub[topic].publish(messages.set_joint_state(msg[topic], t_ns, *values))
+        if k or self.source == "internal" or m.effort_mode:  # topic runs sent clock 0 first
+            pub[topics.CLOCK].publish(messages.set_clock(msg[topics.CLOCK], t_ns))
+        self.monitor.sample(k / self.rate, float(res.residual[0]), cpu)
         pub[topics.PLATFORM_POSE].publish(messages.set_pose(msg[topics.PLATFORM_POSE], t_ns,
                                                             *x[lay.platform]))
         if self.marker_every and k % self.marker_every == 0:
@@ -426,12 +433,11 @@ class SimulatorNode(Node):
 
 
 class Inbox:
-    """Effort commands from the subscription thread. Lockstep: by stamp, only the one for
-    the sample last published (`awaited`, set before it goes out) accepted; free: the latest
-    one with its wall-clock arrival."""
+    """Effort commands taken by the loop. Lockstep: by stamp, only the one for the sample
+    last published (`awaited`, set before it goes out) accepted; free: the latest one with
+    its wall-clock arrival (read by the diagnostics timer too: one tuple, swapped whole)."""
 
     def __init__(self, lockstep: bool) -> None:
-        self.cond = threading.Condition()
         self.lockstep = lockstep
         self.by_stamp: dict[int, np.ndarray] = {}
         self.awaited = 0         # lockstep: the stamp of the last sample published
@@ -439,41 +445,36 @@ class Inbox:
         self.latest = None       # (stamp ns, efforts, time.monotonic() of arrival)
         self.stale = False       # free: the efforts are zero since the last warning
 
-    def put(self, t_ns: int, u: np.ndarray) -> None:
-        """Take a checked command; ParameterError for a lockstep stamp in the past or the
-        future. The controller's answer to the last sample before a reset, late, is dropped
-        without a word."""
-        with self.cond:
-            if self.lockstep:
-                if t_ns == self.leftover and t_ns > self.awaited:
-                    self.leftover = None
-                    return
-                if t_ns != self.awaited:
-                    when = "past" if t_ns < self.awaited else "future"
-                    raise ParameterError(
-                        f"effort command stamped t = {t_ns / messages.NS:g} s is in the "
-                        f"{when}: awaiting t = {self.awaited / messages.NS:g} s")
-                self.by_stamp[t_ns] = u
-            self.latest = (t_ns, u, time.monotonic())
-            self.cond.notify_all()
+    def put(self, t_ns: int, u: np.ndarray, arrival: float) -> None:
+        """Take a checked command (arrival: its time.monotonic()); ParameterError for a
+        lockstep stamp in the past or the future. The controller's answer to the last
+        sample before a reset, late, is dropped without a word."""
+        if self.lockstep:
+            if t_ns == self.leftover and t_ns > self.awaited:
+                self.leftover = None
+                return
+            if t_ns != self.awaited:
+                when = "past" if t_ns < self.awaited else "future"
+                raise ParameterError(
+                    f"effort command stamped t = {t_ns / messages.NS:g} s is in the "
+                    f"{when}: awaiting t = {self.awaited / messages.NS:g} s")
+            self.by_stamp[t_ns] = u
+        self.latest = (t_ns, u, arrival)
 
     def restart(self, reset: bool) -> None:
         """A start or a reset: nothing held or awaited (zero efforts until a command comes,
-        lockstep: the one stamped 0), all under the lock, so no late answer slips in."""
-        with self.cond:
-            self.leftover = self.awaited if reset else None
-            self.awaited = 0
-            self.by_stamp.clear()
-            self.latest, self.stale = None, False
+        lockstep: the one stamped 0); a late answer to the sample before is dropped."""
+        self.leftover = self.awaited if reset else None
+        self.awaited = 0
+        self.by_stamp.clear()
+        self.latest, self.stale = None, False
 
-    def take(self, t_ns: int, timeout: float):
-        """The command stamped t_ns (removed, with every older one), or None after timeout."""
-        with self.cond:
-            self.cond.wait_for(lambda: t_ns in self.by_stamp, timeout)
-            u = self.by_stamp.pop(t_ns, None)
-            for old in [s for s in self.by_stamp if s < t_ns]:
-                del self.by_stamp[old]
-            return u
+    def take(self, t_ns: int):
+        """The command stamped t_ns (removed, with every older one), or None."""
+        u = self.by_stamp.pop(t_ns, None)
+        for old in [s for s in self.by_stamp if s < t_ns]:
+            del self.by_stamp[old]
+        return u
 
 
 class Hints:

@@ -98,7 +98,7 @@ def test_lockstep_without_a_controller_hints_then_exits_2_naming_the_topic(launc
     # 6 s: > one NOTICE period (5 s), so the hint is seen repeated: at once and after 5 s
     sim, joints, _ = run(launch, tmp_path, None, 2, peer_timeout=6.0)
     hint = (f"lockstep: waiting for a controller (a publisher of {TOPIC} reading "
-            f"{topics.JOINT_STATES.name} and {topics.TIP_DEFLECTION.name})")
+            f"{topics.JOINT_STATES.name})")
     assert error_lines(sim, "INFO").count(hint) == 2, sim.stderr
     assert error_lines(sim) == [f"lockstep: no controller within peer_timeout = 6 s: "
                                 f"nothing publishes {TOPIC}"], sim.stderr
