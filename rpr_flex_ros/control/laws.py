@@ -129,6 +129,11 @@ class Controller:
         self.table = Table(m, rate, platform=law == "tip", plan=plan)
 
     @property
+    def reads_tips(self) -> bool:
+        """Whether the law reads the tip deflections (law pd: only the joints)."""
+        return self.law == "tip"
+
+    @property
     def plan(self) -> Plan:
         return self.table.plan
 

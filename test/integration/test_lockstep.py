@@ -32,7 +32,7 @@ def lockstep_run(launch, tmp_path, manipulator, law, rtf):
     return got
 
 
-@pytest.mark.parametrize("manipulator, law", [("3rpr", "tip")])
+@pytest.mark.parametrize("manipulator, law", [("3rpr", "tip"), ("3rpr_prismatic", "pd")])
 def test_lockstep_is_the_offline_closed_loop_bit_for_bit(launch, tmp_path, manipulator, law):
     m = params.load(manipulator, {"actuation.mode": "effort"})
     offline = closed_loop(m, Controller(m, law), DURATION, RATE)
@@ -50,3 +50,35 @@ def test_lockstep_is_the_offline_closed_loop_bit_for_bit(launch, tmp_path, manip
     again = lockstep_run(launch, tmp_path, manipulator, law, 1.0)
     assert again[topics.PLATFORM_POSE.name] == poses
     assert again[topics.JOINT_STATES.name] == joints
+
+
+def test_two_loops_on_one_domain_keep_to_their_namespaces(launch, tmp_path):
+    """Two lockstep loops on one DDS domain (two closedloop runs, or users sharing a graph),
+    each in a namespace of its own, the same manipulator under laws pd and tip: each is its
+    own offline closed loop bit for bit. A command or a state crossing over would change the
+    efforts (the laws differ from the first sample with a deflection on)."""
+    name, runs = "2rpr", {"/loop_a": "pd", "/loop_b": "tip"}
+    m = params.load(name, {"actuation.mode": "effort"})
+    slots = [topics.joint_names(m.n).index(j) for j in m.actuated]
+    procs = {}
+    for ns, law in runs.items():
+        remap = ("--ros-args", "-r", f"__ns:={ns}")
+        out = tmp_path / f"probe{ns.replace('/', '_')}.pkl"
+        probe = launch("probe", str(out), f"{topics.JOINT_STATES.name}={SAMPLES}",
+                       f"{topics.PLATFORM_POSE.name}={SAMPLES}", *remap)
+        ctrl = launch("controller_node", *remap, manipulator=name, law=law)
+        sim = launch("simulator_node", *remap, manipulator=name, actuation="effort",
+                     sync="lockstep", duration=DURATION, real_time_factor=0.0,
+                     wait_for_subscribers=1)
+        procs[ns] = (out, probe, ctrl, sim)
+    for ns, law in runs.items():
+        out, probe, ctrl, sim = procs[ns]
+        assert_clean_exit(sim)
+        assert_clean_exit(probe, timeout=20)
+        ctrl.signal()
+        assert_clean_exit(ctrl)
+        joints = read_probe(out)[0][topics.JOINT_STATES.name]
+        offline = closed_loop(m, Controller(m, law), DURATION, RATE)
+        effort = np.array([np.array(j.effort)[slots] for j in joints])
+        assert len(effort) == SAMPLES
+        np.testing.assert_array_equal(effort[1:], offline.effort[1:], err_msg=f"{ns} ({law})")
