@@ -14,12 +14,14 @@ columns, and it takes its own windows; both share demo's process handling.
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 import time
 from pathlib import Path
 
 from .. import output
+from ..nodes.launcher import namespace_args
 from ..errors import RprFlexError
 from ..ros_env import ros_env
 from . import examples
@@ -77,8 +79,12 @@ def record(name: str, law: str, bag: Path, duration: float, extra: list[str], en
            log) -> None:
     """One run: recorder, trajectory and controller nodes, then the simulator (effort,
     lockstep), which starts t = 0 once the recorder's gate is open and a controller is
-    there; the others are stopped once the simulator has published t = duration."""
-    common = {"manipulator": name, "publish_rate": RATE, "overrides": _ros_list(extra)}
+    there; the others are stopped once the simulator has published t = duration. The run
+    has a namespace of its own (the bag names its topics without it): on a ROS domain that
+    other pipelines share (a user's ROS_DOMAIN_ID), no command reaches another loop."""
+    remaps = namespace_args(f"/closedloop_{os.getpid()}")
+    common = {"manipulator": name, "publish_rate": RATE, "overrides": _ros_list(extra),
+              "remaps": remaps}
     # the recorder records the manipulator as the simulator runs it (effort mode)
     recorder = start("start", env, log, "recorder", output=str(bag), overwrite=True,
                      topics=_ros_list(TOPICS), sync="lockstep", law=law,

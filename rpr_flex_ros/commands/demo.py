@@ -35,9 +35,10 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-def start(module: str, env: dict, log, *args: str, **params) -> subprocess.Popen:
-    """`python -m rpr_flex_ros.nodes.<module> ARGS --ros-args -p k:=v ...`."""
-    argv = [sys.executable, "-m", f"rpr_flex_ros.nodes.{module}", *args, "--ros-args"]
+def start(module: str, env: dict, log, *args: str, remaps=(), **params) -> subprocess.Popen:
+    """`python -m rpr_flex_ros.nodes.<module> ARGS --ros-args REMAPS -p k:=v ...`."""
+    argv = [sys.executable, "-m", f"rpr_flex_ros.nodes.{module}", *args, "--ros-args",
+            *remaps]
     for key, value in params.items():
         argv += ["-p", f"{key}:={str(value).lower() if isinstance(value, bool) else value}"]
     return subprocess.Popen(argv, env=env, stdout=log, stderr=subprocess.STDOUT)
