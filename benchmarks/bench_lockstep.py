@@ -7,16 +7,20 @@ simulator's own figure: sim time / wall time from t = 0 to the last sample) and 
 (user + system, all threads, from /proc) each process spent over the same span. Beside it,
 the same loop offline in this process (control.loop.closed_loop's steps: model and law, no
 ROS), the ceiling the ROS loop could reach, with the CPU time per sample of the law and of
-the model's step apart. Not a test: numbers depend on the machine and its load.
+the model's step apart; and the floor that ROS itself sets: the round trip of one state
+message out and one command back between two processes (this one and an echo node on the
+events executor, as the controller), no computation, with the messages of the 3-RPR loop.
+Not a test: numbers depend on the machine and its load.
 
     .venv/bin/python benchmarks/bench_lockstep.py [--manipulators 3rpr 1rpr 2rpr]
-        [--duration 2] [--rate 1000] [--law pd]
+        [--duration 2] [--rate 1000] [--law pd] [--set solver.atol=1e-6 ...]
 """
 from __future__ import annotations
 
 import argparse
 import os
 import re
+import subprocess
 import sys
 import tempfile
 import time
@@ -27,7 +31,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))  # the tes
 from rpr_flex_ros.control.laws import Controller, measure  # noqa: E402
 from rpr_flex_ros.model import params  # noqa: E402
 from rpr_flex_ros.model.solver import Simulation  # noqa: E402
-from integration.harness import Launcher, assert_clean_exit  # noqa: E402
+from integration.harness import Launcher, assert_clean_exit, process_env  # noqa: E402
+
+ECHO = "--echo"  # hidden mode: this script as the round trip's echo node
 
 TARGET, GOAL = 1.0, 2.0  # issue 9: lockstep 3-RPR at 1 kHz on 2 cores
 TICK = os.sysconf("SC_CLK_TCK")
@@ -40,14 +46,16 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / TICK
 
 
-def ros_loop(manipulator: str, law: str, duration: float, rate: float, tmp: Path) -> dict:
+def ros_loop(manipulator: str, law: str, duration: float, rate: float, tmp: Path,
+             overrides: list[str]) -> dict:
     launcher = Launcher(tmp / "log")
+    extra = {"overrides": overrides} if overrides else {}
     try:
         ctrl = launcher.start("controller_node", manipulator=manipulator, law=law,
-                              publish_rate=rate)
+                              publish_rate=rate, **extra)
         sim = launcher.start("simulator_node", manipulator=manipulator, actuation="effort",
                              sync="lockstep", duration=duration, publish_rate=rate,
-                             real_time_factor=0.0, marker_rate=0.0)
+                             real_time_factor=0.0, marker_rate=0.0, **extra)
         procs = {"simulator_node": sim, "controller_node": ctrl}
         sim.wait_for_line("publishing from t = 0")
         start = {name: cpu_seconds(p.popen.pid) for name, p in procs.items()}
@@ -64,10 +72,12 @@ def ros_loop(manipulator: str, law: str, duration: float, rate: float, tmp: Path
             "rtf": float(m.group(3)), "cpu": cpu}
 
 
-def offline_loop(manipulator: str, law: str, duration: float, rate: float) -> dict:
+def offline_loop(manipulator: str, law: str, duration: float, rate: float,
+                 overrides: list[str]) -> dict:
     """The same loop without ROS (control.loop.closed_loop's steps, timed apart): CPU time
     per sample of the law and of the model's step (this thread's process time), ms."""
-    m = params.load(manipulator, {"actuation.mode": "effort"})
+    m = params.load(manipulator, {"actuation.mode": "effort",
+                                  **dict(params.parse_override(o) for o in overrides)})
     controller, sim = Controller(m, law, rate=rate), Simulation(m)
     spent = {"law": 0.0, "step": 0.0}
     samples = round(duration * rate)
@@ -83,27 +93,107 @@ def offline_loop(manipulator: str, law: str, duration: float, rate: float) -> di
     return out
 
 
+def echo(parent: int) -> int:
+    """The echo node: answers every state message with a command of the same stamp, until
+    its parent (the bench) is gone."""
+    import rclpy
+    from rclpy.experimental import EventsExecutor
+    from rclpy.node import Node
+    from rpr_flex_ros import topics
+    from rpr_flex_ros.nodes import messages, qos
+    rclpy.init()
+    node = Node("bench_echo")
+    pub = node.create_publisher(messages.message_type(topics.EFFORT_COMMAND),
+                                topics.EFFORT_COMMAND.relative, qos.publisher(topics.EFFORT_COMMAND))
+    out = messages.new(topics.EFFORT_COMMAND, ("rho_1", "theta_1", "phi_p"))
+    effort = [1.0, 2.0, 3.0]
+    node.create_subscription(
+        messages.message_type(topics.JOINT_STATES), topics.JOINT_STATES.relative,
+        lambda msg: pub.publish(messages.set_effort(out, messages.to_ns(msg.header.stamp),
+                                                    effort)),
+        qos.subscriber(topics.JOINT_STATES))
+    executor = EventsExecutor()
+    executor.add_node(node)
+    while os.getppid() == parent:
+        executor.spin_once(timeout_sec=0.05)
+    return 0
+
+
+def round_trip(samples: int, tmp: Path) -> dict:
+    """Wall and CPU (this process) time of one state out and one command back, ms: the
+    lockstep loop's floor, taken as the simulator takes its commands (nodes.taker)."""
+    import rclpy
+    from rclpy.node import Node
+    from rpr_flex_ros import topics
+    from rpr_flex_ros.nodes import messages, qos
+    from rpr_flex_ros.nodes.taker import Taker
+    env = process_env(tmp / "log")
+    for key in ("ROS_DOMAIN_ID", "ROS_LOG_DIR", "ROS_AUTOMATIC_DISCOVERY_RANGE",
+                "FASTRTPS_DEFAULT_PROFILES_FILE"):
+        if key in env:
+            os.environ[key] = env[key]
+    peer = subprocess.Popen([sys.executable, __file__, ECHO, str(os.getpid())], env=env)
+    rclpy.init()
+    try:
+        node = Node("bench_ping")
+        pub = node.create_publisher(messages.message_type(topics.JOINT_STATES),
+                                    topics.JOINT_STATES.relative, qos.publisher(topics.JOINT_STATES))
+        taker = Taker(node, messages.message_type(topics.EFFORT_COMMAND),
+                      topics.EFFORT_COMMAND.relative, qos.subscriber(topics.EFFORT_COMMAND))
+        deadline = time.monotonic() + 30
+        while (pub.get_subscription_count() < 1 or taker.sub.get_publisher_count() < 1) \
+                and time.monotonic() < deadline:
+            time.sleep(0.05)
+        time.sleep(1.0)  # discovery settled
+        msg = messages.new(topics.JOINT_STATES, topics.joint_names(3))
+        values = [0.1] * 7
+        wall, cpu = time.perf_counter(), time.process_time()
+        for k in range(samples):
+            pub.publish(messages.set_joint_state(msg, k, values, values, values))
+            while not any(messages.to_ns(m.header.stamp) == k for m, _ in taker.take(1.0)):
+                pass
+        wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+    finally:
+        rclpy.try_shutdown()
+        peer.kill()
+        peer.wait()
+    return {"wall": 1e3 * wall / samples, "cpu": 1e3 * cpu / samples}
+
+
 def main() -> int:
+    if sys.argv[1:2] == [ECHO]:
+        return echo(int(sys.argv[2]))
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--manipulators", nargs="+", default=["3rpr", "1rpr", "2rpr"])
     ap.add_argument("--duration", type=float, default=2.0, help="s of sim time per run")
     ap.add_argument("--rate", type=float, default=1000.0, help="publish_rate, Hz")
     ap.add_argument("--law", default="pd", choices=("pd", "tip"))
+    ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
+                    help="model overrides of both nodes and the offline loop")
+    ap.add_argument("--round-trips", type=int, default=3000, help="0 = no floor measurement")
     args = ap.parse_args()
     print(f"lockstep closed loop, law {args.law}, {args.duration:g} s sim time at "
-          f"{args.rate:g} Hz, controller_node + simulator_node, real_time_factor 0; "
+          f"{args.rate:g} Hz, controller_node + simulator_node, real_time_factor 0"
+          f"{', ' + ' '.join(args.set) if args.set else ''}; "
           f"{os.cpu_count()} cores, load {os.getloadavg()[0]:.2f}")
     print(f"{'manipulator':>12} {'RTF (wall)':>10} {'wall s':>7} {'CPU sim s':>9} "
           f"{'CPU ctrl s':>10} | {'offline RTF':>11} {'law ms':>7} {'step ms':>7}")
     for name in args.manipulators:
         with tempfile.TemporaryDirectory() as tmp:
-            r = ros_loop(name, args.law, args.duration, args.rate, Path(tmp))
-        offline = offline_loop(name, args.law, args.duration, args.rate)
+            r = ros_loop(name, args.law, args.duration, args.rate, Path(tmp), args.set)
+        offline = offline_loop(name, args.law, args.duration, args.rate, args.set)
         print(f"{name:>12} {r['rtf']:10.3f} {r['wall']:7.2f} {r['cpu']['simulator_node']:9.2f} "
               f"{r['cpu']['controller_node']:10.2f} | {offline['rtf']:11.2f} "
               f"{offline['law']:7.3f} {offline['step']:7.3f}", flush=True)
     print(f"target: RTF >= {TARGET:g} (goal {GOAL:g}) for 3rpr. CPU s: over the run, per "
           "process; offline: the loop without ROS, CPU ms per sample of law and step")
+    if args.round_trips:
+        with tempfile.TemporaryDirectory() as tmp:
+            floor = round_trip(args.round_trips, Path(tmp))
+        print(f"ROS floor: one state out, one command back (no computation), "
+              f"{args.round_trips} round trips: {floor['wall']:.3f} ms wall, "
+              f"{floor['cpu']:.3f} ms CPU on the sending side; a loop of step + law + this "
+              f"round trip runs at most at RTF {1e3 / args.rate / (floor['wall'] + offline['law'] + offline['step']):.2f}")
     return 0
 
 
