@@ -40,6 +40,12 @@ from .modes import modal_integrals
 from .params import Manipulator
 
 
+def layout_of(m: Manipulator, actuation: str | None = None) -> Layout:
+    """Where every coordinate and constraint row of m sits in the kernel's vectors (driving
+    rows in prescribed mode only), without building the kernel's model."""
+    return Layout(m.n, m.r, C.ACTUATION_ROWS[actuation or m.actuation.mode])
+
+
 class Packed:
     """A Manipulator as the kernel's rpr_model struct (`struct`, at `address`) and the arrays
     its pointers refer to, kept alive here: chains (n, 3) and the modal rows (r each) mean
@@ -53,7 +59,7 @@ class Packed:
         stiff = ei * mi.alpha ** 4 / l ** 3
         omega = np.sqrt(stiff / mass)
         ld = m.load
-        self.layout = Layout(m.n, m.r, C.ACTUATION_ROWS[actuation])
+        self.layout = layout_of(m, actuation)
         self.chains = np.array([[c.base_joint[0], c.base_joint[1], c.attachment_angle]
                                 for c in m.chains], np.float64)
         self.mean, self.moment, self.tip = (np.ascontiguousarray(a, np.float64)

@@ -16,7 +16,7 @@ import numpy as np
 from ..errors import IntegrationError, ParameterError
 from ..metrics import deviation
 from . import integrator
-from .dynamics import Packed, closure_residual, constraints, energy
+from .dynamics import Packed, closure_residual, constraints, energy, layout_of
 from .kinematics import Layout, check_trajectory, coordinates_from_modes, tip_deflections
 from .params import Manipulator
 from .trajectory import driving, reference_struct
@@ -63,7 +63,7 @@ class Result:
 
     @property
     def layout(self) -> Layout:
-        return Packed(self.manipulator).layout
+        return layout_of(self.manipulator)
 
     @property
     def tip_deflection(self) -> np.ndarray:

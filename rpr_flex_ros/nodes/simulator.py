@@ -88,7 +88,6 @@ class SimulatorNode(Node):
         lay = Layout(m.n, m.r)  # where each published joint sits in X, found once
         self.joints = np.array(messages.joint_indices(lay))
         self.modal = slice(lay.eta(0).start, lay.size)
-        self.layout = None  # the Result's (driving rows too), taken once at the start
         self.preview = Preview()
         if m.effort_mode:
             self.inbox = Inbox(lockstep=self.sync == "lockstep")
@@ -299,11 +298,7 @@ class SimulatorNode(Node):
         if not reset:
             self.first_preview = self.preview.snapshot()
         sim = Simulation(self.m, drive0=drive)
-        first = sim.current()
-        # Result.pose / .actuator build the kernel's model to find their rows, each call
-        # (~0.1 ms): the node takes the layout once and indexes the rows itself
-        self.layout = self.layout or first.layout
-        self._publish(0, first, None)
+        self._publish(0, sim.current(), None)
         return sim
 
     def _drive(self, k: int, stop):
@@ -390,10 +385,7 @@ class SimulatorNode(Node):
     def _publish(self, k: int, res: Result, cpu: float | None) -> None:
         """Sample k on every state topic; cpu: integrator CPU time (s) of its step, None at
         a start."""
-        lay = self.layout
-        x, xd = res.x[0], res.xd[0]
-        # Result.actuator's rows: the applied efforts, or the driving multipliers
-        act = res.effort[0] if res.effort is not None else res.multipliers[0, lay.driving_rows]
+        x, xd, act = res.x[0], res.xd[0], res.actuator[0]
         if not np.isfinite(x.sum() + xd.sum() + act.sum()):  # a NaN or inf anywhere
             raise IntegrationError(f"non-finite state at t = {k / self.rate:g} s; nothing "
                                    "published for it")
@@ -420,7 +412,7 @@ class SimulatorNode(Node):
             pub[topics.CLOCK].publish(messages.set_clock(msg[topics.CLOCK], t_ns))
         self.monitor.sample(k / self.rate, float(res.residual[0]), cpu)
         pub[topics.PLATFORM_POSE].publish(messages.set_pose(msg[topics.PLATFORM_POSE], t_ns,
-                                                            *x[lay.platform]))
+                                                            *res.pose[0]))
         if self.marker_every and k % self.marker_every == 0:
             links, corners = deformed_links(m, x), platform_corners(m, x)
             if self.marker_msg is None:
