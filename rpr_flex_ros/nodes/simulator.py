@@ -206,6 +206,9 @@ class SimulatorNode(Node):
         if m.effort_mode and self.sync == "lockstep" and not self._wait_for_controller(stop):
             return
         process.settle_discovery(self, list(self.pub.values()), self.created, stop)
+        lockstep = m.effort_mode and self.sync == "lockstep"
+        if lockstep:
+            self._check_one_controller()
         if self.source == "topic" and not m.effort_mode:
             # /clock at t = 0 first, once the trajectory node listens: one left at a later time
             # by an earlier run sees the clock go back and sends the preview from t = 0 again.
@@ -253,6 +256,8 @@ class SimulatorNode(Node):
             self.control.advanced()
             if k % LATE_CHECK == 0:
                 self._report_late_subscribers(k, matched)
+                if lockstep:
+                    self._check_one_controller()
         wall = time.monotonic() - wall_start
         self.get_logger().info(
             f"stopped at t = {k / self.rate:g} s after {k + 1} samples in {wall:.3f} s wall: "
@@ -351,6 +356,17 @@ class SimulatorNode(Node):
                                 f"{self.peer_timeout:g} s: nothing publishes {command}")
             time.sleep(POLL)
         return False
+
+    def _check_one_controller(self) -> None:
+        """Lockstep: PeerError when more than one node publishes the command topic: each
+        would answer every sample, and which answer the loop integrated would be chance."""
+        topic = self.commands.topic_name
+        nodes = sorted({f"{i.node_namespace.rstrip('/')}/{i.node_name}"
+                        for i in self.get_publishers_info_by_topic(topic)})
+        if len(nodes) > 1:
+            raise PeerError(f"lockstep: {len(nodes)} nodes publish {topic} "
+                            f"({', '.join(nodes)}): one controller per loop (a loop of its "
+                            "own: -r __ns:=/NAME)")
 
     def _effort(self, k: int, stop):
         """The efforts to hold over [t_k, t_k+1]: lockstep, the command stamped t_k (waited

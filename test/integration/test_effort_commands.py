@@ -155,3 +155,15 @@ def test_free_mode_effort_timeout_drops_to_zero_once_per_silence(launch, tmp_pat
     assert warnings[-1].startswith(f"no {TOPIC} within effort_timeout = 0.05 s at t = ")
     assert warnings[-1].endswith(": efforts zero")
     assert_finite(joints, poses)
+
+
+def test_lockstep_with_two_controllers_exits_2_naming_both(launch, tmp_path):
+    # each would answer every sample, and which answer the loop integrated would be chance
+    for name in ("ctrl_a", "ctrl_b"):
+        launch("controller_node", "--ros-args", "-r", f"__node:={name}", manipulator="3rpr")
+    sim = launch("simulator_node", manipulator="3rpr", actuation="effort", sync="lockstep",
+                 duration=0.5)
+    assert_clean_exit(sim, code=2)
+    assert error_lines(sim) == [f"lockstep: 2 nodes publish {TOPIC} (/ctrl_a, /ctrl_b): one "
+                                "controller per loop (a loop of its own: -r __ns:=/NAME)"], \
+        sim.stderr
