@@ -24,6 +24,7 @@ from rpr_flex_ros.nodes import messages, qos
 
 SIMULATOR = "/simulator_node"
 TIMEOUT = 60.0  # s, for a service to appear and for one call (a loaded 2-core machine)
+FEEDBACK_REPAIR = 5.0  # s: more than one Fast DDS heartbeat period (3 s)
 
 
 class Control(Node):
@@ -132,8 +133,13 @@ class Control(Node):
         done = goal.get_result_async()
         self.ex.spin_until_future_complete(done, timeout_sec=TIMEOUT)
         out = done.result()
-        deadline = time.monotonic() + 1.0  # feedback sent before the result may trail it
-        while time.monotonic() < deadline:
+        # Feedback sent before the result may trail it, and a reliable sample lost on its
+        # first send is resent only at the writer's next heartbeat (Fast DDS: every 3 s): a
+        # goal that ran all its steps (no message) waits up to FEEDBACK_REPAIR s for its last
+        # feedback (steps, 0), any other goal 1 s.
+        complete = not out.result.result.error_message
+        deadline = time.monotonic() + (FEEDBACK_REPAIR if complete else 1.0)
+        while time.monotonic() < deadline and not (complete and feedback[-1:] == [(steps, 0)]):
             self.ex.spin_once(timeout_sec=0.1)
         return {"accepted": goal.accepted, "status": out.status,
                 "result": out.result.result.result, "message": out.result.result.error_message,
