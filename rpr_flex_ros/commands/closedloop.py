@@ -21,8 +21,8 @@ import time
 from pathlib import Path
 
 from .. import output
-from ..nodes.launcher import namespace_args
 from ..errors import RprFlexError
+from ..nodes.launcher import namespace_args
 from ..ros_env import ros_env
 from . import examples
 from .argtypes import number, path

@@ -35,6 +35,7 @@ class Taker:
 
     def __init__(self, node, msg_type, topic: str, qos) -> None:
         self.msg_type = msg_type
+        self.most = qos.depth  # one take drains at most a full queue: a flood cannot hold it
         self.sub = node.create_subscription(msg_type, topic, _never_called, qos,
                                             callback_group=Unserved())
         self._wait_set = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, node.context.handle)
@@ -44,7 +45,8 @@ class Taker:
         return self.sub.topic_name
 
     def take(self, timeout: float) -> list:
-        """Every message waiting, after waiting up to timeout s (0: not at all) for one."""
+        """The messages waiting (at most a queue's depth), after waiting up to timeout s
+        (0: not at all) for one."""
         handle = self.sub.handle
         if timeout > 0:
             with handle:
@@ -53,7 +55,8 @@ class Taker:
                 self._wait_set.wait(round(timeout * 1e9))
         out = []
         with handle:
-            while (taken := handle.take_message(self.msg_type, False)) is not None:
+            while len(out) < self.most and \
+                    (taken := handle.take_message(self.msg_type, False)) is not None:
                 out.append((taken[0], time.monotonic()))
         return out
 
