@@ -14,6 +14,7 @@ a Jazzy venv's for ROS 2 Simulation Interfaces)
 import json
 import sys
 import time
+import uuid
 
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
@@ -113,15 +114,29 @@ class Control(Node):
 
     def action(self, steps: int, cancel_after: int | None) -> dict:
         from rclpy.action import ActionClient
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
         from simulation_interfaces.action import SimulateSteps
-        client = ActionClient(self, SimulateSteps, f"{SIMULATOR}/simulate_steps")
-        if not client.wait_for_server(timeout_sec=TIMEOUT):
+        from unique_identifier_msgs.msg import UUID
+        name = f"{SIMULATOR}/simulate_steps"
+        client = ActionClient(self, SimulateSteps, name)
+        # rclpy's ActionClient drops a goal's feedback that arrives after its result
+        # (client.py, _remove_pending_result_request), and feedback and result travel on
+        # different DDS entities: the feedback is read off its topic instead, where the
+        # last one is delivered (reliable) however late.
+        feedback, goal_id = [], uuid.uuid4().bytes
+        wire = self.create_subscription(
+            SimulateSteps.Impl.FeedbackMessage, f"{name}/_action/feedback",
+            lambda m: feedback.append((m.feedback.completed_steps, m.feedback.remaining_steps))
+            if bytes(m.goal_id.uuid) == goal_id else None,
+            QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+        deadline = time.monotonic() + TIMEOUT
+        while (not client.wait_for_server(timeout_sec=0.1) or wire.get_publisher_count() < 1) \
+                and time.monotonic() < deadline:
+            self.ex.spin_once(timeout_sec=0.1)
+        if wire.get_publisher_count() < 1:
             raise SystemExit("control: no action server simulate_steps")
-        feedback = []
         sent = client.send_goal_async(SimulateSteps.Goal(steps=steps),
-                                      feedback_callback=lambda f: feedback.append(
-                                          (f.feedback.completed_steps,
-                                           f.feedback.remaining_steps)))
+                                      goal_uuid=UUID(uuid=list(goal_id)))
         self.ex.spin_until_future_complete(sent, timeout_sec=TIMEOUT)
         goal = sent.result()
         if cancel_after is not None:
@@ -141,6 +156,7 @@ class Control(Node):
         deadline = time.monotonic() + (FEEDBACK_REPAIR if complete else 1.0)
         while time.monotonic() < deadline and not (complete and feedback[-1:] == [(steps, 0)]):
             self.ex.spin_once(timeout_sec=0.1)
+        self.destroy_subscription(wire)
         return {"accepted": goal.accepted, "status": out.status,
                 "result": out.result.result.result, "message": out.result.result.error_message,
                 "feedback": feedback}
