@@ -112,6 +112,14 @@ class Spinner:
         if self._thread.is_alive():
             self._thread.join(timeout=2.0)
         self.executor.shutdown(timeout_sec=1.0)
+        # rclpy 7.1's Executor.shutdown skips its wait for running callbacks, and a
+        # MultiThreadedExecutor's pool is left running (shut down from ros2/rclpy#1309 on):
+        # wait for its callbacks here, so none uses an entity the node's close() destroys
+        # ("The following exception was never retrieved: cannot use Destroyable..." at exit).
+        # They all return: the simulator's service callbacks give way once its loop ended.
+        pool = getattr(self.executor, "_executor", None)
+        if pool is not None:
+            pool.shutdown(wait=True)
 
 
 def run(name: str, make_node, args=None, stop: Stop | None = None) -> int:
