@@ -1,14 +1,14 @@
 """The Spinner's close() returns only when no callback of a multi-threaded executor is still
 running: rclpy 7.1's Executor.shutdown skips that wait, and a callback that outlives it uses
 an entity the node's close() destroyed. The node here has one timer whose callback sleeps
-0.3 s and then publishes, so close() always lands while it runs."""
+0.3 s and then publishes; close() is called as soon as it has begun."""
 import subprocess
 import sys
 
 from .harness import process_env
 
 SCRIPT = """
-import gc, sys, time
+import gc, sys, threading, time
 import rclpy
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
@@ -18,9 +18,10 @@ from rpr_flex_ros.nodes.process import Spinner
 rclpy.init()
 node = Node("spinner_close_probe")
 pub = node.create_publisher(UInt8, "spinner_close_probe", 10)
-published = []
+published, running = [], threading.Event()
 
 def slow():
+    running.set()
     time.sleep(0.3)
     pub.publish(UInt8(data=1))
     published.append(1)
@@ -29,8 +30,9 @@ node.create_timer(0.05, slow)
 node.executor_class = lambda: MultiThreadedExecutor(num_threads=2)
 spinner = Spinner(node)
 spinner.start()
-time.sleep(0.2)  # the first callback is 0.15 s into its sleep
-spinner.close()
+if not running.wait(30):
+    sys.exit("the timer never fired")
+spinner.close()  # the callback has 0.3 s of sleep before its publish
 node.destroy_node()
 gc.collect()
 rclpy.try_shutdown()
