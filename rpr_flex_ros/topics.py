@@ -84,6 +84,15 @@ DIAGNOSTICS = Topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray",
                     "the simulator's status at 1 Hz of wall time (ROS diagnostics convention)",
                     Qos(depth=10))
 
+# The trajectory node's plan, outside the recorded contract too (the reference pose a bag
+# records already follows it): latched, so a controller that starts later gets it.
+TRAJECTORY_CHANGES = Topic("/rpr/trajectory_changes", "std_msgs/msg/String",
+                           "the trajectory node's accepted live changes, all of them in order, "
+                           "as JSON: {trajectory: digest of the starting circle, changes: "
+                           "[{start_s, blend_time_s, radius_m, frequency_hz, orientation_rad, "
+                           "centre_m}]} (the new circle of each); a controller tracks the same "
+                           "reference from it", Qos(depth=1, latched=True))
+
 SIMULATOR_TOPICS = (CLOCK, JOINT_STATES, MODAL_STATES, TIP_DEFLECTION, PLATFORM_POSE, MARKERS)
 # The trajectory node's gate topic (/rpr/reference_pose) last, as the simulator's: a recorder
 # subscribes in this order, so a gate matched means the other topics are matched too.

@@ -6,6 +6,11 @@ the law's efforts for the actuated joints, the same numbers the offline closed l
 (control.loop) computes from the same state. The law, its gains and the model it reads
 (manipulator, overrides, modes) are parameters; the node holds no physics. Topic names are
 relative, like the simulator's: a pipeline in a namespace keeps its loop to itself.
+
+The reference follows the trajectory node's live changes (`ros2 param set /trajectory_node
+radius ...`): each list of accepted changes on /rpr/trajectory_changes replaces the plan the
+law tracks, so the two nodes blend alike. A change whose blend starts before the last sample
+this node answered came too late for those samples: one error line says so.
 """
 from __future__ import annotations
 
@@ -17,8 +22,11 @@ from rclpy.node import Node
 
 from .. import topics
 from ..control.laws import Controller, Measurement, gains_from
+from ..errors import WorkspaceError
 from ..model import params
+from ..model.trajectory import Plan
 from . import messages, parameters, process, qos
+from .preview import identity
 from .simulator import POLL
 from .stop import Stop
 
@@ -43,6 +51,10 @@ class ControllerNode(Node):
         self.tips: dict[int, tuple] | None = {} if self.law.reads_tips else None
         self.no_tips = np.zeros(self.m.n)
         self.lock = threading.Lock()
+        self.answered = -1.0  # s: the sample last answered (back to 0 on a reset)
+        self.create_subscription(messages.message_type(topics.TRAJECTORY_CHANGES),
+                                 topics.TRAJECTORY_CHANGES.relative, self._on_changes,
+                                 qos.subscriber(topics.TRAJECTORY_CHANGES))
         for topic, store in ((topics.JOINT_STATES, self.joints),
                              (topics.TIP_DEFLECTION, self.tips)):
             if store is not None:
@@ -57,6 +69,38 @@ class ControllerNode(Node):
                                                        np.array(msg.velocity))
         self._answer()
 
+    def _on_changes(self, msg) -> None:
+        """Track the trajectory node's plan: its starting circle must be this node's."""
+        log = self.get_logger()
+        try:
+            trajectory, rows = messages.read_trajectory_changes(msg)
+            if trajectory != identity(self.m)[1]:
+                raise ValueError(f"they change a circle (trajectory={trajectory}) that is not "
+                                 f"this node's (trajectory={identity(self.m)[1]}): start both "
+                                 "nodes with the same manipulator, overrides and circle")
+            plan = Plan(self.m)
+            for start, blend_time, fields in rows:
+                plan = plan.changed(start, blend_time, **fields)
+            plan.check_reachable()
+        except (ValueError, WorkspaceError) as exc:
+            log.error(f"ignoring {topics.TRAJECTORY_CHANGES.name}: {exc}",
+                      throttle_duration_sec=process.NOTICE)
+            return
+        with self.lock:
+            new = plan.changes[len(self.law.plan.changes):] \
+                if plan.changes[:len(self.law.plan.changes)] == self.law.plan.changes \
+                else plan.changes
+            late = [c.start for c in new if c.start <= self.answered]
+            self.law.plan = plan
+            answered = self.answered
+        if late:
+            log.error(f"trajectory change from t = {min(late):g} s came after this node had "
+                      f"answered t = {answered:g} s: those samples tracked the former "
+                      "reference")
+        for c in new:
+            log.info(f"following the trajectory change from t = {c.start:g} s over "
+                     f"{c.blend_time:g} s")
+
     def _answer(self) -> None:
         """Publish the efforts of every sample whose state messages are in."""
         if self.pub.get_subscription_count() < 1:
@@ -70,6 +114,7 @@ class ControllerNode(Node):
                 t = messages.sample_index(t_ns, self.rate) / self.rate
                 u = self.law(t, Measurement(q, qd, w, wd))
                 self.pub.publish(messages.set_effort(self.msg, t_ns, u))
+                self.answered = t
 
     def run(self, stop: Stop, spinner: process.Spinner) -> None:
         spinner.start()

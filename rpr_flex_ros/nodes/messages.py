@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import array
 import importlib
+import json
 import math
 
 import numpy as np
@@ -14,7 +15,7 @@ from builtin_interfaces.msg import Duration, Time
 from geometry_msgs.msg import Point, PoseStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import ColorRGBA
+from std_msgs.msg import ColorRGBA, String
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -185,3 +186,46 @@ def command_samples(msg: JointTrajectory):
     arrays = [np.array([getattr(p, f) for p in msg.points], float).reshape(len(times), -1)
               for f in ("positions", "velocities", "accelerations")]
     return (times, *arrays)
+
+MAX_CHANGES = 1000  # in one /rpr/trajectory_changes message: a plan evaluates each in turn
+
+
+def trajectory_changes(trajectory: str, changes) -> String:
+    """/rpr/trajectory_changes: the accepted live changes (model.trajectory.Change, in order)
+    of the plan that starts on the circle of digest `trajectory` (preview.identity)."""
+    return String(data=json.dumps({"trajectory": trajectory, "changes": [
+        {"start_s": c.start, "blend_time_s": c.blend_time, "radius_m": c.new.radius,
+         "frequency_hz": c.new.frequency, "orientation_rad": c.new.orientation,
+         "centre_m": None if c.new.centre is None else list(c.new.centre)}
+        for c in changes]}))
+
+
+def read_trajectory_changes(msg: String) -> tuple[str, list[tuple[float, float, dict]]]:
+    """(trajectory digest, [(start, blend_time, fields of Plan.changed)]) of a
+    /rpr/trajectory_changes message; ValueError naming what is wrong with one."""
+    def number(change, key) -> float:
+        value = change[key]
+        if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                or not math.isfinite(value):
+            raise ValueError(f"{key} = {value!r} is not a finite number")
+        return float(value)
+    try:
+        data = json.loads(msg.data)
+        if len(data["changes"]) > MAX_CHANGES:
+            raise ValueError(f"{len(data['changes'])} changes, more than {MAX_CHANGES}")
+        rows = []
+        for change in data["changes"]:
+            centre = change["centre_m"]
+            if centre is not None:
+                if not isinstance(centre, list) or len(centre) != 2:
+                    raise ValueError(f"centre_m = {centre!r} is not [x, y]")
+                centre = tuple(number({"centre_m": v}, "centre_m") for v in centre)
+            rows.append((number(change, "start_s"), number(change, "blend_time_s"),
+                         {"radius": number(change, "radius_m"),
+                          "frequency": number(change, "frequency_hz"),
+                          "orientation": number(change, "orientation_rad"),
+                          "centre": centre}))
+        return str(data["trajectory"]), rows
+    except (ValueError, KeyError, TypeError) as exc:
+        raise ValueError(f"not a trajectory change list ({type(exc).__name__}: {exc})") \
+            from None

@@ -13,6 +13,8 @@ radius, frequency, orientation and centre are live (`ros2 param set`): the chang
 for reachability (the blend and one revolution of the new circle, model.trajectory.Plan)
 and, if accepted, blends C2 over blend_time from the end of the preview already sent, so
 that preview stays valid; rclpy announces it on /parameter_events, which the recorder keeps.
+Every accepted change goes out on /rpr/trajectory_changes (latched, all changes in order),
+so a controller_node tracks the same reference, blend start included.
 """
 from __future__ import annotations
 
@@ -47,7 +49,8 @@ class TrajectoryNode(Node):
         self.rate = v["publish_rate"]
         self.points = max(2, math.ceil(v["preview_horizon"] * self.rate) + 1)
         self.names = topics.drive_names(self.m.driven_chain)
-        self.pipeline = messages.pipeline_frame(self.m.name, *identity(self.m),
+        kinematics, self.trajectory_id = identity(self.m)
+        self.pipeline = messages.pipeline_frame(self.m.name, kinematics, self.trajectory_id,
                                                 uuid.uuid4().hex[:12])
         self.peer_timeout = v["peer_timeout"]
         self.clock_heard = None          # monotonic time of the last /clock sample of a run
@@ -56,6 +59,10 @@ class TrajectoryNode(Node):
         self.cmd_pub, self.ref_pub = (
             self.create_publisher(messages.message_type(t), t.relative, qos.publisher(t))
             for t in (topics.ACTUATOR_COMMAND, topics.REFERENCE_POSE))
+        self.changes_pub = self.create_publisher(
+            messages.message_type(topics.TRAJECTORY_CHANGES), topics.TRAJECTORY_CHANGES.relative,
+            qos.publisher(topics.TRAJECTORY_CHANGES))
+        self._publish_changes()  # none yet: a controller drops what an earlier node changed
         self.ref_msg = messages.new(topics.REFERENCE_POSE)  # refilled for every sample
         self.references = {}             # sample -> desired pose, computed with a preview
         self.next_reference = 0          # first sample whose reference pose is not yet sent
@@ -111,6 +118,9 @@ class TrajectoryNode(Node):
         fields = {name: tuple(value) if name == "centre" else value
                   for name, value in live.items()}
         if fields:
+            if len(self.plan.changes) >= messages.MAX_CHANGES:
+                return (f"refused, the trajectory is unchanged: {messages.MAX_CHANGES} live "
+                        "changes are the most this node takes")
             start = (self.preview_span[1] if self.preview_span[1] >= 0 else 0) / self.rate
             try:
                 plan = self.plan.changed(start, blend_time, **fields)
@@ -123,8 +133,13 @@ class TrajectoryNode(Node):
                 f"blend from t = {change.start:g} s over {blend_time:g} s")
             self.plan = plan
             self.references.clear()  # computed along the former plan
+            self._publish_changes()
         self.blend_time = blend_time
         return None
+
+    def _publish_changes(self) -> None:
+        self.changes_pub.publish(messages.trajectory_changes(self.trajectory_id,
+                                                             self.plan.changes))
 
     def run(self, stop: Stop, spinner: process.Spinner) -> None:
         c = self.m.trajectory.centre_xy

@@ -7,7 +7,8 @@ a Jazzy venv's for ROS 2 Simulation Interfaces)
   std_srvs:               pause | play | step | reset
   simulation_interfaces:  features | state | set:playing|paused|stopped|quitting | sistep:N
                           | sireset[:SCOPE] | action:N[:CANCEL_AFTER_FEEDBACKS]
-  both:                   quiet:SECONDS[:AFTER_NS] (counts the /clock messages later than
+  both:                   param:NODE:NAME:FLOAT (a live parameter change)
+                          | quiet:SECONDS[:AFTER_NS] (counts the /clock messages later than
                           AFTER_NS (default 0) that arrive in that much wall time) | diagnostics:LEVEL (waits for a /diagnostics status
                           of that level: OK, WARN, ERROR; prints its values)
 """
@@ -74,6 +75,8 @@ class Control(Node):
                 self.diagnostics.clear()
                 self.ex.spin_once(timeout_sec=0.1)
             raise SystemExit(f"control: no {args[0]} on /diagnostics within {TIMEOUT} s")
+        if name == "param":  # param:NODE:NAME:FLOAT, a live change as `ros2 param set`
+            return self.set_param(*args)
         if name in ("pause", "play", "step", "reset"):
             from std_srvs.srv import SetBool, Trigger
             if name in ("pause", "play"):
@@ -82,6 +85,19 @@ class Control(Node):
                 r = self.call(Trigger, name, Trigger.Request())
             return {"success": r.success, "message": r.message}
         return self.standard(name, args)
+
+    def set_param(self, node: str, param: str, value: str) -> dict:
+        from rclpy.parameter import Parameter
+        from rclpy.parameter_client import AsyncParameterClient
+        client = AsyncParameterClient(self, node)
+        if not client.wait_for_services(timeout_sec=TIMEOUT):
+            raise SystemExit(f"control: no parameter services of {node}")
+        future = client.set_parameters([Parameter(param, value=float(value))])
+        self.ex.spin_until_future_complete(future, timeout_sec=TIMEOUT)
+        if not future.done():
+            raise SystemExit(f"control: {node} did not answer within {TIMEOUT} s")
+        result = future.result().results[0]
+        return {"successful": result.successful, "reason": result.reason}
 
     def standard(self, name: str, args: list[str]) -> dict:
         from simulation_interfaces.msg import SimulationState

@@ -1,5 +1,6 @@
 """Node parameters in-process (no DDS peer needed): descriptors from the model's metadata,
-defaults from the manipulator file, live changes through rclpy's set_parameters, refusals."""
+defaults from the manipulator file, live changes through rclpy's set_parameters, refusals,
+and the change list a controller_node follows."""
 from __future__ import annotations
 
 import math
@@ -9,10 +10,11 @@ import rclpy
 import yaml
 from rclpy.exceptions import ParameterUninitializedException
 from rclpy.parameter import Parameter
+from std_msgs.msg import String
 
 from rpr_flex_ros.errors import ParameterError
 from rpr_flex_ros.model import params
-from rpr_flex_ros.nodes import trajectory
+from rpr_flex_ros.nodes import controller, messages, trajectory
 from rpr_flex_ros.ros_env import ros_env
 
 
@@ -85,3 +87,55 @@ def test_a_fixed_parameter_is_refused_naming_why(ros):
                              "the preview length is set at start")
     assert node.get_parameter("preview_horizon").value == 0.05
     node.destroy_node()
+
+
+class Errors:
+    """Stands for a node's logger: keeps the error lines."""
+
+    def __init__(self):
+        self.lines = []
+
+    def error(self, text, **_):
+        self.lines.append(text)
+
+    def info(self, text, **_):
+        pass
+
+
+def test_the_controller_follows_the_trajectory_nodes_change_list(ros):
+    rclpy.try_shutdown()
+    rclpy.init(args=["--ros-args", "-p", "manipulator:=3rpr"])
+    traj, ctrl = trajectory.TrajectoryNode(), controller.ControllerNode()
+    errors = Errors()
+    ctrl.get_logger = lambda: errors
+    for name, value in (("radius", 0.02), ("frequency", 5.0)):
+        assert traj.set_parameters([Parameter(name, value=value)])[0].successful
+    listed = messages.trajectory_changes(traj.trajectory_id, traj.plan.changes)
+    ctrl._on_changes(listed)
+    # the same plan, blend starts and phases included (Change is a value)
+    assert ctrl.law.plan.changes == traj.plan.changes and len(traj.plan.changes) == 2
+    assert errors.lines == []
+
+    # one that starts before the sample last answered: taken, and said to be late
+    ctrl.answered = 10.0
+    assert traj.set_parameters([Parameter("orientation", value=0.5)])[0].successful
+    ctrl._on_changes(messages.trajectory_changes(traj.trajectory_id, traj.plan.changes))
+    assert ctrl.law.plan.changes == traj.plan.changes
+    late = traj.plan.changes[-1].start
+    assert errors.lines == [f"trajectory change from t = {late:g} s came after this node had "
+                            "answered t = 10 s: those samples tracked the former reference"]
+
+    # another circle's changes, or a list that is not one: ignored, the plan kept
+    kept = ctrl.law.plan
+    for msg, why in ((messages.trajectory_changes("0" * 12, traj.plan.changes),
+                      "(trajectory=000000000000) that is not this node's"),
+                     (String(data='{"trajectory": "x", "changes": 5}'), "not a trajectory "
+                      "change list (TypeError"),
+                     (String(data="[]"), "not a trajectory change list (TypeError")):
+        errors.lines.clear()
+        ctrl._on_changes(msg)
+        assert ctrl.law.plan is kept
+        [line] = errors.lines
+        assert line.startswith("ignoring /rpr/trajectory_changes: ") and why in line, line
+    traj.destroy_node()
+    ctrl.destroy_node()

@@ -9,8 +9,9 @@ from rpr_flex_ros import topics
 from rpr_flex_ros.control.laws import Controller
 from rpr_flex_ros.control.loop import closed_loop
 from rpr_flex_ros.model import params
+from rpr_flex_ros.model.trajectory import Plan
 
-from .harness import assert_clean_exit, read_probe, stamp_ns
+from .harness import assert_clean_exit, read_probe, results, stamp_ns
 
 RATE, DURATION = 1000.0, 0.05
 SAMPLES = round(DURATION * RATE) + 1
@@ -82,3 +83,44 @@ def test_two_loops_on_one_domain_keep_to_their_namespaces(launch, tmp_path):
         effort = np.array([np.array(j.effort)[slots] for j in joints])
         assert len(effort) == SAMPLES
         np.testing.assert_array_equal(effort[1:], offline.effort[1:], err_msg=f"{ns} ({law})")
+
+
+def test_a_live_trajectory_change_reaches_the_controller(launch, tmp_path):
+    """`ros2 param set /trajectory_node radius 0.02` before the run: the change blends from
+    the end of the t = 0 preview. A controller started after it (the change list is latched)
+    tracks the same plan, so the lockstep loop is the offline closed loop along the changed
+    plan bit for bit, and not the unchanged one (which differs from the blend's start)."""
+    name, law, duration = "3rpr", "pd", 0.12
+    samples = round(duration * RATE) + 1
+    traj = launch("trajectory_node", manipulator=name)
+    client = launch("control", "param:/trajectory_node:radius:0.02")
+    client.wait_for_line("control: done")
+    assert results(client)["param"] == [{"successful": True, "reason": ""}]
+    blend = traj.wait_for_line(r"blend from t = (\S+) s over (\S+) s")
+    start, blend_time = float(blend.group(1)), float(blend.group(2))
+    ctrl = launch("controller_node", manipulator=name, law=law)
+    ctrl.wait_for_line(f"following the trajectory change from t = {start:g} s over "
+                       f"{blend_time:g} s")
+    out = tmp_path / "probe.pkl"
+    probe = launch("probe", str(out), f"{topics.JOINT_STATES.name}={samples}",
+                   f"{topics.PLATFORM_POSE.name}={samples}")
+    sim = launch("simulator_node", manipulator=name, actuation="effort", sync="lockstep",
+                 duration=duration, real_time_factor=0.0, wait_for_subscribers=1)
+    assert_clean_exit(sim)
+    assert_clean_exit(probe, timeout=20)
+    for proc in (ctrl, traj):
+        proc.signal()
+        assert_clean_exit(proc)
+    assert "[ERROR]" not in ctrl.stderr, ctrl.stderr
+
+    m = params.load(name, {"actuation.mode": "effort"})
+    plan = Plan(m).changed(start, blend_time, radius=0.02)
+    changed = closed_loop(m, Controller(m, law, plan=plan), duration, RATE)
+    unchanged = closed_loop(m, Controller(m, law), duration, RATE)
+    slots = [topics.joint_names(m.n).index(j) for j in m.actuated]
+    joints = read_probe(out)[0][topics.JOINT_STATES.name]
+    effort = np.array([np.array(j.effort)[slots] for j in joints])
+    np.testing.assert_array_equal(effort[1:], changed.effort[1:])
+    # the effort at t_k is computed at t_k-1: along the blend from the sample after its start
+    after = round(start * RATE) + 2
+    assert np.all(np.any(changed.effort[after:] != unchanged.effort[after:], axis=1))
