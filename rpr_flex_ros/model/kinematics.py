@@ -130,11 +130,12 @@ def check_trajectory(m: Manipulator, duration: float, samples_per_period: int = 
 
 def check_poses(m: Manipulator, t: np.ndarray, pos: np.ndarray) -> None:
     """Raise WorkspaceError naming the chain and the first time t[k] at which the rigid
-    stroke of the platform poses pos (K, 3) leaves [0, l]."""
+    stroke of the platform poses pos (K, 3) leaves [0, l] (a non-finite stroke, from a pose
+    that overflowed, leaves it too)."""
     rho, _ = rigid_ik(m, pos)
     lo, hi = 0.0, m.link.length
     for i in range(m.n):
-        bad = np.flatnonzero((rho[:, i] < lo) | (rho[:, i] > hi))
+        bad = np.flatnonzero(~((rho[:, i] >= lo) & (rho[:, i] <= hi)))
         if bad.size:
             k = bad[0]
             limit = "0 m" if rho[k, i] < lo else f"l = {hi:g} m"

@@ -405,6 +405,16 @@ def joint_indices(m: Manipulator, names, what: str = "joints") -> tuple[int, ...
     return tuple(index[name] for name in names)
 
 
+def replace_trajectory(trajectory: Trajectory, **fields) -> Trajectory:
+    """`trajectory` with `fields` replaced, each checked as in a manipulator file (type,
+    finite, range): ParameterError naming the first bad one (a live change is such a value)."""
+    unknown = set(fields) - {f.name for f in dataclasses.fields(Trajectory)}
+    if unknown:
+        raise ParameterError(f"unknown key 'trajectory.{sorted(unknown)[0]}'")
+    return _build(Trajectory, {**_plain(dataclasses.asdict(trajectory)), **fields},
+                  "trajectory")
+
+
 def from_dict(data: dict) -> Manipulator:
     """Validated Manipulator from a nested dict (as read from YAML)."""
     return _check_manipulator(_build(Manipulator, data, ""))

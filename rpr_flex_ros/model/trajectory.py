@@ -15,7 +15,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from . import _clib as C
-from .params import Manipulator, Trajectory
+from .params import Manipulator, Trajectory, replace_trajectory
 
 # called on every interval of the stepping API: arrays checked here, passed as addresses
 _P, _D, _L = C.VOIDP, C.DBL, C.LONG
@@ -215,6 +215,9 @@ class Change:
         return out
 
 
+MAX_CHECKED_REVOLUTIONS = 2000  # 1.4M samples, about 3 s: what a live change may ask for
+
+
 class Plan:
     """The reference over time with live changes: Eq (22) of the manipulator until the
     first change, then each Change from its start. Immutable: `changed` returns a new plan
@@ -237,7 +240,8 @@ class Plan:
     def changed(self, start: float, blend_time: float, **fields) -> "Plan":
         """The plan with a blend from the current circle to one with `fields` replaced
         (radius, frequency, orientation, centre), starting at start (s; not before the end
-        of a blend still in progress). ValueError for a non-positive blend_time."""
+        of a blend still in progress). ValueError for a non-positive blend_time,
+        ParameterError for a field a manipulator file could not hold (NaN, out of range)."""
         if not blend_time > 0:
             raise ValueError(f"blend_time = {blend_time} s must be > 0")
         if self.m.trajectory.stop_time is not None:
@@ -245,7 +249,8 @@ class Plan:
                              f"set: the stopping reference takes no live change")
         start = max(start, self.settled)
         theta0 = self._phase(start)
-        change = Change(start, blend_time, self.trajectory, replace(self.trajectory, **fields),
+        change = Change(start, blend_time, self.trajectory,
+                        replace_trajectory(self.trajectory, **fields),
                         theta0)
         return Plan(self.m, self.changes + (change,))
 
@@ -280,12 +285,20 @@ class Plan:
 
     def check_reachable(self, samples_per_period: int = 720) -> None:
         """WorkspaceError unless the last change's blend and one revolution of the circle
-        after it (the start pose when f = 0) keep every chain in its stroke."""
+        after it (the start pose when f = 0) keep every chain in its stroke; ValueError
+        when that span is more than MAX_CHECKED_REVOLUTIONS (memory and time bounded)."""
         from .kinematics import check_poses  # kinematics imports this module
         start = self.changes[-1].start if self.changes else 0.0
         f = self.trajectory.frequency
         end = self.settled + (1.0 / f if f > 0 else 0.0)
         fastest = max([f] + [c.old.frequency for c in self.changes[-1:]])
-        count = max(2, math.ceil(samples_per_period * max((end - start) * fastest, 1.0)) + 1)
+        revolutions = max((end - start) * fastest, 1.0)
+        if revolutions > MAX_CHECKED_REVOLUTIONS:
+            raise ValueError(f"the blend and one revolution after it are {revolutions:.4g} "
+                             f"revolutions at {fastest:g} Hz, more than the "
+                             f"{MAX_CHECKED_REVOLUTIONS} a reachability check takes: a "
+                             "shorter blend_time or a smaller frequency")
+        count = max(2, math.ceil(samples_per_period * revolutions) + 1)
         t = np.linspace(start, end, count)
-        check_poses(self.m, t, self.reference(t).pos)
+        with np.errstate(over="ignore", invalid="ignore"):  # an overflow fails the check
+            check_poses(self.m, t, self.reference(t).pos)

@@ -22,7 +22,7 @@ from rclpy.node import Node
 
 from .. import topics
 from ..control.laws import Controller, Measurement, gains_from
-from ..errors import WorkspaceError
+from ..errors import ParameterError, WorkspaceError
 from ..model import params
 from ..model.trajectory import Plan
 from . import messages, parameters, process, qos
@@ -78,11 +78,15 @@ class ControllerNode(Node):
                 raise ValueError(f"they change a circle (trajectory={trajectory}) that is not "
                                  f"this node's (trajectory={identity(self.m)[1]}): start both "
                                  "nodes with the same manipulator, overrides and circle")
-            plan = Plan(self.m)
+            plan, blend = Plan(self.m), parameters.BLEND_TIME
             for start, blend_time, fields in rows:
+                if not start >= 0.0:
+                    raise ValueError(f"start_s = {start:g} s is before t = 0")
+                if not blend.lo <= blend_time <= blend.hi:
+                    raise ValueError(f"blend_time_s = {blend_time:g} s is not {blend.limits()}")
                 plan = plan.changed(start, blend_time, **fields)
             plan.check_reachable()
-        except (ValueError, WorkspaceError) as exc:
+        except (ValueError, ParameterError, WorkspaceError) as exc:
             log.error(f"ignoring {topics.TRAJECTORY_CHANGES.name}: {exc}",
                       throttle_duration_sec=process.NOTICE)
             return

@@ -162,6 +162,12 @@ CONTROLLER = SHARED + (
          fixed=LAW),
 )
 
+# the trajectory node's, and the range a controller holds a change list it follows to
+BLEND_TIME = Spec("blend_time", 0.05, "s", "a live change of radius, frequency, orientation "
+                  "or centre blends C2 (quintic smoothstep, integrated phase) over this time "
+                  "of sim time, from the end of the preview already sent", 1.0e-3, 10.0,
+                  live=True)
+
 TRAJECTORY = SHARED + (
     model_spec("radius", "trajectory.radius", live=True),
     model_spec("frequency", "trajectory.frequency", live=True),
@@ -169,9 +175,7 @@ TRAJECTORY = SHARED + (
     model_spec("centre", "trajectory.centre", live=True,
                description="circle centre [x, y]; unset = Eq 22's (-R, 0), the circle starts "
                            "at the origin, and follows R when R changes (trajectory.centre)"),
-    Spec("blend_time", 0.05, "s", "a live change of radius, frequency, orientation or centre "
-         "blends C2 (quintic smoothstep, integrated phase) over this time of sim time, from "
-         "the end of the preview already sent", 1.0e-3, 10.0, live=True),
+    BLEND_TIME,
     Spec("preview_horizon", 0.05, "s", "time span of each /rpr/actuator_command preview; "
          "a new one is sent every half horizon of simulation time", 1.0e-4, 10.0,
          fixed="the preview length is set at start"),

@@ -26,7 +26,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from .. import topics
-from ..errors import PeerError, WorkspaceError
+from ..errors import ParameterError, PeerError, WorkspaceError
 from ..model.trajectory import Plan
 from . import messages, parameters, process, qos
 from .preview import identity
@@ -125,7 +125,7 @@ class TrajectoryNode(Node):
             try:
                 plan = self.plan.changed(start, blend_time, **fields)
                 plan.check_reachable()
-            except (ValueError, WorkspaceError) as exc:
+            except (ValueError, ParameterError, WorkspaceError) as exc:
                 return f"refused, the trajectory is unchanged: {exc}"
             change = plan.changes[-1]
             self.get_logger().info(

@@ -3,7 +3,9 @@ defaults from the manipulator file, live changes through rclpy's set_parameters,
 and the change list a controller_node follows."""
 from __future__ import annotations
 
+import json
 import math
+import warnings
 
 import pytest
 import rclpy
@@ -79,6 +81,26 @@ def test_an_unreachable_change_is_refused_and_nothing_moves(ros):
     node.destroy_node()
 
 
+@pytest.mark.parametrize("name, value, why", [
+    ("centre", [math.nan, 0.0], "trajectory.centre[0]: expected a finite number, got nan"),
+    ("centre", [0.0], "trajectory.centre: expected 2 values, got 1"),
+    # 720 samples per revolution over the blend and one revolution after it: 3.6e13 samples
+    ("frequency", 1e12, "are 5e+10 revolutions at 1e+12 Hz, more than the 2000"),
+    ("frequency", 1e308, "are 5e+306 revolutions at 1e+308 Hz"),
+    ("radius", 1e308, "chain 1 needs rho_1 = inf m"),  # the poses overflow: out, in silence
+])
+def test_a_hostile_change_is_refused_in_one_line(ros, name, value, why):
+    node = _node("manipulator:=3rpr")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no RuntimeWarning of numpy on the node's stderr
+        result = node.set_parameters([Parameter(name, value=value)])[0]
+    assert not result.successful
+    assert result.reason.startswith("refused, the trajectory is unchanged: ")
+    assert why in result.reason, result.reason
+    assert node.plan.changes == ()
+    node.destroy_node()
+
+
 def test_a_fixed_parameter_is_refused_naming_why(ros):
     node = _node("manipulator:=1rpr")
     result = node.set_parameters([Parameter("preview_horizon", value=0.1)])[0]
@@ -131,7 +153,13 @@ def test_the_controller_follows_the_trajectory_nodes_change_list(ros):
                       "(trajectory=000000000000) that is not this node's"),
                      (String(data='{"trajectory": "x", "changes": 5}'), "not a trajectory "
                       "change list (TypeError"),
-                     (String(data="[]"), "not a trajectory change list (TypeError")):
+                     (String(data="[]"), "not a trajectory change list (TypeError"),
+                     (edited(traj, blend_time_s=1e-300), "blend_time_s = 1e-300 s is not "
+                      "0.001..10 s"),
+                     (edited(traj, start_s=-1.0), "start_s = -1 s is before t = 0"),
+                     (edited(traj, frequency_hz=-5.0), "trajectory.frequency = -5.0 Hz is out "
+                      "of range"),
+                     (edited(traj, radius_m=math.nan), "radius_m = nan is not a finite")):
         errors.lines.clear()
         ctrl._on_changes(msg)
         assert ctrl.law.plan is kept
@@ -139,3 +167,10 @@ def test_the_controller_follows_the_trajectory_nodes_change_list(ros):
         assert line.startswith("ignoring /rpr/trajectory_changes: ") and why in line, line
     traj.destroy_node()
     ctrl.destroy_node()
+
+
+def edited(traj, **values) -> String:
+    """traj's change list with its last change's values replaced (a foreign peer's)."""
+    data = json.loads(messages.trajectory_changes(traj.trajectory_id, traj.plan.changes).data)
+    data["changes"][-1].update(values)
+    return String(data=json.dumps(data))
