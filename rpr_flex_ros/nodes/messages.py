@@ -187,6 +187,7 @@ def command_samples(msg: JointTrajectory):
               for f in ("positions", "velocities", "accelerations")]
     return (times, *arrays)
 
+
 MAX_CHANGES = 1000  # in one /rpr/trajectory_changes message: a plan evaluates each in turn
 
 
@@ -203,12 +204,14 @@ def trajectory_changes(trajectory: str, changes) -> String:
 def read_trajectory_changes(msg: String) -> tuple[str, list[tuple[float, float, dict]]]:
     """(trajectory digest, [(start, blend_time, fields of Plan.changed)]) of a
     /rpr/trajectory_changes message; ValueError naming what is wrong with one."""
-    def number(change, key) -> float:
-        value = change[key]
+    def finite(value, key: str) -> float:
         if isinstance(value, bool) or not isinstance(value, (int, float)) \
                 or not math.isfinite(value):
             raise ValueError(f"{key} = {value!r} is not a finite number")
         return float(value)
+
+    def number(change, key: str) -> float:
+        return finite(change[key], key)
     try:
         data = json.loads(msg.data)
         if len(data["changes"]) > MAX_CHANGES:
@@ -219,7 +222,7 @@ def read_trajectory_changes(msg: String) -> tuple[str, list[tuple[float, float, 
             if centre is not None:
                 if not isinstance(centre, list) or len(centre) != 2:
                     raise ValueError(f"centre_m = {centre!r} is not [x, y]")
-                centre = tuple(number({"centre_m": v}, "centre_m") for v in centre)
+                centre = tuple(finite(v, "centre_m") for v in centre)
             rows.append((number(change, "start_s"), number(change, "blend_time_s"),
                          {"radius": number(change, "radius_m"),
                           "frequency": number(change, "frequency_hz"),
