@@ -189,6 +189,7 @@ def command_samples(msg: JointTrajectory):
 
 
 MAX_CHANGES = 1000  # in one /rpr/trajectory_changes message: a plan evaluates each in turn
+MAX_CHANGES_TEXT = 1000 * MAX_CHANGES  # characters: a change is written in about 200
 
 
 def trajectory_changes(trajectory: str, changes) -> String:
@@ -212,6 +213,9 @@ def read_trajectory_changes(msg: String) -> tuple[str, list[tuple[float, float, 
 
     def number(change, key: str) -> float:
         return finite(change[key], key)
+    if len(msg.data) > MAX_CHANGES_TEXT:
+        raise ValueError(f"not a trajectory change list: {len(msg.data)} characters, more "
+                         f"than {MAX_CHANGES_TEXT}")
     try:
         data = json.loads(msg.data)
         if len(data["changes"]) > MAX_CHANGES:

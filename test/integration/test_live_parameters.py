@@ -101,6 +101,17 @@ def test_a_hostile_change_is_refused_in_one_line(ros, name, value, why):
     node.destroy_node()
 
 
+def test_changes_are_bounded_as_a_controller_takes_them(ros):
+    node = _node("manipulator:=3rpr")
+    for k in range(messages.MAX_CHANGES):  # a long session's changes (fast: no checks)
+        node.plan = node.plan.changed(0.1 * k, 0.05, radius=0.02 + 1e-6 * (k % 2))
+    result = node.set_parameters([Parameter("radius", value=0.025)])[0]
+    assert (result.successful, result.reason) == (False, "refused, the trajectory is "
+                                                  "unchanged: 1000 live changes are the most "
+                                                  "this node takes")
+    node.destroy_node()
+
+
 def test_a_fixed_parameter_is_refused_naming_why(ros):
     node = _node("manipulator:=1rpr")
     result = node.set_parameters([Parameter("preview_horizon", value=0.1)])[0]
@@ -159,7 +170,9 @@ def test_the_controller_follows_the_trajectory_nodes_change_list(ros):
                      (edited(traj, start_s=-1.0), "start_s = -1 s is before t = 0"),
                      (edited(traj, frequency_hz=-5.0), "trajectory.frequency = -5.0 Hz is out "
                       "of range"),
-                     (edited(traj, radius_m=math.nan), "radius_m = nan is not a finite")):
+                     (edited(traj, radius_m=math.nan), "radius_m = nan is not a finite"),
+                     (String(data=" " * (messages.MAX_CHANGES_TEXT + 1)), "1000001 characters, "
+                      "more than 1000000")):
         errors.lines.clear()
         ctrl._on_changes(msg)
         assert ctrl.law.plan is kept
