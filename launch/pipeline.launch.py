@@ -1,5 +1,7 @@
 """ROS 2 launch file of the study pipeline (`ros2 launch rpr_flex_ros pipeline.launch.py`):
-trajectory_node and simulator_node with msg_config/pipeline.yaml, optionally recorder_node.
+trajectory_node and simulator_node with msg_config/pipeline.yaml, optionally recorder_node;
+with law:=pd or law:=tip a closed loop: controller_node with that law drives the simulator
+(actuation effort, sync lockstep).
 
 The launch ends when the simulator does (after `duration`, on a fault, or on Ctrl-C), or
 when the trajectory node fails (e.g. a circle outside the workspace), and `ros2 launch`
@@ -29,6 +31,8 @@ ARGUMENTS = {  # name: (default, description)
     "manipulator": ("", "1rpr | 2rpr | 3rpr or a manipulator YAML path ('' = params file's)"),
     "duration": ("", "s of sim time, e.g. 0.5; 0 = until stopped ('' = params file's)"),
     "real_time_factor": ("", "sim seconds per wall second ('' = params file's)"),
+    "law": ("", "pd | tip: close the loop, controller_node with this law driving the "
+                "simulator (effort, lockstep); '' = the paper's prescribed motion"),
     "record": ("false", "true: also run recorder_node, writing `output`"),
     "output": ("", "bag file (.mcap) of the recorder ('' = rpr_<date>-<time>.mcap)"),
 }
@@ -63,21 +67,30 @@ def _nodes(context):
               for k, v in value.items() if k in ("manipulator", "duration", "real_time_factor")
               and v != ""}
     record = value["record"].lower() in ("true", "1", "yes")
+    law = value["law"]
     gate = {"wait_for_subscribers": 1} if record else {}
+    loop = {"actuation": "effort", "sync": "lockstep"} if law else {}
+    manipulator = {k: v for k, v in params.items() if k == "manipulator"}
     trajectory = Node(package="rpr_flex_ros", executable="trajectory_node", output="screen",
-                      parameters=[value["params_file"],
-                                  {k: v for k, v in params.items() if k == "manipulator"},
-                                  gate])
+                      parameters=[value["params_file"], manipulator, gate])
     simulator = Node(package="rpr_flex_ros", executable="simulator_node", output="screen",
-                     parameters=[value["params_file"], params, gate])
+                     parameters=[value["params_file"], params, gate, loop])
     actions = [trajectory, simulator,
                RegisterEventHandler(OnProcessExit(target_action=simulator,
                                                   on_exit=_ends_launch("simulator_node", False))),
                RegisterEventHandler(OnProcessExit(target_action=trajectory,
                                                   on_exit=_ends_launch("trajectory_node", True)))]
+    if law:
+        controller = Node(package="rpr_flex_ros", executable="controller_node", output="screen",
+                          parameters=[value["params_file"], manipulator, {"law": law}])
+        actions += [controller, RegisterEventHandler(OnProcessExit(
+            target_action=controller, on_exit=_ends_launch("controller_node", True)))]
     if record:
         # the params file and the manipulator too: the bag's metadata names what was simulated
-        recorder = {k: v for k, v in params.items() if k == "manipulator"}
+        # (and, in a closed loop, how: recorded with effort mode, sync and law)
+        recorder = dict(manipulator)
+        if law:
+            recorder.update(overrides=["actuation.mode=effort"], sync="lockstep", law=law)
         if value["output"]:
             recorder["output"] = value["output"]
         actions.insert(0, Node(package="rpr_flex_ros", executable="recorder_node",

@@ -1,14 +1,18 @@
 """One command for the study pipeline: trajectory_node and simulator_node, same parameters.
 
-    python -m rpr_flex_ros.nodes.launcher [--manipulator 2rpr] [--namespace NS]
+    python -m rpr_flex_ros.nodes.launcher [--manipulator 2rpr] [--namespace NS] [--law pd]
                                           [--ros-args -p duration:=0.1 ...]
+
+--law pd | tip closes the loop: controller_node with that law drives the simulator
+(actuation effort, sync lockstep), and ends the run with its code if it fails.
 
 Both nodes get msg_config/pipeline.yaml, then the manipulator, then any --ros-args given
 here (each node takes the parameters it declares). The pair runs in a namespace of its own
 (default /rpr_<pid>; --namespace / = none): every topic, /clock included, lies under it, so
 two launchers on one ROS domain never mix. Ctrl-C / SIGTERM is passed on to them. Exits with
-the simulator's code, or the trajectory node's if that one failed (e.g. a circle outside the
-workspace); a node that died by a signal is named with it, and the exit is 128 + signal.
+the simulator's code, or the trajectory (or controller) node's if that one failed (e.g. a
+circle outside the workspace); a node that died by a signal is named with it, and the exit
+is 128 + signal.
 The ROS 2 launch file launch/pipeline.launch.py does the same in a Jazzy workspace; nothing
 here needs it.
 """
@@ -23,6 +27,7 @@ import sys
 from ..model.params import config_dir
 
 NODES = ("trajectory", "simulator")  # python -m rpr_flex_ros.nodes.start NODE
+CONTROLLER = "controller"            # the third node of a closed loop (--law)
 STOP_TIMEOUT = 10.0  # s for a node to exit after SIGINT
 NAME = "launcher"
 
@@ -51,16 +56,25 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--namespace", default=f"/rpr_{os.getpid()}",
                         help="ROS namespace of this pipeline's nodes and topics "
                              "(default /rpr_<pid>; / = none, topics at /rpr/..., /clock)")
+    parser.add_argument("--law", default=None,
+                        help="pd | tip: a closed loop, controller_node with this law driving "
+                             "the simulator (effort, lockstep); default: the prescribed motion")
     args = parser.parse_args(argv[:split])
     ros = ["--ros-args", "--params-file", args.params_file, *namespace_args(args.namespace)]
     if args.manipulator:
         ros += ["-p", f"manipulator:={args.manipulator}"]
-    ros += argv[split + 1:]
+    names, extra = NODES, {}
+    if args.law:  # each node is given only what it declares (another name would be warned of)
+        names += (CONTROLLER,)
+        extra = {"simulator": ["-p", "actuation:=effort", "-p", "sync:=lockstep"],
+                 CONTROLLER: ["-p", f"law:={args.law}"]}
     print(f"[INFO] [{NAME}]: pipeline in namespace {'/' + args.namespace.strip('/')}",
           file=sys.stderr, flush=True)
-    procs = [subprocess.Popen([sys.executable, "-m", "rpr_flex_ros.nodes.start", node, *ros])
-             for node in NODES]
-    trajectory, simulator = procs
+    procs = [subprocess.Popen([sys.executable, "-m", "rpr_flex_ros.nodes.start", node, *ros,
+                               *extra.get(node, ()), *argv[split + 1:]])
+             for node in names]
+    simulator = procs[names.index("simulator")]
+    others = [p for name, p in zip(names, procs) if name != "simulator"]
 
     def forward(signum, frame):
         for p in procs:
@@ -69,12 +83,12 @@ def main(argv: list[str] | None = None) -> int:
 
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, forward)
-    while simulator.poll() is None and trajectory.poll() in (None, 0):
+    while simulator.poll() is None and all(p.poll() in (None, 0) for p in others):
         try:
             simulator.wait(timeout=0.2)
         except subprocess.TimeoutExpired:
             pass
-    failed = [(n, p.returncode) for n, p in zip(NODES, procs) if p.returncode]
+    failed = [(n, p.returncode) for n, p in zip(names, procs) if p.returncode]
     for p in procs:
         if p.poll() is None:
             p.send_signal(signal.SIGINT)
@@ -87,7 +101,7 @@ def main(argv: list[str] | None = None) -> int:
             codes.append(p.wait())
     for sig in (signal.SIGINT, signal.SIGTERM):  # the run is over: a late Ctrl-C changes
         signal.signal(sig, signal.SIG_IGN)       # nothing (and must not kill us by signal)
-    failed = failed or [(n, c) for n, c in zip(NODES, codes) if c]
+    failed = failed or [(n, c) for n, c in zip(names, codes) if c]
     for name, code in failed:
         print(f"[ERROR] [{NAME}]: {how(name, code)}", file=sys.stderr, flush=True)
     # the node that failed first decides; trajectory first as before (its error is the cause)

@@ -124,3 +124,29 @@ def test_a_live_trajectory_change_reaches_the_controller(launch, tmp_path):
     # the effort at t_k is computed at t_k-1: along the blend from the sample after its start
     after = round(start * RATE) + 2
     assert np.all(np.any(changed.effort[after:] != unchanged.effort[after:], axis=1))
+
+
+def test_the_launcher_closes_the_loop(launch, tmp_path):
+    """`launcher --law tip`: trajectory, simulator (effort, lockstep) and controller in one
+    namespace, the offline closed loop bit for bit; a law that is none ends it with exit 2."""
+    name, law, ns = "2rpr", "tip", "/loop_l"
+    m = params.load(name, {"actuation.mode": "effort"})
+    out = tmp_path / "probe.pkl"
+    probe = launch("probe", str(out), f"{topics.JOINT_STATES.name}={SAMPLES}",
+                   f"{topics.PLATFORM_POSE.name}={SAMPLES}", "--ros-args", "-r", f"__ns:={ns}")
+    pipe = launch("launcher", "-m", name, "--namespace", ns, "--law", law, duration=DURATION,
+                  real_time_factor=0.0, wait_for_subscribers=1)
+    assert_clean_exit(pipe)
+    assert_clean_exit(probe, timeout=20)
+    assert "[ERROR]" not in pipe.stderr and "unknown parameter" not in pipe.stderr, pipe.stderr
+    offline = closed_loop(m, Controller(m, law), DURATION, RATE)
+    slots = [topics.joint_names(m.n).index(j) for j in m.actuated]
+    joints = read_probe(out)[0][topics.JOINT_STATES.name]
+    effort = np.array([np.array(j.effort)[slots] for j in joints])
+    np.testing.assert_array_equal(effort[1:], offline.effort[1:])
+
+    bad = launch("launcher", "-m", name, "--namespace", "/loop_bad", "--law", "lqr",
+                 duration=DURATION)
+    assert_clean_exit(bad, code=2)
+    assert "parameter law = 'lqr' is not one of pd, tip" in bad.stderr
+    assert "[ERROR] [launcher]: controller_node exited 2" in bad.stderr

@@ -12,6 +12,8 @@ import pytest
 
 from rpr_flex_ros import topics
 from rpr_flex_ros.bag.reader import Bag
+from rpr_flex_ros.control.laws import Controller
+from rpr_flex_ros.control.loop import closed_loop
 from rpr_flex_ros.model import params
 from rpr_flex_ros.model.trajectory import Plan
 from rpr_flex_ros.nodes import messages
@@ -47,6 +49,31 @@ def test_the_pipeline_launch_ends_with_the_simulators_fault_code(jazzy, tmp_path
     assert "chain 2 left its stroke" in out
     assert f"simulator_node exited with code {EXIT_ERROR}" in out
     assert "Traceback" not in out
+
+
+def test_the_launch_closes_the_loop_and_records_it(jazzy, tmp_path):
+    """law:=pd: controller_node drives the simulator in lockstep, and the bag holds the
+    offline closed loop's efforts bit for bit and says how the loop ran."""
+    bag_path, duration = tmp_path / "loop.mcap", 0.05
+    done = jazzy.ros2(*LAUNCH, "manipulator:=3rpr", f"duration:={duration}", "law:=pd",
+                      "record:=true", f"output:={bag_path}")
+    out = done.stdout + done.stderr
+    assert done.returncode == 0, out
+    assert "controller_node" in out and "[ERROR]" not in out and "Traceback" not in out
+    m = params.load("3rpr", {"actuation.mode": "effort"})
+    offline = closed_loop(m, Controller(m, "pd"), duration, 1000.0)
+    slots = [topics.joint_names(m.n).index(j) for j in m.actuated]
+    with Bag(bag_path) as bag:
+        joints = [msg for _, msg in bag.decoded([topics.JOINT_STATES.name])]
+        commands = [msg for _, msg in bag.decoded([topics.EFFORT_COMMAND.name])]
+        control = bag.control()
+        recorded = bag.package()["parameters"]
+    effort = np.array([np.array(j.effort)[slots] for j in joints])
+    assert len(effort) == len(offline.effort) == round(duration * 1000.0) + 1
+    np.testing.assert_array_equal(effort[1:], offline.effort[1:])
+    assert len(commands) >= len(effort) - 1  # every sample answered (the last one may be too)
+    assert (control["sync"], control["law"]) == ("lockstep", "pd")
+    assert recorded["actuation"]["mode"] == "effort"
 
 
 def test_real_time_factor_is_live(jazzy):
