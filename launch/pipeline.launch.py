@@ -16,6 +16,7 @@ import logging
 import os
 import sys
 
+import yaml
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
 from launch.actions import (DeclareLaunchArgument, EmitEvent, LogInfo, OpaqueFunction,
@@ -61,6 +62,25 @@ def _ends_launch(name: str, only_on_failure: bool):
     return on_exit
 
 
+def _pipeline_manipulator(given: str, params_file: str) -> str:
+    """The manipulator the pipeline's nodes run: the argument, else the params file's (any
+    section), else the nodes' own default. The recorder is told it (its own default is
+    none), so a bag's metadata names what was simulated whichever of the three set it."""
+    if given:
+        return given
+    try:
+        with open(params_file, encoding="utf-8") as f:
+            sections = yaml.safe_load(f) or {}
+    except (OSError, yaml.YAMLError):  # the nodes say what is wrong with it, in one line
+        sections = {}
+    for section in sections.values() if isinstance(sections, dict) else ():
+        values = section.get("ros__parameters") if isinstance(section, dict) else None
+        if isinstance(values, dict) and values.get("manipulator"):
+            return str(values["manipulator"])
+    from rpr_flex_ros.nodes.parameters import SHARED
+    return next(s.default for s in SHARED if s.name == "manipulator")
+
+
 def _nodes(context):
     value = {name: LaunchConfiguration(name).perform(context) for name in ARGUMENTS}
     params = {k: (float(v) if k != "manipulator" else v)
@@ -88,7 +108,8 @@ def _nodes(context):
     if record:
         # the params file and the manipulator too: the bag's metadata names what was simulated
         # (and, in a closed loop, how: recorded with effort mode, sync and law)
-        recorder = dict(manipulator)
+        recorder = {"manipulator": _pipeline_manipulator(value["manipulator"],
+                                                         value["params_file"])}
         if law:
             recorder.update(overrides=["actuation.mode=effort"], sync="lockstep", law=law)
         if value["output"]:

@@ -53,10 +53,11 @@ def test_the_pipeline_launch_ends_with_the_simulators_fault_code(jazzy, tmp_path
 
 def test_the_launch_closes_the_loop_and_records_it(jazzy, tmp_path):
     """law:=pd: controller_node drives the simulator in lockstep, and the bag holds the
-    offline closed loop's efforts bit for bit and says how the loop ran."""
+    offline closed loop's efforts bit for bit and says how the loop ran, also when no
+    manipulator:= names what the nodes run (their default, 3rpr)."""
     bag_path, duration = tmp_path / "loop.mcap", 0.05
-    done = jazzy.ros2(*LAUNCH, "manipulator:=3rpr", f"duration:={duration}", "law:=pd",
-                      "record:=true", f"output:={bag_path}")
+    done = jazzy.ros2(*LAUNCH, f"duration:={duration}", "law:=pd", "record:=true",
+                      f"output:={bag_path}")
     out = done.stdout + done.stderr
     assert done.returncode == 0, out
     assert "controller_node" in out and "[ERROR]" not in out and "Traceback" not in out
@@ -67,13 +68,14 @@ def test_the_launch_closes_the_loop_and_records_it(jazzy, tmp_path):
         joints = [msg for _, msg in bag.decoded([topics.JOINT_STATES.name])]
         commands = [msg for _, msg in bag.decoded([topics.EFFORT_COMMAND.name])]
         control = bag.control()
-        recorded = bag.package()["parameters"]
+        package = bag.package()
     effort = np.array([np.array(j.effort)[slots] for j in joints])
     assert len(effort) == len(offline.effort) == round(duration * 1000.0) + 1
     np.testing.assert_array_equal(effort[1:], offline.effort[1:])
     assert len(commands) >= len(effort) - 1  # every sample answered (the last one may be too)
     assert (control["sync"], control["law"]) == ("lockstep", "pd")
-    assert recorded["actuation"]["mode"] == "effort"
+    assert package["manipulator"] == "3rpr"
+    assert package["parameters"]["actuation"]["mode"] == "effort"
 
 
 def test_real_time_factor_is_live(jazzy):
