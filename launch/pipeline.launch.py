@@ -62,23 +62,38 @@ def _ends_launch(name: str, only_on_failure: bool):
     return on_exit
 
 
-def _pipeline_manipulator(given: str, params_file: str) -> str:
-    """The manipulator the pipeline's nodes run: the argument, else the params file's (any
-    section), else the nodes' own default. The recorder is told it (its own default is
-    none), so a bag's metadata names what was simulated whichever of the three set it."""
-    if given:
-        return given
+def _params_file_value(params_file: str, name: str):
+    """The value of parameter `name` in the params file (its first section that sets it),
+    None where none does (or the file is unreadable: the nodes say why, in one line)."""
     try:
         with open(params_file, encoding="utf-8") as f:
             sections = yaml.safe_load(f) or {}
-    except (OSError, yaml.YAMLError):  # the nodes say what is wrong with it, in one line
+    except (OSError, yaml.YAMLError):
         sections = {}
     for section in sections.values() if isinstance(sections, dict) else ():
         values = section.get("ros__parameters") if isinstance(section, dict) else None
-        if isinstance(values, dict) and values.get("manipulator"):
-            return str(values["manipulator"])
+        if isinstance(values, dict) and values.get(name) is not None:
+            return values[name]
+    return None
+
+
+def _recorder(value: dict, law: str) -> dict:
+    """The recorder's parameters over the params file's: the manipulator the nodes run (the
+    argument, else the params file's, else the nodes' own default; the recorder's default
+    is none), so a bag's metadata names what was simulated; in a closed loop also effort
+    mode (after the file's overrides), sync and law."""
     from rpr_flex_ros.nodes.parameters import SHARED
-    return next(s.default for s in SHARED if s.name == "manipulator")
+    out = {"manipulator": value["manipulator"]
+           or str(_params_file_value(value["params_file"], "manipulator") or "")
+           or next(s.default for s in SHARED if s.name == "manipulator")}
+    if law:
+        overrides = _params_file_value(value["params_file"], "overrides")
+        overrides = overrides if isinstance(overrides, list) else []  # else the nodes refuse
+        out.update(overrides=[str(o) for o in overrides] + ["actuation.mode=effort"],
+                   sync="lockstep", law=law)
+    if value["output"]:
+        out["output"] = value["output"]
+    return out
 
 
 def _nodes(context):
@@ -106,16 +121,9 @@ def _nodes(context):
         actions += [controller, RegisterEventHandler(OnProcessExit(
             target_action=controller, on_exit=_ends_launch("controller_node", True)))]
     if record:
-        # the params file and the manipulator too: the bag's metadata names what was simulated
-        # (and, in a closed loop, how: recorded with effort mode, sync and law)
-        recorder = {"manipulator": _pipeline_manipulator(value["manipulator"],
-                                                         value["params_file"])}
-        if law:
-            recorder.update(overrides=["actuation.mode=effort"], sync="lockstep", law=law)
-        if value["output"]:
-            recorder["output"] = value["output"]
         actions.insert(0, Node(package="rpr_flex_ros", executable="recorder_node",
-                               output="screen", parameters=[value["params_file"], recorder]))
+                               output="screen",
+                               parameters=[value["params_file"], _recorder(value, law)]))
     return actions
 
 

@@ -53,15 +53,19 @@ def test_the_pipeline_launch_ends_with_the_simulators_fault_code(jazzy, tmp_path
 
 def test_the_launch_closes_the_loop_and_records_it(jazzy, tmp_path):
     """law:=pd: controller_node drives the simulator in lockstep, and the bag holds the
-    offline closed loop's efforts bit for bit and says how the loop ran, also when no
-    manipulator:= names what the nodes run (their default, 3rpr)."""
+    offline closed loop's efforts bit for bit and says how the loop ran: also when no
+    manipulator:= names what the nodes run (their default, 3rpr), with the params file's
+    overrides as the nodes ran them."""
     bag_path, duration = tmp_path / "loop.mcap", 0.05
-    done = jazzy.ros2(*LAUNCH, f"duration:={duration}", "law:=pd", "record:=true",
+    params_file = tmp_path / "loop.yaml"
+    params_file.write_text("/**:\n  ros__parameters:\n    duration: 0.05\n"
+                           "    overrides: ['trajectory.radius=0.025']\n")
+    done = jazzy.ros2(*LAUNCH, f"params_file:={params_file}", "law:=pd", "record:=true",
                       f"output:={bag_path}")
     out = done.stdout + done.stderr
     assert done.returncode == 0, out
     assert "controller_node" in out and "[ERROR]" not in out and "Traceback" not in out
-    m = params.load("3rpr", {"actuation.mode": "effort"})
+    m = params.load("3rpr", {"actuation.mode": "effort", "trajectory.radius": 0.025})
     offline = closed_loop(m, Controller(m, "pd"), duration, 1000.0)
     slots = [topics.joint_names(m.n).index(j) for j in m.actuated]
     with Bag(bag_path) as bag:
@@ -76,6 +80,7 @@ def test_the_launch_closes_the_loop_and_records_it(jazzy, tmp_path):
     assert (control["sync"], control["law"]) == ("lockstep", "pd")
     assert package["manipulator"] == "3rpr"
     assert package["parameters"]["actuation"]["mode"] == "effort"
+    assert package["parameters"]["trajectory"]["radius"] == 0.025
 
 
 def test_real_time_factor_is_live(jazzy):
