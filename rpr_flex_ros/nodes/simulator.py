@@ -49,6 +49,8 @@ NAME = "simulator_node"
 SERVICE_THREADS = 8  # callbacks at once: blocking requests must leave the preview its thread
 CONTROLLER_INPUTS = (topics.JOINT_STATES, topics.TIP_DEFLECTION)  # what a controller reads
 LATE_CHECK = 50     # samples between two looks for subscribers that joined after t = 0
+UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"  # rmw's node name of an endpoint not yet discovered whole
+NAME_WAIT = 2.0     # s for the graph to learn the node of a command publisher it has seen
 
 
 class SimulatorNode(Node):
@@ -361,8 +363,15 @@ class SimulatorNode(Node):
         """Lockstep: PeerError when more than one node publishes the command topic: each
         would answer every sample, and which answer the loop integrated would be chance."""
         topic = self.commands.topic_name
-        nodes = sorted({f"{i.node_namespace.rstrip('/')}/{i.node_name}"
-                        for i in self.get_publishers_info_by_topic(topic)})
+        deadline = time.monotonic() + NAME_WAIT
+        while True:  # a publisher seen before its node: wait for the name (one for each)
+            infos = self.get_publishers_info_by_topic(topic)
+            unknown = sum(i.node_name == UNKNOWN_NODE for i in infos)
+            if not unknown or time.monotonic() > deadline:
+                break
+            time.sleep(POLL)
+        nodes = sorted({f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos
+                        if i.node_name != UNKNOWN_NODE}) + ["a node not yet named"] * unknown
         if len(nodes) > 1:
             raise PeerError(f"lockstep: {len(nodes)} nodes publish {topic} "
                             f"({', '.join(nodes)}): one controller per loop (a loop of its "
