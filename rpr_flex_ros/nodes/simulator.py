@@ -343,7 +343,7 @@ class SimulatorNode(Node):
         command, joints = self.commands.topic_name, self.pub[topics.JOINT_STATES].topic_name
         while not stop.requested:
             nodes = {i.node_name for i in self.get_publishers_info_by_topic(command)}
-            ready = bool(nodes) and nodes <= {
+            ready = bool(nodes) and UNKNOWN_NODE not in nodes and nodes <= {
                 i.node_name for i in self.get_subscriptions_info_by_topic(joints)}
             for topic in CONTROLLER_INPUTS:  # every reader matched, so it hears t = 0
                 pub = self.pub[topic]
