@@ -1,7 +1,8 @@
 """One pass over an MCAP file, record by record, that checks everything its writer sealed:
 the magic, the record framing, every chunk's CRC (mcap's own check in
 mcap.stream_reader.breakup_chunk), the data section CRC (mcap's StreamReader with
-validate_crcs) and the summary CRC (Footer.summary_crc: the mcap library writes it but does
+validate_crcs; a DataEnd record must be there, as a reader skips a record whose opcode it
+does not know) and the summary CRC (Footer.summary_crc: the mcap library writes it but does
 not check it, so it is checked here). A damaged chunk is named by its byte offset and log-time
 range and its messages are not counted; reading stops quietly at a truncated tail (a killed
 recorder). Every read of a bag goes through this pass: analyze and replay (bag.reader.Bag),
@@ -17,7 +18,8 @@ from pathlib import Path
 
 from mcap.exceptions import InvalidMagic, McapError
 from mcap.opcode import Opcode
-from mcap.records import Channel, Chunk, Footer, Header, Message, Metadata, Schema
+from mcap.records import (Channel, Chunk, DataEnd, Footer, Header, Message, Metadata,
+                          Schema)
 from mcap.stream_reader import (CRCValidationError, StreamReader, breakup_chunk,
                                 get_chunk_data_stream)
 from zstandard import ZstdError
@@ -62,6 +64,7 @@ class Scan:
     header: bool = False            # its Header record was read (profile, library)
     faults: list = field(default_factory=list)     # Fault per damaged chunk
     data_crc: str = ""              # data section CRC mismatch, if any
+    data_end: bool = False          # its DataEnd record (which holds that CRC) was read
     summary_crc: str = ""           # summary CRC mismatch, if any
     profile: str = ""
     library: str = ""
@@ -224,6 +227,9 @@ def _read(f, out: Scan, on_message, messages: bool) -> None:
             if footer is not None:
                 out.complete = True
                 out.summary_crc = _summary_crc(f, *footer)
+                if not out.data_end and not out.data_crc:  # a reader skips unknown opcodes
+                    out.data_crc = ("no DataEnd record before the summary (a damaged "
+                                    "opcode?): the data section's CRC cannot be checked")
             return
         except CRCValidationError as exc:  # DataEnd's data section CRC; the summary follows
             out.data_crc = (f"data section fails its CRC check (stored 0x{exc.expected:08x}, "
@@ -271,6 +277,8 @@ def _record(rec, out: Scan, on_message) -> None:
         out.channels.setdefault(rec.id, rec)
     elif isinstance(rec, Metadata):
         out.metadata[rec.name] = dict(rec.metadata)
+    elif isinstance(rec, DataEnd):
+        out.data_end = True
     elif isinstance(rec, Message):
         ch = out.channels.get(rec.channel_id)
         if ch is None:

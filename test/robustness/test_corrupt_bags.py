@@ -3,6 +3,7 @@ recovery), named by file and chunk, never analysed silently; recovery keeps only
 chunks. Every single-byte flip of a bag our writer made must be refused: its chunks, data
 section and summary are each sealed by a CRC."""
 import random
+import struct
 import zlib
 from pathlib import Path
 
@@ -76,6 +77,25 @@ def test_every_chunk_flip_is_named_and_recovery_keeps_the_others(tmp_path, good_
         assert "DAMAGED" in report and f"chunk at byte {c.chunk_start_offset}" in report
         with Bag(out) as fixed:  # complete, verified, exactly the other chunks' messages
             assert sum(fixed.counts.values()) == total - count
+
+
+def test_a_flipped_data_end_opcode_is_refused(tmp_path, good_bag):
+    # A reader skips a record of unknown opcode: with DataEnd's opcode flipped the data
+    # section's CRC was never checked and the bag read as intact (CI hit it once: the
+    # sampled offsets move with the bag's size, which CDR padding changes run to run).
+    data = good_bag.read_bytes()
+    # the Footer (opcode, length, summary_start, summary_offset_start, summary_crc) before
+    # the closing magic (8 bytes)
+    opcode, _, summary_start, _, _ = struct.unpack("<BQQQI", data[-8 - 29:-8])
+    data_end = summary_start - (1 + 8 + 4)  # DataEnd: opcode, length, data_section_crc
+    assert (opcode, data[data_end]) == (0x02, 0x0F)  # Footer; DataEnd just before the summary
+    bad = _flip(good_bag, tmp_path / "bad.mcap", data_end)
+    with pytest.raises(BagError, match=r"is damaged: no DataEnd record before the summary"):
+        Bag(bad)
+    out = tmp_path / "fixed.mcap"
+    assert cli.main(["bag", "check", str(bad), "-o", str(out)]) == 0
+    with Bag(out) as fixed, Bag(good_bag) as good:  # every chunk verified: nothing lost
+        assert fixed.counts == good.counts
 
 
 def _offsets(size: int, samples: int = 150) -> list[int]:
