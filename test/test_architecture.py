@@ -5,7 +5,7 @@ import sys
 
 def test_model_and_study_never_import_rclpy():
     # "The model holds no ROS": importing and running the physics must not load rclpy.
-    code = ("import sys; from rpr_flex_ros import study, metrics; "
+    code = ("import sys; from rpr_flex_ros.study import analysis, metrics, paper, report; "
             "from rpr_flex_ros.model import params, solver, minimal; "
             "from rpr_flex_ros.control import command, laws, loop, reference; "
             "solver.simulate(params.load('1rpr'), 0.002, 1000.0); "

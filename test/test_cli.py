@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from rpr_flex_ros import study
+from rpr_flex_ros.study import paper
 from rpr_flex_ros.control.laws import Controller, Gains
 from rpr_flex_ros.control.loop import closed_loop
 from rpr_flex_ros.model import params
@@ -38,7 +38,7 @@ def test_compare_json_matches_the_library_study():
     assert p.returncode == 0, p.stderr
     got = json.loads(p.stdout)
     assert set(got) == {"1rpr", "2rpr", "3rpr"}
-    ref = study.run(0.02)
+    ref = paper.run(0.02)
     for name in got:
         for key in ("max_deviation_mm", "mean_deviation_mm", "max_tip_deflection_mm",
                     "max_constraint_residual_m"):

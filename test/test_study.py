@@ -2,12 +2,12 @@
 import numpy as np
 import pytest
 
-from rpr_flex_ros import study
+from rpr_flex_ros.study import paper
 
 
 @pytest.fixture(scope="module")
 def results():
-    return study.run()
+    return paper.run()
 
 
 def test_calibrated_maxima_match_the_paper(results):
@@ -40,9 +40,9 @@ def test_study_figures_hold_to_four_digits_with_either_method(results, method):
     # significant digits of the same study run at rtol = 1e-12 (the deviation errors are
     # ~1e-10 m on figures of ~10 mm, so the digits cannot move unless a default breaks).
     # The closure residual is rounding noise (1e-16 m), not a study figure.
-    tight = study.run(overrides={"solver.method": "dop853", "solver.rtol": 1e-12,
+    tight = paper.run(overrides={"solver.method": "dop853", "solver.rtol": 1e-12,
                                  "solver.atol": 1e-14})
-    ours = results if method == "dop853" else study.run(overrides={"solver.method": method})
+    ours = results if method == "dop853" else paper.run(overrides={"solver.method": method})
     for name, row in tight.items():
         for key, value in row.items():
             values = value if isinstance(value, list) else [value]

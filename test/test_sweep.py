@@ -16,7 +16,7 @@ from rpr_flex_ros import cli
 from rpr_flex_ros.errors import ParameterError, RprFlexError, WorkspaceError
 from rpr_flex_ros.model import params
 from rpr_flex_ros.model.solver import simulate
-from rpr_flex_ros.study import result_metrics
+from rpr_flex_ros.study.paper import result_metrics
 from rpr_flex_ros.sweep import report, runner, spec as spec_mod
 from rpr_flex_ros.sweep.store import RESULTS, read_table
 from rpr_flex_ros.sweep.task import RUN_METRICS

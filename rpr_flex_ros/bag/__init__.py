@@ -1,5 +1,6 @@
-"""MCAP bags of the pipeline: schema texts, writing, reading, check/recovery, analysis, report.
+"""MCAP bags of the pipeline: schema texts, writing, reading, check and recovery (MCAP I/O only;
+the analysis of what a bag holds is the study package).
 
-Reading and analysis need no rclpy; writing a new bag needs only the installed .msg files
+Reading needs no rclpy; writing a new bag needs only the installed .msg files
 (share/<pkg>/msg/), which any ROS 2 install and the project's venv both have.
 """

@@ -36,7 +36,7 @@ def plain(value):
 def report(runs, results, report_path, plots_dir, *, title, intro, offline=None,
            compare=None) -> dict:
     """Figures (plots_dir, default the report's folder) and the report; -> figure files."""
-    from ..bag import analysis, report as md
+    from ..study import analysis, report as md
     folder = Path(plots_dir or Path(report_path).parent)
     figs = analysis.figures(runs, folder)
     if report_path:
@@ -48,8 +48,8 @@ def report(runs, results, report_path, plots_dir, *, title, intro, offline=None,
 
 
 def run(args) -> int:
-    from ..bag import analysis
-    from ..bag.report import actuation_line, closed_loop_table, table
+    from ..study import analysis
+    from ..study.report import actuation_line, closed_loop_table, table
     runs, results = analysis.analyze(args.bags, args.window)
     if args.format == "json":
         print(json.dumps(plain(results), indent=2))

@@ -123,7 +123,7 @@ def offline(name: str, law: str, duration: float, extra: list[str]):
 
 def offline_figures(m, res, window: float | None) -> dict:
     """closed_loop_metrics of an offline Result, as the bag analysis computes them."""
-    from ..metrics import closed_loop_metrics
+    from ..study.metrics import closed_loop_metrics
     tr = m.trajectory
     rest = None if tr.stop_time is None else tr.stop_time + tr.stop_duration
     efforts = {j: res.effort[:, k] for k, j in enumerate(m.actuated)}
@@ -146,8 +146,8 @@ def largest_difference(a: dict, b: dict) -> float:
 
 
 def run(args) -> int:
-    from ..bag import analysis
-    from ..bag.report import closed_loop_markdown, closed_loop_table
+    from ..study import analysis
+    from ..study.report import closed_loop_markdown, closed_loop_table
     from ..model import params
 
     if args.stop_time >= args.duration:  # before anything is written
@@ -207,7 +207,7 @@ def run(args) -> int:
 def closed_loop_figures(runs, folder: Path, rest: float) -> dict[str, str]:
     """Deviation and tip deflection of link 1 against time, one panel per law, one colour
     per manipulator (plots.colour); the reference is at rest from `rest` (dotted)."""
-    from .. import plots
+    from ..study import plots
     out = {}
     laws = list(dict.fromkeys(r.control.get("law", "") for r in runs))
     series = {"closedloop_deviation": ("|P - P_des| (mm)", lambda r: r.deviation),
@@ -222,5 +222,5 @@ def closed_loop_figures(runs, folder: Path, rest: float) -> dict[str, str]:
 
 def _colour(run) -> str:
     """The manipulator's colour (plots.colour); the prismatic 3-RPR one of its own."""
-    from .. import plots
+    from ..study import plots
     return "C3" if run.key == "3rpr_prismatic" else plots.colour(run.label)

@@ -23,7 +23,7 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from .. import study
+    from ..study import paper
     from ..model import params
     from ..model.solver import check_samples
     from . import overrides_from_args
@@ -37,17 +37,17 @@ def run(args) -> int:
         try:
             m = params.load(name, overrides, args.modes)
             window = args.duration if args.duration is not None else m.study.window
-            check_samples(window, study.STUDY_RATE)
+            check_samples(window, paper.STUDY_RATE)
         except RprFlexError as exc:
             raise type(exc)(f"{name}: {exc}") from None
-        papers[name] = study.paper_figures(name, m, window)
-        plan.append(f"{name}: {study.describe_trajectory(m)}, {window * 1e3:g} ms"
+        papers[name] = paper.paper_figures(name, m, window)
+        plan.append(f"{name}: {paper.describe_trajectory(m)}, {window * 1e3:g} ms"
                     + (" (the paper's trajectory and window)" if papers[name] else ""))
     print("\n".join(plan), file=sys.stderr)
-    results = study.run(args.duration, overrides=overrides, modes=args.modes, progress=progress)
+    results = paper.run(args.duration, overrides=overrides, modes=args.modes, progress=progress)
     if args.format == "json":
         json.dump(results, sys.stdout, indent=2)
         print()
     else:
-        print(study.table(results, papers))
+        print(paper.table(results, papers))
     return 0

@@ -86,9 +86,9 @@ def record(name: str, bag: Path, window: float, rtf: float, env: dict, log) -> N
 
 
 def run(args) -> int:
-    from .. import study
-    from ..bag import analysis
-    from ..bag.report import table
+    from ..study import analysis
+    from ..study import paper
+    from ..study.report import table
     from ..model import params
     from ..model.solver import simulate
     from .analyze import report
@@ -108,7 +108,7 @@ def run(args) -> int:
             print(f"[{k}/3] {name}: offline model on the {RATE:.0f} Hz grid; recording "
                   f"{window * 1e3:.0f} ms of the pipeline (recorder, trajectory, simulator) "
                   f"to {bag} ...", file=sys.stderr, flush=True)
-            offline[name] = study.result_metrics(simulate(m, window, rate=RATE), window)
+            offline[name] = paper.result_metrics(simulate(m, window, rate=RATE), window)
             t0 = time.monotonic()
             record(name, bag, window, args.real_time_factor, env, log)
             print(f"      recorded in {time.monotonic() - t0:.1f} s ({bag.stat().st_size} "
@@ -117,7 +117,7 @@ def run(args) -> int:
     print("analysing the bags, `rpr-flex compare` on its 10 kHz grid, writing the report ...",
           file=sys.stderr, flush=True)
     runs, results = analysis.analyze(bags)
-    compare = study.run()
+    compare = paper.run()
     report(runs, results, out / "report.md", out,
            title="rpr_flex_ros demo: the paper's study through the ROS pipeline",
            intro="Each row is one MCAP bag recorded by `recorder_node` while `simulator_node` "

@@ -66,7 +66,7 @@ def write_csv(path: str, res) -> None:
 
 def run(args) -> int:
     from ..model.solver import simulate
-    from ..study import result_metrics
+    from ..study.paper import result_metrics
     if args.output:
         output.target(args.output)  # a directory or a missing folder: refused before the run
     m = model_from_args(args)

@@ -54,7 +54,7 @@ def run(args) -> int:
               f"(sampled), paper's circles: {s['area_geometric_m2'] * 1e4:.2f} cm^2; "
               f"study circle inside: {'yes' if s['trajectory_inside'] else 'NO'}")
     if args.plot:
-        from ..plots import workspace_figure
+        from ..study.plots import workspace_figure
         workspace_figure([m], phi, args.plot, args.resolution)
         print(f"wrote {args.plot}")
     return 0

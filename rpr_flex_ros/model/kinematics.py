@@ -75,6 +75,12 @@ def tip_deflections(m: Manipulator, x: np.ndarray) -> np.ndarray:
     return eta.reshape(*eta.shape[:-1], m.n, m.r) @ modal_integrals(m.r).tip
 
 
+def deviation(pose: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """|P_actual - P_desired| (m) of platform poses (..., 3) against the reference at the same
+    times: the paper's tracking error, of a solver Result and of a recorded bag alike."""
+    return np.hypot(*np.moveaxis(pose[..., :2] - reference[..., :2], -1, 0))
+
+
 def rigid_ik(m: Manipulator, pose: np.ndarray):
     """(rho_i, theta_i) of every chain for platform pose(s) (..., 3), rigid links."""
     zero = np.zeros_like(pose)

@@ -14,10 +14,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import IntegrationError, ParameterError
-from ..metrics import deviation
 from . import integrator
 from .dynamics import Packed, closure_residual, constraints, energy, layout_of
-from .kinematics import Layout, check_trajectory, coordinates_from_modes, tip_deflections
+from .kinematics import Layout, check_trajectory, coordinates_from_modes, deviation, tip_deflections
 from .params import Manipulator
 from .trajectory import driving, reference_struct
 

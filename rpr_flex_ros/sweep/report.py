@@ -14,7 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import inputs, output, plots
+from .. import inputs, output
+from ..study import plots
 from ..errors import RprFlexError
 from ..model import params
 from .grid import CENTRE_KEY

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import RprFlexError
-from ..metrics import run_metrics
+from ..study.metrics import run_metrics
 from ..model import params
 
 NATURAL_FREQUENCY = "first_natural_frequency_Hz"
@@ -43,7 +43,7 @@ def evaluate(task: Task) -> dict:
     Deterministic: the same task gives the same numbers on any worker."""
     from ..model.minimal import natural_frequencies
     from ..model.solver import simulate
-    from ..study import result_metrics
+    from ..study.paper import result_metrics
     out = {"status": "ok", "reason": None, **{name: None for name in task.metrics}}
     m = params.from_dict(task.params)
     try:

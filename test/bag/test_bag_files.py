@@ -12,13 +12,14 @@ from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import Marker, MarkerArray
 
 import synthetic
-from rpr_flex_ros import study, topics
-from rpr_flex_ros.bag import analysis, recover, schema
+from rpr_flex_ros import topics
+from rpr_flex_ros.bag import recover, schema
 from rpr_flex_ros.bag.reader import Bag
 from rpr_flex_ros.bag.writer import BagWriter
 from rpr_flex_ros.errors import BagError
 from rpr_flex_ros.model import params
 from rpr_flex_ros.model.solver import simulate
+from rpr_flex_ros.study import analysis, paper
 
 
 @pytest.mark.parametrize("topic", topics.ALL, ids=lambda t: t.name)
@@ -170,7 +171,7 @@ def test_analysis_equals_the_model_figures(tmp_path, offline_1rpr):
     synthetic.write(tmp_path / "1rpr.mcap", offline_1rpr, "1rpr")
     _, results = analysis.analyze([tmp_path / "1rpr.mcap"])
     got = results["1rpr"]
-    want = study.result_metrics(offline_1rpr, 0.1)
+    want = paper.result_metrics(offline_1rpr, 0.1)
     for key in ("max_deviation_mm", "mean_deviation_mm", "rms_deviation_mm",
                 "max_tip_deflection_mm", "peak_actuator_force_N", "peak_actuator_torque_Nm",
                 "peak_platform_torque_Nm"):
@@ -183,7 +184,7 @@ def test_bags_without_the_phi_p_joint_still_analyse(tmp_path, offline_1rpr):
     # (NaN, "n/a" in the report), every other figure is the model's.
     synthetic.write(tmp_path / "1rpr.mcap", offline_1rpr, "1rpr", platform_joint=False)
     got = analysis.analyze([tmp_path / "1rpr.mcap"])[1]["1rpr"]
-    want = study.result_metrics(offline_1rpr, 0.1)
+    want = paper.result_metrics(offline_1rpr, 0.1)
     assert math.isnan(got["peak_platform_torque_Nm"])
     assert got["peak_actuator_torque_Nm"] == pytest.approx(want["peak_actuator_torque_Nm"],
                                                            rel=1e-9)
@@ -199,7 +200,7 @@ def test_a_bag_with_a_reset_is_analysed_as_two_runs(tmp_path, offline_1rpr):
     assert [r.label.rsplit(" (", 1)[1] for r in runs] == ["run 1)", "run 2)"]
     assert sorted(results) == ["1rpr#1", "1rpr#2"]
     for key, res in (("1rpr#1", offline_1rpr), ("1rpr#2", short)):
-        want = study.result_metrics(res, 0.1)
+        want = paper.result_metrics(res, 0.1)
         got = results[key]
         # run 2 stopped at 30 ms: figured over what it has, `samples` says how many, and
         # no sample is missing between its first and last
@@ -228,7 +229,7 @@ def test_analyze_command_writes_json_report_and_figures(tmp_path, offline_1rpr, 
     report = tmp_path / "out" / "report.md"
     assert cli.main(["analyze", str(bag), "--format", "json", "--report", str(report)]) == 0
     got = json.loads(capsys.readouterr().out)["1rpr"]
-    want = study.result_metrics(offline_1rpr, 0.1)
+    want = paper.result_metrics(offline_1rpr, 0.1)
     assert got["max_deviation_mm"] == pytest.approx(want["max_deviation_mm"], rel=1e-9)
     assert got["peak_platform_torque_Nm"] is None  # unknown: NaN -> null, valid JSON
     text = report.read_text()
@@ -255,14 +256,14 @@ def test_analyze_truncated_bag_exits_2_with_one_line(tmp_path, capsys):
 def test_the_papers_figures_stand_only_beside_the_papers_study(tmp_path, offline_1rpr):
     # the paper's 8.474 mm belongs to the 1-RPR on the Eq 22 circle at 10 Hz over 100 ms; a
     # 5 Hz run recorded as 1rpr must not be printed beside it (issue 11, class 6)
-    from rpr_flex_ros.bag.report import table
+    from rpr_flex_ros.study.report import table
     slow = simulate(params.load("1rpr", {"trajectory.frequency": 5.0}), 0.1, rate=1000.0)
     synthetic.write(tmp_path / "paper.mcap", offline_1rpr, "1rpr")
     synthetic.write(tmp_path / "slow.mcap", slow, "1rpr")
     _, results = analysis.analyze([tmp_path / "paper.mcap", tmp_path / "slow.mcap"])
-    assert results["1rpr"]["paper_max_deviation_mm"] == study.PAPER["1rpr"]["max_deviation_mm"]
+    assert results["1rpr"]["paper_max_deviation_mm"] == paper.PAPER["1rpr"]["max_deviation_mm"]
     assert results["slow"]["paper_max_deviation_mm"] is None
     rows = {line.split(" | ")[0].strip("| "): line.split(" | ") for line in
             table(results).splitlines()[2:]}
-    assert rows["1rpr"][2] == f"{study.PAPER['1rpr']['max_deviation_mm']:.3f}"
+    assert rows["1rpr"][2] == f"{paper.PAPER['1rpr']['max_deviation_mm']:.3f}"
     assert rows["slow"][2] == rows["slow"][4] == "-"

@@ -6,14 +6,14 @@ import pytest
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
-from rpr_flex_ros import study, topics
-from rpr_flex_ros.bag import analysis
+from rpr_flex_ros import topics
 from rpr_flex_ros.bag.reader import Bag
 from rpr_flex_ros.commands import demo
 from rpr_flex_ros.model import params
 from rpr_flex_ros.model.solver import simulate
 from rpr_flex_ros.nodes import messages
 from rpr_flex_ros.ros_env import ros_env as environment
+from rpr_flex_ros.study import analysis, paper
 
 
 @pytest.fixture(scope="module")
@@ -43,7 +43,7 @@ def test_recorded_run_equals_offline_model(bag):
     assert all(nxt[0] <= prev[1] for prev, nxt in zip(spans, spans[1:])), spans
     _, results = analysis.analyze([bag])
     got = results["1rpr"]
-    want = study.result_metrics(simulate(m, window, rate=demo.RATE), window)
+    want = paper.result_metrics(simulate(m, window, rate=demo.RATE), window)
     assert got["samples"] == want["samples"] == samples and got["samples_missing"] == 0
     # The bound is 1e-6 m; the pipeline is bit-reproducible, so 1e-9 m holds.
     for key in ("max_deviation_mm", "mean_deviation_mm", "rms_deviation_mm",

@@ -148,7 +148,7 @@ def test_make_demo_writes_into_an_untracked_folder():
 
 
 def test_a_manipulator_has_one_colour_in_every_figure():
-    from rpr_flex_ros.plots import colour
+    from rpr_flex_ros.study.plots import colour
     for names in (["1-RPR", "1rpr", "1-RPR / ..."], ["2-RPR", "2rpr"], ["3-RPR", "3rpr",
                                                                        "3rpr / 1rpr"]):
         assert len({colour(n, k) for k, n in enumerate(names)}) == 1, names
@@ -158,7 +158,7 @@ def test_a_manipulator_has_one_colour_in_every_figure():
 def test_ratio_line_of_a_single_crossing_cell_is_its_outline():
     # One cell below 1 amid cells above: the contour of the centres would be a dot; the
     # line is the cell's outline, 4 edges of one grid step each.
-    from rpr_flex_ros.plots import crossover_segments
+    from rpr_flex_ros.study.plots import crossover_segments
     x, y = [1.0, 2.0, 3.0], [10.0, 20.0, 30.0]
     v = np.full((3, 3), 1.2)
     v[1, 1] = 0.99

@@ -17,7 +17,8 @@ from mcap.writer import Writer
 
 import synthetic
 from rpr_flex_ros import cli, topics
-from rpr_flex_ros.bag import analysis, recover
+from rpr_flex_ros.bag import recover
+from rpr_flex_ros.study import analysis
 from rpr_flex_ros.bag.reader import Bag
 from rpr_flex_ros.bag.writer import PACKAGE_RECORD, BagWriter, package_metadata
 from rpr_flex_ros.errors import BagError

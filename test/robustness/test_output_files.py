@@ -14,8 +14,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rpr_flex_ros import cli, output, plots
-from rpr_flex_ros.bag import recover, report
+from rpr_flex_ros import cli, output
+from rpr_flex_ros.bag import recover
+from rpr_flex_ros.study import plots, report
 from rpr_flex_ros.bag.writer import BagWriter
 from rpr_flex_ros.commands import simulate as simulate_cmd
 from rpr_flex_ros.errors import RprFlexError

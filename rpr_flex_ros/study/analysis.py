@@ -14,11 +14,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import output, study, topics
+from .. import output, topics
+from ..bag.reader import Bag
 from ..errors import BagError, ParameterError, quote
-from ..metrics import closed_loop_metrics, deviation, run_metrics
 from ..model import params
-from .reader import Bag
+from ..model.kinematics import deviation
+from . import paper
+from .metrics import closed_loop_metrics, run_metrics
 
 
 def _ns(stamp) -> int:
@@ -80,11 +82,11 @@ class Run:
         out.pop("max_constraint_residual_m")  # the closure residual is not on the topics
         # the paper's figures only beside a run of the paper's study (its trajectory and
         # window, known from the recorded parameters), none beside anything else
-        paper = study.paper_figures(self.key, self.manipulator(), w) if self.parameters else {}
+        published = paper.paper_figures(self.key, self.manipulator(), w) if self.parameters else {}
         return {"bag": str(self.bag), "manipulator": self.key, **out,
                 "samples_missing": self.missing,
-                "paper_max_deviation_mm": paper.get("max_deviation_mm"),
-                "paper_mean_deviation_mm": paper.get("mean_deviation_mm")}
+                "paper_max_deviation_mm": published.get("max_deviation_mm"),
+                "paper_mean_deviation_mm": published.get("mean_deviation_mm")}
 
 
     @property
@@ -224,7 +226,7 @@ def analyze(paths, window: float | None = None) -> tuple[list[Run], dict[str, di
 
 def figures(runs: list[Run], folder) -> dict[str, str]:
     """PNG figures like the paper's Figs 4, 5, 7-11 -> {figure id: file name}."""
-    from .. import plots
+    from . import plots
     folder = output.make_dir(folder)
     out = {}
 

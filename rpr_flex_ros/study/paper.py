@@ -1,10 +1,10 @@
 """The paper's study: 1-RPR, 2-RPR, 3-RPR on the Eq (22) circle, side by side with its figures."""
 from __future__ import annotations
 
-from .errors import RprFlexError
+from ..errors import RprFlexError
+from ..model import params
+from ..model.solver import Result, simulate
 from .metrics import run_metrics
-from .model import params
-from .model.solver import Result, simulate
 
 # Section 6 of the paper (mm): maximum and time-averaged deviation over the first 100 ms.
 PAPER = {

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import output
+from .. import output
 
 _MANIPULATOR = re.compile(r"^\s*([1-9])\s*-?\s*rpr", re.IGNORECASE)
 
@@ -38,8 +38,8 @@ def save(fig, path: str) -> None:
 def workspace_figure(manipulators, orientation: float, path: str, resolution: float = 0.002):
     """Sampled reachable region of each manipulator at phi_p (filled, mm), the paper's
     circles R1/R2 (R3) about each base joint (dashed), and the study circle."""
-    from .model.kinematics import geometric_radii, workspace_grid
-    from .model.trajectory import reference
+    from ..model.kinematics import geometric_radii, workspace_grid
+    from ..model.trajectory import reference
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6.5, 6.5))
     for k, m in enumerate(manipulators):
@@ -240,7 +240,7 @@ def workspace_accuracy_figure(centres, panels: dict, ratios: dict, outline, path
     over the reachable workspace outline of `outline` at its trajectory orientation; a star
     marks the `highlight` centre (m), e.g. the paper's."""
     from matplotlib.colors import Normalize
-    from .model.kinematics import workspace_grid
+    from ..model.kinematics import workspace_grid
     plt = _pyplot()
     cols = max(len(panels), len(ratios))
     fig, axes = plt.subplots(2 if ratios else 1, cols, figsize=(5.4 * cols, 8.8 if ratios else 4.6),

@@ -1,14 +1,9 @@
 """Accuracy figures of one run, from plain arrays: the one definition that `compare`, the
-bag analysis and the sweeps share (so their numbers agree by construction)."""
+bag analysis and the sweeps share (so their numbers agree by construction). The deviation
+itself, |P - P_des|, is kinematics (model.kinematics.deviation)."""
 from __future__ import annotations
 
 import numpy as np
-
-
-def deviation(pose: np.ndarray, reference: np.ndarray) -> np.ndarray:
-    """|P_actual - P_desired| (m) of platform poses (..., 3) against the reference at the same
-    times: the paper's tracking error, of a solver Result and of a recorded bag alike."""
-    return np.hypot(*np.moveaxis(pose[..., :2] - reference[..., :2], -1, 0))
 
 
 def window_mask(t: np.ndarray, window: float) -> np.ndarray:
