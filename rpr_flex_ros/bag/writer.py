@@ -335,11 +335,8 @@ def package_metadata(manipulator: str = "", parameters: dict | None = None) -> d
             "parameters": json.dumps(parameters or {}, sort_keys=True)}
 
 
-def control_metadata(sync: str, law: str, gains: dict) -> dict[str, str]:
+def control_metadata(sync: str, law: str, gains: dict[str, float]) -> dict[str, str]:
     """The rpr_flex_ros_control record of a closed-loop run: sync, law and every gain (the
-    given ones over control.laws.Gains' defaults, validated)."""
-    import dataclasses
+    caller's validated gains, name -> value: the bag knows no control law)."""
     import json
-    from ..control.laws import gains_from
-    return {"sync": sync, "law": law,
-            "gains": json.dumps(dataclasses.asdict(gains_from(gains)), sort_keys=True)}
+    return {"sync": sync, "law": law, "gains": json.dumps(gains, sort_keys=True)}

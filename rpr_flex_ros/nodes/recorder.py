@@ -11,6 +11,7 @@ bag; a SIGKILL loses at most 1.5 flush_period.
 """
 from __future__ import annotations
 
+import dataclasses
 import sys
 import time
 
@@ -20,6 +21,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from .. import topics
 from ..bag.writer import (COMPRESSION, CONTROL_RECORD, PACKAGE_RECORD, BagWriter,
                           control_metadata, package_metadata, qos_yaml)
+from ..control.laws import gains_from
 from ..errors import ParameterError
 from ..model import params
 from . import parameters, process
@@ -72,8 +74,10 @@ class Recorder(Node):
         p = parameters.declare(self, RECORDER)
         m = parameters.manipulator(p, modes=p["modes"]) if p["manipulator"] else None
         package = package_metadata(p["manipulator"], m.to_dict()) if m else package_metadata()
-        control = control_metadata(p["sync"], p["law"], dict(
-            params.parse_override(g) for g in p["gains"] or ())) if m and m.effort_mode else None
+        control = None
+        if m and m.effort_mode:  # every gain recorded: the given ones over the defaults
+            gains = gains_from(dict(params.parse_override(g) for g in p["gains"] or ()))
+            control = control_metadata(p["sync"], p["law"], dataclasses.asdict(gains))
         self.wanted = self._topic_list(p["topics"])  # before a bag exists
         # the gate waits for a controller's topics only where one is expected (effort mode)
         self.optional = set() if control else {self.resolve_topic_name(t.relative)
