@@ -23,9 +23,10 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from ..study import paper
     from ..model import params
     from ..model.solver import check_samples
+    from ..study import paper
+    from ..study.report import table
     from . import overrides_from_args
 
     def progress(name, figures):
@@ -49,5 +50,5 @@ def run(args) -> int:
         json.dump(results, sys.stdout, indent=2)
         print()
     else:
-        print(paper.table(results, papers))
+        print(table({name: paper.beside_paper(r, papers[name]) for name, r in results.items()}))
     return 0

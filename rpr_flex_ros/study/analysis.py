@@ -83,10 +83,8 @@ class Run:
         # the paper's figures only beside a run of the paper's study (its trajectory and
         # window, known from the recorded parameters), none beside anything else
         published = paper.paper_figures(self.key, self.manipulator(), w) if self.parameters else {}
-        return {"bag": str(self.bag), "manipulator": self.key, **out,
-                "samples_missing": self.missing,
-                "paper_max_deviation_mm": published.get("max_deviation_mm"),
-                "paper_mean_deviation_mm": published.get("mean_deviation_mm")}
+        return paper.beside_paper({"bag": str(self.bag), "manipulator": self.key, **out,
+                                   "samples_missing": self.missing}, published)
 
 
     @property

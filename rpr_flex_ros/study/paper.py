@@ -29,6 +29,13 @@ def paper_figures(name: str, m: params.Manipulator, window: float) -> dict:
     return PAPER[name] if (m.trajectory == ref.trajectory and window == ref.study.window) else {}
 
 
+def beside_paper(figures: dict, published: dict) -> dict:
+    """figures with the paper's max and mean deviation beside them (paper_max_deviation_mm,
+    paper_mean_deviation_mm; None where `published`, see paper_figures, has none)."""
+    return {**figures, "paper_max_deviation_mm": published.get("max_deviation_mm"),
+            "paper_mean_deviation_mm": published.get("mean_deviation_mm")}
+
+
 def describe_trajectory(m: params.Manipulator) -> str:
     """'circle R = 30 mm at 10 Hz about (-30, 0) mm, phi_p = 0.7854 rad' (the actual one)."""
     tr = m.trajectory
@@ -53,20 +60,3 @@ def run(duration: float | None = None, rate: float = STUDY_RATE, overrides=None,
         if progress:
             progress(name, out[name])
     return out
-
-
-def table(results: dict[str, dict], papers: dict[str, dict]) -> str:
-    """Plain-text table of the measured figures beside the paper's (`papers`, see
-    paper_figures; '-' where the paper has no figure for this run)."""
-    head = (f"{'manipulator':<12}{'max dev mm':>12}{'paper':>9}{'mean dev mm':>13}{'paper':>8}"
-            f"{'max w1(l) mm':>14}{'residual m':>12}")
-    lines = [head, "-" * len(head)]
-    for name, r in results.items():
-        p = papers.get(name, {})
-        paper_max = f"{p['max_deviation_mm']:.3f}" if p else "-"
-        paper_mean = f"{p['mean_deviation_mm']:.2f}" if p else "-"
-        lines.append(
-            f"{name:<12}{r['max_deviation_mm']:>12.4f}{paper_max:>9}"
-            f"{r['mean_deviation_mm']:>13.3f}{paper_mean:>8}"
-            f"{r['max_tip_deflection_mm']:>14.4f}{r['max_constraint_residual_m']:>12.1e}")
-    return "\n".join(lines)

@@ -10,27 +10,45 @@ def _mm(v, digits=3) -> str:
     return "n/a" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:.{digits}f}"
 
 
+# The paper-comparison table, one for every caller (compare, analyze, demo): (header, key of
+# a row, digits; None: an integer, "e": one digit in exponent form). A column whose key no row
+# carries is left out: a bag has no closure residual, an offline run no missing samples.
+COLUMNS = (
+    ("max dev (mm)", "max_deviation_mm", 4), ("paper", "paper_max_deviation_mm", 3),
+    ("mean dev (mm)", "mean_deviation_mm", 3), ("paper", "paper_mean_deviation_mm", 2),
+    ("RMS dev (mm)", "rms_deviation_mm", 3), ("max w1(l) (mm)", "max_tip_deflection_mm", 4),
+    ("peak force (N)", "peak_actuator_force_N", 3),
+    ("peak torque (N m)", "peak_actuator_torque_Nm", 4),
+    ("peak phi_p torque (N m)", "peak_platform_torque_Nm", 4),
+    ("closure residual (m)", "max_constraint_residual_m", "e"),
+    ("samples", "samples", None), ("missing", "samples_missing", None),
+)
+
+
+def _cell(value, digits) -> str:
+    if digits is None:
+        return str(value)
+    if digits == "e":
+        return f"{value:.1e}"
+    return _mm(value, digits)
+
+
 def table(results: dict[str, dict], offline: dict[str, dict] | None = None,
           compare: dict[str, dict] | None = None) -> str:
-    """Markdown table; with `offline`, the model's figures on the bags' grid and the largest
-    difference of max/mean deviation (m); with `compare`, `rpr-flex compare`'s maximum on
-    its 10 kHz grid."""
-    head = ["manipulator", "max dev (mm)", "paper", "mean dev (mm)", "paper", "RMS dev (mm)",
-            "max w1(l) (mm)", "peak force (N)", "peak torque (N m)",
-            "peak phi_p torque (N m)", "samples", "missing"]
+    """Markdown table of measured figures beside the paper's (a row's paper_* keys, see
+    paper.beside_paper; '-' where the paper has no figure for the run); with `offline`, the
+    model's figures on the bags' grid and the largest difference of max/mean deviation (m);
+    with `compare`, `rpr-flex compare`'s maximum on its 10 kHz grid."""
+    columns = [c for c in COLUMNS if all(c[1] in r for r in results.values())]
+    head = ["manipulator"] + [h for h, _, _ in columns]
     if offline:
         head += ["offline max (mm)", "offline mean (mm)", "largest bag - offline (m)"]
     if compare:
         head += ["compare max, 10 kHz (mm)"]
     rows = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for key, r in results.items():
-        paper_max, paper_mean = r["paper_max_deviation_mm"], r["paper_mean_deviation_mm"]
-        cells = [key, _mm(r["max_deviation_mm"], 4), "-" if paper_max is None else _mm(paper_max),
-                 _mm(r["mean_deviation_mm"]), "-" if paper_mean is None else _mm(paper_mean, 2),
-                 _mm(r["rms_deviation_mm"]), _mm(r["max_tip_deflection_mm"], 4),
-                 _mm(r["peak_actuator_force_N"], 3), _mm(r["peak_actuator_torque_Nm"], 4),
-                 _mm(r["peak_platform_torque_Nm"], 4), str(r["samples"]),
-                 str(r["samples_missing"])]
+        cells = [key] + ["-" if k.startswith("paper_") and r[k] is None else _cell(r[k], d)
+                         for _, k, d in columns]
         if offline:
             o = offline[key]
             diff = max(abs(r[k] - o[k]) for k in ("max_deviation_mm", "mean_deviation_mm")) * 1e-3

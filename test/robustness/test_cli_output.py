@@ -25,13 +25,19 @@ def rpr_flex(*args, cwd=None, timeout=300):
                           capture_output=True, text=True, timeout=timeout, cwd=cwd)
 
 
+def _table_rows(markdown: str) -> list[list[str]]:
+    """The cells of a Markdown table's body rows (after the header and the rule)."""
+    return [[c.strip() for c in line.strip().strip("|").split("|")]
+            for line in markdown.splitlines()[2:]]
+
+
 def test_compare_prints_the_trajectory_it_ran_and_no_paper_column_beside_it():
     p = rpr_flex("compare", "--set", "trajectory.frequency=5")
     assert p.returncode == 0, p.stderr
     assert "at 10 Hz" not in p.stderr and "circle R = 30 mm at 5 Hz" in p.stderr
-    rows = [line.split() for line in p.stdout.splitlines()[2:]]
+    rows = _table_rows(p.stdout)
     assert [r[0] for r in rows] == ["1rpr", "2rpr", "3rpr"]
-    for row in rows:  # name, max, paper, mean, paper, w1, residual
+    for row in rows:  # name, max, paper, mean, paper, ...
         assert row[2] == "-" and row[4] == "-", row
         assert "8.474" not in row and "10.003" not in row
 
@@ -40,8 +46,9 @@ def test_compare_of_the_papers_study_keeps_the_paper_columns():
     p = rpr_flex("compare")
     assert p.returncode == 0, p.stderr
     assert "circle R = 30 mm at 10 Hz" in p.stderr and "(the paper's trajectory and window)" in p.stderr
-    rows = {line.split()[0]: line.split() for line in p.stdout.splitlines()[2:]}
-    assert rows["1rpr"][2] == "8.474" and rows["3rpr"][2] == "10.003"  # study.PAPER
+    rows = {row[0]: row for row in _table_rows(p.stdout)}
+    assert rows["1rpr"][2] == "8.474" and rows["3rpr"][2] == "10.003"  # paper.PAPER
+    assert rows["1rpr"][4] == "3.92" and rows["3rpr"][4] == "4.82"
 
 
 def test_compare_error_names_the_manipulator():
