@@ -28,6 +28,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))  # the test harness
 
+from rpr_flex_ros import schema  # noqa: E402
 from rpr_flex_ros.control.laws import Controller, measure  # noqa: E402
 from rpr_flex_ros.model import params  # noqa: E402
 from rpr_flex_ros.model.solver import Simulation  # noqa: E402
@@ -77,7 +78,7 @@ def offline_loop(manipulator: str, law: str, duration: float, rate: float,
     """The same loop without ROS (control.loop.closed_loop's steps, timed apart): CPU time
     per sample of the law and of the model's step (this thread's process time), ms."""
     m = params.load(manipulator, {"actuation.mode": "effort",
-                                  **dict(params.parse_override(o) for o in overrides)})
+                                  **dict(schema.parse_override(o) for o in overrides)})
     controller, sim = Controller(m, law, rate=rate), Simulation(m)
     spent = {"law": 0.0, "step": 0.0}
     samples = round(duration * rate)

@@ -4,6 +4,7 @@ import math
 import pytest
 import yaml
 
+from rpr_flex_ros import schema
 from rpr_flex_ros.errors import ParameterError
 from rpr_flex_ros.model import params
 
@@ -27,16 +28,16 @@ def test_chain_counts():
 @pytest.mark.parametrize("override, message", [
     ({"link.diamter": 0.01}, "unknown key 'link.diamter'"),
     ({"link.length": "long"}, "link.length: expected a number"),
-    ({"link.length": 0.0}, "link.length = 0.0 m is out of range: must be > 0.0 m"),
+    ({"link.length": 0.0}, "link.length = 0.0 m is out of range: must be > 0 m"),
     ({"link.youngs_modulus": -1.0}, "link.youngs_modulus = -1.0 Pa is out of range"),
     ({"model.modes": 7}, "model.modes = 7 is out of range: must be <= 6"),
     ({"model.modes": -1}, "model.modes = -1 is out of range: must be >= 0"),
-    ({"actuation.mode": "torque"}, "actuation.mode = 'torque': must be one of prescribed, effort"),
+    ({"actuation.mode": "torque"}, "actuation.mode = 'torque' is not one of: prescribed, effort"),
     ({"actuation.limits": [1.0, 0.0, 1.0]}, "actuation.limits[1] = 0.0 N"),
     ({"actuation.limits": [1.0]}, "actuation.limits: expected 3 values"),
-    ({"actuation.joints": []}, "actuation.joints: at least one joint"),
+    ({"actuation.joints": []}, "actuation.joints: at least one value is needed"),
     ({"model.modes": 2.5}, "model.modes: expected an integer"),
-    ({"platform.mass": 0.0}, "platform.mass = 0.0 kg is out of range: must be > 0.0 kg"),
+    ({"platform.mass": 0.0}, "platform.mass = 0.0 kg is out of range: must be > 0 kg"),
     ({"trajectory.centre": [0.0]}, "trajectory.centre: expected 2 values, got 1"),
     ({"model.axial_velocity_term": "yes"}, "expected true or false"),
     ({"driven_chain": 4}, "driven_chain = 4 is out of range: must be 1..3"),
@@ -54,13 +55,13 @@ def test_overrides_change_exactly_the_named_value():
 
 
 def test_parse_override_reads_yaml_values():
-    assert params.parse_override("trajectory.centre=[0.01, -0.02]") == (
+    assert schema.parse_override("trajectory.centre=[0.01, -0.02]") == (
         "trajectory.centre", [0.01, -0.02])
-    assert params.parse_override("link.youngs_modulus=70e9") == ("link.youngs_modulus", "70e9")
+    assert schema.parse_override("link.youngs_modulus=70e9") == ("link.youngs_modulus", "70e9")
     # YAML 1.1 reads 70e9 as a string; the loader accepts numeric strings as numbers
     assert params.load("1rpr", {"link.youngs_modulus": "70e9"}).link.youngs_modulus == 70e9
     with pytest.raises(ParameterError, match="expected KEY=VALUE"):
-        params.parse_override("link.diameter")
+        schema.parse_override("link.diameter")
 
 
 def test_user_yaml_file(tmp_path):

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 
+from .. import schema
 from ..model import params
 
 
@@ -24,7 +25,7 @@ def add_model_args(parser: argparse.ArgumentParser, manipulator: bool = True) ->
 
 
 def overrides_from_args(args) -> dict:
-    return dict(params.parse_override(text) for text in args.overrides)
+    return dict(schema.parse_override(text) for text in args.overrides)
 
 
 def model_from_args(args, manipulator: str | None = None) -> params.Manipulator:

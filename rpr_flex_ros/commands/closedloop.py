@@ -116,7 +116,8 @@ def offline(name: str, law: str, duration: float, extra: list[str]):
     from ..control.laws import Controller
     from ..control.loop import closed_loop
     from ..model import params
-    m = params.load(name, dict(params.parse_override(o) for o in
+    from ..schema import parse_override
+    m = params.load(name, dict(parse_override(o) for o in
                                extra + ["actuation.mode=effort"]))
     return m, closed_loop(m, Controller(m, law, rate=RATE), duration, RATE)
 

@@ -5,9 +5,8 @@ import sys
 
 import numpy as np
 
-from .. import output
+from .. import output, schema
 from ..errors import RprFlexError
-from ..model import params
 from . import add_model_args, examples, model_from_args
 from .argtypes import number, path
 
@@ -73,7 +72,7 @@ def run(args) -> int:
     if args.controller:
         from ..control.laws import Controller, gains_from
         from ..control.loop import closed_loop
-        gains = gains_from(dict(params.parse_override(g) for g in args.gains))
+        gains = gains_from(dict(schema.parse_override(g) for g in args.gains))
         res = closed_loop(m, Controller(m, args.controller, gains, rate=args.rate), args.duration,
                           args.rate)
     else:

@@ -26,10 +26,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import schema
 from ..errors import ParameterError
 from ..model import params
 from ..model.kinematics import tip_deflections
-from ..model.params import Manipulator, _p
+from ..model.params import Manipulator
+from ..schema import field
 from ..model.trajectory import Plan
 from .reference import Table
 
@@ -39,21 +41,21 @@ LAWS = ("pd", "tip")
 @dataclass(frozen=True)
 class Gains:
     """Gains of both laws, per joint kind (the rigid 3-RPR tuned: about 30 Hz joint loops)."""
-    kp_rho: float = _p("N/m", "position gain of rho_i", 0.0, 1e7, default=2.0e4)
-    kd_rho: float = _p("N s/m", "rate gain of rho_i", 0.0, 1e5, default=2.0e2)
-    kp_theta: float = _p("N m/rad", "position gain of theta_i", 0.0, 1e6, default=2.0e2)
-    kd_theta: float = _p("N m s/rad", "rate gain of theta_i", 0.0, 1e4, default=2.0)
-    kp_phi: float = _p("N m/rad", "position gain of phi_p", 0.0, 1e6, default=2.0e1)
-    kd_phi: float = _p("N m s/rad", "rate gain of phi_p", 0.0, 1e4, default=0.2)
-    alpha: float = _p("-", "law tip: share of the position error measured at the platform",
-                      0.0, 1.0, default=1.0)
-    beta: float = _p("-", "law tip: share of the rate error measured at the platform", 0.0,
-                     1.0, default=0.5)
+    kp_rho: float = field("N/m", "position gain of rho_i", 0.0, 1e7, default=2.0e4)
+    kd_rho: float = field("N s/m", "rate gain of rho_i", 0.0, 1e5, default=2.0e2)
+    kp_theta: float = field("N m/rad", "position gain of theta_i", 0.0, 1e6, default=2.0e2)
+    kd_theta: float = field("N m s/rad", "rate gain of theta_i", 0.0, 1e4, default=2.0)
+    kp_phi: float = field("N m/rad", "position gain of phi_p", 0.0, 1e6, default=2.0e1)
+    kd_phi: float = field("N m s/rad", "rate gain of phi_p", 0.0, 1e4, default=0.2)
+    alpha: float = field("-", "law tip: share of the position error measured at the platform",
+                         0.0, 1.0, default=1.0)
+    beta: float = field("-", "law tip: share of the rate error measured at the platform",
+                        0.0, 1.0, default=0.5)
 
 
 def gains_from(values: dict) -> Gains:
     """Gains from a {name: value} mapping (YAML, --gain), validated like the manipulator."""
-    return params._build(Gains, dict(values), "gains")
+    return schema.build(Gains, dict(values), "gains")
 
 
 @dataclass(frozen=True)

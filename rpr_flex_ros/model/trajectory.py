@@ -14,8 +14,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from .. import schema
 from . import _clib as C
-from .params import Manipulator, Trajectory, replace_trajectory
+from .params import Manipulator, Trajectory
 
 # called on every interval of the stepping API: arrays checked here, passed as addresses
 _P, _D, _L = C.VOIDP, C.DBL, C.LONG
@@ -250,7 +251,7 @@ class Plan:
         start = max(start, self.settled)
         theta0 = self._phase(start)
         change = Change(start, blend_time, self.trajectory,
-                        replace_trajectory(self.trajectory, **fields),
+                        schema.replace(self.trajectory, "trajectory", **fields),
                         theta0)
         return Plan(self.m, self.changes + (change,))
 

@@ -20,10 +20,9 @@ import time
 import numpy as np
 from rclpy.node import Node
 
-from .. import topics
+from .. import schema, topics
 from ..control.laws import Controller, Measurement, gains_from
 from ..errors import ParameterError, WorkspaceError
-from ..model import params
 from ..model.trajectory import Plan
 from . import messages, parameters, process, qos
 from .preview import identity
@@ -39,7 +38,7 @@ class ControllerNode(Node):
         v = parameters.declare(self, parameters.CONTROLLER)
         self.m = parameters.manipulator(v, {"actuation.mode": "effort"},
                                         modes=v["modes"])
-        gains = gains_from(dict(params.parse_override(g) for g in v["gains"] or ()))
+        gains = gains_from(dict(schema.parse_override(g) for g in v["gains"] or ()))
         self.rate = v["publish_rate"]
         self.law = Controller(self.m, v["law"], gains, rate=self.rate)
         self.pub = self.create_publisher(messages.message_type(topics.EFFORT_COMMAND),

@@ -22,6 +22,7 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
 from rclpy.exceptions import ParameterException
 from rclpy.parameter import Parameter
 
+from .. import schema
 from ..errors import ParameterError
 from ..model import params
 from ..model.trajectory import Plan
@@ -81,12 +82,7 @@ class Spec:
 
 def _model_field(key: str) -> tuple[dataclasses.Field, object]:
     """The dataclass field of a dotted manipulator key and its type."""
-    cls, found = params.Manipulator, None
-    for part in key.split("."):
-        found = {f.name: f for f in dataclasses.fields(cls)}[part]
-        tp = typing.get_type_hints(cls)[part]
-        cls = tp
-    return found, tp
+    return schema.lookup(params.Manipulator, key)
 
 
 def model_spec(name: str, key: str, live: bool = False, fixed: str = MODEL,
@@ -284,7 +280,7 @@ def manipulator(values: dict[str, object], extra: dict[str, object] | None = Non
                 modes: int | None = None) -> params.Manipulator:
     """The validated Manipulator named by the shared parameters, with overrides applied,
     then extra ({dotted key: value}, e.g. model_values)."""
-    overrides = dict(params.parse_override(text) for text in values.get("overrides") or ())
+    overrides = dict(schema.parse_override(text) for text in values.get("overrides") or ())
     overrides.update(extra or {})
     return params.load(values["manipulator"], overrides, modes)
 

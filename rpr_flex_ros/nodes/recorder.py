@@ -18,12 +18,11 @@ import time
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from .. import topics
+from .. import schema, topics
 from ..bag.writer import (COMPRESSION, CONTROL_RECORD, PACKAGE_RECORD, BagWriter,
                           control_metadata, package_metadata, qos_yaml)
 from ..control.laws import gains_from
 from ..errors import ParameterError
-from ..model import params
 from . import parameters, process
 from .messages import message_class
 from .parameters import Spec
@@ -76,7 +75,7 @@ class Recorder(Node):
         package = package_metadata(p["manipulator"], m.to_dict()) if m else package_metadata()
         control = None
         if m and m.effort_mode:  # every gain recorded: the given ones over the defaults
-            gains = gains_from(dict(params.parse_override(g) for g in p["gains"] or ()))
+            gains = gains_from(dict(schema.parse_override(g) for g in p["gains"] or ()))
             control = control_metadata(p["sync"], p["law"], dataclasses.asdict(gains))
         self.wanted = self._topic_list(p["topics"])  # before a bag exists
         # the gate waits for a controller's topics only where one is expected (effort mode)

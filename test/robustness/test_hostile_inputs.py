@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from rpr_flex_ros import cli
+from rpr_flex_ros import cli, schema
 from rpr_flex_ros.errors import ParameterError
 from rpr_flex_ros.model import params
 
@@ -150,7 +150,7 @@ def test_override_through_a_non_mapping_is_a_parameter_error(tmp_path, case, one
 @pytest.mark.parametrize("value", [FLOW_BOMB, "&a [*a]", "[" * 5000 + "]" * 5000])
 def test_hostile_set_value_is_refused_before_expansion(value):
     with pytest.raises(ParameterError, match="aliases|recursive|nested"):
-        params.parse_override(f"name={value}")
+        schema.parse_override(f"name={value}")
 
 
 @pytest.mark.parametrize("key, words", [("1", "override key"), ("null", "override key"),
