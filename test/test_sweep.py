@@ -126,7 +126,7 @@ def test_killed_sweep_resumes_without_recomputing(tmp_path):
     ({"axes": {"platform.mass": []}}, ParameterError, "axis 'platform.mass' is empty"),
     ({"axes": {"trajectory.centre": [[0.3, 0.3]]}}, WorkspaceError, "leaves the workspace"),
     ({"axes": {"link.diameter": [-0.01]}}, ParameterError, "link.diameter = -0.01 m is out of range"),
-    ({"metrics": ["max_deviation_m"]}, ParameterError, "unknown metric 'max_deviation_m'"),
+    ({"metrics": ["max_deviation_m"]}, ParameterError, "= 'max_deviation_m' is not one of: "),
     ({"window": 0.2}, ParameterError, "window = 0.2 s exceeds duration = 0.05 s"),
     ({"manipulator": ["1rpr"]}, ParameterError, "unknown key 'manipulator'"),
 ])

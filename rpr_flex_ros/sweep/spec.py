@@ -11,28 +11,47 @@
       trajectory.frequency: {start: 2, stop: 30, step: 1}
     metrics: [max_deviation_mm, first_natural_frequency_Hz]   # default: all
 
-Every point's parameter set is loaded through params.load (unknown keys and ranges) and its
-trajectory through kinematics.check_trajectory (workspace) here, so a bad SPEC fails with
-one line naming the point before any work.
+The file's own keys are a schema dataclass (File: types, ranges, choices, unknown keys), its
+samples are bounded by solver.check_samples, every point's parameter set is loaded through
+params.load (unknown keys and ranges) and its trajectory through kinematics.check_trajectory
+(workspace) here, so a bad SPEC fails with one line naming the point before any work.
 """
 from __future__ import annotations
 
 import hashlib
 import json
-import math
+import typing
 from dataclasses import dataclass
 from pathlib import Path
 
-from .. import inputs
+from .. import inputs, schema
 from ..errors import ParameterError, RprFlexError, quote
 from ..model import params
 from ..model.kinematics import check_trajectory
-from ..model.solver import MAX_SAMPLES
+from ..model.solver import check_samples
+from ..schema import field
 from . import grid
 from .task import METRICS, Task
 
-KEYS = {"name", "description", "manipulators", "duration", "rate", "window", "set", "axes",
-        "metrics"}
+
+@dataclass(frozen=True)
+class File:
+    """The keys of a SPEC file (see the module's docstring), before the grid is expanded."""
+    manipulators: tuple[str, ...] = field("-", "names (1rpr, ...) or manipulator YAML paths, "
+                                          "relative to the SPEC file", nonempty=True)
+    duration: float = field("s", "simulated from t = 0", 0.0, lo_open=True)
+    rate: float = field("Hz", "output samples per second (peaks are read on this grid)", 0.0,
+                        lo_open=True)
+    window: typing.Optional[float] = field("s", "metric window; null = duration", 0.0,
+                                           lo_open=True, default=None)
+    name: str = field("-", "study name (default: the file's stem)", default="")
+    description: str = field("-", "free text for the report", default="")
+    set: typing.Optional[dict] = field("-", "fixed overrides for every point (dotted keys)",
+                                       default=None)
+    axes: typing.Optional[dict] = field("-", "dotted parameter keys -> values (grid.py)",
+                                        default=None)
+    metrics: typing.Optional[tuple[str, ...]] = field(
+        "-", "the metrics to record; null = all", default=None, choices=METRICS, nonempty=True)
 
 
 @dataclass(frozen=True)
@@ -61,14 +80,6 @@ class Spec:
     source: dict  # the SPEC as read, for the report and the output directory
 
 
-def _positive(data: dict, key: str, where: str, unit: str) -> float:
-    value = data.get(key)
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
-            or value <= 0:
-        raise ParameterError(f"{where}: '{key}' must be a number > 0 {unit}, got {quote(value)}")
-    return float(value)
-
-
 def task_key(task: Task) -> str:
     text = json.dumps([task.params, task.duration, task.rate, task.window, task.metrics],
                       sort_keys=True)
@@ -87,41 +98,22 @@ def from_dict(data, where: str = "SPEC", base_dir: Path | None = None) -> Spec:
     """Validated Spec with every point expanded and checked (ParameterError/WorkspaceError)."""
     if not isinstance(data, dict):
         raise ParameterError(f"{where}: expected a mapping at the top level")
-    unknown = [key for key in data if key not in KEYS]
-    if unknown:
-        raise ParameterError(f"{where}: unknown key {quote(unknown[0])} "
-                             f"(known: {', '.join(sorted(KEYS))})")
-    for key in ("name", "description"):
-        if not isinstance(data.get(key, ""), str):
-            raise ParameterError(f"{where}: '{key}' must be a string, got {quote(data[key])}")
-    names = data.get("manipulators")
-    if not isinstance(names, list) or not names or not all(isinstance(n, str) for n in names):
-        raise ParameterError(f"{where}: 'manipulators' must be a non-empty list of names or paths")
+    try:
+        f = schema.build(File, data)
+        duration, rate = f.duration, f.rate
+        window = duration if f.window is None else f.window
+        if window > duration:
+            raise ParameterError(f"window = {window:g} s exceeds duration = {duration:g} s")
+        if round(check_samples(duration, rate)) < 1:
+            raise ParameterError(f"duration = {duration:g} s holds no sample at {rate:g} Hz")
+    except RprFlexError as exc:
+        raise type(exc)(f"{where}: {exc}") from None
+    names = list(f.manipulators)
     if base_dir is not None:  # relative manipulator paths are relative to the SPEC file
         names = [n if n in params.NAMED or Path(n).is_absolute() else str(base_dir / n)
                  for n in names]
-    duration = _positive(data, "duration", where, "s")
-    rate = _positive(data, "rate", where, "Hz")
-    window = _positive(data, "window", where, "s") if "window" in data else duration
-    if window > duration:
-        raise ParameterError(f"{where}: window = {window:g} s exceeds duration = {duration:g} s")
-    if duration * rate > MAX_SAMPLES:
-        raise ParameterError(f"{where}: duration x rate = {duration * rate:g} samples per point "
-                             f"exceeds the limit of {MAX_SAMPLES:g} held in memory")
-    if round(duration * rate) < 1:
-        raise ParameterError(f"{where}: duration = {duration:g} s holds no sample at {rate:g} Hz")
-    fixed = data.get("set") or {}
-    axes_raw = data.get("axes") or {}
-    for key, value in (("set", fixed), ("axes", axes_raw)):
-        if not isinstance(value, dict):
-            raise ParameterError(f"{where}: '{key}' must be a mapping of dotted keys")
-    metrics = data.get("metrics", list(METRICS))
-    if not isinstance(metrics, list) or not metrics:
-        raise ParameterError(f"{where}: 'metrics' must be a non-empty list")
-    for name in metrics:
-        if name not in METRICS:
-            raise ParameterError(f"{where}: unknown metric {quote(name)} "
-                                 f"(known: {', '.join(METRICS)})")
+    fixed, axes_raw = f.set or {}, f.axes or {}
+    metrics = list(f.metrics or METRICS)
     overlap = [key for key in fixed if key in axes_raw]
     if overlap:
         raise ParameterError(f"{where}: {quote(overlap[0])} is both in 'set' and in 'axes'")
@@ -150,7 +142,7 @@ def from_dict(data, where: str = "SPEC", base_dir: Path | None = None) -> Spec:
                                      f"{_describe(seen[key])}")
             seen[key] = values
             points.append(Point(len(points), label, values, task, key))
-    return Spec(str(data.get("name") or where), str(data.get("description") or ""),
+    return Spec(f.name or where, f.description,
                 tuple(_label(n) for n in names), duration, rate, window, dict(fixed), axes,
                 tuple(metrics), tuple(points), data)
 

@@ -110,7 +110,7 @@ def _spec(tmp_path, axes, **extra) -> Path:
      ["2 x 1000 x 1000 = 2000000 points", "limit of 100000"]),
     ({"platform.mass": {"start": 0.1, "stop": 1.0, "step": 1e-12}}, {},
      ["9e+11 values", "limit of 100000"]),
-    ({"platform.mass": [0.5]}, {"rate": 1e12}, ["samples per point", "limit of 1e+06"]),
+    ({"platform.mass": [0.5]}, {"rate": 1e12}, ["output samples", "limit of 1e+06"]),
 ])
 def test_sweep_grid_is_bounded_before_expansion(tmp_path, axes, extra, fragments):
     assert_refused(rpr_flex("sweep", _spec(tmp_path, axes, **extra), "-o", tmp_path / "out",

@@ -167,12 +167,12 @@ SPEC_FILES = {
                                          "aliases"),
     "billion laughs as axis values": (
         (SPEC + "axes:\n  platform.mass: " + FLOW_BOMB + "\n").encode(), "aliases"),
-    "a name that is a list": ((SPEC + "name: [a, b]\n").encode(), "must be a string"),
+    "a name that is a list": ((SPEC + "name: [a, b]\n").encode(), "name: expected a string"),
     "2 MiB file": ((SPEC + "#" * (2 << 20) + "\n").encode(), "KiB limit"),
     "random bytes": (random.Random(6).randbytes(2000), "not UTF-8"),
     "Latin-1 text": ((SPEC + "description: caf\u00e9\n").encode("latin-1"), "not UTF-8"),
     "a 600 KB metric name": ((SPEC + "metrics: [" + "m" * 600_000 + "]\n").encode(),
-                             "unknown metric"),
+                             "is not one of"),
     "keys of mixed types": ((SPEC + "1: 2\n").encode(), "unknown key"),
 }
 
