@@ -1,11 +1,13 @@
 """The schema module: one set of validators for every settings class (manipulator, gains,
-sweep SPEC)."""
+sweep SPEC) and for the command line's ranges."""
+import argparse
 import dataclasses
 import typing
 
 import pytest
 
 from rpr_flex_ros import schema
+from rpr_flex_ros.commands.argtypes import number
 from rpr_flex_ros.errors import ParameterError
 from rpr_flex_ros.schema import field
 
@@ -64,3 +66,12 @@ def test_overrides_and_replace_check_like_build():
     f, tp = schema.lookup(Outer, "inner.gap")
     assert (f.metadata["unit"], f.metadata["lo"], tp) == ("m", 0.0, float)
 
+
+def test_the_command_line_and_the_files_share_the_range_message():
+    # argparse's option and a settings field with the same limit say the same words
+    with pytest.raises(argparse.ArgumentTypeError) as cli:
+        number(0.0, lo_open=True, unit="m")("0")
+    with pytest.raises(ParameterError) as file:
+        schema.build(Inner, {"gap": 0})
+    assert str(cli.value) == "0 m is out of range: must be > 0 m"
+    assert str(file.value) == "gap = 0.0 m is out of range: must be > 0 m"

@@ -1,6 +1,7 @@
 """argparse type functions: every option value of `rpr-flex` is checked here, as it is parsed,
 so NaN, infinities, out-of-range numbers and empty paths end in exit 2 with one line
-("argument --rate: inf is not a finite number") before any work or allocation."""
+("argument --rate: inf is not a finite number") before any work or allocation. Only the
+parsing of a command-line text is here; ranges are checked by schema.check_range."""
 from __future__ import annotations
 
 import argparse
@@ -8,19 +9,16 @@ import math
 import re
 from pathlib import Path
 
-
-def _fmt(value) -> str:
-    return f"{value:g}" if isinstance(value, float) else str(value)
+from .. import schema
+from ..errors import ParameterError
 
 
 def _in_range(value, text: str, lo, hi, lo_open: bool, unit: str):
-    unit = f" {unit}" if unit else ""
-    if lo is not None and (value < lo or (lo_open and value == lo)):
-        raise argparse.ArgumentTypeError(
-            f"{text}{unit} is out of range: must be {'>' if lo_open else '>='} {_fmt(lo)}{unit}")
-    if hi is not None and value > hi:
-        raise argparse.ArgumentTypeError(
-            f"{text}{unit} is out of range: must be <= {_fmt(hi)}{unit}")
+    """value, or argparse's error with the schema's range message (one range style)."""
+    try:
+        schema.check_range(value, lo, hi, lo_open=lo_open, unit=unit, what=text)
+    except ParameterError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
     return value
 
 
