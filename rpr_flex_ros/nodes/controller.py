@@ -27,8 +27,8 @@ from ..model import params
 from ..model.trajectory import Plan
 from . import messages, parameters, process, qos
 from .preview import identity
-from .simulator import POLL
-from .stop import Stop
+from .stop import POLL, Stop
+from .waiting import NOTICE
 
 NAME = "controller_node"
 
@@ -88,7 +88,7 @@ class ControllerNode(Node):
             plan.check_reachable()
         except (ValueError, ParameterError, WorkspaceError) as exc:
             log.error(f"ignoring {topics.TRAJECTORY_CHANGES.name}: {exc}",
-                      throttle_duration_sec=process.NOTICE)
+                      throttle_duration_sec=NOTICE)
             return
         with self.lock:
             new = plan.changes[len(self.law.plan.changes):] \

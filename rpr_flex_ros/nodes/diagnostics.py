@@ -13,7 +13,7 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from std_msgs.msg import Header
 
-from . import control as ctl
+from . import sim_control as ctl
 
 PERIOD = 1.0          # s of wall time between two statuses
 RTF_TOLERANCE = 0.05  # achieved below (1 - this) x target is WARN: pacing sleeps jitter by ~ms

@@ -25,9 +25,9 @@ from rclpy.signals import SignalHandlerOptions
 
 from ..errors import RprFlexError
 from .stop import POLL, Stop
+from .waiting import polled, wait
 
 EXIT_ERROR = 2
-NOTICE = 5.0  # s of waiting between two log lines about it
 DISCOVERY_SETTLE = 0.5  # s from a node's creation to its t = 0: time to discover subscribers
 MATCH_TIMEOUT = 2.0  # s for a discovered subscriber to match before t = 0
 ACK_TIMEOUT = Duration(seconds=5.0)  # for the last samples to reach their subscribers
@@ -38,14 +38,10 @@ def wait_for_subscribers(node, pub, count: int, stop: Stop, hint: str = "",
     """Block until pub has count matched subscriptions (counted on the writer's side, so a
     reliable sample published then reaches them) or enough() is true; False if a stop came
     first. The wait is logged at once and again every NOTICE seconds, with hint."""
-    waited = 0
-    while pub.get_subscription_count() < count and not enough() and not stop.requested:
-        if waited % round(NOTICE / POLL) == 0:
-            have = pub.get_subscription_count()
-            node.get_logger().info(f"{'still ' if waited else ''}waiting for {count} "
-                                   f"subscriber(s) of {pub.topic_name} (have {have}){hint}")
-        time.sleep(POLL)
-        waited += 1
+    wait(polled(lambda: pub.get_subscription_count() >= count or enough()),
+         lambda: stop.requested, node.get_logger().info,
+         lambda again: f"{'still ' if again else ''}waiting for {count} subscriber(s) of "
+                       f"{pub.topic_name} (have {pub.get_subscription_count()}){hint}")
     return not stop.requested
 
 

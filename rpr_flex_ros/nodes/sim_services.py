@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from rclpy.callback_groups import ReentrantCallbackGroup
 
-from . import control as ctl
+from . import sim_control as ctl
 
 INTERFACES = "simulation_interfaces"
 STD_SRVS = "std_srvs"

@@ -7,7 +7,7 @@ stands still by design) from "gone" (no state, or quitting): every peer timeout
 from __future__ import annotations
 
 from .. import topics
-from . import control as ctl
+from . import sim_control as ctl
 from . import messages, qos
 
 

@@ -1,6 +1,7 @@
-"""Lockstep's one-controller check in-process, on a graph that is still being discovered:
-rmw reports a publisher whose node it has not yet learnt as _NODE_NAME_UNKNOWN_. Seen in
-CI: the exit-2 line named `_NODE_NAMESPACE_UNKNOWN_/_NODE_NAME_UNKNOWN_` for /ctrl_a."""
+"""Lockstep's one-controller check (drive.effort.Lockstep.check_peers) in-process, on a
+graph that is still being discovered: rmw reports a publisher whose node it has not yet
+learnt as _NODE_NAME_UNKNOWN_. Seen in CI: the exit-2 line named
+`_NODE_NAMESPACE_UNKNOWN_/_NODE_NAME_UNKNOWN_` for /ctrl_a."""
 from __future__ import annotations
 
 from types import SimpleNamespace
@@ -10,6 +11,7 @@ import rclpy
 
 from rpr_flex_ros.errors import PeerError
 from rpr_flex_ros.nodes import simulator
+from rpr_flex_ros.nodes.drive import effort
 from rpr_flex_ros.ros_env import ros_env
 
 
@@ -17,7 +19,7 @@ def info(name: str):
     return SimpleNamespace(node_name=name, node_namespace="/")
 
 
-UNKNOWN = SimpleNamespace(node_name=simulator.UNKNOWN_NODE,
+UNKNOWN = SimpleNamespace(node_name=effort.UNKNOWN_NODE,
                           node_namespace="_NODE_NAMESPACE_UNKNOWN_")
 
 
@@ -49,20 +51,20 @@ def test_a_publisher_seen_before_its_node_is_named_once_discovered(node, monkeyp
                   [info("ctrl_a"), info("ctrl_b")])
     with pytest.raises(PeerError, match=r"^lockstep: 2 nodes publish /rpr/effort_command "
                                         r"\(/ctrl_a, /ctrl_b\): one controller per loop"):
-        node._check_one_controller()
+        node.source.check_peers()
     assert len(looks) == 3
 
 
 def test_two_unnamed_publishers_are_two(node, monkeypatch):
     # never named within NAME_WAIT: each unknown endpoint counts (a set of names would
     # make them one, and the check would pass)
-    monkeypatch.setattr(simulator, "NAME_WAIT", 0.2)
+    monkeypatch.setattr(effort, "NAME_WAIT", 0.2)
     graph(node, monkeypatch, [UNKNOWN, UNKNOWN])
     with pytest.raises(PeerError, match=r"2 nodes publish /rpr/effort_command \(a node not "
                                         r"yet named, a node not yet named\)"):
-        node._check_one_controller()
+        node.source.check_peers()
 
 
 def test_one_controller_passes(node, monkeypatch):
     graph(node, monkeypatch, [UNKNOWN], [info("ctrl_a")])
-    node._check_one_controller()  # no error: one node, named on the second look
+    node.source.check_peers()  # no error: one node, named on the second look

@@ -1,10 +1,10 @@
-"""The play / pause / step / reset state machine (nodes.control), with a loop thread that
+"""The play / pause / step / reset state machine (nodes.sim_control), with a loop thread that
 counts samples as the simulator's does: the requests' semantics without a ROS graph."""
 import threading
 
 import pytest
 
-from rpr_flex_ros.nodes import control as ctl
+from rpr_flex_ros.nodes import sim_control as ctl
 
 
 class Loop:

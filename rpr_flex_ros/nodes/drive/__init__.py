@@ -1,0 +1,17 @@
+"""simulator_node's drive sources (source.py: the interface), one class per source."""
+from __future__ import annotations
+
+from .effort import Free, Lockstep
+from .reference import Internal, TopicPreview
+from .source import Command, DriveSource
+
+
+def make(node, values: dict) -> DriveSource:
+    """The source the node's parameters name (actuation, sync, reference_source)."""
+    if node.m.effort_mode:
+        return (Lockstep(node) if values["sync"] == "lockstep"
+                else Free(node, values["effort_timeout"]))
+    return TopicPreview(node) if values["reference_source"] == "topic" else Internal()
+
+
+__all__ = ["Command", "DriveSource", "make"]

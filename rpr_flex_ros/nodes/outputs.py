@@ -1,0 +1,74 @@
+"""simulator_node's state topics: one sample, published in one place (a new output joins
+here). The messages are made once and refilled for every sample; the node holds no physics,
+so what a topic carries is computed by the model (kinematics) from the sample's state."""
+from __future__ import annotations
+
+import numpy as np
+
+from .. import topics
+from ..errors import IntegrationError
+from ..model.kinematics import Layout, deformed_links, platform_corners, tip_deflections
+from ..model.solver import Result
+from . import messages, qos
+
+
+class SampleOutputs:
+    def __init__(self, node, m, rate: float) -> None:
+        self.m, self.rate = m, rate
+        names = {topics.JOINT_STATES: topics.joint_names(m.n),
+                 topics.MODAL_STATES: topics.modal_names(m.n, m.r),
+                 topics.TIP_DEFLECTION: topics.link_names(m.n)}
+        self.pub = {t: node.create_publisher(messages.message_type(t), t.relative,
+                                             qos.publisher(t))
+                    for t in topics.SIMULATOR_TOPICS}
+        self.msg = {t: messages.new(t, names.get(t, ())) for t in topics.SIMULATOR_TOPICS
+                    if t is not topics.MARKERS}  # refilled for every sample
+        self.marker_msg = None  # made from the first marker sample, then refilled
+        self.marker_every = 0   # every marker_every-th sample carries markers (0: none)
+        lay = Layout(m.n, m.r)  # where each published joint sits in X, found once
+        self.joints = np.array(messages.joint_indices(lay))
+        self.modal = slice(lay.eta(0).start, lay.size)
+        if m.effort_mode:
+            self.effort_slots = [topics.joint_names(m.n).index(j) for j in m.actuated]
+
+    def set_marker_rate(self, rate: float) -> None:
+        self.marker_every = max(1, round(self.rate / rate)) if rate > 0 else 0
+
+    def check(self, k: int, res: Result) -> None:
+        """IntegrationError for a sample with a NaN or inf anywhere (before any of it goes
+        out)."""
+        if not np.isfinite(res.x[0].sum() + res.xd[0].sum() + res.actuator[0].sum()):
+            raise IntegrationError(f"non-finite state at t = {k / self.rate:g} s; nothing "
+                                   "published for it")
+
+    def clock(self, t_ns: int) -> None:
+        self.pub[topics.CLOCK].publish(messages.set_clock(self.msg[topics.CLOCK], t_ns))
+
+    def publish(self, k: int, res: Result, clock: bool = True) -> None:
+        """Sample k on every state topic (a lockstep controller's inputs first: it computes
+        while the rest goes out); clock False: its /clock went out before."""
+        x, xd, act = res.x[0], res.xd[0], res.actuator[0]
+        m, pub, msg, joints, modal = self.m, self.pub, self.msg, self.joints, self.modal
+        t_ns = messages.sample_ns(k, self.rate)
+        effort = np.zeros(len(joints))
+        if m.effort_mode:  # the applied (saturated) efforts
+            effort[self.effort_slots] = act
+        else:  # force on rho_d (N), torque on theta_d (N m), torque holding phi_p (N m)
+            d = m.driven_chain - 1
+            effort[d], effort[m.n + d], effort[-1] = act
+        tip, tip_rate = tip_deflections(m, np.stack([x, xd]))  # Result.tip_*, in one call
+        for topic, *values in (
+                (topics.JOINT_STATES, x[joints], xd[joints], effort),
+                (topics.TIP_DEFLECTION, tip, tip_rate),
+                (topics.MODAL_STATES, x[modal], xd[modal])):
+            pub[topic].publish(messages.set_joint_state(msg[topic], t_ns, *values))
+        if clock:
+            self.clock(t_ns)
+        pub[topics.PLATFORM_POSE].publish(messages.set_pose(msg[topics.PLATFORM_POSE], t_ns,
+                                                            *res.pose[0]))
+        if self.marker_every and k % self.marker_every == 0:
+            links, corners = deformed_links(m, x), platform_corners(m, x)
+            if self.marker_msg is None:
+                self.marker_msg = messages.markers(links, corners)
+            pub[topics.MARKERS].publish(messages.set_markers(self.marker_msg, t_ns, links,
+                                                             corners))
