@@ -3,9 +3,10 @@ visible, and the tables Python reads by name are the ones the C files register."
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 
-from rpr_flex_ros.model import _clib, integrator
+from rpr_flex_ros.model import _clib, integrator, params, solver
 from rpr_flex_ros.model.kinematics import Layout
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -43,3 +44,64 @@ def test_tables_are_read_from_the_kernel():
 def test_an_unknown_method_is_refused():
     with pytest.raises(ValueError, match="unknown integration method 'euler'"):
         integrator.options(1e-6, 1e-6, 1e-9, 100, method="euler")
+
+
+@pytest.mark.parametrize("name", ["1rpr", "3rpr"])
+@pytest.mark.parametrize("actuation", list(_clib.ACTUATIONS))
+@pytest.mark.parametrize("modes", [0, 1, 3, 5])
+def test_the_kernels_layout_is_kinematics_layout(name, actuation, modes):
+    # The C side's index arithmetic (kernel.h's rpr_rho .. rpr_eta, the constraint rows),
+    # exported by rpr_layout, against the Python side's one place of it: equal, for rigid
+    # links (r = 0, the inverse dynamics' model) up to five modes, and both actuation modes.
+    from rpr_flex_ros.model.dynamics import Packed
+    m = params.load(name, {"actuation.mode": actuation}, modes=modes)
+    packed = Packed(m, actuation)
+    c, lay = _clib.layout(packed.address), packed.layout
+    assert c["coordinates"] == lay.size and c["constraints"] == lay.constraints
+    assert c["closure_rows"] == lay.closure_rows.start
+    assert (c["driving_rows"], c["driving"]) == (lay.driving_rows.start, lay.driving)
+    assert c["platform"] == lay.platform.start
+    for i in range(m.n):  # kernel.h: rho_i at RHO + i, theta_i at THETA + i, eta_ij at ETA + i r + j
+        assert (c["rho"] + i, c["theta"] + i) == (lay.rho(i), lay.theta(i))
+        assert c["eta"] + i * m.r == lay.eta(i).start
+
+
+def test_counters_are_named_by_the_kernel():
+    # Result.stats holds every counter the kernel names, and only those; which chain left its
+    # stroke is a field of its own, not a counter.
+    assert list(_clib.STATS)[:3] == ["accepted", "rejected", "evaluations"]
+    assert "stroke_chain" not in _clib.STATS
+    assert "stroke_chain" in dict(_clib.RunIO._fields_)
+    res = solver.simulate(params.load("1rpr", {"solver.method": "radau"}), 0.005, 1000.0)
+    assert set(res.stats) == set(_clib.STATS)
+    assert res.stats["accepted"] >= 5 and res.stats["evaluations"] > res.stats["accepted"]
+    assert res.stats["jacobians"] >= 1 and res.stats["factorisations"] >= 1
+
+
+def test_a_bad_model_is_refused_by_every_entry_point():
+    # An actuation id the kernel does not know (or sizes out of range): each exported function
+    # fails cleanly instead of following a NULL actuation entry.
+    from rpr_flex_ros.model import dynamics
+    m = params.load("1rpr")
+    p = dynamics.Packed(m)
+    lay, y = p.layout, solver.Simulation(m).y
+    ws = np.empty(dynamics.workspace_size(p))
+    for field, value in [("actuation", len(_clib.ACTUATIONS)), ("n", 0), ("driven", 5)]:
+        bad = dynamics.Packed(m)
+        setattr(bad.struct, field, value)
+        bad.layout = lay  # the wrappers size their arrays from it
+        with pytest.raises(RuntimeError, match="status"):
+            _clib.layout(bad.address)
+        with pytest.raises(RuntimeError, match="status"):
+            dynamics.constraints(bad, y[:lay.size], np.zeros((3, 3)), np.empty(lay.constraints),
+                                 np.empty((lay.constraints, lay.size)))
+        with pytest.raises(RuntimeError, match="status"):
+            dynamics.gamma(bad, y[:lay.size], y[lay.size:], np.zeros((3, 3)),
+                           np.empty(lay.constraints))
+        assert not dynamics.accelerations(bad, y, 0.0, np.zeros((3, 3)), np.empty(2 * lay.size),
+                                          np.empty(lay.constraints), ws)
+        assert dynamics.workspace_size(bad) == -1
+        opts = integrator.options(1e-6, 1e-6, 1e-9, 100)
+        with pytest.raises(ValueError, match="unknown to the kernel"):
+            integrator.Grid(bad, opts, 2, integrator.new_memory(p, opts))
+

@@ -4,9 +4,9 @@ of its structs, and the argument checks of the thin wrappers.
 
 The C functions take raw pointers, so every wrapper checks dtype, contiguity and shape first
 (here, cheaply): a wrong array is a TypeError or ValueError, never memory corruption. The
-struct mirrors are checked against the kernel's own sizeof at import, and the status,
-method and actuation names are read from the kernel's tables, so Python holds no copy of
-kernel.h's enums. No compilation happens at run time.
+struct mirrors are checked against the kernel's own sizeof at import, and the names of the
+statuses, methods, actuations, counters and layout entries are read from the kernel's tables,
+so Python holds no copy of kernel.h's enums. No compilation happens at run time.
 """
 from __future__ import annotations
 
@@ -65,27 +65,10 @@ class Reference(ctypes.Structure):
                 ("orientation", _F64)]
 
 
-class RunIO(ctypes.Structure):
-    """rpr_run_io of kernel.h; pointers into arrays the owner (integrator.Grid) keeps."""
-    _fields_ = [("y", _PTR), ("t_grid", _PTR), ("n_grid", _I64), ("drives", _PTR),
-                ("reference", _PTR), ("out_y", _PTR), ("out_lam", _PTR), ("out_res", _PTR),
-                ("workspace", _PTR), ("workspace_size", _I64), ("memory", _PTR),
-                ("memory_size", _I64), ("h", _F64), ("k", _I64), ("stats", _I64 * 6)]
-
-
 def declare(name: str, restype, *argtypes):
     fn = getattr(lib, name)
     fn.restype, fn.argtypes = restype, list(argtypes)
     return fn
-
-
-def _check_layout() -> None:
-    sizes = (LONG * 4)()
-    declare("rpr_struct_sizes", None, ctypes.POINTER(LONG))(sizes)
-    ours = tuple(ctypes.sizeof(s) for s in (Model, RunOptions, RunIO, Reference))
-    if tuple(sizes) != ours:
-        raise ImportError(f"the compiled kernel's structs (sizes {tuple(sizes)}) do not match "
-                          f"_clib.py's mirrors {ours}: rebuild it with `make setup`")
 
 
 def _names(function: str) -> dict[str, int]:
@@ -98,12 +81,43 @@ def _names(function: str) -> dict[str, int]:
     return out
 
 
+STATS = _names("rpr_stat_name")             # counters of a run: accepted, rejected, ...
+LAYOUT = _names("rpr_layout_name")          # entries of rpr_layout: coordinates, rho, ...
+
+
+class RunIO(ctypes.Structure):
+    """rpr_run_io of kernel.h; pointers into arrays the owner (integrator.Grid) keeps."""
+    _fields_ = [("y", _PTR), ("t_grid", _PTR), ("n_grid", _I64), ("drives", _PTR),
+                ("reference", _PTR), ("out_y", _PTR), ("out_lam", _PTR), ("out_res", _PTR),
+                ("workspace", _PTR), ("workspace_size", _I64), ("memory", _PTR),
+                ("memory_size", _I64), ("h", _F64), ("k", _I64),
+                ("stats", _I64 * len(STATS)), ("stroke_chain", _I64)]
+
+
+def _check_layout() -> None:
+    sizes = (LONG * 4)()
+    declare("rpr_struct_sizes", None, ctypes.POINTER(LONG))(sizes)
+    ours = tuple(ctypes.sizeof(s) for s in (Model, RunOptions, RunIO, Reference))
+    if tuple(sizes) != ours:
+        raise ImportError(f"the compiled kernel's structs (sizes {tuple(sizes)}) do not match "
+                          f"_clib.py's mirrors {ours}: rebuild it with `make setup`")
+
+
 _check_layout()
 STATUS = _names("rpr_status_name")          # ok, singular, ..., no_memory, bad_option
 METHODS = _names("rpr_method_name")         # integrators: dop853, ...
 ACTUATIONS = _names("rpr_actuation_name")   # actuation modes: prescribed, ...
 _rows = declare("rpr_actuation_rows", LONG, LONG)
 ACTUATION_ROWS = {name: int(_rows(i)) for name, i in ACTUATIONS.items()}  # driving rows
+_layout = declare("rpr_layout", LONG, VOIDP, ctypes.POINTER(LONG))
+
+
+def layout(model_address: int) -> dict[str, int]:
+    """The kernel's layout of a model's vectors ({LAYOUT name: index or count}), for the test
+    against kinematics.Layout."""
+    out = (LONG * len(LAYOUT))()
+    check_status(_layout(model_address, out), "layout")
+    return {name: int(out[i]) for name, i in LAYOUT.items()}
 
 
 def check_status(status: int, what: str) -> None:

@@ -89,7 +89,7 @@ class Packed:
 _F, _FW, _D, _L, _P = C.F64, C.F64W, C.DBL, C.LONG, C.VOIDP
 _constraints = C.declare("rpr_constraints", _L, _P, _F, _F, _FW, _FW)
 _mass_and_forces = C.declare("rpr_mass_and_forces", _L, _P, _F, _F, _D, _FW, _FW)
-_gamma = C.declare("rpr_gamma", None, _P, _F, _F, _F, _FW)
+_gamma = C.declare("rpr_gamma", _L, _P, _F, _F, _F, _FW)
 _workspace_size = C.declare("rpr_accelerations_workspace", _L, _P)
 _accelerations = C.declare("rpr_accelerations", C.INT, _P, _F, _D, _F, _FW, _FW, _FW)
 _closure_residual = C.declare("rpr_closure_residual", _L, _P, _F, _F, C.DBLP)
@@ -116,8 +116,10 @@ def constraints(p: Packed, q, drv, phi, jac):
     """Phi(q, t) into phi (2n+3) and Phi_q into jac (2n+3, N); drv rows = drive pos, vel, acc
     of (rho_d, theta_d, phi_p) at t. Returns N."""
     N, mc = p.layout.size, p.layout.constraints
-    return int(_constraints(p.address, C.arg_in(q, "q", N), _drv(drv),
-                            C.arg_out(phi, "phi", mc), C.arg_out(jac, "jac", shape=(mc, N))))
+    C.check_status(_constraints(p.address, C.arg_in(q, "q", N), _drv(drv),
+                                C.arg_out(phi, "phi", mc), C.arg_out(jac, "jac", shape=(mc, N))),
+                   "constraints")
+    return N
 
 
 def mass_and_forces(p: Packed, q, qd, t, mass, force):
@@ -143,15 +145,16 @@ def systems(p: Packed, q, qd, t):
         aq, aqd, am, af, aj = (a + k * s for a, s in zip(rows, steps))
         C.check_status(_mass_and_forces_at(p.address, aq, aqd, float(t[k]), am, af),
                        "mass_and_forces")
-        _constraints_at(p.address, aq, C.addr(drv), C.addr(phi), aj)
+        C.check_status(_constraints_at(p.address, aq, C.addr(drv), C.addr(phi), aj),
+                       "constraints")
     return mass, force, jac
 
 
 def gamma(p: Packed, q, qd, drv, out):
     """Right side of Phi_q q'' = gamma: minus the velocity-quadratic part of Phi''."""
     N = p.layout.size
-    _gamma(p.address, C.arg_in(q, "q", N), C.arg_in(qd, "qd", N), _drv(drv),
-           C.arg_out(out, "out", p.layout.constraints))
+    C.check_status(_gamma(p.address, C.arg_in(q, "q", N), C.arg_in(qd, "qd", N), _drv(drv),
+                          C.arg_out(out, "out", p.layout.constraints)), "gamma")
 
 
 def workspace_size(p: Packed) -> int:

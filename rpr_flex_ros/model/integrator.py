@@ -44,7 +44,7 @@ _P = C.VOIDP
 _run = C.declare("rpr_run", C.LONG, _P, _P, _P)
 _run_workspace = C.declare("rpr_run_workspace", C.LONG, _P, _P)
 _run_memory = C.declare("rpr_run_memory", C.LONG, _P, _P)
-STATS = ("accepted", "rejected", "evaluations", "stroke_chain", "factorisations", "jacobians")
+STATS = C.STATS  # the kernel's counters by name: accepted, rejected, evaluations, ...
 
 
 def options(rtol: float, atol: float, max_residual: float, max_steps: int,
@@ -99,7 +99,7 @@ class Grid:
         """Integrate from t[0] through every t[k], starting with step h. Fills out_y[k],
         out_lam[k], out_res[k] for k >= 1 (row 0 is the caller's), leaves y at the last state
         reached and in io: k (last completed grid index), h (the step to continue with),
-        stats (STATS). Returns the status (STATUS)."""
+        stats (indexed by STATS), stroke_chain. Returns the status (STATUS)."""
         self.io.h = h
         return _run(*self._args)
 

@@ -21,7 +21,6 @@ from .params import Manipulator
 from .trajectory import driving, reference_struct
 
 MAX_STEPS_PER_INTERVAL = 200_000
-STAT_KEYS = ("accepted", "rejected", "evaluations", "factorisations", "jacobians")
 MAX_SAMPLES = 1_000_000  # output times of one batch run held in memory (~0.6 GB for the 3-RPR)
 DriveSample = tuple  # (pos (3,), vel (3,), acc (3,)) of (rho_d, theta_d, phi_p)
 
@@ -153,7 +152,7 @@ class Simulation:
             self.limits = (np.array(m.actuation.limits) if m.actuation.limits
                            else np.full(count, np.inf))
         self.h = 1e-5
-        self.stats = dict.fromkeys(STAT_KEYS, 0)
+        self.stats = dict.fromkeys(integrator.STATS, 0)
         self.multipliers = np.empty(self.packed.layout.constraints)
         integrator.state_derivative(self.packed, self.y, self.t, self.drive, self.multipliers)
         self.stepper = integrator.Grid(self.packed, self.options, 2,
@@ -273,22 +272,19 @@ class Simulation:
         buffer reused by the next call) is the new state."""
         io = grid.io
         stats, counts = self.stats, io.stats
-        stats["accepted"] += counts[0]
-        stats["rejected"] += counts[1]
-        stats["evaluations"] += counts[2]
-        stats["factorisations"] += counts[4]
-        stats["jacobians"] += counts[5]
+        for name, i in integrator.STATS.items():
+            stats[name] += counts[i]
         if status != integrator.OK:
             k = io.k
             raise IntegrationError(self._failure(status, grid.t[k], grid.out_y[k + 1],
-                                                 counts, grid.out_res[k + 1]))
+                                                 io.stroke_chain, grid.out_res[k + 1]))
         self.y, self.h, self.t = y, io.h, float(grid.t[-1])
         self.multipliers = grid.out_lam[-1].copy()
 
-    def _failure(self, status, t, y, stats, residual) -> str:
+    def _failure(self, status, t, y, stroke_chain, residual) -> str:
         text = integrator.STATUS_TEXT[status]
         if status == integrator.STROKE:
-            i = int(stats[3])
+            i = int(stroke_chain)
             rho = y[i]
             limit = "0 m" if rho < 0 else f"l = {self.m.link.length:g} m"
             return (f"integration stopped after t = {t:.6g} s: chain {i + 1} left its stroke, "

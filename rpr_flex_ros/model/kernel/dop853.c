@@ -133,7 +133,7 @@ static i64 interval(const rpr_model *m, const rpr_run_options *opt, const rpr_in
         combine(ynew, y, S2, h, B, K, S);
         rpr_drive_eval(dc, tau + h, drv);
         ok &= rpr_accelerations(m, ynew, t0 + tau + h, drv, K + S * S2, lam, acc_ws);
-        stats[2] += S;
+        stats[RPR_STAT_EVALUATIONS] += S;
         combine(err5, NULL, S2, 1.0, E5, K, S + 1);
         combine(err3, NULL, S2, 1.0, E3, K, S + 1);
         double e5 = 0.0, e3 = 0.0;
@@ -149,7 +149,7 @@ static i64 interval(const rpr_model *m, const rpr_run_options *opt, const rpr_in
         else
             err = h * e5 / sqrt((e5 + E3_WEIGHT * e3) * (double)S2);
         if (!ok || !isfinite(err)) {
-            stats[1] += 1;
+            stats[RPR_STAT_REJECTED] += 1;
             h = FAILED_FACTOR * h;
             if (h < iv->h_min) {
                 status = RPR_SINGULAR;
@@ -168,11 +168,11 @@ static i64 interval(const rpr_model *m, const rpr_run_options *opt, const rpr_in
                 status = RPR_SINGULAR;
                 goto done;
             }
-            stats[0] += 1;
-            stats[2] += 1;
+            stats[RPR_STAT_ACCEPTED] += 1;
+            stats[RPR_STAT_EVALUATIONS] += 1;
             h = clamped ? h_free : h * factor;
         } else {
-            stats[1] += 1;
+            stats[RPR_STAT_REJECTED] += 1;
             h = h * rpr_max(MIN_FACTOR, SAFETY * pow(err, ERROR_EXPONENT));
             if (h < iv->h_min) {
                 status = RPR_STEP_UNDERFLOW;

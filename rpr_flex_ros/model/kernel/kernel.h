@@ -1,14 +1,19 @@
 /* kernel.h: the compiled kernel of rpr_flex_ros.model, one header for its files.
  *
  *   model.c                 equations of motion (M, Q), closure, Schur-complement
- *                           accelerations, projection, residual, energy (dynamics.py)
+ *                           accelerations, projection, residual, energy (dynamics.py), the
+ *                           model check of every entry point, the exported layout
  *   actuation_prescribed.c  the driving constraints of Eqs 23-25 (rho_d, theta_d, phi_p
  *                           follow the drive samples)
+ *   actuation_effort.c      efforts as generalised forces on the actuated coordinates
+ *   dense.c                 dense LU with partial pivoting, real and complex (the implicit
+ *                           methods' Newton matrices)
  *   dop853.c                adaptive DOP853 over one output interval, step control constants
  *   radau5.c                adaptive Radau IIA (order 5, implicit) over one output interval
  *   run.c                   the output-grid loop shared by every integrator (integrator.py)
  *   trajectory.c            reference circle, rigid IK, quintic Hermite drive (trajectory.py)
- *   registry.c              the tables: method id -> integrator, actuation id -> actuation
+ *   registry.c              the tables: method id -> integrator, actuation id -> actuation,
+ *                           and the names of statuses, counters and layout entries
  *
  * Plain C99, no Python API: setuptools builds every *.c of this folder into
  * rpr_flex_ros/model/_kernel*.so with -fvisibility=hidden, so only functions marked RPR_API
@@ -17,9 +22,15 @@
  * operation keeps the order written, so results do not depend on compiler or CPU.
  *
  * Python mirrors the structs below once, as ctypes.Structure in _clib.py, and checks
- * their sizes against rpr_struct_sizes at import. Status, method and actuation names come
- * from rpr_status_name / rpr_method_name / rpr_actuation_name: Python holds no copy of the
- * enums.
+ * their sizes against rpr_struct_sizes at import. The names of statuses, methods,
+ * actuations, counters (rpr_stat) and layout entries (rpr_layout_entry) come from
+ * rpr_status_name / rpr_method_name / rpr_actuation_name / rpr_stat_name /
+ * rpr_layout_name: Python holds no copy of the enums.
+ *
+ * Every exported function that takes an rpr_model checks it first (rpr_check_model: known
+ * actuation, sizes in range) and fails with RPR_BAD_OPTION (or its documented failure value)
+ * otherwise; the internal functions take checked models only, so rpr_actuation_of never
+ * returns NULL inside.
  *
  * Adding an integrator: write <name>.c defining a `const rpr_integrator rpr_<name>` (a
  * workspace size and an `interval` function with the contract below; use rpr_accelerations
@@ -52,49 +63,82 @@ enum rpr_status {
     RPR_SINGULAR,        /* the KKT system became singular or the state non-finite */
     RPR_STEP_UNDERFLOW,  /* the step size fell below its floor */
     RPR_TOO_MANY_STEPS,  /* the step budget of an interval was exhausted */
-    RPR_STROKE,          /* a chain left its stroke 0 <= rho_i <= l (stats[3]: which) */
+    RPR_STROKE,          /* a chain left its stroke 0 <= rho_i <= l (rpr_run_io.stroke_chain) */
     RPR_DRIFT,           /* the closure residual exceeded max_residual */
     RPR_NO_MEMORY,       /* a scratch allocation failed */
-    RPR_BAD_OPTION,      /* unknown method / actuation id, or a workspace too small */
+    RPR_BAD_OPTION,      /* unknown method / actuation id, sizes out of range, or a workspace
+                            too small */
     RPR_N_STATUS
 };
 
 enum rpr_method { RPR_METHOD_DOP853, RPR_METHOD_RADAU, RPR_N_METHODS };
 enum rpr_actuation_mode { RPR_ACTUATION_PRESCRIBED, RPR_ACTUATION_EFFORT, RPR_N_ACTUATIONS };
 
-/* One manipulator (dynamics.pack builds it from params.Manipulator). SI units. */
+/* The counters of a run (rpr_run_io.stats), summed over its intervals. */
+enum rpr_stat {
+    RPR_STAT_ACCEPTED,       /* accepted steps */
+    RPR_STAT_REJECTED,       /* rejected step attempts (error too large, Newton failed) */
+    RPR_STAT_EVALUATIONS,    /* right-hand-side evaluations (rpr_accelerations calls) */
+    RPR_STAT_FACTORISATIONS, /* LU factorisations (implicit methods: a real and a complex
+                                one count as one) */
+    RPR_STAT_JACOBIANS,      /* Jacobians of the right-hand side (implicit methods) */
+    RPR_N_STATS
+};
+
+/* Where the coordinates and constraint rows sit (rpr_layout; kinematics.Layout mirrors it):
+ * X = [rho_1..n, theta_1..n, x_p, y_p, phi_p, eta_11..eta_1r, .., eta_n1..eta_nr], the
+ * constraint rows the 2n closure rows (Eqs 18-19, two per chain), then the actuation's. */
+enum rpr_layout_entry {
+    RPR_LAYOUT_COORDINATES,   /* N, entries of X */
+    RPR_LAYOUT_RHO,           /* index of rho_1 (rho_i at RHO + i) */
+    RPR_LAYOUT_THETA,         /* index of theta_1 */
+    RPR_LAYOUT_PLATFORM,      /* index of x_p (then y_p, phi_p) */
+    RPR_LAYOUT_ETA,           /* index of eta_11 (eta_ij at ETA + i r + j) */
+    RPR_LAYOUT_CONSTRAINTS,   /* mc, constraint rows */
+    RPR_LAYOUT_CLOSURE_ROWS,  /* first closure row (chain i: rows 2i, 2i + 1) */
+    RPR_LAYOUT_DRIVING_ROWS,  /* first row of the actuation's driving constraints */
+    RPR_LAYOUT_DRIVING,       /* how many driving rows */
+    RPR_N_LAYOUT
+};
+
+/* One manipulator (dynamics.Packed builds it from params.Manipulator). SI units. */
 typedef struct {
-    i64 n;                    /* chains */
-    i64 r;                    /* assumed modes per link */
+    i64 n;                    /* chains, 1..RPR_MAX_CHAINS */
+    i64 r;                    /* assumed modes per link, >= 0 (0: rigid links) */
     i64 driven;               /* driven chain, 0-based */
-    i64 axial_term;           /* 1: keep -w theta' in the axial link velocity (kappa) */
+    i64 axial_term;           /* 1: keep -w theta' in the axial link velocity (kappa), 0: not */
     i64 actuation;            /* enum rpr_actuation_mode */
     double length;            /* l, link length = stroke, m */
     double mass;              /* m, link mass, kg */
-    double cylinder_inertia;  /* I_c, kg m^2 */
+    double cylinder_inertia;  /* I_c, about the base joint A_i, kg m^2 */
     double platform_mass;     /* m_p, kg */
-    double platform_inertia;  /* I_p, kg m^2 */
+    double platform_inertia;  /* I_p, about P, kg m^2 */
     double attachment_radius; /* r_PC, m */
     double load[3];           /* constant F_x (N), F_y (N), T_z (N m) on the platform */
     double harmonic[3];       /* amplitudes of the harmonic load, same units */
-    double harmonic_omega;    /* rad/s */
-    double harmonic_phase;    /* rad */
+    double harmonic_omega;    /* angular frequency of the harmonic load, rad/s */
+    double harmonic_phase;    /* its phase (sin), rad */
     const double *chains;     /* (n, 3): base joint x, y (m), attachment angle phi_i (rad) */
-    const double *mean;       /* (r) a_j = int psi_j */
-    const double *moment;     /* (r) b_j = int xi psi_j */
-    const double *tip;        /* (r) psi_j(1) */
+    const double *mean;       /* (r) a_j = int_0^1 psi_j dxi, - */
+    const double *moment;     /* (r) b_j = int_0^1 xi psi_j dxi, - */
+    const double *tip;        /* (r) psi_j(1), - */
     const double *stiffness;  /* (r) k_j = EI alpha_j^4 / l^3, N/m */
     const double *damping;    /* (r) c_j = 2 zeta m omega_j, N s/m */
-    i64 n_actuated;           /* effort actuation: joints taking efforts (<= 3) */
-    i64 actuated[3];          /* their coordinates in X, in the order of the drive columns */
+    i64 n_actuated;           /* effort actuation: joints taking efforts, 0..3 */
+    i64 actuated[3];          /* their indices in X, in the order of the drive columns */
 } rpr_model;
+
+/* the chain count's bound: a constraint row's group mask has one bit per chain and one for
+ * the platform (model.c) */
+#define RPR_MAX_CHAINS 62
 
 /* How to integrate (integrator.py fills it from params.Solver). */
 typedef struct {
     i64 method;                /* enum rpr_method */
-    double rtol, atol;         /* local error tolerances of the adaptive step */
+    double rtol;               /* relative local error tolerance of the adaptive step, - */
+    double atol;               /* absolute one, m or rad (m/s, rad/s on the rates) */
     double max_residual;       /* closure residual bound at the output times, m */
-    i64 max_steps;             /* step budget per output interval */
+    i64 max_steps;             /* step budget per output interval (attempts) */
     i64 projection_iterations; /* Gauss-Newton steps of the projection after each step */
 } rpr_run_options;
 
@@ -106,32 +150,33 @@ typedef struct {
     double orientation; /* phi_p, rad */
 } rpr_reference;
 
-/* The arrays of one run over an output grid. */
+/* The arrays of one run over an output grid (N coordinates, mc constraint rows). */
 typedef struct {
-    double *y;             /* (2N) state at t_grid[0] in, the last state reached out */
-    const double *t_grid;  /* (n_grid) output times */
-    i64 n_grid;
-    double *drives;        /* (n_grid, 3, 3): rows pos, vel, acc of the drive at t_grid[k] */
+    double *y;             /* (2N) state [X, X'] at t_grid[0] in, the last state reached out */
+    const double *t_grid;  /* (n_grid) output times, s */
+    i64 n_grid;            /* output times, >= 2 */
+    double *drives;        /* (n_grid, 3, 3): rows pos, vel, acc of the drive at t_grid[k]
+                              (prescribed: m, rad; effort: N, N m, per s, per s^2) */
     const rpr_reference *reference; /* NULL, or drives[1..] are computed here from it */
     double *out_y;         /* (n_grid, 2N): rows 1.. filled */
-    double *out_lam;       /* (n_grid, mc) */
+    double *out_lam;       /* (n_grid, mc) multipliers: N, N m (per unit of each row) */
     double *out_res;       /* (n_grid) closure residual max|Gamma|, m */
     double *workspace;     /* scratch of rpr_run_workspace doubles, or NULL: allocated here */
-    i64 workspace_size;
-    double *memory;        /* rpr_run_memory doubles the method carries from one call to the
-                              next (zeroed by the owner once, before the first call), or NULL
-                              when that is 0 */
-    i64 memory_size;
-    double h;              /* initial step in, the step to continue with out */
+    i64 workspace_size;    /* doubles */
+    double *memory;        /* rpr_run_memory 8-byte words the method carries from one call to
+                              the next (zeroed by the owner once, before the first call), or
+                              NULL when that is 0 */
+    i64 memory_size;       /* 8-byte words */
+    double h;              /* initial step in, the step to continue with out, s */
     i64 k;                 /* out: last completed grid index */
-    i64 stats[6];          /* out: accepted, rejected steps, rhs evaluations, stroke chain,
-                              LU factorisations, Jacobians (implicit methods) */
+    i64 stats[RPR_N_STATS]; /* out: the counters of this call, enum rpr_stat */
+    i64 stroke_chain;      /* out: on RPR_STROKE the chain (0-based) that left its stroke,
+                              else -1 */
 } rpr_run_io;
 
-/* ------------------------------------------------- index layout (kinematics.Layout) */
-/* X = [rho_1..n, theta_1..n, x_p, y_p, phi_p, eta_11..eta_1r, .., eta_n1..eta_nr] */
-static inline i64 rpr_rigid(const rpr_model *m) { return 2 * m->n + 3; }
+/* ------------------------------------------------- index layout (enum rpr_layout_entry) */
 static inline i64 rpr_coords(const rpr_model *m) { return 2 * m->n + 3 + m->n * m->r; }
+static inline i64 rpr_rho(const rpr_model *m, i64 i) { (void)m; return i; }
 static inline i64 rpr_theta(const rpr_model *m, i64 i) { return m->n + i; }
 static inline i64 rpr_platform(const rpr_model *m) { return 2 * m->n; }
 static inline i64 rpr_eta(const rpr_model *m, i64 i) { return 2 * m->n + 3 + i * m->r; }
@@ -162,26 +207,35 @@ typedef struct {
 } rpr_actuation;
 
 RPR_INTERNAL extern const rpr_actuation *const rpr_actuations[RPR_N_ACTUATIONS];
-/* the model's actuation entry (NULL for an unknown id) */
+/* RPR_OK if m can be used (known actuation, 1 <= n <= RPR_MAX_CHAINS, r >= 0 (0: rigid
+ * links), driven chain and actuated coordinates in range), else RPR_BAD_OPTION: the first
+ * thing of every exported function taking a model */
+RPR_INTERNAL i64 rpr_check_model(const rpr_model *m);
+/* the model's actuation entry: NULL for an unknown id (never for a checked model) */
 RPR_INTERNAL const rpr_actuation *rpr_actuation_of(const rpr_model *m);
-/* all constraint rows: 2n + the actuation's rows */
+/* all constraint rows: 2n + the actuation's rows (a checked model) */
 RPR_INTERNAL i64 rpr_cons(const rpr_model *m);
 
 /* ------------------------------------------------- model.c */
+/* Phi into phi (mc) and Phi_q into jac (mc, N) at q and the drive drv (3, 3) */
 RPR_API i64 rpr_constraints(const rpr_model *m, const double *q, const double *drv,
                             double *phi, double *jac);
-RPR_API void rpr_gamma(const rpr_model *m, const double *q, const double *qd,
-                       const double *drv, double *out);
+/* gamma (mc), the right side of Phi_q q'' = gamma */
+RPR_API i64 rpr_gamma(const rpr_model *m, const double *q, const double *qd,
+                      const double *drv, double *out);
 RPR_API i64 rpr_mass_and_forces(const rpr_model *m, const double *q, const double *qd,
                                 double t, double *mass, double *force);
-/* doubles of scratch rpr_accelerations needs */
+/* doubles of scratch rpr_accelerations needs, -1 for a bad model */
 RPR_API i64 rpr_accelerations_workspace(const rpr_model *m);
-/* y = [q, qd] -> ydot = [qd, q''] and lam (mc); 1 if solved, 0 if S was singular */
+/* y = [q, qd] -> ydot = [qd, q''] and lam (mc); 1 if solved, 0 if S was singular or the
+ * model bad */
 RPR_API int rpr_accelerations(const rpr_model *m, const double *y, double t,
                               const double *drv, double *ydot, double *lam, double *ws);
 RPR_API i64 rpr_closure_residual(const rpr_model *m, const double *y, const double *drv,
                                  double *out);
 RPR_API i64 rpr_energy(const rpr_model *m, const double *y, double *out);
+/* the layout of m's vectors into out (RPR_N_LAYOUT, enum rpr_layout_entry) */
+RPR_API i64 rpr_layout(const rpr_model *m, i64 *out);
 /* in-place Cholesky factor of an SPD a (n x n), 0 if not positive definite; the solve of
  * a x = b into b with that factor */
 RPR_INTERNAL int rpr_cholesky(double *a, i64 n);
@@ -194,6 +248,16 @@ RPR_INTERNAL double rpr_project(const rpr_model *m, double *y, const double *drv
                                 i64 iterations, double *ws);
 RPR_INTERNAL double rpr_closure_residual_ws(const rpr_model *m, const double *y,
                                             const double *drv, double *ws);
+
+/* ------------------------------------------------- dense.c */
+/* LU with partial pivoting in place of a (n x n, row-major; whole rows swapped, so
+ * P A = L U), the row swaps in piv (n); 0 if a pivot is zero. The solve of A x = b into b. */
+RPR_INTERNAL int rpr_lu(double *a, i64 *piv, i64 n);
+RPR_INTERNAL void rpr_lu_solve(const double *a, const i64 *piv, i64 n, double *b);
+/* the same for a complex a stored as (re, im) pairs, b as separate real and imaginary parts */
+RPR_INTERNAL int rpr_lu_complex(double *a, i64 *piv, i64 n);
+RPR_INTERNAL void rpr_lu_complex_solve(const double *a, const i64 *piv, i64 n, double *br,
+                                       double *bi);
 
 /* ------------------------------------------------- trajectory.c */
 RPR_API void rpr_drive_eval(const double *dc, double tau, double *out);
@@ -211,24 +275,25 @@ RPR_INTERNAL void rpr_reference_drive(const rpr_model *m, const rpr_reference *r
 /* One output interval [t0, t0 + span] with the drive polynomial dc (3, 6) of
  * rpr_hermite, in tau = t - t0. */
 typedef struct {
-    double t0, span;
-    double dc[18];
-    double h_min; /* step floor: below it the step has underflowed */
-    double *memory; /* the method's memory (rpr_integrator.memory doubles) or NULL */
+    double t0;      /* start, s */
+    double span;    /* length, s */
+    double dc[18];  /* the drive's quintic per driving quantity, coefficients of tau^0..5 */
+    double h_min;   /* step floor, s: below it the step has underflowed */
+    double *memory; /* the method's memory (rpr_integrator.memory words) or NULL */
 } rpr_interval;
 
 typedef struct {
     const char *name;
     /* doubles of scratch `interval` needs (it may use all of it freely) */
     i64 (*workspace)(const rpr_model *m);
-    /* doubles it keeps between intervals and calls (Jacobian, factors, step history; the
-     * owner zeroes them before the first call, so stepping equals batch); NULL: none */
+    /* 8-byte words it keeps between intervals and calls (Jacobian, factors, step history;
+     * the owner zeroes them before the first call, so stepping equals batch); NULL: none */
     i64 (*memory)(const rpr_model *m);
     /* Advance y (2N) over the interval: on RPR_OK y is the (projected) state at t0 + span
      * and lam (mc) its multipliers there; *h is the step to start with in and the step to
-     * continue with out; stats[0..2] (accepted, rejected, rhs evaluations) are incremented.
-     * Returns RPR_OK or a failure status (the grid loop in run.c adds the residual, stroke
-     * and finiteness checks at the output time). */
+     * continue with out; stats (enum rpr_stat) are incremented. Returns RPR_OK or a failure
+     * status (the grid loop in run.c adds the residual, stroke and finiteness checks at the
+     * output time). */
     i64 (*interval)(const rpr_model *m, const rpr_run_options *opt, const rpr_interval *iv,
                     double *y, double *lam, double *h, i64 *stats, double *ws);
 } rpr_integrator;
@@ -239,15 +304,19 @@ RPR_INTERNAL extern const rpr_integrator *const rpr_integrators[RPR_N_METHODS];
 RPR_API void rpr_dop853_tableau(double *out);
 
 /* ------------------------------------------------- run.c */
+/* doubles of rpr_run_io.workspace the run needs, -1 for unknown options or a bad model */
 RPR_API i64 rpr_run_workspace(const rpr_model *m, const rpr_run_options *opt);
-/* doubles of rpr_run_io.memory the method needs (0: none), -1 for unknown options */
+/* 8-byte words of rpr_run_io.memory the method needs (0: none), -1 as above */
 RPR_API i64 rpr_run_memory(const rpr_model *m, const rpr_run_options *opt);
 RPR_API i64 rpr_run(const rpr_model *m, const rpr_run_options *opt, rpr_run_io *io);
 
 /* ------------------------------------------------- registry.c */
+/* names by id, NULL past the last one (how Python enumerates the enums) */
 RPR_API const char *rpr_status_name(i64 status);
 RPR_API const char *rpr_method_name(i64 method);
 RPR_API const char *rpr_actuation_name(i64 actuation);
+RPR_API const char *rpr_stat_name(i64 stat);
+RPR_API const char *rpr_layout_name(i64 entry);
 /* driving-constraint rows of an actuation mode (kinematics.Layout.driving), -1 if unknown */
 RPR_API i64 rpr_actuation_rows(i64 actuation);
 /* sizeof rpr_model, rpr_run_options, rpr_run_io, rpr_reference: _clib.py checks its

@@ -16,6 +16,33 @@ const rpr_actuation *rpr_actuation_of(const rpr_model *m)
     return rpr_actuations[m->actuation];
 }
 
+i64 rpr_check_model(const rpr_model *m)
+{
+    if (!m || !rpr_actuation_of(m) || m->n < 1 || m->n > RPR_MAX_CHAINS || m->r < 0
+        || m->driven < 0 || m->driven >= m->n || m->n_actuated < 0 || m->n_actuated > 3)
+        return RPR_BAD_OPTION;
+    for (i64 j = 0; j < m->n_actuated; j++)
+        if (m->actuated[j] < 0 || m->actuated[j] >= rpr_coords(m))
+            return RPR_BAD_OPTION;
+    return RPR_OK;
+}
+
+i64 rpr_layout(const rpr_model *m, i64 *out)
+{
+    if (rpr_check_model(m) != RPR_OK)
+        return RPR_BAD_OPTION;
+    out[RPR_LAYOUT_COORDINATES] = rpr_coords(m);
+    out[RPR_LAYOUT_RHO] = rpr_rho(m, 0);
+    out[RPR_LAYOUT_THETA] = rpr_theta(m, 0);
+    out[RPR_LAYOUT_PLATFORM] = rpr_platform(m);
+    out[RPR_LAYOUT_ETA] = rpr_eta(m, 0);
+    out[RPR_LAYOUT_CONSTRAINTS] = rpr_cons(m);
+    out[RPR_LAYOUT_CLOSURE_ROWS] = 0;
+    out[RPR_LAYOUT_DRIVING_ROWS] = rpr_closure_rows(m);
+    out[RPR_LAYOUT_DRIVING] = rpr_actuation_of(m)->rows;
+    return RPR_OK;
+}
+
 i64 rpr_cons(const rpr_model *m) { return rpr_closure_rows(m) + rpr_actuation_of(m)->rows; }
 
 /* The grouped layout of the right-hand side and the projection: X reordered chain by chain,
@@ -122,12 +149,14 @@ static void closure(const rpr_model *m, const double *q, const double *qd, doubl
 i64 rpr_constraints(const rpr_model *m, const double *q, const double *drv, double *phi,
                     double *jac)
 {
+    if (rpr_check_model(m) != RPR_OK)
+        return RPR_BAD_OPTION;
     const i64 N = rpr_coords(m), rows = rpr_closure_rows(m);
     closure(m, q, NULL, phi, jac, NULL, 0);
     const rpr_actuation *act = rpr_actuation_of(m);
     memset(jac + rows * N, 0, sizeof(double) * (size_t)(act->rows * N));
     act->constraints(m, q, drv, phi + rows, jac + rows * N);
-    return N;
+    return RPR_OK;
 }
 
 /* All constraint rows in the grouped layout: phi (may be NULL), jac (mc, N grouped), the
@@ -289,6 +318,8 @@ static void mass_and_forces_ws(const rpr_model *m, const double *q, const double
 i64 rpr_mass_and_forces(const rpr_model *m, const double *q, const double *qd, double t,
                         double *mass, double *force)
 {
+    if (rpr_check_model(m) != RPR_OK)
+        return RPR_BAD_OPTION;
     double *scratch = malloc(sizeof(double) * (size_t)(chain_scratch(m) + 1));
     if (!scratch)
         return RPR_NO_MEMORY;
@@ -339,11 +370,14 @@ static void mass_solve(const rpr_model *m, i64 mask, const double *x, double *ou
     }
 }
 
-void rpr_gamma(const rpr_model *m, const double *q, const double *qd, const double *drv,
-               double *out)
+i64 rpr_gamma(const rpr_model *m, const double *q, const double *qd, const double *drv,
+              double *out)
 {
+    if (rpr_check_model(m) != RPR_OK)
+        return RPR_BAD_OPTION;
     closure(m, q, qd, NULL, NULL, out, 0);
     rpr_actuation_of(m)->gamma(m, q, qd, drv, out + rpr_closure_rows(m));
+    return RPR_OK;
 }
 
 /* doubles of the actuation's driving rows in X order (constraints_grouped's scratch) */
@@ -354,6 +388,8 @@ static i64 driving_scratch(const rpr_model *m)
 
 i64 rpr_accelerations_workspace(const rpr_model *m)
 {
+    if (rpr_check_model(m) != RPR_OK)
+        return -1;
     const i64 N = rpr_coords(m), mc = rpr_cons(m);
     return chain_scratch(m) + m->n + 3 * N + 2 * mc * N + mc + mc * mc + driving_scratch(m);
 }
@@ -375,6 +411,8 @@ static void add_rows(const rpr_model *m, const double *rows, const i64 *mask, co
 int rpr_accelerations(const rpr_model *m, const double *y, double t, const double *drv,
                       double *ydot, double *lam, double *ws)
 {
+    if (rpr_check_model(m) != RPR_OK)
+        return 0;
     const i64 N = rpr_coords(m), mc = rpr_cons(m);
     const i64 n = m->n, r = m->r;
     const rpr_actuation *act = rpr_actuation_of(m);
@@ -510,6 +548,8 @@ double rpr_closure_residual_ws(const rpr_model *m, const double *y, const double
 
 i64 rpr_closure_residual(const rpr_model *m, const double *y, const double *drv, double *out)
 {
+    if (rpr_check_model(m) != RPR_OK)
+        return RPR_BAD_OPTION;
     double *scratch = malloc(sizeof(double) * (size_t)rpr_project_workspace(m));
     if (!scratch)
         return RPR_NO_MEMORY;
@@ -521,6 +561,8 @@ i64 rpr_closure_residual(const rpr_model *m, const double *y, const double *drv,
 /* T + V of state y (J) into *out */
 i64 rpr_energy(const rpr_model *m, const double *y, double *out)
 {
+    if (rpr_check_model(m) != RPR_OK)
+        return RPR_BAD_OPTION;
     const i64 N = rpr_coords(m);
     const i64 n = m->n, r = m->r;
     const double *q = y, *qd = y + N;

@@ -1,6 +1,7 @@
 /* The tables of the kernel: method id -> integrator, actuation id -> actuation mode (each
- * entry defined in its own file), and the names Python reads them by. Adding an integrator
- * or an actuation mode: its id in kernel.h's enum, its file, one line here. */
+ * entry defined in its own file), and the names Python reads them, the statuses, the
+ * counters and the layout entries by. Adding an integrator or an actuation mode: its id in
+ * kernel.h's enum, its file, one line here. */
 #include <stddef.h>
 
 #include "kernel.h"
@@ -31,6 +32,26 @@ static const char *const status_names[RPR_N_STATUS] = {
     [RPR_BAD_OPTION] = "bad_option",
 };
 
+static const char *const stat_names[RPR_N_STATS] = {
+    [RPR_STAT_ACCEPTED] = "accepted",
+    [RPR_STAT_REJECTED] = "rejected",
+    [RPR_STAT_EVALUATIONS] = "evaluations",
+    [RPR_STAT_FACTORISATIONS] = "factorisations",
+    [RPR_STAT_JACOBIANS] = "jacobians",
+};
+
+static const char *const layout_names[RPR_N_LAYOUT] = {
+    [RPR_LAYOUT_COORDINATES] = "coordinates",
+    [RPR_LAYOUT_RHO] = "rho",
+    [RPR_LAYOUT_THETA] = "theta",
+    [RPR_LAYOUT_PLATFORM] = "platform",
+    [RPR_LAYOUT_ETA] = "eta",
+    [RPR_LAYOUT_CONSTRAINTS] = "constraints",
+    [RPR_LAYOUT_CLOSURE_ROWS] = "closure_rows",
+    [RPR_LAYOUT_DRIVING_ROWS] = "driving_rows",
+    [RPR_LAYOUT_DRIVING] = "driving",
+};
+
 /* names by id, NULL past the last one (how Python enumerates them) */
 const char *rpr_status_name(i64 status)
 {
@@ -46,6 +67,16 @@ const char *rpr_actuation_name(i64 actuation)
 {
     return actuation >= 0 && actuation < RPR_N_ACTUATIONS ? rpr_actuations[actuation]->name
                                                           : NULL;
+}
+
+const char *rpr_stat_name(i64 stat)
+{
+    return stat >= 0 && stat < RPR_N_STATS ? stat_names[stat] : NULL;
+}
+
+const char *rpr_layout_name(i64 entry)
+{
+    return entry >= 0 && entry < RPR_N_LAYOUT ? layout_names[entry] : NULL;
 }
 
 i64 rpr_actuation_rows(i64 actuation)

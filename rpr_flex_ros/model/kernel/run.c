@@ -24,7 +24,7 @@ static int all_finite(const double *v, i64 n)
 
 static const rpr_integrator *integrator_of(const rpr_model *m, const rpr_run_options *opt)
 {
-    if (opt->method < 0 || opt->method >= RPR_N_METHODS || !rpr_actuation_of(m))
+    if (opt->method < 0 || opt->method >= RPR_N_METHODS || rpr_check_model(m) != RPR_OK)
         return NULL;
     return rpr_integrators[opt->method];
 }
@@ -50,8 +50,9 @@ i64 rpr_run(const rpr_model *m, const rpr_run_options *opt, rpr_run_io *io)
 {
     const rpr_integrator *integ = integrator_of(m, opt);
     memset(io->stats, 0, sizeof io->stats);
+    io->stroke_chain = -1;
     io->k = 0;
-    if (!integ)
+    if (!integ || io->n_grid < 1)
         return RPR_BAD_OPTION;
     const i64 N = rpr_coords(m), mc = rpr_cons(m), S2 = 2 * N;
     const i64 n = m->n, n_grid = io->n_grid;
@@ -103,7 +104,7 @@ i64 rpr_run(const rpr_model *m, const rpr_run_options *opt, rpr_run_io *io)
         }
         for (i64 i = 0; i < n; i++) {
             if (y[i] < 0.0 || y[i] > m->length) {
-                io->stats[3] = i;
+                io->stroke_chain = i;
                 status = RPR_STROKE;
                 goto done;
             }
