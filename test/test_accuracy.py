@@ -1,44 +1,121 @@
-"""Each integrator (solver.method) at its default tolerances against an rtol = 1e-12
-reference: the accuracy the defaults are set for (params.METHOD_TOLERANCES), the energy it
-keeps in free vibration, and Radau's order on fixed steps."""
+"""The error budget (rpr_flex_ros.accuracy) as tests, for every method the kernel has.
+
+Each case (the three manipulators driven by the paper's reference, and the 3-RPR with
+prismatic actuators in effort mode under the pd law, each undamped, at the damping ratio from
+which the damped defaults apply, and at 0.01) runs at every 1 kHz sample of 2 s (the 0.1 s window is its first 100 samples) against
+an rtol = 1e-12 reference, with a budget per quantity and window made from the reference's
+peak and the model's own change r -> r + 1 (a second reference run). Both are computed once
+per session and case (_case). Cost, CPU on a loaded 2-core machine: a case's two references
+6-20 s (3-RPR undamped 16 s), a method's run at its defaults 0.3-4 s; the convergence check
+of the reference 30 s; the whole module ~3-4 min.
+"""
+import functools
+
 import numpy as np
 import pytest
 
-from rpr_flex_ros.model import minimal, params, solver
+from rpr_flex_ros import accuracy
+from rpr_flex_ros.model import _clib, minimal, params, solver
 
-METHODS = tuple(params.METHOD_TOLERANCES)
+METHODS = tuple(_clib.METHODS)
+DAMPINGS = (0.0, params.DAMPED_FROM, 0.01)  # undamped, where the damped defaults start, 0.01
+CASES = [(name, zeta) for zeta in DAMPINGS for name in params.NAMED]
+DURATION = max(accuracy.WINDOWS)
+
+
+def _manipulator(name: str, zeta: float, **overrides):
+    return params.load(name, {"model.damping_ratio": zeta, **overrides})
+
+
+@functools.lru_cache(maxsize=None)
+def _case(name: str, zeta: float):
+    """(reference Result, Budget) of a case: the reference and its r + 1 twin, once."""
+    m = _manipulator(name, zeta)
+    ref, _ = accuracy.stepped(accuracy.reference_manipulator(m), DURATION)
+    refined, _ = accuracy.stepped(accuracy.reference_manipulator(m, extra_modes=1), DURATION)
+    return ref, accuracy.Budget.of(ref, refined)
+
+
+def _outside(res, ref, budget, fraction: float = 1.0) -> dict:
+    """(quantity, window) -> (error, allowed) wherever the error exceeds fraction x budget."""
+    err = accuracy.errors(res, ref)
+    return {k: (err[k], fraction * budget.limit[k]) for k in err
+            if not err[k] <= fraction * budget.limit[k]}
 
 
 @pytest.mark.parametrize("method", METHODS)
-@pytest.mark.parametrize("name", params.MANIPULATORS)
-def test_default_tolerances_meet_the_accuracy(name, method, reference_run):
-    # Every 1 kHz sample of 2 s (the first 100 are the 0.1 s run: same grid, same start,
-    # causal steps). Required: deviation within 1e-7 m, actuator force / torques within
-    # 0.1 N / N m, tip rates within 1e-3 m/s; the deviation meets the tighter 2e-9 m at the
-    # defaults too (observed <= 3e-10 m). The loads are the binding figure (observed
-    # 0.005-0.042 N): they carry the undamped ~830 Hz link modes, whose phase over 2 s is
-    # what the defaults' atol buys (DOP853 at atol 1e-6: 0.23 N).
-    ref = reference_run(name, 2.0)
-    res = solver.simulate(params.load(name, {"solver.method": method}), 2.0, 1000.0)
-    assert np.array_equal(res.t, ref.t)
-    assert np.abs(res.deviation - ref.deviation).max() < 2e-9
-    assert np.abs(res.actuator - ref.actuator).max() < 0.1
-    assert np.abs(res.tip_rate - ref.tip_rate).max() < 1e-3
+@pytest.mark.parametrize("name, zeta", CASES)
+def test_default_tolerances_hold_the_budget(name, zeta, method):
+    # Each method at its default tolerances for the damping regime (params.METHOD_TOLERANCES),
+    # stepped at 1 kHz as the simulator node and the closed loop step it: every quantity
+    # within its budget over both windows. Observed worst ratios: test output, and
+    # benchmarks/bench_accuracy.py beside the candidates the defaults were picked from.
+    ref, budget = _case(name, zeta)
+    res, _ = accuracy.stepped(_manipulator(name, zeta, **{"solver.method": method}), DURATION)
+    err = accuracy.errors(res, ref)
+    worst = max((err[k] / budget.limit[k], k) for k in err)
+    print(f"\n{name} zeta {zeta:g} {method}: worst error / budget {worst[0]:.3f} {worst[1]}")
+    assert not _outside(res, ref, budget)
+
+
+def test_the_budget_is_the_models_own_change():
+    # The budget's basis, computed here, reproduces the issue's independent measurement on the
+    # undamped 3-RPR: r = 3 -> 4 changes the force on rho_1 by 1.1 N over 0.1 s and 4.4 N over
+    # 2 s (so its budget is 0.11 N and 0.44 N, above 0.1 % of its 91 N peak).
+    _, budget = _case("3rpr", 0.0)
+    assert budget.model["load rho_1", 0.1] == pytest.approx(1.1, rel=0.05)
+    assert budget.model["load rho_1", 2.0] == pytest.approx(4.4, rel=0.05)
+    assert budget.peak["load rho_1", 2.0] == pytest.approx(91, rel=0.02)
+    assert budget.limit["load rho_1", 2.0] == pytest.approx(0.44, rel=0.05)
+    assert budget.limit["deviation", 0.1] == 1e-7
+
+
+@pytest.mark.parametrize("name", ["3rpr", "3rpr_prismatic"])
+def test_the_reference_is_converged(name):
+    # The rtol = 1e-12 reference against a tighter run of the same method (rtol 1e-13) and
+    # against the other method (Radau IIA at 1e-8: another scheme, implicit, order 5): both far
+    # inside the budget, so the errors measured against the reference are the runs' own.
+    # Undamped (the ringing link modes are the hardest to converge), the prescribed 3-RPR and
+    # the closed loop. Observed (3-RPR): 6e-8 and 2.2e-5 of the budget.
+    ref, budget = _case(name, 0.0)
+    tighter, _ = accuracy.stepped(_manipulator(name, 0.0, **{
+        "solver.method": "dop853", "solver.rtol": 1e-13, "solver.atol": 1e-15}), DURATION)
+    assert not _outside(tighter, ref, budget, 1e-4)
+    other, _ = accuracy.stepped(_manipulator(name, 0.0, **{
+        "solver.method": "radau", "solver.rtol": 1e-8, "solver.atol": 1e-10}), DURATION)
+    assert not _outside(other, ref, budget, 1e-3)
 
 
 @pytest.mark.parametrize("method", METHODS)
-@pytest.mark.parametrize("mode", [0, 2])
+def test_a_finer_output_grid_moves_the_trajectory_within_the_budget(method):
+    # Steps end on the output times for every method (the drive is a quintic per output
+    # interval), so a 10 kHz grid caps the step at 0.1 ms: the 1 kHz samples of that run may
+    # move, but by less than the budget (observed 1 % of it for dop853, 0.2 % for radau on
+    # the undamped 3-RPR at the defaults), and stay within the budget of the reference.
+    ref, budget = _case("3rpr", 0.0)
+    m = _manipulator("3rpr", 0.0, **{"solver.method": method})
+    coarse = solver.simulate(m, DURATION, accuracy.RATE)
+    fine = solver.simulate(m, DURATION, 10 * accuracy.RATE)
+    every = slice(None, None, 10)
+    sampled = solver.Result(m, fine.t[every], fine.x[every], fine.xd[every],
+                            fine.multipliers[every], fine.residual[every], fine.drive[every])
+    np.testing.assert_allclose(sampled.t, coarse.t, rtol=0, atol=1e-12)
+    assert not _outside(sampled, coarse, budget)
+    assert not _outside(sampled, ref, budget)
+
+
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("mode", [0, 1])
 def test_free_vibration_loses_under_0p1_percent_per_second(method, mode):
     # Drive held, no damping, no load: T + V is a constant of the motion, so whatever is lost
-    # is numerical damping. From rest with link mode 1 (~180 Hz family) or 3 (~2.6 kHz) of
-    # every link displaced, default tolerances, 1 s: the loss must stay below 0.1 % (an
-    # L-stable method with steps set by a loose tolerance would damp the link modes away).
-    # Observed relative losses: mode 1 below 1e-5 (both); mode 3 3.5e-4 (dop853; 1.3e-3 with
-    # scipy's step safety factor 0.9, whose rejected steps kept it at the stability bound),
-    # 4.5e-5 (radau).
+    # is numerical damping. From rest with link mode 1 (~180 Hz family) or 2 (the ~830 Hz
+    # cluster) of every link displaced, default tolerances, 1 s: the loss must stay below
+    # 0.1 % (an L-stable method with steps set by a loose tolerance damps the link modes).
+    # The 2.6 kHz cluster of mode 3 is outside the contract: the budget lets a method damp
+    # what r -> r + 1 changes more than it.
     m = params.load("3rpr", {"trajectory.frequency": 0.0, "solver.method": method})
     eta0 = np.zeros((m.n, m.r))
-    eta0[:, mode] = 1e-3 if mode == 0 else 5e-5  # about equal strain energy
+    eta0[:, mode] = 1e-3 if mode == 0 else 1.6e-4  # equal strain energy: k_2 / k_1 = 39
     e = solver.simulate(m, 1.0, 1000.0, eta0=eta0).energy()
     assert e[0] > 0
     assert (e[0] - e.min()) / e[0] < 1e-3

@@ -105,3 +105,9 @@ def test_a_bad_model_is_refused_by_every_entry_point():
         with pytest.raises(ValueError, match="unknown to the kernel"):
             integrator.Grid(bad, opts, 2, integrator.new_memory(p, opts))
 
+
+def test_every_method_of_the_kernel_has_its_defaults():
+    # solver.method accepts the kernel's integrators (and auto), each with default tolerances
+    # per damping regime chosen by the error budget (test_accuracy holds them to it).
+    assert set(params.METHOD_TOLERANCES) == set(_clib.METHODS)
+    assert set(params.DEFAULT_METHOD) <= set(_clib.METHODS)

@@ -84,14 +84,19 @@ def test_missing_file_is_a_clear_error():
 
 
 def test_solver_method_and_its_default_tolerances():
-    # Unset rtol / atol take the method's own defaults; set ones win; an unknown method is
-    # one clear line naming the value and the choices.
-    for method, tolerances in params.METHOD_TOLERANCES.items():
+    # Unset rtol / atol take the method's defaults for the damping regime; set ones win; auto
+    # picks the method by the damping; an unknown method is one clear line naming the value
+    # and the choices.
+    for method, (undamped, damped) in params.METHOD_TOLERANCES.items():
         m = params.load("3rpr", {"solver.method": method})
-        assert m.solver.rtol is None and m.solver.tolerances == tolerances
+        assert m.solver.rtol is None and m.solver.settings(0.0) == (method, *undamped)
+        assert m.solver.settings(params.DAMPED_FROM) == (method, *damped)
     m = params.load("3rpr", {"solver.method": "radau", "solver.rtol": 1e-9})
-    assert m.solver.tolerances == (1e-9, params.METHOD_TOLERANCES["radau"][1])
-    assert params.load("3rpr").solver.method == "dop853"
-    with pytest.raises(ParameterError, match=r"solver.method = 'rk4' is not one of: dop853, "
-                                             r"radau"):
+    assert m.solver.settings(0.0) == ("radau", 1e-9, params.METHOD_TOLERANCES["radau"][0][1])
+    auto = params.load("3rpr").solver
+    assert auto.method == "auto"
+    assert auto.settings(0.0)[0] == params.DEFAULT_METHOD[0]
+    assert auto.settings(0.01)[0] == params.DEFAULT_METHOD[1]
+    with pytest.raises(ParameterError, match=r"solver.method = 'rk4' is not one of: auto, "
+                                             r"dop853, radau"):
         params.load("3rpr", {"solver.method": "rk4"})

@@ -39,7 +39,7 @@ def test_hermite_drive_matches_both_ends():
         np.testing.assert_allclose(at(h, d), end[d], rtol=1e-10, atol=1e-9)
 
 
-METHODS = tuple(params.METHOD_TOLERANCES)
+METHODS = tuple(_clib.METHODS)  # every integrator the kernel has
 
 
 @pytest.mark.parametrize("method", METHODS)

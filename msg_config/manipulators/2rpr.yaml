@@ -35,8 +35,8 @@ load:                       # external platform load F_e (none in the paper)
   harmonic_frequency: 0.0   # Hz
   harmonic_phase: 0.0       # rad
 solver:
-  method: dop853            # dop853 | radau (docs/model.md: which to pick when)
-  # rtol, atol unset: the method's own defaults (params.METHOD_TOLERANCES, README)
+  method: auto              # auto (dop853 undamped, radau from model.damping_ratio 0.005) | dop853 | radau
+  # rtol, atol unset: the method's defaults for the damping, chosen by the error budget (docs/performance.md)
   max_constraint_residual: 1.0e-9   # m
 study:
   window: 0.1               # s (paper: the first 100 ms)

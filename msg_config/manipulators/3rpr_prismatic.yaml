@@ -39,8 +39,8 @@ load:                       # external platform load F_e (none in the paper)
   harmonic_frequency: 0.0   # Hz
   harmonic_phase: 0.0       # rad
 solver:
-  rtol: 1.0e-6              # deviation error <= 1.3e-9 m vs rtol 1e-12 (benchmarks/bench_solver.py)
-  atol: 1.0e-6              # m, rad; m/s, rad/s for the rates
+  method: auto              # auto (dop853 undamped, radau from model.damping_ratio 0.005) | dop853 | radau
+  # rtol, atol unset: the method's defaults for the damping, chosen by the error budget (docs/performance.md)
   max_constraint_residual: 1.0e-9   # m
 study:
   window: 0.1               # s (paper: the first 100 ms)

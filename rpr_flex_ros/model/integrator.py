@@ -17,6 +17,24 @@ Radau IIA (kernel/radau5.c): implicit, order 5, simplified Newton with a finite-
 Jacobian and LU factors reused across steps, the same projection. Its Jacobian, factors and
 step history are the method's memory (`new_memory`), owned by the caller and shared by every
 Grid of one Simulation, so stepping and batch stay bit-identical for it too.
+
+Output times are step ends, for every method: the drive is a quintic per output interval, a
+step never crosses an output time, and the state, multipliers and closure residual there are
+those of a projected step end (no interpolation). A finer grid caps the step at its interval:
+a 10 kHz grid moves the 1 kHz samples of the undamped 3-RPR by about 1 % of the error budget
+(DOP853; Radau 0.2 %), checked within it by test_accuracy, and costs more where the steps
+were longer than 0.1 ms (docs/performance.md; benchmarks/bench_accuracy.py --output-rates).
+DOP853's dense output would decouple the two at the price of unprojected output states and
+one more right-hand side per sample for the multipliers; the budget holds without it.
+
+A held effort (zero-order hold, Simulation.advance in effort mode) jumps at output times
+only, so every step sees a smooth forcing: DOP853 evaluates its first stage anew at each
+interval's start; Radau keeps its Jacobian (the efforts enter Q additively: J does not
+change), its factors and its step size, and starts Newton from the last collocation
+polynomial (two iterations after a jump as elsewhere). Nothing is lost at a jump; a closed
+loop costs Radau more than a smooth drive because the jumps excite the 2.6 kHz link-mode
+cluster, which it resolves at its tolerance (measured on the damped 3-RPR: ~500 x the
+1.5-5 kHz content of the same efforts interpolated C2, ~8 steps per ms against ~5).
 """
 from __future__ import annotations
 

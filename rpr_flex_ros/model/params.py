@@ -122,40 +122,50 @@ class Load:
     harmonic_phase: float = field("rad", "phase of the harmonic term (sin)", default=0.0)
 
 
-# Each integrator's default (rtol, atol), used where solver.rtol / solver.atol are unset:
-# with them every manipulator keeps, at every 1 kHz sample of 2 s, the deviation within
-# 2e-9 m, the actuator loads within 0.1 N / N m and the tip rates within 1e-3 m/s of an
-# rtol = 1e-12 run (test/test_accuracy.py). The loads are the binding figure: they carry the
-# undamped link modes (~830 Hz to ~2.6 kHz), whose phase over 2 s is set by the atol on the
-# modal rates; the rigid entries are rtol-bound, so a separate atol per coordinate class
-# buys nothing (measured). DOP853 at 5e-8 errs by <= 0.021 N (3-RPR; 0.039 N at 1e-7,
-# 0.23 N at 1e-6) in 290k evaluations per 2 s; Radau needs more evaluations than that at any
-# tolerance meeting the loads (507k at 1e-7, 0.042 N), plus its LU factorisations:
-# benchmarks/bench_accuracy.py prints the curve, README and docs/model.md the figures.
-METHOD_TOLERANCES = {"dop853": (1e-6, 5e-8), "radau": (1e-7, 1e-7)}
+# The solver defaults, chosen by the error budget (rpr_flex_ros.accuracy: the integration
+# error at every 1 kHz sample of 0.1 s and 2 s against an rtol = 1e-12 reference, bounded by
+# a tenth of what r -> r + 1 link modes change, never tighter than 0.1 % of the peak). Per
+# damping regime, each method's (rtol, atol) and the method itself are the cheapest in CPU
+# time on the stepping 3-RPR (dt = 1 ms over 2 s) that hold that budget on every manipulator
+# and on the closed loop (test/test_accuracy.py holds each method's defaults to it;
+# `benchmarks/bench_accuracy.py --pick` prints the candidates with their CPU time and worst
+# error / budget). Undamped, DOP853's step is set by the stability of the 2.6 kHz link modes
+# and Radau must resolve them; with damping they decay, and Radau's steps, set by accuracy
+# alone, grow past DOP853's stability bound. DOP853 damped: 1e-7 costs what 1e-6 does (the
+# step is the stability bound's) where 1e-6 leaves the budget (1-RPR at damping 0.005).
+DAMPED_FROM = 0.005     # -, model.damping_ratio from which the damped defaults apply
+METHOD_TOLERANCES = {   # (rtol, atol) per regime: (undamped, damped); atol in m, rad (per s)
+    "dop853": ((1e-6, 1e-6), (1e-7, 1e-7)),
+    "radau": ((1e-6, 1e-6), (1e-5, 1e-5)),
+}
+DEFAULT_METHOD = ("dop853", "radau")  # solver.method auto per regime: (undamped, damped)
+AUTO = "auto"
 
 
 @dataclass(frozen=True)
 class Solver:
     """Integrator (with constraint projection), its tolerances and the drift bound."""
-    method: str = field("-", "integrator: dop853 (explicit, order 8; the cheaper at the "
-                        "default accuracy) or radau (Radau IIA, implicit, order 5; step set by "
-                        "accuracy alone, the cheaper at loose tolerances)", default="dop853",
-                        choices=tuple(METHOD_TOLERANCES))
+    method: str = field("-", "integrator: auto (by the damping: dop853 below "
+                        f"model.damping_ratio {DAMPED_FROM:g}, radau from it), dop853 "
+                        "(explicit, order 8; step bound by the stiffest link mode) or radau "
+                        "(Radau IIA, implicit, order 5; step set by accuracy alone)",
+                        default=AUTO, choices=(AUTO, *METHOD_TOLERANCES))
     rtol: typing.Optional[float] = field(
-        "-", "relative tolerance; null = the method's default (METHOD_TOLERANCES)",
-        1e-14, 1e-3, default=None)
+        "-", "relative tolerance; null = the method's default for the damping "
+        "(METHOD_TOLERANCES)", 1e-14, 1e-3, default=None)
     atol: typing.Optional[float] = field(
         "m, rad", "absolute tolerance on coordinates and their rates (per s); null = the "
-        "method's default", 0.0, lo_open=True, default=None)
+        "method's default for the damping", 0.0, lo_open=True, default=None)
     max_constraint_residual: float = field("m", "closure residual that aborts the run",
                                            0.0, lo_open=True, default=1e-9)
 
-    @property
-    def tolerances(self) -> tuple[float, float]:
-        """(rtol, atol) in effect: the ones set, else the method's defaults."""
-        rtol, atol = METHOD_TOLERANCES[self.method]
-        return (rtol if self.rtol is None else self.rtol,
+    def settings(self, damping_ratio: float) -> tuple[str, float, float]:
+        """(method, rtol, atol) in effect at model.damping_ratio: the ones set, else the
+        defaults of the damping regime."""
+        damped = int(damping_ratio >= DAMPED_FROM)
+        method = DEFAULT_METHOD[damped] if self.method == AUTO else self.method
+        rtol, atol = METHOD_TOLERANCES[method][damped]
+        return (method, rtol if self.rtol is None else self.rtol,
                 atol if self.atol is None else self.atol)
 
 

@@ -135,9 +135,9 @@ class Simulation:
                  drive0: DriveSample | None = None, t0: float = 0.0):
         self.m = m
         self.packed = Packed(m)
-        self.options = integrator.options(*m.solver.tolerances,
-                                          m.solver.max_constraint_residual,
-                                          MAX_STEPS_PER_INTERVAL, m.solver.method)
+        method, rtol, atol = m.solver.settings(m.model.damping_ratio)
+        self.options = integrator.options(rtol, atol, m.solver.max_constraint_residual,
+                                          MAX_STEPS_PER_INTERVAL, method)
         # the method's memory between calls, shared by advance and run_grid
         self.memory = integrator.new_memory(self.packed, self.options)
         self.t = float(t0)
