@@ -56,6 +56,21 @@ def test_batch_equals_stepping(method):
     np.testing.assert_array_equal([s.multipliers[0] for s in steps], batch.multipliers[1:])
 
 
+@pytest.mark.parametrize("method", METHODS)
+def test_each_advance_is_one_kernel_call_with_its_own_counters(method):
+    # The closed loop's cost per sample: advance makes one kernel call, whose counters
+    # (last_call) sum to the run's (stats) over the calls, and whose CPU time is measured.
+    m = params.load("3rpr_prismatic", {"solver.method": method})
+    sim = solver.Simulation(m)
+    calls = dict.fromkeys(_clib.STATS, 0)
+    for k in range(1, 11):
+        sim.advance(k / 1000.0, effort=[10.0 * k, -5.0, 0.0])  # a jump at every sample
+        assert sim.last_call["accepted"] >= 1 and sim.last_call["cpu_s"] > 0
+        for name in calls:
+            calls[name] += sim.last_call[name]
+    assert calls == sim.stats
+
+
 def test_builtin_drive_in_the_kernel_equals_the_given_drive():
     # advance() without a drive computes the reference inside the kernel call; given the
     # same samples from trajectory.driving (the batch API's), the run is the same bit for bit.

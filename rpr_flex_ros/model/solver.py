@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import ctypes
 import math
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -152,7 +153,11 @@ class Simulation:
             self.limits = (np.array(m.actuation.limits) if m.actuation.limits
                            else np.full(count, np.inf))
         self.h = 1e-5
-        self.stats = dict.fromkeys(integrator.STATS, 0)
+        self.stats = dict.fromkeys(integrator.STATS, 0)  # summed over every kernel call
+        # the last kernel call's own counters and CPU time (s, its thread's): one advance,
+        # one call, so the cost of a control sample (what the simulator can put on
+        # /diagnostics)
+        self.last_call = {**self.stats, "cpu_s": 0.0}
         self.multipliers = np.empty(self.packed.layout.constraints)
         integrator.state_derivative(self.packed, self.y, self.t, self.drive, self.multipliers)
         self.stepper = integrator.Grid(self.packed, self.options, 2,
@@ -224,7 +229,7 @@ class Simulation:
         else:
             st.io.reference = None
             st.drives[1] = drive
-        self._finish(st.run(self.h), st, st.y.copy())
+        self._finish(*self._timed(st), st, st.y.copy())
         self.drive = st.drives[1].copy()
         row, half = st.out_y[1:].copy(), len(self.y) // 2  # the Result's own copy
         return Result(self.m, st.t[1:].copy(), row[:, :half], row[:, half:],
@@ -260,20 +265,28 @@ class Simulation:
         drives[0] = self.drive
         grid = integrator.Grid(self.packed, self.options, len(t), self.memory)
         grid.t[:], grid.drives[:], grid.y[:] = t, drives, self.y
-        self._finish(grid.run(self.h), grid, grid.y)
+        self._finish(*self._timed(grid), grid, grid.y)
         half = len(y0) // 2
         ys, yds, lams, res = grid.out_y[:, :half], grid.out_y[:, half:], grid.out_lam, grid.out_res
         ys[0], yds[0], lams[0], res[0] = y0[:half], y0[half:], lam0, 0.0
         self.drive = drives[-1]
         return Result(self.m, t, ys, yds, lams, res, drives[:, 0], self.stats)
 
-    def _finish(self, status, grid: integrator.Grid, y) -> None:
+    def _timed(self, grid: integrator.Grid) -> tuple[int, float]:
+        """(status, CPU time s) of the kernel call grid.run from the current step size."""
+        c0 = time.thread_time()
+        status = grid.run(self.h)
+        return status, time.thread_time() - c0
+
+    def _finish(self, status, cpu: float, grid: integrator.Grid, y) -> None:
         """Book a kernel call: statistics, failure -> IntegrationError, else y (never a
         buffer reused by the next call) is the new state."""
         io = grid.io
-        stats, counts = self.stats, io.stats
+        stats, counts, last = self.stats, io.stats, self.last_call
         for name, i in integrator.STATS.items():
             stats[name] += counts[i]
+            last[name] = counts[i]
+        last["cpu_s"] = cpu
         if status != integrator.OK:
             k = io.k
             raise IntegrationError(self._failure(status, grid.t[k], grid.out_y[k + 1],
