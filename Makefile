@@ -35,24 +35,17 @@ test: setup
 	$(BIN)/python -m pytest -q test
 
 # The Exudyn baseline lives in its own venv (never mixed with the project's).
-EXU_VENV := .venv-exudyn
+EXU_VENV ?= .venv-exudyn
 $(EXU_VENV)/.installed: benchmarks/requirements-exudyn.txt
 	test -x $(EXU_VENV)/bin/python || $(PYTHON) -m venv $(EXU_VENV)
 	$(EXU_VENV)/bin/python -m pip install -q --disable-pip-version-check -r benchmarks/requirements-exudyn.txt
 	touch $@
 
-# Issue 8's four speed figures, each beside its baseline from the same run: (a) stepping RTF
-# and (b) whole-process CPU vs Exudyn, per integrator (bench_solver), (c) the unpaced 3-RPR
-# pipeline (bench_topics), (d) sweep throughput (bench_sweep); then the recorder. ~5-10 min.
+# docs/performance.md from one run of the benchmarks on this machine (each figure beside its
+# same-run baseline, Exudyn's for the solver, `uptime` per benchmark): solver and closed-loop
+# cost, the error budget of the 3-RPR, pipeline, lockstep, sweep, recorder. ~20-30 min.
 bench: setup $(EXU_VENV)/.installed
-	@uptime
-	$(BIN)/python benchmarks/bench_solver.py --exudyn $(EXU_VENV)/bin/python
-	@uptime
-	$(BIN)/python benchmarks/bench_topics.py --manipulator 3rpr --duration 5 --factors 0
-	@uptime
-	$(BIN)/python benchmarks/bench_sweep.py
-	@uptime
-	$(BIN)/python benchmarks/bench_recorder.py
+	$(BIN)/python benchmarks/performance_page.py --exudyn $(EXU_VENV)/bin/python --output docs/performance.md
 
 clean:
 	rm -rf $(VENV) $(EXU_VENV) build *.egg-info log rpr_flex_ros/model/_kernel*.so

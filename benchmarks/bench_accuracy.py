@@ -27,7 +27,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from page_rows import emit, row
+from page_rows import emit, row, tol
 from rpr_flex_ros import accuracy
 from rpr_flex_ros.model import _clib, params, solver
 
@@ -201,7 +201,7 @@ def page_rows(table: list[dict]) -> list[dict]:
             f"Error budget: worst quantity of {DURATION:g} s at 1 kHz against an rtol 1e-12 "
             f"reference; budget = max(0.1 % of the peak, 0.1 x the model's change r -> r+1)",
             f"{r['manipulator']} damping {r['damping']:g}: {r['method']} "
-            f"{r['rtol']:g}/{r['atol']:g}{tag}",
+            f"{tol(r['rtol'])}/{tol(r['atol'])}{tag}",
             f"{quantity} over {window:g} s: error {r['error'][r['worst_key']]:.3g} {unit} = "
             f"{r['worst'][window][0]:.2f} of the budget; {r['rhs_per_s']:.0f} rhs/s, stepping "
             f"RTF {r['rtf_cpu']:.1f}",

@@ -172,7 +172,10 @@ def main() -> int:
     ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
                     help="model overrides of both nodes and the offline loop")
     ap.add_argument("--round-trips", type=int, default=3000, help="0 = no floor measurement")
+    ap.add_argument("--page-rows", action="store_true",
+                    help="end with the runs as performance page rows (page_rows.py)")
     args = ap.parse_args()
+    page = []
     print(f"lockstep closed loop, law {args.law}, {args.duration:g} s sim time at "
           f"{args.rate:g} Hz, controller_node + simulator_node, real_time_factor 0"
           f"{', ' + ' '.join(args.set) if args.set else ''}; "
@@ -186,6 +189,7 @@ def main() -> int:
         print(f"{name:>12} {r['rtf']:10.3f} {r['wall']:7.2f} {r['cpu']['simulator_node']:9.2f} "
               f"{r['cpu']['controller_node']:10.2f} | {offline['rtf']:11.2f} "
               f"{offline['law']:7.3f} {offline['step']:7.3f}", flush=True)
+        page.append((name, r, offline))
     print(f"target: RTF >= {TARGET:g} (goal {GOAL:g}) for 3rpr. CPU s: over the run, per "
           "process; offline: the loop without ROS, CPU ms per sample of law and step")
     if args.round_trips:
@@ -195,6 +199,14 @@ def main() -> int:
               f"{args.round_trips} round trips: {floor['wall']:.3f} ms wall, "
               f"{floor['cpu']:.3f} ms CPU on the sending side; a loop of step + law + this "
               f"round trip runs at most at RTF {1e3 / args.rate / (floor['wall'] + offline['law'] + offline['step']):.2f}")
+    if args.page_rows:
+        from page_rows import emit, row
+        emit([row(f"Lockstep closed loop: controller_node + simulator_node, law {args.law}",
+                  f"{name} real-time factor (wall), {args.duration:g} s at {args.rate:g} Hz",
+                  f"{r['rtf']:.2f}", f"offline loop (no ROS) {offline['rtf']:.2f}",
+                  f">= {TARGET:g} (goal {GOAL:g})",
+                  f"benchmarks/bench_lockstep.py --manipulators {name}")
+              for name, r, offline in page])
     return 0
 
 

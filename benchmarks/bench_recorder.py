@@ -77,6 +77,8 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--pipeline", type=float, default=10.0,
                     help="s of sim time of the recorded 3-RPR pipeline run (0 = skip)")
+    ap.add_argument("--page-rows", action="store_true",
+                    help="end with the throughput as a performance page row (page_rows.py)")
     args = ap.parse_args()
     best = 0.0
     with tempfile.TemporaryDirectory() as tmp:
@@ -93,6 +95,10 @@ def main() -> int:
     if args.pipeline > 0:
         with tempfile.TemporaryDirectory() as tmp:
             pipeline(args.pipeline, Path(tmp))
+    if args.page_rows:
+        from page_rows import emit, row
+        emit([row("Recorder", "messages/s recorded without loss (3 topics, publisher process)",
+                  f"{best:.0f}", "", "", "benchmarks/bench_recorder.py")])
     return 0
 
 

@@ -1,6 +1,7 @@
 """Solver speed: batch and stepping real-time factors, the whole-process command, a baseline.
 
     .venv/bin/python benchmarks/bench_solver.py [--repeat 3] [--exudyn PYTHON] [--quick]
+        [--page-only] [--page-rows]
 
 Prints, per manipulator (r = 3, default tolerances), the wall time and real-time factor of
 0.1 s and 1 s batch runs with their deviation error against an rtol = 1e-12 reference, and
@@ -12,7 +13,12 @@ as a whole process (best of --repeat) beside the Exudyn baseline run in the same
 (benchmarks/exudyn_3rpr.py with the interpreter given by --exudyn or $EXUDYN_PYTHON; the
 issue's reference figure, 6.8 s, is shown when no Exudyn is installed); last, the start-up
 cost of a process (bare interpreter, numpy, the model package) and the wall time per
-right-hand-side evaluation of the compiled C kernel in a batch run. Figures only: nothing
+right-hand-side evaluation of the compiled C kernel in a batch run; last, the performance
+page's solver figures (--page-only: those alone; --page-rows: as rows for
+performance_page.py): the stepping real-time factor by CPU at the default (3-RPR, dt = 1 ms
+over 2 s, undamped and at damping 0.01), `rpr-flex simulate -m 3rpr` over 5 s and 0.5 s by
+whole-process CPU against Exudyn's, each beside the former default, and the closed loop's
+cost per sample (one kernel call: its rhs evaluations and CPU time). Figures only: nothing
 here asserts a time.
 """
 from __future__ import annotations
@@ -159,54 +165,88 @@ def child_cpu(cmd: list[str], repeat: int) -> float:
     return best
 
 
-def method_figures(repeat: int, exudyn: str | None, stepping_s: float = 2.0) -> list[dict]:
-    """Per integrator (solver.method, its default tolerances), 3-RPR: the stepping API at
-    dt = 1 ms over stepping_s, RTF by CPU time (with the largest deviation error against the
-    rtol = 1e-12 reference at every step), and `rpr-flex simulate` over 5 s and 0.5 s as
-    whole processes by CPU time beside Exudyn's (benchmarks/exudyn_3rpr.py) in this run."""
-    from rpr_flex_ros.model import params, solver
-    ref = solver.simulate(params.load("3rpr", {"solver.method": "dop853", "solver.rtol": 1e-12,
-                                               "solver.atol": 1e-14}), stepping_s, 1000.0)
-    rows = []
+SECTION = "Solver: 3-RPR, CPU time; Exudyn (benchmarks/exudyn_3rpr.py) run in the same session"
+FORMER = {"solver.method": "dop853", "solver.rtol": 1e-6, "solver.atol": 5e-8}  # before the budget
+
+
+def stepping_cpu(m, duration: float, repeat: int) -> tuple[float, int]:
+    """(best CPU time s, rhs evaluations) of Simulation.advance every 1 ms over duration."""
+    from rpr_flex_ros.model import solver
+    best, evals = float("inf"), 0
+    for _ in range(repeat):
+        sim = solver.Simulation(m)
+        c0 = time.process_time()
+        for t in solver.time_grid(duration, 1000.0)[1:]:
+            sim.advance(t)
+        best, evals = min(best, time.process_time() - c0), sim.stats["evaluations"]
+    return best, evals
+
+
+def loop_per_sample(m, duration: float) -> dict:
+    """The offline closed loop (pd law, 1 kHz; control.loop.closed_loop's steps), each sample
+    one kernel call: its rhs evaluations (mean, max) and kernel CPU time (mean, us)."""
+    from rpr_flex_ros.control.laws import Controller, measure
+    from rpr_flex_ros.model import solver
+    sim, law = solver.Simulation(m), Controller(m, "pd", rate=1000.0)
+    rhs, cpu = [], []
+    c0 = time.process_time()
+    for t in solver.time_grid(duration, 1000.0)[1:]:
+        sim.advance(t, effort=law(sim.t, measure(m, sim.y)))
+        rhs.append(sim.last_call["evaluations"])
+        cpu.append(sim.last_call["cpu_s"])
+    return {"rhs_mean": float(np.mean(rhs)), "rhs_max": int(np.max(rhs)),
+            "kernel_us": 1e6 * float(np.mean(cpu)), "rtf_cpu": duration / (time.process_time() - c0)}
+
+
+def page_figures(repeat: int, exudyn: str | None, stepping_s: float = 2.0) -> list[dict]:
+    """The issue's solver targets, each beside its same-run baseline (Exudyn; the former
+    default): stepping RTF by CPU at the default (3-RPR, dt = 1 ms over stepping_s, undamped
+    and at damping 0.01), `rpr-flex simulate -m 3rpr` over 5 s and 0.5 s as whole processes
+    by CPU time against Exudyn's, and the closed loop's cost per sample. Prints each line."""
+    from page_rows import row, tol
+    from rpr_flex_ros.model import params
     cli = str(Path(sys.executable).with_name("rpr-flex"))
     script = ROOT / "benchmarks" / "exudyn_3rpr.py"
-    base = {d: child_cpu([exudyn, str(script), "--duration", str(d)], 1) if exudyn else None
-            for d in (5.0, 0.5)}
-    # each method at its defaults, and the defaults before per-method tolerances (baseline)
-    configs = [(method, {"solver.method": method}) for method in params.METHOD_TOLERANCES]
-    configs.append(("dop853 (former 1e-6/1e-6)", {"solver.method": "dop853",
-                                                  "solver.rtol": 1e-6, "solver.atol": 1e-6}))
-    for method, overrides in configs:
-        m = params.load("3rpr", overrides)
-        sim = solver.Simulation(m)
-        steps = int(round(stepping_s * 1000))
-        t0 = time.process_time()
-        rows_out = [sim.advance(k * 1e-3) for k in range(1, steps + 1)]
-        cpu = time.process_time() - t0  # the API alone; the errors are taken after
-        dev = solver.concatenate(rows_out).deviation
-        err = float(np.abs(dev - ref.deviation[1:steps + 1]).max())
-        row = {"method": method, "tolerances": m.solver.tolerances, "stepping_rtf_cpu":
-               stepping_s / cpu, "stepping_error_m": err, "evaluations": sim.stats["evaluations"]}
-        for d in (5.0, 0.5):
-            sets = [a for k, v in overrides.items() for a in ("--set", f"{k}={v}")]
-            row[f"process_cpu_{d:g}s"] = child_cpu(
-                [cli, "simulate", "-m", "3rpr", "--duration", str(d), *sets], repeat)
-            row[f"exudyn_cpu_{d:g}s"] = base[d]
-        rows.append(row)
+    exu = {d: child_cpu([exudyn, str(script), "--duration", str(d)], 1) if exudyn else None
+           for d in (5.0, 0.5)}
+    exu_rtf = f"Exudyn {5.0 / exu[5.0]:.2f} (5 s run)" if exudyn else "Exudyn not installed"
+    rows = []
+    for zeta, target in ((0.0, ">= 15 (goal 30)"), (0.01, ">= 20")):
+        m = params.load("3rpr", {"model.damping_ratio": zeta})
+        method, rtol, atol = m.solver.settings(zeta)
+        cpu, evals = stepping_cpu(m, stepping_s, repeat)
+        former, _ = stepping_cpu(params.load("3rpr", {**FORMER, "model.damping_ratio": zeta}),
+                                 stepping_s, repeat)
+        rows.append(row(SECTION, f"stepping RTF by CPU, dt = 1 ms over {stepping_s:g} s, damping "
+                        f"{zeta:g}, default {method} {tol(rtol)}/{tol(atol)}",
+                        f"{stepping_s / cpu:.1f} ({evals / stepping_s:.0f} rhs/s)",
+                        f"{exu_rtf}; the former default dop853 1e-6/5e-8 "
+                        f"{stepping_s / former:.1f}", target,
+                        "benchmarks/bench_solver.py --page-only"))
+    for d, target in ((5.0, ">= 10x (goal 20x)"), (0.5, ">= 4x")):
+        ours = child_cpu([cli, "simulate", "-m", "3rpr", "--duration", str(d)], repeat)
+        ratio = f" -> {exu[d] / ours:.1f}x" if exu[d] else ""
+        rows.append(row(SECTION, f"`rpr-flex simulate -m 3rpr --duration {d:g}`, whole process",
+                        f"{ours:.2f} s CPU{ratio}",
+                        f"Exudyn {exu[d]:.2f} s CPU" if exu[d] else "Exudyn not installed",
+                        target, f"benchmarks/exudyn_3rpr.py --duration {d:g} (its own venv)"))
+    for zeta in (0.0, 0.01):
+        m = params.load("3rpr", {"actuation.mode": "effort", "model.damping_ratio": zeta})
+        method, rtol, atol = m.solver.settings(zeta)
+        loop = loop_per_sample(m, stepping_s)
+        _, evals = stepping_cpu(params.load("3rpr", {"model.damping_ratio": zeta}), 0.2, 1)
+        rows.append(row(SECTION, f"closed loop 3-RPR pd at 1 kHz, damping {zeta:g} ({method} "
+                        f"{tol(rtol)}/{tol(atol)}): one kernel call per sample",
+                        f"{loop['rhs_mean']:.0f} rhs/sample (max {loop['rhs_max']}), "
+                        f"{loop['kernel_us']:.0f} us kernel CPU/sample, loop RTF "
+                        f"{loop['rtf_cpu']:.1f}",
+                        f"prescribed stepping {evals / 200:.0f} rhs/sample", "-",
+                        "benchmarks/bench_solver.py --page-only"))
+    for r in rows:
+        print(f"{r['figure']}: {r['value']} [{r['baseline']}] target {r['target']}", flush=True)
     return rows
 
 
-def print_method_figures(rows: list[dict]) -> None:
-    print("\n3-RPR per integrator (default tolerances), CPU time; Exudyn measured in this run")
-    for r in rows:
-        text = (f"{r['method']} rtol/atol {r['tolerances'][0]:.0e}/{r['tolerances'][1]:.0e}:"
-                f" stepping dt = 1 ms RTF {r['stepping_rtf_cpu']:.1f} (target 15, goal 30; "
-                f"error {r['stepping_error_m']:.1e} m, {r['evaluations']} rhs)")
-        for d in ("5", "0.5"):
-            ours, exu = r[f"process_cpu_{d}s"], r[f"exudyn_cpu_{d}s"]
-            vs = f"Exudyn {exu:.2f} s -> {exu / ours:.1f}x" if exu else "Exudyn not installed"
-            text += f"\n{'':>9}whole process {d} s: {ours:.2f} s CPU vs {vs}"
-        print(text)
 def _print_rows(rows: list[dict]) -> None:
     print(f"{'manipulator':<12}{'mode':<17}{'sim s':>6}{'wall s':>9}{'RTF':>8}"
           f"{'RTF cpu':>9}{'overhead us':>13}{'dev. error m':>14}{'evaluations':>13}")
@@ -224,14 +264,20 @@ def main() -> int:
                     help="python interpreter with exudyn installed")
     ap.add_argument("--quick", action="store_true", help="skip the 1 s runs")
     ap.add_argument("--json", action="store_true", help="print the figures as JSON")
-    ap.add_argument("--methods-only", action="store_true",
-                    help="only the per-integrator figures (stepping RTF, 5 s / 0.5 s vs Exudyn)")
+    ap.add_argument("--page-only", action="store_true",
+                    help="only the performance page's figures (stepping RTF, 5 s / 0.5 s vs "
+                         "Exudyn, the closed loop per sample)")
+    ap.add_argument("--page-rows", action="store_true",
+                    help="end with those figures as page rows (page_rows.py)")
     ap.add_argument("--stepping", action="store_true",
                     help="only the stepping API rows (CPU-time RTF, overhead per interval)")
     args = ap.parse_args()
 
-    if args.methods_only:
-        print_method_figures(method_figures(args.repeat, args.exudyn))
+    if args.page_only:
+        rows = page_figures(args.repeat, args.exudyn)
+        if args.page_rows:
+            from page_rows import emit
+            emit(rows)
         return 0
     durations = (0.1,) if args.quick else (0.1, 1.0)
     rows = batch_figures(args.repeat, durations, batch=not args.stepping)
@@ -256,7 +302,10 @@ def main() -> int:
     print(f"start-up, whole process: python {startup['python_s']:.3f} s, + numpy "
           f"{startup['numpy_s']:.3f} s, + rpr_flex_ros.model {startup['model_s']:.3f} s; "
           f"C kernel per rhs evaluation (batch 0.1 s): {per_eval}")
-    print_method_figures(method_figures(args.repeat, args.exudyn))
+    rows = page_figures(args.repeat, args.exudyn)
+    if args.page_rows:
+        from page_rows import emit
+        emit(rows)
     return 0
 
 

@@ -29,6 +29,8 @@ def main() -> None:
     from distributed import LocalCluster
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--page-rows", action="store_true",
+                        help="end with the throughputs as performance page rows (page_rows.py)")
     args = parser.parse_args()
     s = spec.from_dict(SPEC, "bench")
     with tempfile.TemporaryDirectory() as tmp:
@@ -45,6 +47,12 @@ def main() -> None:
         print(f"{r['backend']:<44} {r['computed']} points in {r['seconds']:6.2f} s = "
               f"{r['points_per_s']:6.2f} simulations/s (setup {r['setup_s']:.2f} s)")
     print(f"tables identical: {same}")
+    if args.page_rows:
+        from page_rows import emit, row
+        emit([row("Sweep: 48 points (1-, 2-, 3-RPR x 2..17 Hz, 0.1 s at 10 kHz)",
+                  f"simulations/s, {r['backend']}", f"{r['points_per_s']:.2f}",
+                  f"{former['points_per_s']:.2f} ({former['backend']})", "",
+                  f"benchmarks/bench_sweep.py --workers {args.workers}") for r in (local, dask)])
 
 
 if __name__ == "__main__":

@@ -94,6 +94,8 @@ def main() -> int:
     ap.add_argument("--duration", type=float, default=3.0, help="s of sim time per run")
     ap.add_argument("--rate", type=float, default=1000.0, help="publish_rate, Hz")
     ap.add_argument("--factors", type=float, nargs="+", default=[0.5, 1.0, 1.5, 2.0, 3.0, 0.0])
+    ap.add_argument("--page-rows", action="store_true",
+                    help="end with the unpaced run as performance page rows (page_rows.py)")
     args = ap.parse_args()
     rows = []
     print(f"{args.manipulator} (modes {args.modes or 'of the file'}"
@@ -123,6 +125,15 @@ def main() -> int:
                   f"{sum(r['lost'].values())} of {r['sent']} messages lost, CPU-bound "
                   f"{r['cpu_bound_rtf']:.3f} "
                   f"(issue 8: target >= {UNPACED_TARGET:g}, before 1.0-1.26 for the 3-RPR)")
+    if args.page_rows:
+        from page_rows import emit, row
+        emit([row("Pipeline: trajectory_node + simulator_node + a subscriber process, unpaced",
+                  f"{args.manipulator} real-time factor (wall), {args.duration:g} s at "
+                  f"{args.rate:g} Hz", f"{r['achieved']:.2f}, {sum(r['lost'].values())} of "
+                  f"{r['sent']} messages lost", f"CPU-bound {r['cpu_bound_rtf']:.2f}",
+                  f">= {UNPACED_TARGET:g}", "benchmarks/bench_topics.py --manipulator "
+                  f"{args.manipulator} --duration {args.duration:g} --factors 0")
+              for r in rows if r["factor"] == 0])
     return 0
 
 

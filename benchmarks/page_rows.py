@@ -19,6 +19,12 @@ def row(section: str, figure: str, value: str, baseline: str = "", target: str =
             "target": target, "command": command}
 
 
+def tol(x: float) -> str:
+    """A tolerance as written in the docs: 1e-6, 5e-8."""
+    mantissa, exponent = f"{x:.0e}".split("e")
+    return f"{mantissa}e{int(exponent)}"
+
+
 def emit(rows: list[dict]) -> None:
     print(MARK + json.dumps(rows), flush=True)
 
