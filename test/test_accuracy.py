@@ -5,9 +5,10 @@ prismatic actuators in effort mode under the pd law, each undamped, at the dampi
 which the damped defaults apply, and at 0.01) runs at every 1 kHz sample of 2 s (the 0.1 s window is its first 100 samples) against
 an rtol = 1e-12 reference, with a budget per quantity and window made from the reference's
 peak and the model's own change r -> r + 1 (a second reference run). Both are computed once
-per session and case (_case). Cost, CPU on a loaded 2-core machine: a case's two references
-6-20 s (3-RPR undamped 16 s), a method's run at its defaults 0.3-4 s; the convergence check
-of the reference 30 s; the whole module ~3-4 min.
+per session and case (_case). Cost in CPU time: a case's two references 6-20 s (the 3-RPR
+undamped 16 s, its closed loop 13 s), a method's run at its defaults 0.1-4 s, the
+convergence check of the references 17 s (3-RPR) and 35 s (closed loop), the whole module
+~150 s (9 min of wall time on a 2-core machine under a load of 6-10).
 """
 import functools
 
