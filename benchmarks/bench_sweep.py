@@ -50,7 +50,7 @@ def main() -> None:
     if args.page_rows:
         from page_rows import emit, row
         emit([row("Sweep: 48 points (1-, 2-, 3-RPR x 2..17 Hz, 0.1 s at 10 kHz)",
-                  f"simulations/s, {r['backend']}", f"{r['points_per_s']:.2f}",
+                  f"simulations/s, {r['backend'].split(' tcp://')[0]}", f"{r['points_per_s']:.2f}",
                   f"{former['points_per_s']:.2f} ({former['backend']})", "",
                   f"benchmarks/bench_sweep.py --workers {args.workers}") for r in (local, dask)])
 

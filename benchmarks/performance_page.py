@@ -15,6 +15,7 @@ import argparse
 import datetime
 import os
 import platform
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -67,6 +68,7 @@ def run(script: str, args: list[str], exudyn: str | None) -> tuple[list[dict], s
     rows = parse(done.stdout)
     if done.returncode != 0 or not rows:
         last = (done.stderr.strip().splitlines() or ["no rows printed"])[-1]
+        last = re.sub(r"(?<![\w.])(/[\w.+-]+){2,}", "<path>", last)  # no path of this machine
         rows = [row(script, "not measured", f"exit {done.returncode}: {last}")]
     return rows, before, uptime()
 
