@@ -4,8 +4,8 @@ Integration error is measured at every output sample of the 1 kHz grid (the rate
 and step at) against a reference integrated at rtol = 1e-12 (REFERENCE), over the paper's
 window (0.1 s) and over 2 s (WINDOWS). It is bounded per quantity and window by
 
-- the platform deviation: DEVIATION_BUDGET (1e-7 m over 0.1 s: the paper's 4 digits of mm;
-  1e-6 m over 2 s);
+- the platform deviation: DEVIATION_BUDGET (1e-7 m over 0.1 s: the paper's figures to the
+  fourth decimal of a mm; 1e-6 m over 2 s);
 - each actuator load (prescribed: the multipliers of the driving constraints; effort mode:
   the efforts of a control law, which depend on the state) and each link's tip deflection
   rate: the larger of PEAK_FRACTION of that quantity's peak over the window and
@@ -19,11 +19,14 @@ low-pass (the 830 Hz and 2.6 kHz link-mode clusters alias to ~170 and ~330 Hz th
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
 import time
+from dataclasses import dataclass, replace
 
 import numpy as np
 
+from .control.laws import Controller
+from .control.loop import closed_loop
+from .model import solver
 from .model.params import Manipulator
 
 RATE = 1000.0                    # Hz, the output grid the budget is checked on
@@ -54,9 +57,9 @@ def _samples(res, window: float) -> int:
 
 def _largest_difference(a, b, window: float) -> dict[str, float]:
     """max |a - b| per quantity over the window (same grid)."""
-    if not np.array_equal(a.t[:_samples(a, window)], b.t[:_samples(a, window)]):
-        raise ValueError("the runs compared are not on the same output grid")
     k = _samples(a, window)
+    if not np.array_equal(a.t[:k], b.t[:k]):
+        raise ValueError("the runs compared are not on the same output grid")
     qa, qb = quantities(a), quantities(b)
     return {name: float(np.abs(qa[name][1][:k] - qb[name][1][:k]).max()) for name in qa}
 
@@ -109,11 +112,8 @@ def stepped(m: Manipulator, duration: float):
     sample; bit-identical to a batch run). Prescribed: the built-in reference drives it;
     effort mode: the LAW controller in the loop (control.loop.closed_loop), so the efforts
     depend on the state and enter as a zero-order hold. The Result starts at t = 0."""
-    from .model import solver
     c0 = time.process_time()
     if m.effort_mode:
-        from .control.laws import Controller
-        from .control.loop import closed_loop
         res = closed_loop(m, Controller(m, LAW, rate=RATE), duration, RATE)
     else:
         sim = solver.Simulation(m)

@@ -37,7 +37,8 @@ int rpr_lu(double *a, i64 *piv, i64 n)
     return 1;
 }
 
-void rpr_lu_solve(const double *a, const i64 *piv, i64 n, double *b)
+/* b in the row order of the factor: the row swaps of piv applied in turn */
+static void permute(const i64 *piv, i64 n, double *b)
 {
     for (i64 k = 0; k < n; k++) {
         const i64 p = piv[k];
@@ -47,6 +48,11 @@ void rpr_lu_solve(const double *a, const i64 *piv, i64 n, double *b)
             b[p] = t;
         }
     }
+}
+
+void rpr_lu_solve(const double *a, const i64 *piv, i64 n, double *b)
+{
+    permute(piv, n, b);
     for (i64 k = 0; k < n; k++)
         for (i64 i = k + 1; i < n; i++)
             b[i] -= a[i * n + k] * b[k];
@@ -100,17 +106,8 @@ int rpr_lu_complex(double *a, i64 *piv, i64 n)
 
 void rpr_lu_complex_solve(const double *a, const i64 *piv, i64 n, double *br, double *bi)
 {
-    for (i64 k = 0; k < n; k++) {
-        const i64 p = piv[k];
-        if (p != k) {
-            double t = br[k];
-            br[k] = br[p];
-            br[p] = t;
-            t = bi[k];
-            bi[k] = bi[p];
-            bi[p] = t;
-        }
-    }
+    permute(piv, n, br);
+    permute(piv, n, bi);
     for (i64 k = 0; k < n; k++) {
         for (i64 i = k + 1; i < n; i++) {
             const double *f = a + 2 * (i * n + k);
