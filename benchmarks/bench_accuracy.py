@@ -67,14 +67,23 @@ def print_budget(title: str, budget, damping_change) -> None:
               f"{damping_change[name, window]:>11.3g}{limit:>11.3g}")
 
 
+def pair(text: str) -> tuple[float, float]:
+    """'1e-6:5e-8' -> (1e-6, 5e-8), an argparse type."""
+    try:
+        rtol, atol = (float(x) for x in text.split(":"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected RTOL:ATOL, e.g. 1e-6:5e-8")
+    return rtol, atol
+
+
 def candidates(methods, pairs) -> list[tuple[str, float | None, float | None]]:
     """(method, rtol, atol): the pairs given, else each method's CANDIDATES (rtol, atol None:
     its default, params.METHOD_TOLERANCES, which may depend on the damping)."""
     out = []
     for method in methods:
-        listed = pairs or CANDIDATES.get(method, DEFAULT_CANDIDATES)
+        listed = pairs or [pair(p) for p in CANDIDATES.get(method, DEFAULT_CANDIDATES)]
         out += [(method, None, None)] if not pairs else []
-        out += [(method, *(float(x) for x in p.split(":"))) for p in listed]
+        out += [(method, rtol, atol) for rtol, atol in listed]
     return out
 
 
@@ -135,7 +144,8 @@ def main() -> int:
                     choices=params.NAMED)
     ap.add_argument("--dampings", type=float, nargs="+", default=[0.0, 0.01])
     ap.add_argument("--methods", nargs="+", default=list(_clib.METHODS), choices=_clib.METHODS)
-    ap.add_argument("--pairs", nargs="+", metavar="RTOL:ATOL", help="in place of the candidates")
+    ap.add_argument("--pairs", nargs="+", type=pair, metavar="RTOL:ATOL",
+                    help="in place of the candidates")
     ap.add_argument("--detail", action="store_true", help="every ratio, not the worst")
     ap.add_argument("--pick", action="store_true",
                     help="end with the cheapest candidate holding the budget, per damping")
