@@ -2,6 +2,8 @@
 import numpy as np
 import pytest
 
+from rpr_flex_ros import accuracy
+from rpr_flex_ros.model import _clib, params
 from rpr_flex_ros.study import paper
 
 
@@ -34,19 +36,26 @@ def test_closure_residual_below_bound(results):
         assert r["max_constraint_residual_m"] < 1e-9
 
 
-@pytest.mark.parametrize("method", ["dop853", "radau"])
-def test_study_figures_hold_to_four_digits_with_either_method(results, method):
-    # Each integrator at its default tolerances gives every figure of the study table to 4
-    # significant digits of the same study run at rtol = 1e-12 (the deviation errors are
-    # ~1e-10 m on figures of ~10 mm, so the digits cannot move unless a default breaks).
+@pytest.mark.parametrize("method", list(_clib.METHODS))
+def test_study_figures_hold_the_error_budget_with_every_method(results, method):
+    # Each integrator at its default tolerances gives the study table of the same study run
+    # at rtol = 1e-12 within the error budget (rpr_flex_ros.accuracy): the deviations and tip
+    # deflections (mm) to the deviation budget of the paper's window, 1e-7 m (the fourth
+    # decimal of a mm the paper reports), the peak loads to 0.1 % of their peak (the budget's
+    # floor; its model-change part would allow more). Observed: deviations within 2e-8 mm,
+    # loads within 8e-5 of their peak (radau's peak phi_p torque, 5.5e-4 N m of 7.26).
     # The closure residual is rounding noise (1e-16 m), not a study figure.
     tight = paper.run(overrides={"solver.method": "dop853", "solver.rtol": 1e-12,
                                  "solver.atol": 1e-14})
-    ours = results if method == "dop853" else paper.run(overrides={"solver.method": method})
+    ours = results if method == params.DEFAULT_METHOD[0] else paper.run(
+        overrides={"solver.method": method})
+    deviation_mm = 1e3 * accuracy.DEVIATION_BUDGET[0.1]
     for name, row in tight.items():
         for key, value in row.items():
             values = value if isinstance(value, list) else [value]
             if key == "max_constraint_residual_m" or not isinstance(values[0], float):
                 continue
+            bound = (deviation_mm if key.endswith("_mm")
+                     else accuracy.PEAK_FRACTION * max(abs(v) for v in values))
             for got, want in zip(np.ravel(ours[name][key]), values):
-                assert float(f"{got:.4g}") == float(f"{want:.4g}"), (name, key)
+                assert abs(got - want) <= bound, (name, key, got, want)
