@@ -1,5 +1,6 @@
 """User input files and texts (manipulator and SPEC YAML, --set values, bag metadata JSON)
-read at bounded cost: a size cap read before parsing, UTF-8 only, YAML aliases limited on
+read at bounded cost: regular files only, refused before they are opened (a FIFO would block
+the open), a size cap read before parsing, UTF-8 only, YAML aliases limited on
 the composed node graph before anything is constructed (a "billion laughs" costs what its
 bytes cost), nesting depth bounded. Every refusal is one line naming the file."""
 from __future__ import annotations
@@ -18,18 +19,47 @@ MAX_NODES = 100_000           # YAML nodes after expanding every alias
 MAX_DEPTH = 100               # nesting of mappings and sequences (YAML and JSON)
 
 
-def read_text(path, what: str, error=ParameterError, max_bytes: int = MAX_FILE_BYTES) -> str:
-    """The UTF-8 text of a regular file of at most max_bytes bytes."""
+_KINDS = {stat.S_IFIFO: "a FIFO (named pipe)", stat.S_IFCHR: "a character device",
+          stat.S_IFBLK: "a block device", stat.S_IFSOCK: "a socket",
+          stat.S_IFDIR: "a directory"}
+
+
+def _not_regular(mode: int, what: str, path: Path, error):
+    kind = _KINDS.get(stat.S_IFMT(mode), "not a regular file")
+    return error(f"{what} {path} is {kind}, not a regular file")
+
+
+def open_regular(path, what: str, error=ParameterError):
+    """A binary file object of `path` if it is a regular file, else `error` (one line).
+
+    The only way an input file is opened. The kind is checked before open() (a FIFO's
+    open() blocks until a writer comes, with SIGINT and SIGTERM retried past, PEP 475) and
+    again on the open descriptor (opened O_NONBLOCK, so a path swapped for a FIFO in between
+    cannot block either)."""
     path = Path(path)
     try:
-        with open(path, "rb") as fh:
-            if not stat.S_ISREG(os.fstat(fh.fileno()).st_mode):
-                raise error(f"{what} {path} is not a regular file")
-            data = fh.read(max_bytes + 1)
-    except IsADirectoryError:
-        raise error(f"{what} {path} is a directory, not a file") from None
+        mode = os.stat(path).st_mode
+        if not stat.S_ISREG(mode):
+            raise _not_regular(mode, what, path, error)
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)
     except OSError as exc:
         raise error(f"cannot read {what} {path}: {exc.strerror}") from None
+    mode = os.fstat(fd).st_mode
+    if not stat.S_ISREG(mode):
+        os.close(fd)
+        raise _not_regular(mode, what, path, error)
+    os.set_blocking(fd, True)
+    return os.fdopen(fd, "rb")
+
+
+def read_text(path, what: str, error=ParameterError, max_bytes: int = MAX_FILE_BYTES) -> str:
+    """The UTF-8 text of a regular file of at most max_bytes bytes (open_regular)."""
+    path = Path(path)
+    with open_regular(path, what, error) as fh:
+        try:
+            data = fh.read(max_bytes + 1)
+        except OSError as exc:
+            raise error(f"cannot read {what} {path}: {exc.strerror}") from None
     if len(data) > max_bytes:
         raise error(f"{what} {path} is larger than the {max_bytes // 1024} KiB limit")
     try:

@@ -2,11 +2,10 @@
 nonsense in any option end in exit 2 with one line that names the value and the limit.
 
 Each case runs as a user runs it (a process), under a 3 GB address-space limit and a time
-limit, so a request that allocates or works before checking fails here instead of passing
-slowly: with the limit, the MemoryError of `--duration 1e9` becomes a traceback (exit 1)."""
+limit (cli_child), so a request that allocates or works before checking fails here instead
+of passing slowly: with the limit, the MemoryError of `--duration 1e9` becomes a traceback."""
 import json
 import os
-import resource
 import shutil
 import subprocess
 import sys
@@ -14,31 +13,10 @@ from pathlib import Path
 
 import pytest
 import yaml
+from cli_child import assert_refused, rpr_flex
 
 REPO = Path(__file__).resolve().parents[2]
 BAG = REPO / "bags" / "3rpr.mcap"
-MEMORY = 3 << 30  # bytes of address space for one CLI process (numpy + matplotlib need ~1 GB)
-
-
-def _limit_memory():
-    resource.setrlimit(resource.RLIMIT_AS, (MEMORY, MEMORY))
-
-
-def rpr_flex(*args, cwd=None, timeout=120):
-    return subprocess.run([sys.executable, "-m", "rpr_flex_ros.cli", *map(str, args)],
-                          capture_output=True, text=True, timeout=timeout, cwd=cwd,
-                          preexec_fn=_limit_memory)
-
-
-def assert_refused(p, *fragments, preamble=0):
-    """Exit 2, exactly one line on stderr (after `preamble` progress lines) holding every
-    fragment, no traceback, no stdout."""
-    lines = p.stderr.strip().splitlines()[preamble:]
-    assert p.returncode == 2, p.stderr[-2000:]
-    assert len(lines) == 1, p.stderr[-2000:]
-    for fragment in fragments:
-        assert fragment in lines[0], lines[0]
-    assert p.stdout == ""
 
 
 @pytest.mark.parametrize("args, fragments", [
