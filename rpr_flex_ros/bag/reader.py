@@ -8,16 +8,21 @@ without its summary (a killed recorder) or with a damaged chunk is refused with 
 """
 from __future__ import annotations
 
+import heapq
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 from typing import Iterator
 
+from mcap.data_stream import ReadDataStream
 from mcap.reader import SeekingReader
+from mcap.records import Chunk, Message, Schema
 from mcap_ros2.decoder import DecoderFactory
 
 from .. import inputs
 from ..errors import BagError, quote
-from .verify import CHUNK_ERRORS, reason, scan
+from . import chunks, schema
+from .verify import CHUNK_ERRORS, Scan, reason, scan
 from .writer import CONTROL_RECORD, PACKAGE_RECORD
 
 READ_ERRORS = CHUNK_ERRORS + (IndexError, KeyError, NotImplementedError)  # + CDR decoding
@@ -33,9 +38,14 @@ class Raw:
 
 
 class Bag:
-    """A finished bag opened for reading (use as a context manager)."""
+    """A finished bag opened for reading (use as a context manager).
 
-    def __init__(self, path):
+    Its messages are read chunk by chunk through bag/chunks.py (bounded decompression), and
+    only from topics whose schema passed schema.check: a message type of the topic
+    contract's packages (or of `packages`, an explicit allow-list), with the installed
+    type's definition, one type per topic."""
+
+    def __init__(self, path, packages=()):
         self.path = Path(path)
         check = scan(self.path, messages=False)
         if not check.mcap:
@@ -50,27 +60,37 @@ class Bag:
                            f"holds and recover it")
         if check.foreign:
             raise BagError(f"{self.path}: {check.foreign}")
-        try:
-            self._file = open(self.path, "rb")
-        except OSError as exc:
-            raise BagError(f"cannot open {self.path}: {exc.strerror}") from None
+        self.packages = schema.contract_packages() | frozenset(packages)
+        self._checked: set[int] = set()   # channel ids whose schema passed
+        self._file = inputs.open_regular(self.path, "bag", BagError)
         try:
             self._reader = SeekingReader(self._file, validate_crcs=True,
-                                         decoder_factories=[DecoderFactory()],
                                          record_size_limit=check.size)
             self.summary = self._reader.get_summary()
         except READ_ERRORS as exc:
             self.close()
             raise BagError(f"{self.path}: unreadable summary ({reason(exc)})") from None
-        if self.summary is None:
-            self.close()
-            raise BagError(f"{self.path}: no summary section; run `rpr-flex bag check "
-                           f"{self.path}` to recover it")
         try:
+            self._check_summary(check)
             self._package = self._read_package()
         except BagError:
             self.close()
             raise
+
+    def _check_summary(self, check: Scan) -> None:
+        """The summary must index the chunks the verified pass read, each once, and name a
+        schema for every channel: the messages are found through it."""
+        if self.summary is None:
+            raise BagError(f"{self.path}: no summary section; run `rpr-flex bag check "
+                           f"{self.path}` to recover it")
+        indexed = sorted(c.chunk_start_offset for c in self.summary.chunk_indexes)
+        if indexed and indexed != sorted(check.chunk_offsets):
+            raise BagError(f"{self.path}: its summary indexes {len(indexed)} chunks, not the "
+                           f"{check.chunks} it holds; run `rpr-flex bag check {self.path}` "
+                           f"and use the recovered file")
+        for ch in self.summary.channels.values():
+            if ch.schema_id not in self.summary.schemas:
+                raise BagError(f"{self.path}: topic {quote(ch.topic)} has no schema record")
 
     def close(self) -> None:
         self._file.close()
@@ -83,16 +103,23 @@ class Bag:
 
     @property
     def topics(self) -> dict[str, str]:
-        """topic -> type name."""
-        s = self.summary
-        return {ch.topic: s.schemas[ch.schema_id].name if ch.schema_id in s.schemas else ""
-                for ch in s.channels.values()}
+        """topic -> type name; BagError for a topic recorded under two types."""
+        s, out = self.summary, {}
+        for ch in s.channels.values():
+            name = s.schemas[ch.schema_id].name
+            if out.setdefault(ch.topic, name) != name:
+                raise BagError(f"{self.path}: topic {quote(ch.topic)} is recorded with two "
+                               f"types, {quote(out[ch.topic])} and {quote(name)}")
+        return out
 
     @property
     def counts(self) -> dict[str, int]:
         s = self.summary
         stats = s.statistics.channel_message_counts if s.statistics else {}
-        return {ch.topic: stats.get(cid, 0) for cid, ch in s.channels.items()}
+        out: dict[str, int] = {}
+        for cid, ch in s.channels.items():
+            out[ch.topic] = out.get(ch.topic, 0) + stats.get(cid, 0)
+        return out
 
     def metadata(self) -> dict[str, dict[str, str]]:
         try:
@@ -127,21 +154,71 @@ class Bag:
                 "manipulator": rec.get("manipulator", ""),
                 "parameters": parameters}
 
+    def _channels(self, topics) -> dict[int, object]:
+        """id -> channel of the chosen topics (all: None), each schema checked once."""
+        types = self.topics
+        chosen = {cid: ch for cid, ch in self.summary.channels.items()
+                  if topics is None or ch.topic in topics}
+        for cid, ch in chosen.items():
+            if cid not in self._checked:
+                sch = self.summary.schemas[ch.schema_id]
+                try:
+                    schema.check(types[ch.topic], sch.data, self.packages)
+                except BagError as exc:
+                    raise BagError(f"{self.path}: topic {ch.topic}: {exc}") from None
+                self._checked.add(cid)
+        return chosen
+
+    def _messages(self, topics) -> Iterator[tuple[object, Message]]:
+        """(channel, message) of the chosen topics in log-time order (ties: file order),
+        chunk by chunk through the summary's chunk index (mcap's SeekingReader order)."""
+        chosen = self._channels(topics)
+        if not self.summary.chunk_indexes:  # a bag without chunks: its verified pass
+            found = []
+            scan(self.path, lambda _, ch, msg: ch.id in chosen and found.append((ch, msg)))
+            yield from sorted(found, key=lambda item: item[1].log_time)
+            return
+        heap = [(c.message_start_time, c.chunk_start_offset, -1, c)
+                for c in self.summary.chunk_indexes
+                if not c.message_index_offsets or chosen.keys() & c.message_index_offsets]
+        heapq.heapify(heap)
+        while heap:
+            _, offset, index, item = heapq.heappop(heap)
+            if index >= 0:
+                yield chosen[item.channel_id], item
+                continue
+            self._file.seek(item.chunk_start_offset + 1 + 8)  # past opcode and length
+            for i, rec in enumerate(chunks.records(Chunk.read(ReadDataStream(self._file)))):
+                if isinstance(rec, Message) and rec.channel_id in chosen:
+                    heapq.heappush(heap, (rec.log_time, offset, i, rec))
+
+    def _raw(self, ch, msg: Message) -> Raw:
+        return Raw(ch.topic, self.summary.schemas[ch.schema_id].name, msg.log_time,
+                   msg.publish_time, bytes(msg.data))
+
     def raw(self, topics: list[str] | None = None) -> Iterator[Raw]:
         """Messages in log-time order."""
         try:
-            for sch, ch, msg in self._reader.iter_messages(topics=topics, log_time_order=True):
-                yield Raw(ch.topic, sch.name if sch else "", msg.log_time, msg.publish_time,
-                          bytes(msg.data))
+            for ch, msg in self._messages(topics):
+                yield self._raw(ch, msg)
         except READ_ERRORS as exc:
             raise BagError(f"{self.path}: unreadable record ({reason(exc)})") from None
 
     def decoded(self, topics: list[str] | None = None) -> Iterator[tuple[Raw, object]]:
-        """(raw, decoded message) in log-time order, decoded from the bag's own schemas."""
+        """(raw, decoded message) in log-time order, decoded by the installed definition of
+        its type (the bag's own lays its fields out the same: schema.check), so no text of
+        the bag reaches a parser."""
         try:
-            for sch, ch, msg, ros in self._reader.iter_decoded_messages(
-                    topics=topics, log_time_order=True):
-                yield (Raw(ch.topic, sch.name if sch else "", msg.log_time, msg.publish_time,
-                           bytes(msg.data)), ros)
+            for ch, msg in self._messages(topics):
+                raw = self._raw(ch, msg)
+                yield raw, _decoder(raw.type)(msg.data)
         except READ_ERRORS as exc:
             raise BagError(f"{self.path}: cannot decode a message ({reason(exc)})") from None
+
+
+@lru_cache(maxsize=None)
+def _decoder(type_name: str):
+    """CDR bytes -> message of an installed type (mcap_ros2's dynamic decoder)."""
+    installed = Schema(id=1, name=type_name, encoding="ros2msg",
+                       data=schema.definition(type_name).encode())
+    return DecoderFactory().decoder_for("cdr", installed)

@@ -1,6 +1,6 @@
 """One pass over an MCAP file, record by record, that checks everything its writer sealed:
-the magic, the record framing, every chunk's CRC (mcap's own check in
-mcap.stream_reader.breakup_chunk), the data section CRC (mcap's StreamReader with
+the magic, the record framing, every chunk's size and CRC (bag/chunks.py, which bounds its
+decompression), the data section CRC (mcap's StreamReader with
 validate_crcs; a DataEnd record must be there, as a reader skips a record whose opcode it
 does not know) and the summary CRC (Footer.summary_crc: the mcap library writes it but does
 not check it, so it is checked here). A damaged chunk is named by its byte offset and log-time
@@ -20,11 +20,12 @@ from mcap.exceptions import InvalidMagic, McapError
 from mcap.opcode import Opcode
 from mcap.records import (Channel, Chunk, DataEnd, Footer, Header, Message, Metadata,
                           Schema)
-from mcap.stream_reader import (CRCValidationError, StreamReader, breakup_chunk,
-                                get_chunk_data_stream)
+from mcap.stream_reader import CRCValidationError, StreamReader
 from zstandard import ZstdError
 
+from .. import inputs
 from ..errors import BagError, quote
+from . import chunks
 
 # What a damaged record or chunk raises inside the mcap library and its decompressors
 # (lz4.frame raises RuntimeError; CRCValidationError and UnicodeDecodeError are ValueErrors;
@@ -32,7 +33,6 @@ from ..errors import BagError, quote
 READ_ERRORS = (McapError, ZstdError, struct.error, EOFError, ValueError, OSError,
                OverflowError, MemoryError)
 CHUNK_ERRORS = READ_ERRORS + (RuntimeError,)
-MAX_CHUNK_BYTES = 2 ** 31  # uncompressed; the recorder's chunk_size is at most 2**30
 MAGIC_BYTES = 8
 
 
@@ -75,6 +75,7 @@ class Scan:
     first_ns: int | None = None
     last_ns: int | None = None
     chunks: int = 0                 # chunks read, verified or not
+    chunk_offsets: list = field(default_factory=list)  # byte offset of each chunk record
     origin_ns: int | None = None    # earliest chunk start seen (for naming time ranges)
 
     @property
@@ -105,6 +106,18 @@ class Scan:
         return ""
 
     @property
+    def types(self) -> dict[str, list[str]]:
+        """topic -> the type name of each of its channels (one, unless a foreign writer put
+        two types on one topic)."""
+        out: dict[str, list[str]] = {}
+        for ch in self.channels.values():
+            sch = self.schemas.get(ch.schema_id)
+            names = out.setdefault(ch.topic, [])
+            if (sch.name if sch else "") not in names:
+                names.append(sch.name if sch else "")
+        return out
+
+    @property
     def intact(self) -> bool:
         """Complete, and every chunk, the data section and the summary verified."""
         return self.complete and not self.error and not self.damage
@@ -116,10 +129,9 @@ class Scan:
                 "library": self.library, "messages": self.messages, "duration_s": span,
                 "chunks": self.chunks, "damaged_chunks": [f.as_dict() for f in self.faults],
                 "damage": self.damage,
-                "topics": {ch.topic: {"type": self.schemas[ch.schema_id].name
-                                      if ch.schema_id in self.schemas else "",
-                                      "messages": self.counts.get(ch.topic, 0)}
-                           for ch in self.channels.values()},
+                "topics": {topic: {"type": ", ".join(types),
+                                   "messages": self.counts.get(topic, 0)}
+                           for topic, types in self.types.items()},
                 "metadata": sorted(self.metadata)}
 
 
@@ -134,22 +146,12 @@ def reason(exc: BaseException) -> str:
 
 
 def _problem(exc: BaseException) -> str:
+    if isinstance(exc, chunks.ChunkError):
+        return f"is refused: it {exc}"
     if isinstance(exc, CRCValidationError):
         return (f"fails its CRC check (stored 0x{exc.expected:08x}, computed "
                 f"0x{exc.actual:08x})")
     return f"is unreadable ({reason(exc)})"
-
-
-def _chunk_records(chunk: Chunk, records: bool) -> list:
-    """The chunk's records (records=False: none, only the check) after mcap's CRC check of
-    its uncompressed data."""
-    if chunk.uncompressed_size > MAX_CHUNK_BYTES:
-        raise McapError(f"uncompressed size {chunk.uncompressed_size} bytes exceeds "
-                        f"{MAX_CHUNK_BYTES}")
-    if not records:
-        get_chunk_data_stream(chunk, validate_crc=True)
-        return []
-    return breakup_chunk(chunk, validate_crc=True)
 
 
 def _summary_crc(f, footer: Footer, footer_offset: int) -> str:
@@ -170,7 +172,7 @@ def _summary_crc(f, footer: Footer, footer_offset: int) -> str:
 
 def scan(path, on_message=None, messages: bool = True) -> Scan:
     """Read and verify every record of a file; on_message(scan, channel, message) per message
-    of a verified chunk. BagError only if the path cannot be opened as a file. With
+    of a verified chunk. BagError only if the path cannot be opened as a regular file. With
     messages=False the chunks are only checked, not parsed (no counts; schemas and
     channels from outside the chunks, i.e. the summary): what Bag needs, 4x faster.
 
@@ -184,13 +186,7 @@ def scan(path, on_message=None, messages: bool = True) -> Scan:
 
 
 def _pass(path: Path, on_message, known: Scan | None, messages: bool) -> Scan:
-    try:
-        f = open(path, "rb")
-    except IsADirectoryError:
-        raise BagError(f"{path} is a directory, not an MCAP bag") from None
-    except OSError as exc:
-        raise BagError(f"cannot open {path}: {exc.strerror}") from None
-    with f:
+    with inputs.open_regular(path, "bag", BagError) as f:
         size = os.fstat(f.fileno()).st_size
         out = Scan(path, size)
         if known is not None:
@@ -256,10 +252,11 @@ def _read(f, out: Scan, on_message, messages: bool) -> None:
 
 def _chunk(chunk: Chunk, offset: int, out: Scan, on_message, messages: bool) -> None:
     out.chunks += 1
+    out.chunk_offsets.append(offset)
     out.origin_ns = chunk.message_start_time if out.origin_ns is None \
         else min(out.origin_ns, chunk.message_start_time)
     try:
-        inner = _chunk_records(chunk, messages)
+        inner = chunks.records(chunk, parse=messages)
     except CHUNK_ERRORS as exc:
         out.faults.append(Fault(offset, chunk.message_start_time, chunk.message_end_time,
                                 _problem(exc)))

@@ -155,8 +155,8 @@ class BagWriter:
         self._failed = False
         self.compression = compression
         self.flush_period = float(flush_period)
-        self.channels: dict[str, Channel] = {}
-        self._schemas: dict[str, int] = {}
+        self.channels: dict[tuple[str, str], Channel] = {}  # (topic, type) ->
+        self._schemas: dict[tuple[str, str], int] = {}      # (type, definition) -> id
         self._times: list[int] = []  # [first, last] log time
         self._last_flush = time.monotonic()
         self._finished = False
@@ -200,24 +200,25 @@ class BagWriter:
 
     def add_topic(self, topic: str, type_name: str, offered_qos: str = "",
                   definition: str | None = None, type_hash: str | None = None) -> Channel:
-        """Register a topic (schema once per type); definition and hash default to the
-        installed .msg / .json files."""
-        if topic in self.channels:
-            return self.channels[topic]
-        if type_name not in self._schemas:
-            text = schema.definition(type_name) if definition is None else definition
-            self._schemas[type_name] = self._mcap.register_schema(
+        """Register a topic's channel, once per topic and type (recovery copies a bag with
+        two types on one topic as it is); a schema once per type and definition, which
+        with the hash default to the installed .msg / .json files."""
+        if (topic, type_name) in self.channels:
+            return self.channels[topic, type_name]
+        text = schema.definition(type_name) if definition is None else definition
+        if (type_name, text) not in self._schemas:
+            self._schemas[type_name, text] = self._mcap.register_schema(
                 name=type_name, encoding="ros2msg", data=text.encode())
         type_hash = schema.type_hash(type_name) if type_hash is None else type_hash
         cid = self._mcap.register_channel(
-            topic=topic, message_encoding="cdr", schema_id=self._schemas[type_name],
+            topic=topic, message_encoding="cdr", schema_id=self._schemas[type_name, text],
             metadata={"offered_qos_profiles": offered_qos, "topic_type_hash": type_hash})
         try:
             stamp = schema.stamp_reader(type_name)
         except BagError:  # no .msg installed (recovering a foreign bag): keep given stamps
             stamp = None
         ch = Channel(cid, topic, type_name, offered_qos, type_hash, stamp=stamp)
-        self.channels[topic] = ch
+        self.channels[topic, type_name] = ch
         return ch
 
     def write(self, channel: Channel, data: bytes, log_time: int,

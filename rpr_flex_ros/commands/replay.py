@@ -1,10 +1,20 @@
 """rpr-flex replay: republish a bag with its original timing scaled (no rosbag2 needed)."""
 from __future__ import annotations
 
+import argparse
 import sys
 
+from ..bag.schema import PACKAGE
+from ..errors import quote
 from . import examples
 from .argtypes import integer, number
+
+
+def package(text: str) -> str:
+    """A ROS 2 package name (lower case, digits, underscores), never a path."""
+    if not PACKAGE.fullmatch(text):
+        raise argparse.ArgumentTypeError(f"{quote(text)} is not a ROS 2 package name")
+    return text
 
 
 def register(sub) -> None:
@@ -17,12 +27,16 @@ def register(sub) -> None:
     p.add_argument("--loop", action="store_true", help="start again at the end")
     p.add_argument("--wait-for-subscribers", type=integer(0), default=0, metavar="N",
                    help="start once every topic has N subscribers (default 0: at once)")
+    p.add_argument("--allow-package", nargs="+", type=package, default=[], metavar="PKG",
+                   help="also replay topics of message types of these packages (default: "
+                        "only the topic contract's packages are imported)")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
     from ..nodes.replay import replay
     sent = replay(args.bag, rate=args.rate, topics=args.topics, loop=args.loop,
-                  wait_for_subscribers=args.wait_for_subscribers)
+                  wait_for_subscribers=args.wait_for_subscribers,
+                  packages=args.allow_package)
     print(f"replayed {sent} messages from {args.bag}", file=sys.stderr)
     return 0

@@ -29,11 +29,12 @@ def _sleep_until(target: float, context) -> None:
 
 
 def replay(path, rate: float = 1.0, topics=None, loop: bool = False,
-           wait_for_subscribers: int = 0, args=None) -> int:
-    """Publish and return the number of messages sent (stops early on Ctrl-C)."""
+           wait_for_subscribers: int = 0, args=None, packages=()) -> int:
+    """Publish and return the number of messages sent (stops early on Ctrl-C). Only types
+    of the topic contract's message packages, or of `packages`, are imported (bag.reader)."""
     if not rate > 0:
         raise RprFlexError(f"--rate = {rate} must be > 0")
-    with Bag(path) as bag:
+    with Bag(path, packages) as bag:
         types = bag.topics
         chosen = [t for t in (topics or types) if t in types]
         unknown = sorted(set(topics or []) - set(types))
