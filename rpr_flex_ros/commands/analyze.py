@@ -4,6 +4,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import sys
 from pathlib import Path
 
 from . import examples
@@ -51,6 +52,9 @@ def run(args) -> int:
     from ..study import analysis
     from ..study.report import actuation_line, closed_loop_table, table
     runs, results = analysis.analyze(args.bags, args.window)
+    for r in results.values():  # what the figures leave out, named beside them
+        for warning in r.get("warnings", []):
+            print(f"rpr-flex analyze: warning: {warning}", file=sys.stderr)
     if args.format == "json":
         print(json.dumps(plain(results), indent=2))
     else:

@@ -44,8 +44,12 @@ class Run:
     tip: np.ndarray           # (N, n) w_i(l) (m); NaN where not recorded
     joints: dict              # name -> (N,) position (m or rad)
     actuator: np.ndarray      # (N, 3) force (N), torque (N m), platform torque (N m); NaN: not recorded
-    missing: int              # grid samples absent between the first and the last pose
+    missing: int              # grid samples absent between the run's first and last pose
+    #                           or reference stamp (a pose without its reference included)
     step: float = 0.0         # s between samples (median stamp difference; 0: one sample)
+    unmatched: dict = dataclasses.field(default_factory=dict)  # topic -> stamps of the run
+    #                           on it without a partner on the other pose topic
+    recorded: tuple = (0.0, 0.0)  # s, first and last pose or reference stamp of the run
     efforts: dict = dataclasses.field(default_factory=dict)  # joint -> (N,) effort, N / N m
     control: dict = dataclasses.field(default_factory=dict)  # sync, law, gains (effort mode)
 
@@ -77,6 +81,9 @@ class Run:
         if window is not None and w - end > 0.5 * self.step + 1e-9:
             raise BagError(f"{self.bag}: --window {w:g} s exceeds the recording, which ends "
                            f"at t = {end:g} s")
+        if self.t[0] > w + 1e-9:
+            raise BagError(f"{self.bag} ({self.label}): no sample in the window 0..{w:g} s: "
+                           f"its poses and references meet only over {self.t[0]:g}..{end:g} s")
         out = run_metrics(self.t, self.deviation, self.tip, self.actuator,
                           np.full(len(self.t), np.nan), w)
         out.pop("max_constraint_residual_m")  # the closure residual is not on the topics
@@ -84,7 +91,19 @@ class Run:
         # window, known from the recorded parameters), none beside anything else
         published = paper.paper_figures(self.key, self.manipulator(), w) if self.parameters else {}
         return paper.beside_paper({"bag": str(self.bag), "manipulator": self.key, **out,
-                                   "samples_missing": self.missing}, published)
+                                   "samples_missing": self.missing,
+                                   "samples_unmatched": self.unmatched}, published)
+
+    def coverage(self) -> str:
+        """'' if the aligned series covers every pose and reference of the run, else what
+        the figures leave out (e.g. a reference that ends early: its node died)."""
+        if not any(self.unmatched.values()):
+            return ""
+        alone = ", ".join(f"{n} on {topic}" for topic, n in self.unmatched.items() if n)
+        return (f"{self.bag} ({self.label}): the figures cover t = {self.t[0]:g}..{self.t[-1]:g} "
+                f"s, where both poses are recorded, of a run recorded over "
+                f"{self.recorded[0]:g}..{self.recorded[1]:g} s; samples without their partner "
+                f"pose: {alone}")
 
 
     @property
@@ -115,15 +134,24 @@ READ = (topics.PLATFORM_POSE, topics.REFERENCE_POSE, topics.TIP_DEFLECTION, topi
 
 
 def _series(bag: Bag, topic: str) -> list[dict[int, object]]:
-    """The topic's messages by stamp, one dict per run: a stamp earlier than the one before
-    it (the clock went back) starts the next run."""
-    runs, last = [{}], None
+    """The topic's messages by stamp, one dict per run: a stamp of t = 0 after others (a
+    reset, also right after another one) or earlier than the one before it (the clock went
+    back) starts the next run. BagError for a stamp that repeats within a run: which of
+    the two is the sample cannot be told."""
+    runs, last, repeats = [{}], None, []
     for _, ros in bag.decoded([topic]):
         t = _ns(ros.header.stamp)
-        if last is not None and t < last:
+        if last is not None and (t < last or t == 0):
             runs.append({})
+        if t in runs[-1]:
+            repeats.append((t, len(runs)))
         runs[-1][t] = ros
         last = t
+    if repeats:
+        t, run = repeats[0]
+        raise BagError(f"{bag.path}: {topic} holds two messages stamped t = {t * 1e-9:.9g} s "
+                       f"in run {run} ({len(repeats)} such stamps): which is the sample cannot "
+                       f"be told")
     return runs
 
 
@@ -177,6 +205,7 @@ def _align(path, pkg, poses, refs, tips, joints) -> Run:
     parameters = pkg["parameters"]
     n = len(parameters.get("chains", [])) or max((len(m.position) for m in tips.values()),
                                                  default=1)
+    _check_names(path, pkg, n, tips, joints)
     driven = int(parameters.get("driven_chain", 1))
 
     def pose_row(msg):
@@ -195,7 +224,8 @@ def _align(path, pkg, poses, refs, tips, joints) -> Run:
                         float)
     grid = np.diff(stamps)
     step = int(np.median(grid)) if len(grid) else 0
-    missing = int(round((stamps[-1] - stamps[0]) / step)) + 1 - len(stamps) if step else 0
+    first, last = min(min(poses), min(refs)), max(max(poses), max(refs))
+    missing = int(round((last - first) / step)) + 1 - len(stamps) if step else 0
     key = pkg["manipulator"] if pkg["manipulator"] in params.NAMED else path.stem
     return Run(bag=path, key=key, label=parameters.get("name", key), parameters=parameters,
                t=t, pose=np.array([pose_row(poses[s]) for s in stamps]),
@@ -203,8 +233,28 @@ def _align(path, pkg, poses, refs, tips, joints) -> Run:
                joints={nm: np.array([row.get(nm, nan2)[0] for row in joint_rows])
                        for nm in names},
                actuator=actuator, missing=missing, step=step * 1e-9,
+               unmatched={topics.PLATFORM_POSE.name: len(poses) - len(stamps),
+                          topics.REFERENCE_POSE.name: len(refs) - len(stamps)},
+               recorded=(first * 1e-9, last * 1e-9),
                efforts={nm: np.array([row.get(nm, nan2)[1] for row in joint_rows])
                         for nm in names})
+
+
+def _check_names(path, pkg, n: int, tips: dict, joints: dict) -> None:
+    """Every tip deflection and joint state must name the links and joints of the recorded
+    manipulator (n chains; joint states recorded before phi_p joined them lack it): messages
+    of another manipulator than the metadata names are refused, never labelled as it."""
+    allowed = {topics.TIP_DEFLECTION.name: (topics.link_names(n),),
+               topics.JOINT_STATES.name: (topics.joint_names(n), topics.joint_names(n)[:-1])}
+    for topic, series in ((topics.TIP_DEFLECTION.name, tips),
+                          (topics.JOINT_STATES.name, joints)):
+        names = next((list(m.name) for m in series.values()
+                      if list(m.name) not in allowed[topic]), None)
+        if names is not None:
+            of = f"manipulator {pkg['manipulator']}" if pkg["parameters"] else "run"
+            raise BagError(f"{path}: {topic} names {quote(names)}, not the {n}-chain "
+                           f"{of}'s {quote(allowed[topic][0])}: its messages and its "
+                           f"metadata are of different manipulators")
 
 
 def analyze(paths, window: float | None = None) -> tuple[list[Run], dict[str, dict]]:
@@ -214,6 +264,8 @@ def analyze(paths, window: float | None = None) -> tuple[list[Run], dict[str, di
     for run in runs:
         key = run.key if run.key not in results else run.bag.stem
         results[key] = run.metrics(window)
+        if run.coverage():
+            results[key]["warnings"] = [run.coverage()]
         if run.parameters:
             results[key]["actuation"] = run.actuation()
         if run.effort_mode:  # a closed loop: its window and the whole run (residual)
@@ -222,11 +274,19 @@ def analyze(paths, window: float | None = None) -> tuple[list[Run], dict[str, di
     return runs, results
 
 
+FIGURE_RUNS = 12  # runs drawn in one figure at most (one Fig 10 panel each)
+
+
 def figures(runs: list[Run], folder) -> dict[str, str]:
-    """PNG figures like the paper's Figs 4, 5, 7-11 -> {figure id: file name}."""
+    """PNG figures like the paper's Figs 4, 5, 7-11 -> {figure id: file name}. The time and
+    path figures draw the first FIGURE_RUNS runs and say so in their titles (300 runs made
+    a Fig 10 of 300 panels and legends of 300 lines); the workspace figures each distinct
+    manipulator once."""
     from . import plots
     folder = output.make_dir(folder)
     out = {}
+    every, runs = runs, runs[:FIGURE_RUNS]
+    shown = f" (runs 1-{len(runs)} of {len(every)})" if len(every) > len(runs) else ""
 
     def curves(get):
         return [(r.label, r.t, get(r)) for r in runs]
@@ -243,13 +303,16 @@ def figures(runs: list[Run], folder) -> dict[str, str]:
     }
     for name, (data, ylabel, scale, title) in series.items():
         out[name] = f"{name}.png"
-        plots.time_figure(data, ylabel, title, str(folder / out[name]), scale)
+        plots.time_figure(data, ylabel, title + shown, str(folder / out[name]), scale)
     out["fig10_path"] = "fig10_path.png"
     plots.path_figure([(r.label, r.reference[:, :2], r.pose[:, :2]) for r in runs],
-                      str(folder / out["fig10_path"]))
-    with_params = [r for r in runs if r.parameters]
+                      str(folder / out["fig10_path"]),
+                      "Fig 10: desired and actual end-effector paths" + shown)
+    with_params = [r for r in every if r.parameters]
     if with_params:
-        ms = [r.manipulator() for r in with_params]
+        # each distinct manipulator once: a bag of 300 runs of one manipulator is one
+        # workspace, not 300 (2.77 GB and a MemoryError)
+        ms = list(dict.fromkeys(r.manipulator() for r in with_params))
         phi = ms[0].trajectory.orientation
         largest_n = max(ms, key=lambda m: m.n)
         out["fig04_workspace"] = "fig04_workspace.png"

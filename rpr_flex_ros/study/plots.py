@@ -103,7 +103,7 @@ def panels_figure(panels, ylabel: str, path: str, scale: float = 1.0, mark=None)
     save(fig, path)
 
 
-def path_figure(paths, path: str):
+def path_figure(paths, path: str, title: str = "Fig 10: desired and actual end-effector paths"):
     """Fig 10: desired (dashed) and actual end-effector path (mm), one panel per run of
     (label, desired xy (m), actual xy (m))."""
     plt = _pyplot()
@@ -118,7 +118,7 @@ def path_figure(paths, path: str):
         ax.set_title(label)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
-    fig.suptitle("Fig 10: desired and actual end-effector paths")
+    fig.suptitle(title)
     save(fig, path)
 
 

@@ -98,3 +98,20 @@ def bomb(path, kind: str, inflates_to: int, declares: int | None = None,
         write(path, [(t.name, t.type, None) for t in (topics.PLATFORM_POSE,
                                                        topics.REFERENCE_POSE)],
               [(0, NS, pose(NS)), (1, NS, pose(NS))])
+
+
+def copy(src, dst, keep=lambda raw: True, metadata=None, extra=()) -> None:
+    """dst: the messages of bag src for which keep(raw) holds, its metadata records (those
+    named in `metadata` replaced) and `extra` messages [(topic, cdr, log time)] added."""
+    from rpr_flex_ros.bag.reader import Bag
+    from rpr_flex_ros.bag.writer import ROSBAG2_RECORD, BagWriter
+    with Bag(src) as old, BagWriter(dst, overwrite=True) as new:
+        for name, record in old.metadata().items():
+            if name != ROSBAG2_RECORD:
+                new.add_metadata(name, (metadata or {}).get(name, record))
+        channels = {t: new.add_topic(t, type_name) for t, type_name in old.topics.items()}
+        for raw in old.raw():
+            if keep(raw):
+                new.write(channels[raw.topic], raw.data, raw.log_time, raw.publish_time)
+        for topic, data, log_time in extra:
+            new.write(channels[topic], data, log_time)
