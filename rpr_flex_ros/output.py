@@ -21,7 +21,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
-from .errors import OutputError
+from .errors import OutputError, quote
 
 STDOUT = "-"
 _HOPS = 40  # symlinks followed at most (the kernel's own limit)
@@ -51,13 +51,44 @@ def _through_proc(path: str) -> bool:
     return False
 
 
+def _limit(path: str, name: str, default: int) -> int:
+    """os.pathconf `name` of the nearest folder of `path` that exists."""
+    folder = os.path.dirname(os.path.abspath(path))
+    while True:
+        try:
+            return os.pathconf(folder, name)
+        except OSError:
+            if folder == os.path.dirname(folder):
+                return default
+            folder = os.path.dirname(folder)
+
+
+def check_name(path) -> str:
+    """The path's text if the file system can name it, else OutputError (one line): an
+    empty path, a part longer than its NAME_MAX bytes (255 on Linux), a path longer than
+    PATH_MAX. Every output path goes through here before anything is looked up or made."""
+    text = os.fspath(path)
+    if not text:
+        raise OutputError("output path is empty")
+    longest = max(Path(text).parts, key=lambda part: len(os.fsencode(part)))
+    name_max = _limit(text, "PC_NAME_MAX", 255)
+    if len(os.fsencode(longest)) > name_max:
+        raise OutputError(f"{quote(text)}: its name {quote(longest)} is "
+                          f"{len(os.fsencode(longest))} bytes long, over the file system's "
+                          f"limit of {name_max}")
+    path_max = _limit(text, "PC_PATH_MAX", 4096)
+    if len(os.fsencode(os.path.abspath(text))) >= path_max:
+        raise OutputError(f"{quote(text)}: the path is longer than the file "
+                          f"system's limit of {path_max} bytes")
+    return text
+
+
 def target(path) -> Target:
-    """Classify an output path (OutputError for a directory or an empty name)."""
+    """Classify an output path (OutputError for a directory or a name that cannot be)."""
     text = os.fspath(path)
     if text == STDOUT:
         return Target("stdout", Path(STDOUT))
-    if not text:
-        raise OutputError("output path is empty")
+    check_name(text)
     try:
         st = os.stat(text)
     except FileNotFoundError:
@@ -140,16 +171,63 @@ def write_bytes(path, data: bytes) -> None:
         fh.write(data)
 
 
-def make_dir(path) -> Path:
-    """A folder for outputs (created with its parents); OutputError if it cannot be one."""
-    folder = Path(path)
+def _check_folder(folder: Path) -> None:
+    """OutputError unless `folder` is a directory or can be made one: its name can be, the
+    nearest part of it that exists is a writable directory."""
+    check_name(folder)
+    part = folder
+    while True:
+        try:
+            st = os.stat(part)
+        except FileNotFoundError:
+            if part == part.parent:
+                return
+            part = part.parent
+            continue
+        except NotADirectoryError:
+            raise OutputError(f"cannot create folder {folder}: a part of it is a file") from None
+        except OSError as exc:
+            raise OutputError(f"cannot create folder {folder}: {exc.strerror}") from None
+        if not stat.S_ISDIR(st.st_mode):
+            raise OutputError(f"cannot write into {folder}: {part} exists and is not a "
+                              f"directory")
+        if part != folder and not os.access(part, os.W_OK | os.X_OK):
+            raise OutputError(f"cannot create folder {folder}: {part} is not writable")
+        return
+
+
+def make_dir(*paths) -> Path:
+    """Folders for outputs (created with their parents), each checked before any is made:
+    OutputError (one line) if one cannot be, and then none was created. -> the first."""
+    folders = [Path(p) for p in paths]
+    for folder in folders:
+        _check_folder(folder)
+    for folder in folders:
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except FileExistsError:
+            raise OutputError(f"cannot write into {folder}: it exists and is not a "
+                              f"directory") from None
+        except OSError as exc:
+            raise OutputError(f"cannot create folder {folder}: {exc.strerror}") from None
+    return folders[0]
+
+
+def open_log(path, *folders):
+    """A log file written as it goes (a failed run keeps its log; not atomic), opened once
+    it, its folder and `folders` (the run's outputs) are all known possible, and only then
+    made: OutputError (one line) if one cannot be, and nothing is made."""
+    path = Path(path)
+    check_name(path)
     try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except FileExistsError:
-        raise OutputError(f"cannot write into {folder}: it exists and is not a directory") \
-            from None
+        if not stat.S_ISREG(os.stat(path).st_mode):
+            raise OutputError(f"cannot write log {path}: it exists and is not a regular file")
+    except FileNotFoundError:
+        pass
     except OSError as exc:
-        raise OutputError(f"cannot create folder {folder}: {exc.strerror}") from None
-    if not folder.is_dir():
-        raise OutputError(f"cannot write into {folder}: it exists and is not a directory")
-    return folder
+        raise OutputError(f"cannot write log {path}: {exc.strerror}") from None
+    make_dir(path.parent, *folders)
+    try:
+        return open(path, "w")
+    except OSError as exc:
+        raise OutputError(f"cannot write log {path}: {exc.strerror}") from None

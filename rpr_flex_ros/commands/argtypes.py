@@ -9,8 +9,8 @@ import math
 import re
 from pathlib import Path
 
-from .. import schema
-from ..errors import ParameterError
+from .. import output, schema
+from ..errors import OutputError, ParameterError
 
 
 def _in_range(value, text: str, lo, hi, lo_open: bool, unit: str):
@@ -50,10 +50,14 @@ def integer(lo: int | None = None, hi: int | None = None):
 
 
 def path(text: str) -> str:
-    """A non-empty path (an empty -o '' would silently mean the current folder or nothing)."""
+    """A non-empty path (an empty -o '' would silently mean the current folder or nothing)
+    that the file system can name (output.check_name)."""
     if not text.strip():
         raise argparse.ArgumentTypeError("an empty path is not a file name")
-    return text
+    try:
+        return output.check_name(text)
+    except OutputError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 SCHEDULER = re.compile(r"^(?:[a-z][a-z0-9+.-]*://)?(?:\[[0-9a-fA-F:]+\]|[A-Za-z0-9_.-]+)(?::\d{1,5})?/?$")

@@ -111,14 +111,19 @@ def record(name: str, law: str, bag: Path, duration: float, extra: list[str], en
         raise RprFlexError("; ".join(problems) + f" (see {log.name})")
 
 
+def manipulator(name: str, extra: list[str]):
+    """The manipulator a closed loop runs: `name` with the overrides, in effort mode."""
+    from ..model import params
+    from ..schema import parse_override
+    return params.load(name, dict(parse_override(o) for o in
+                                  extra + ["actuation.mode=effort"]))
+
+
 def offline(name: str, law: str, duration: float, extra: list[str]):
     """The offline closed loop on the same grid (control.loop): the run the bag must be."""
     from ..control.laws import Controller
     from ..control.loop import closed_loop
-    from ..model import params
-    from ..schema import parse_override
-    m = params.load(name, dict(parse_override(o) for o in
-                               extra + ["actuation.mode=effort"]))
+    m = manipulator(name, extra)
     return m, closed_loop(m, Controller(m, law, rate=RATE), duration, RATE)
 
 
@@ -154,15 +159,16 @@ def run(args) -> int:
     if args.stop_time >= args.duration:  # before anything is written
         raise RprFlexError(f"--stop-time {args.stop_time:g} s: must be before the end of the "
                            f"run (--duration {args.duration:g} s)")
-    out = output.make_dir(Path(args.output))
     extra = overrides(args)
+    for name in args.manipulators:  # every parameter checked before anything is made
+        manipulator(name, extra)
+    out = Path(args.output)
     paper = params.Study().window
     env = ros_env()
     begin = time.monotonic()
     rows, runs, problems = [], [], []
-    Path("log").mkdir(exist_ok=True)
     cases = [(n, law) for n in args.manipulators for law in args.laws]
-    with open(Path("log", "closedloop.log"), "w") as log:
+    with output.open_log(Path("log", "closedloop.log"), out) as log:
         for k, (name, law) in enumerate(cases, 1):
             bag = out / f"{name}_{law}.mcap"
             print(f"[{k}/{len(cases)}] {name} law {law}: offline closed loop, then "

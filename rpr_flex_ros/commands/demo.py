@@ -94,12 +94,10 @@ def run(args) -> int:
     from .analyze import report
 
     out = Path(args.output)
-    out = output.make_dir(out)
     env = ros_env()
     start = time.monotonic()
     bags, offline = [], {}
-    Path("log").mkdir(exist_ok=True)
-    with open(Path("log", "demo.log"), "w") as log:
+    with output.open_log(Path("log", "demo.log"), out) as log:
         for k, name in enumerate(params.MANIPULATORS, 1):
             m = params.load(name)
             window = m.study.window

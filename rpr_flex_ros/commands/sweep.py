@@ -4,6 +4,7 @@ from __future__ import annotations
 import sys
 
 from . import examples
+from ..output import check_name
 from .argtypes import integer, path, scheduler
 
 
@@ -30,7 +31,7 @@ def run(args) -> int:
     from ..sweep import runner, spec as spec_mod
     spec = spec_mod.load(args.spec)
     runner.check_workers(args.workers)
-    output = args.output or f"out/sweeps/{spec.name}"
+    output = check_name(args.output or f"out/sweeps/{spec.name}")  # a SPEC's name: too
     print(f"{spec.name}: {len(spec.points)} points ({', '.join(spec.manipulators)}; "
           f"{len(spec.axes)} axes), {spec.duration:g} s at {spec.rate:g} Hz each -> {output}",
           file=sys.stderr)

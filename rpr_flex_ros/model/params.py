@@ -347,7 +347,7 @@ def load(manipulator: str | os.PathLike, overrides: dict[str, object] | None = N
     """Load a named manipulator (NAMED) or a YAML path, apply overrides, validate."""
     name = str(manipulator)
     path = config_dir() / "manipulators" / f"{name}.yaml" if name in NAMED else Path(name)
-    if name not in NAMED and not path.exists():
+    if name not in NAMED and not os.path.exists(path):  # False for a name too long, too
         raise ParameterError(
             f"manipulator {quote(name)}: neither one of {', '.join(NAMED)} nor an "
             f"existing file")
