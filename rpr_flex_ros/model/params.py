@@ -25,14 +25,29 @@ MANIPULATORS = ("1rpr", "2rpr", "3rpr")  # the paper's study set (compare and de
 NAMED = MANIPULATORS + ("3rpr_prismatic",)  # every name accepted wherever a manipulator is
 ACTUATION_MODES = ("prescribed", "effort")
 
+# The largest value of each kind of field: far beyond any planar manipulator, and far below
+# what float64 can hold through the model's powers and products (a diameter to the 4th power
+# in EI, a stop duration squared in the blend, frequencies squared in the accelerations).
+MAX_LENGTH = 100.0          # m: lengths, positions, radii
+MAX_MASS = 1e6              # kg
+MAX_INERTIA = 1e6           # kg m^2
+MAX_MODULUS = 1e13          # Pa (diamond: 1.2e12)
+MAX_DENSITY = 1e5           # kg/m^3 (osmium: 2.26e4)
+MAX_FORCE = 1e9             # N, and N m for torques
+MAX_FREQUENCY = 1e4         # Hz: the trajectory's revolutions per second
+MAX_LOAD_FREQUENCY = 1e6    # Hz: the harmonic load's
+MAX_TIME = 1e6              # s: times and durations of a run
+MIN_DURATION = 1e-6         # s: the shortest blend (its 1 / T^2 accelerations stay finite)
+TURN = 2.0 * math.pi        # rad: angles and phases within one turn either way
+
 
 @dataclass(frozen=True)
 class Link:
     """Flexible intermediate link B_iC_i: a solid round Euler-Bernoulli rod (clamped-free)."""
-    length: float = field("m", "link length l", 0.0, lo_open=True)
-    diameter: float = field("m", "rod diameter d", 0.0, lo_open=True)
-    youngs_modulus: float = field("Pa", "Young's modulus E", 0.0, lo_open=True)
-    density: float = field("kg/m^3", "material density", 0.0, lo_open=True)
+    length: float = field("m", "link length l", 0.0, MAX_LENGTH, lo_open=True)
+    diameter: float = field("m", "rod diameter d", 0.0, MAX_LENGTH, lo_open=True)
+    youngs_modulus: float = field("Pa", "Young's modulus E", 0.0, MAX_MODULUS, lo_open=True)
+    density: float = field("kg/m^3", "material density", 0.0, MAX_DENSITY, lo_open=True)
 
     @property
     def area(self) -> float:
@@ -57,15 +72,17 @@ class Link:
 @dataclass(frozen=True)
 class Cylinder:
     """Rigid revolving cylinder A_iB_i (Eq 11)."""
-    inertia: float = field("kg m^2", "moment of inertia I_c about A_i", 0.0)
+    inertia: float = field("kg m^2", "moment of inertia I_c about A_i", 0.0, MAX_INERTIA)
 
 
 @dataclass(frozen=True)
 class Platform:
     """Rigid moving platform C_1C_2C_3: equilateral, side b, centre P (end-effector)."""
-    side: float = field("m", "side b; attachment radius r_PC = b/sqrt(3)", 0.0, lo_open=True)
-    mass: float = field("kg", "platform mass m_p", 0.0, lo_open=True)
-    inertia: float = field("kg m^2", "moment of inertia I_p about P", 0.0, lo_open=True)
+    side: float = field("m", "side b; attachment radius r_PC = b/sqrt(3)", 0.0, MAX_LENGTH,
+                        lo_open=True)
+    mass: float = field("kg", "platform mass m_p", 0.0, MAX_MASS, lo_open=True)
+    inertia: float = field("kg m^2", "moment of inertia I_p about P", 0.0, MAX_INERTIA,
+                           lo_open=True)
 
     @property
     def attachment_radius(self) -> float:
@@ -75,24 +92,28 @@ class Platform:
 @dataclass(frozen=True)
 class Chain:
     """One RPR chain: base joint A_i and the angle phi_i of r_PC_i in the platform frame."""
-    base_joint: tuple[float, float] = field("m", "position (X_Ai, Y_Ai) of the base joint A_i")
-    attachment_angle: float = field("rad", "angle phi_i of P->C_i in the platform frame")
+    base_joint: tuple[float, float] = field("m", "position (X_Ai, Y_Ai) of the base joint A_i",
+                                            -MAX_LENGTH, MAX_LENGTH)
+    attachment_angle: float = field("rad", "angle phi_i of P->C_i in the platform frame",
+                                    -TURN, TURN)
 
 
 @dataclass(frozen=True)
 class Trajectory:
     """Desired platform motion, Eq (22): a circle at constant orientation."""
-    radius: float = field("m", "circle radius R", 0.0)
-    frequency: float = field("Hz", "revolutions per second f (0 holds the start pose)", 0.0)
+    radius: float = field("m", "circle radius R", 0.0, MAX_LENGTH)
+    frequency: float = field("Hz", "revolutions per second f (0 holds the start pose)", 0.0,
+                             MAX_FREQUENCY)
     orientation: float = field("rad", "constant platform angle phi_p", -math.pi, math.pi)
     centre: typing.Optional[tuple[float, float]] = field(
-        "m", "circle centre; null = Eq (22)'s (-R, 0), so the circle starts at O", default=None)
+        "m", "circle centre; null = Eq (22)'s (-R, 0), so the circle starts at O",
+        -MAX_LENGTH, MAX_LENGTH, default=None)
     stop_time: typing.Optional[float] = field(
         "s", "stop-and-hold: from this time the angular rate falls to 0 along a quintic "
         "smoothstep over stop_duration (C2: position, velocity, acceleration continuous), "
-        "then the pose is held; null = never", 0.0, default=None)
-    stop_duration: float = field("s", "length of the stop's deceleration (stop_time)", 0.0,
-                                 lo_open=True, default=0.05)
+        "then the pose is held; null = never", 0.0, MAX_TIME, default=None)
+    stop_duration: float = field("s", "length of the stop's deceleration (stop_time)",
+                                 MIN_DURATION, MAX_TIME, default=0.05)
 
     @property
     def centre_xy(self) -> tuple[float, float]:
@@ -113,13 +134,16 @@ class ModelOptions:
 class Load:
     """External load F_e on the platform at P (Eq 21): constant plus one harmonic term."""
     force: tuple[float, float] = field("N", "constant force (F_x, F_y) at P, base frame",
-                                       default=(0.0, 0.0))
-    torque: float = field("N m", "constant torque about P", default=0.0)
+                                       -MAX_FORCE, MAX_FORCE, default=(0.0, 0.0))
+    torque: float = field("N m", "constant torque about P", -MAX_FORCE, MAX_FORCE, default=0.0)
     harmonic_force: tuple[float, float] = field("N", "amplitude of the harmonic force",
-                                                default=(0.0, 0.0))
-    harmonic_torque: float = field("N m", "amplitude of the harmonic torque", default=0.0)
-    harmonic_frequency: float = field("Hz", "frequency of the harmonic term", 0.0, default=0.0)
-    harmonic_phase: float = field("rad", "phase of the harmonic term (sin)", default=0.0)
+                                                -MAX_FORCE, MAX_FORCE, default=(0.0, 0.0))
+    harmonic_torque: float = field("N m", "amplitude of the harmonic torque", -MAX_FORCE,
+                                   MAX_FORCE, default=0.0)
+    harmonic_frequency: float = field("Hz", "frequency of the harmonic term", 0.0,
+                                      MAX_LOAD_FREQUENCY, default=0.0)
+    harmonic_phase: float = field("rad", "phase of the harmonic term (sin)", -TURN, TURN,
+                                  default=0.0)
 
 
 # The solver defaults, chosen by the error budget (rpr_flex_ros.accuracy: the integration
@@ -172,7 +196,8 @@ class Solver:
 @dataclass(frozen=True)
 class Study:
     """Evaluation window of the paper's study (max and time-averaged deviation)."""
-    window: float = field("s", "deviation window from t = 0", 0.0, lo_open=True, default=0.1)
+    window: float = field("s", "deviation window from t = 0", 0.0, MAX_TIME, lo_open=True,
+                          default=0.1)
 
 
 @dataclass(frozen=True)
@@ -190,7 +215,7 @@ class Actuation:
         "null = [rho_d, theta_d, phi_p] with d = driven_chain", default=None, nonempty=True)
     limits: typing.Optional[tuple[float, ...]] = field(
         "N (rho_i), N m (theta_i, phi_p)", "effort limit |u| per actuated joint (saturation); "
-        "null = none", 0.0, lo_open=True, default=None)
+        "null = none", 0.0, MAX_FORCE, lo_open=True, default=None)
 
 
 @dataclass(frozen=True)

@@ -53,11 +53,11 @@ def test_the_range_is_the_models(ros):
     node = _node("manipulator:=1rpr")
     d = node.describe_parameter("radius")
     assert (d.floating_point_range[0].from_value, d.floating_point_range[0].to_value) == \
-        (0.0, math.inf)
+        (0.0, params.MAX_LENGTH)
     d = node.describe_parameter("orientation")
     assert d.floating_point_range[0].to_value == pytest.approx(math.pi, abs=0)
     node.destroy_node()
-    with pytest.raises(ParameterError, match=r"parameter radius rejected .* >= 0 m"):
+    with pytest.raises(ParameterError, match=r"parameter radius rejected .* 0\.\.100 m"):
         _node("manipulator:=1rpr", "radius:=-0.01")
 
 
@@ -84,10 +84,11 @@ def test_an_unreachable_change_is_refused_and_nothing_moves(ros):
 @pytest.mark.parametrize("name, value, why", [
     ("centre", [math.nan, 0.0], "trajectory.centre[0]: expected a finite number, got nan"),
     ("centre", [0.0], "trajectory.centre: expected 2 values, got 1"),
-    # 720 samples per revolution over the blend and one revolution after it: 3.6e13 samples
-    ("frequency", 1e12, "are 5e+10 revolutions at 1e+12 Hz, more than the 2000"),
-    ("frequency", 1e308, "are 5e+306 revolutions at 1e+308 Hz"),
-    ("radius", 1e308, "chain 1 needs rho_1 = inf m"),  # the poses overflow: out, in silence
+    # out of the field's range (params: the parameter's descriptor), refused by rclpy; they
+    # were a 3.6e13-sample check (1e12 Hz) and poses that overflowed (radius 1e308)
+    ("frequency", 1e12, "Parameter frequency out of range Min: 0.0, Max: 10000.0"),
+    ("frequency", 1e308, "Parameter frequency out of range"),
+    ("radius", 1e308, "Parameter radius out of range"),
 ])
 def test_a_hostile_change_is_refused_in_one_line(ros, name, value, why):
     node = _node("manipulator:=3rpr")
@@ -95,7 +96,6 @@ def test_a_hostile_change_is_refused_in_one_line(ros, name, value, why):
         warnings.simplefilter("error")  # no RuntimeWarning of numpy on the node's stderr
         result = node.set_parameters([Parameter(name, value=value)])[0]
     assert not result.successful
-    assert result.reason.startswith("refused, the trajectory is unchanged: ")
     assert why in result.reason, result.reason
     assert node.plan.changes == ()
     node.destroy_node()

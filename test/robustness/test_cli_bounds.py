@@ -57,10 +57,11 @@ BAG = REPO / "bags" / "3rpr.mcap"
     (["closedloop", "--stop-duration", "0"], ["--stop-duration", "must be > 0 s"]),
     (["closedloop", "--duration", "nan"], ["--duration", "not a finite number"]),
     # physical nonsense named at load time, not "KKT system became singular" after the start
-    (["simulate", "--set", "link.youngs_modulus=1e308"], ["EI = inf N m^2 is not representable",
-                                                          "link.youngs_modulus = 1e+308 Pa"]),
-    (["simulate", "--set", "link.youngs_modulus=1e20"], ["link.youngs_modulus = 1e+20 Pa",
-                                                         "exceeds the limit 1e+06 Hz"]),
+    (["simulate", "--set", "link.youngs_modulus=1e308"], ["link.youngs_modulus = 1e+308 Pa",
+                                                          "must be <= 1e+13 Pa"]),
+    # each in its range, together out of the model's: a derived quantity names them
+    (["simulate", "--set", "link.youngs_modulus=1e13", "--set", "link.length=0.001"],
+     ["link.youngs_modulus = 1e+13 Pa", "exceeds the limit 1e+06 Hz"]),
     (["simulate", "--set", "link.diameter=1e-300"], ["link.diameter = 1e-300 m",
                                                      "not representable"]),
     (["simulate", "--set", "link.diameter=1e-100"], ["link.diameter = 1e-100 m"]),
