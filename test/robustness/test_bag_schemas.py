@@ -210,3 +210,21 @@ def test_a_topic_of_two_types_is_named_not_absorbed(tmp_path):
     shown = json.loads(p.stdout)["topics"][POSE.name]
     assert shown["messages"] == 104 and "std_msgs/msg/String" in shown["type"] \
         and POSE.type in shown["type"]
+
+
+@pytest.mark.parametrize("law", ["this", "antigravity:Fly"])
+def test_a_control_record_naming_a_module_imports_nothing(tmp_path, law):
+    # a closed loop's bag names its law; analysis reports it as recorded text, it never
+    # loads a controller (plugin or built-in) by that name
+    from pathlib import Path
+    from rpr_flex_ros.bag.writer import CONTROL_RECORD
+    source = Path(__file__).parents[2] / "bags" / "closedloop" / "1rpr_pd.mcap"
+    if not source.exists():
+        pytest.skip("bags/closedloop/1rpr_pd.mcap is not in this checkout")
+    path = tmp_path / "law.mcap"
+    hostile_bags.copy(source, path, metadata={CONTROL_RECORD: {
+        "sync": "lockstep", "law": law, "gains": "{}"}})
+    assert _imports_after("analyze", path) == []
+    assert _imports_after("analyze", path, "--report", tmp_path / "r" / "report.md") == []
+    p = rpr_flex("analyze", path)
+    assert p.returncode == 0 and f"law {law}" in p.stdout, p.stderr
