@@ -85,9 +85,9 @@ def zeros_frame(kind: str, size: int, content_size: bool = True) -> tuple[bytes,
 
 def bomb(path, kind: str, inflates_to: int, declares: int | None = None,
          content_size: bool = True) -> None:
-    """A bag of one platform and one reference pose whose one chunk is `kind` (zstd, lz4) data that inflates
-    to `inflates_to` zero bytes and declares `declares` (default: the truth) with a CRC that
-    matches those zeros: only a bound on the size stops reading it."""
+    """A bag of one platform and one reference pose whose one chunk is `kind` (zstd, lz4)
+    data that inflates to `inflates_to` zero bytes and declares `declares` (default: the
+    truth) with a CRC that matches those zeros: only a bound on the size stops reading it."""
     from rpr_flex_ros import topics
     data, crc = zeros_frame(kind, inflates_to, content_size)
     declared = inflates_to if declares is None else declares

@@ -21,6 +21,7 @@ from rpr_flex_ros.control.loop import closed_loop
 from rpr_flex_ros.errors import ParameterError, RprFlexError
 from rpr_flex_ros.model import params
 from rpr_flex_ros.model.solver import simulate
+from rpr_flex_ros.schema import apply_overrides
 
 # Every feature on: a stop-and-hold at 2 ms of the 5 ms run, a harmonic load of 50 Hz.
 BUSY = {"trajectory.stop_time": 0.002, "trajectory.stop_duration": 0.002,
@@ -40,13 +41,27 @@ def numeric_fields(cls=params.Manipulator, prefix=""):
         args = typing.get_args(tp)
         if dataclasses.is_dataclass(tp):
             yield from numeric_fields(tp, f"{prefix}{f.name}.")
+        elif typing.get_origin(tp) is tuple and args and dataclasses.is_dataclass(args[0]):
+            yield from numeric_fields(args[0], f"{prefix}{f.name}.0.")  # the first chain
         elif tp in (int, float):
             yield f"{prefix}{f.name}", tp, None
         elif typing.get_origin(tp) is tuple and args and args[0] in (int, float):
             yield f"{prefix}{f.name}", args[0], len(args) if Ellipsis not in args else None
 
 
-FIELDS = [(key, tp, size) for key, tp, size in numeric_fields() if key != "chains"]
+FIELDS = list(numeric_fields())
+
+
+def _load(name: str, key: str, value):
+    """The manipulator `name` with every BUSY feature on and `key` (dotted, a list index
+    as a number) set to value, built from its dict as a file would be."""
+    data = apply_overrides(params.Manipulator, params.load(name).to_dict(), BUSY)
+    *path, last = key.split(".")
+    node = data
+    for part in path:
+        node = node[int(part)] if part.isdigit() else node[part]
+    node[last] = value
+    return params.from_dict(data)
 
 
 def _value(m, key: str, tp, size, x: float):
@@ -79,9 +94,8 @@ def test_every_numeric_field_is_refused_at_load_or_represented(name, key, tp, si
     for x in EXTREMES:
         if tp is int and (abs(x) > 1e18 or x != int(x)):
             continue
-        overrides = {**BUSY, key: _value(base, key, tp, size, x)}
         try:
-            m = params.load(name, overrides)
+            m = _load(name, key, _value(base, key, tp, size, x))
         except ParameterError as exc:
             assert "\n" not in str(exc)
             continue
@@ -113,12 +127,15 @@ def test_every_unbounded_field_is_now_bounded():
     # (the model's highest, d ** 4 of the bending stiffness)
     missing = []
     for key, _, _ in numeric_fields():
-        cls, name = params.Manipulator, key
+        cls = params.Manipulator
         for part in key.split(".")[:-1]:
-            cls = typing.get_type_hints(cls)[part]
-        name = key.split(".")[-1]
-        meta = next(f.metadata for f in dataclasses.fields(cls) if f.name == name)
-        if key != "driven_chain" and not key.startswith("solver.") and not (meta.get("hi") is not None
-                                          and math.isfinite(meta["hi"])):
+            if not part.isdigit():
+                cls = typing.get_type_hints(cls)[part]
+                cls = typing.get_args(cls)[0] if typing.get_origin(cls) is tuple else cls
+        meta = next(f.metadata for f in dataclasses.fields(cls)
+                    if f.name == key.split(".")[-1])
+        if key == "driven_chain" or key.startswith("solver."):  # 1..n; the solver's own
+            continue
+        if not (meta.get("hi") is not None and math.isfinite(meta["hi"])):
             missing.append(key)
     assert missing == []
