@@ -14,12 +14,13 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import math
+import textwrap
 import typing
 from dataclasses import dataclass
 
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
-from rclpy.exceptions import ParameterException
+from rclpy.exceptions import ParameterException, ParameterNotDeclaredException
 from rclpy.parameter import Parameter
 
 from .. import schema
@@ -100,7 +101,8 @@ SHARED = (
     Spec("manipulator", "3rpr", "-",
          "1rpr | 2rpr | 3rpr (defaults of msg_config/manipulators) or a manipulator YAML path"),
     Spec("overrides", None, "-",
-         "manipulator parameters as KEY=VALUE with dotted YAML keys, e.g. solver.rtol=1e-8",
+         "manipulator parameters as KEY=VALUE with dotted YAML keys, e.g. solver.rtol=1e-8; "
+         "[] = none",
          array_type=Parameter.Type.STRING_ARRAY),
     Spec("publish_rate", 1000.0, "Hz", "samples per second of simulation time; samples and "
          "preview points lie at t_k = k / publish_rate", 1.0, 100_000.0, fixed=GRID),
@@ -154,7 +156,7 @@ CONTROLLER = SHARED + (
          "the errors measured at the platform through the tip deflections",
          choices=("pd", "tip"), fixed=LAW),
     Spec("gains", None, "-", "controller gains as KEY=VALUE, e.g. kp_rho=2e4 "
-         "(control.laws.Gains: names, units, ranges)", array_type=Parameter.Type.STRING_ARRAY,
+         "(control.laws.Gains: names, units, ranges); [] = the law's defaults", array_type=Parameter.Type.STRING_ARRAY,
          fixed=LAW),
 )
 
@@ -169,8 +171,8 @@ TRAJECTORY = SHARED + (
     model_spec("frequency", "trajectory.frequency", live=True),
     model_spec("orientation", "trajectory.orientation", live=True),
     model_spec("centre", "trajectory.centre", live=True,
-               description="circle centre [x, y]; unset = Eq 22's (-R, 0), the circle starts "
-                           "at the origin, and follows R when R changes (trajectory.centre)"),
+               description="circle centre [x, y]; [] = Eq 22's (-R, 0): the circle starts at "
+                           "the origin, and follows R when R changes (trajectory.centre)"),
     BLEND_TIME,
     Spec("preview_horizon", 0.05, "s", "time span of each /rpr/actuator_command preview; "
          "a new one is sent every half horizon of simulation time", 1.0e-4, 10.0,
@@ -179,20 +181,24 @@ TRAJECTORY = SHARED + (
 
 
 def declare(node, specs: tuple[Spec, ...], apply=None) -> dict[str, object]:
-    """Declare every spec on node and return {name: value}; unset arrays read as None.
+    """Declare every spec on node and return {name: value}; an empty array reads as None.
     Specs with a key take their default from the manipulator named by the parameters
-    declared before them (manipulator, overrides), or are unset
-    where the node names none (the recorder). `ros2 param set` on the node then goes
-    to apply({name: value}) for live specs, which returns None (accepted) or the reason
-    it refuses; every other spec is refused naming why it is fixed."""
+    declared before them (manipulator, overrides); where the node names none (the recorder)
+    they are not declared, as nothing could give them a value. No parameter is left unset:
+    an array without a value is set to an explicit empty one of its type, so that
+    `ros2 param dump | get | list` and parameter GUIs read every one (rclpy's batched
+    GetParameters answers nothing when one of them is unset). `ros2 param set` on the node
+    then goes to apply({name: value}) for live specs, which returns None (accepted) or the
+    reason it refuses; every other spec is refused naming why it is fixed, and a name the
+    node does not declare naming the nearest one it does."""
     values, base = {}, None
     for spec in specs:
         default = spec.default
-        if spec.key and values.get("manipulator"):
+        if spec.key and not values.get("manipulator"):
+            continue  # the recorder names no manipulator: nothing to default from
+        if spec.key:
             base = base or manipulator(values)
             default = _file_value(base, spec.key)
-        elif spec.key:  # the recorder names no manipulator: nothing to default from, unset
-            default = spec.array_type or _UNSET[_model_field(spec.key)[1]]
         if default is None:
             default = spec.array_type
         try:
@@ -201,9 +207,11 @@ def declare(node, specs: tuple[Spec, ...], apply=None) -> dict[str, object]:
         except ParameterException as exc:
             raise ParameterError(f"parameter {spec.name} rejected ({exc}): must be "
                                  f"{_kind(spec, default)}, {spec.limits()}") from None
+        if value is None:  # an array without a value: an empty one of its type
+            node.set_parameters([Parameter(spec.name, spec.array_type, [])])
         if spec.choices and value not in spec.choices:
             raise ParameterError(f"parameter {spec.name} = {value!r} is not {spec.limits()}")
-        values[spec.name] = list(value) if spec.array_type and value is not None else value
+        values[spec.name] = (list(value) or None) if spec.array_type and value else value
     _serve_set(node, specs, apply)
     warn_unknown(node)
     return values
@@ -216,9 +224,6 @@ def _file_value(m: params.Manipulator, key: str):
     return list(value) if isinstance(value, tuple) else value
 
 
-_UNSET = {int: Parameter.Type.INTEGER, float: Parameter.Type.DOUBLE}
-
-
 def _plain(default):
     return None if isinstance(default, Parameter.Type) else default
 
@@ -228,8 +233,26 @@ def model_values(specs: tuple[Spec, ...], values: dict[str, object]) -> dict[str
     return {s.key: values[s.name] for s in specs if s.key}
 
 
+class UnknownParameter(ParameterNotDeclaredException):
+    """A set of a name the node does not declare: rclpy's parameter service answers with
+    str() of it (its own says "Invalid access to undeclared parameter(s): []")."""
+
+    def __init__(self, message: str) -> None:
+        super().__init__([])
+        self.message = message
+
+    def __str__(self) -> str:
+        return self.message
+
+
 def _serve_set(node, specs: tuple[Spec, ...], apply) -> None:
     by_name = {s.name: s for s in specs}
+
+    def check_names(changed):
+        for p in changed:
+            if not node.has_parameter(p.name):
+                raise UnknownParameter(unknown(node, p.name, "refused"))
+        return changed
 
     def callback(changed) -> SetParametersResult:
         live = {}
@@ -244,7 +267,17 @@ def _serve_set(node, specs: tuple[Spec, ...], apply) -> None:
         reason = apply(live) if live else None
         return SetParametersResult(successful=reason is None, reason=reason or "")
 
+    node.add_pre_set_parameters_callback(check_names)
     node.add_on_set_parameters_callback(callback)
+
+
+def unknown(node, name: str, what: str) -> str:
+    """Why node takes no parameter `name` (what: ignored, refused), naming the nearest one it
+    declares."""
+    declared = sorted(node._parameters)  # rclpy keeps no public list of them
+    near = difflib.get_close_matches(name, declared, n=1, cutoff=0.6)
+    return (f"unknown parameter {name!r} {what}: {node.get_name()} declares no such parameter "
+            + (f"(did you mean {near[0]!r}?)" if near else f"(it declares {', '.join(declared)})"))
 
 
 def warn_unknown(node) -> None:
@@ -252,21 +285,14 @@ def warn_unknown(node) -> None:
     node of the pipeline declares, naming the nearest declared one: a misspelt name would
     otherwise be ignored in silence. Names another pipeline node declares are quiet, as one
     parameter file serves them all (msg_config/pipeline.yaml)."""
-    declared = set(node._parameters)  # rclpy keeps no public list of either
-    known = declared | {s.name for s in SIMULATOR + TRAJECTORY}
+    known = set(node._parameters) | {s.name for s in SIMULATOR + TRAJECTORY}
     for name in sorted(node._parameter_overrides):
         if name in known or name.startswith("qos_overrides."):
             continue
-        near = difflib.get_close_matches(name, sorted(declared), n=1, cutoff=0.6)
-        node.get_logger().warning(
-            f"unknown parameter {name!r} ignored: {node.get_name()} declares no such "
-            + (f"parameter (did you mean {near[0]!r}?)" if near else
-               f"parameter (it declares {', '.join(sorted(declared))})"))
+        node.get_logger().warning(unknown(node, name, "ignored"))
 
 
 def _kind(spec: Spec, default) -> str:
-    if isinstance(default, Parameter.Type) and spec.array_type is None:
-        return "an integer" if default is Parameter.Type.INTEGER else "a double"
     if spec.array_type is not None:
         return "a list of " + spec.array_type.name.split("_")[0].lower()
     if isinstance(spec.default, list):  # a default list sets the type (recorder topics)
@@ -274,6 +300,32 @@ def _kind(spec: Spec, default) -> str:
             "_")[0].lower()
     return {bool: "a bool", int: "an integer", float: "a double (write 5.0, not 5)",
             str: "a string", list: "a list"}[type(default)]
+
+
+def help_text(program: str, summary: str, specs: tuple[Spec, ...]) -> str:
+    """What `NODE --help` prints: usage and every parameter of specs with its type, default,
+    range and whether it is live, from the specs (as `ros2 param describe` says them)."""
+    named = next((s.default for s in specs if s.name == "manipulator"), "")
+    lines = [f"usage: {program} [--ros-args [-p NAME:=VALUE]... [--params-file FILE]]", "",
+             summary, "", "parameters (NAME (type) = default; range; live or fixed):"]
+    for spec in specs:
+        if spec.key and not named:
+            default = f"the manipulator file's {spec.key} (not declared without a manipulator)"
+        elif spec.key:
+            value = _file_value(params.load(named), spec.key)
+            default = (f"the manipulator file's {spec.key} ({named}: "
+                       f"{value if value is not None else []!r})")
+        else:
+            default = repr(spec.default if spec.default is not None else [])
+        kind = (spec.array_type.name.lower() if spec.array_type
+                else {int: "integer", float: "double"}[_model_field(spec.key)[1]] if spec.key
+                else Parameter.Type.from_parameter_value(spec.default).name.lower())
+        limits = "" if spec.limits() == spec.description else f"; {spec.limits()}"
+        when = "live" if spec.live else "fixed"
+        lines.append(f"  {spec.name} ({kind}) = {default}{limits}; {when}")
+        lines += textwrap.wrap(spec.description, 92, initial_indent="      ",
+                               subsequent_indent="      ")
+    return "\n".join(lines)
 
 
 def manipulator(values: dict[str, object], extra: dict[str, object] | None = None,

@@ -10,7 +10,6 @@ import warnings
 import pytest
 import rclpy
 import yaml
-from rclpy.exceptions import ParameterUninitializedException
 from rclpy.parameter import Parameter
 from std_msgs.msg import String
 
@@ -43,8 +42,8 @@ def test_defaults_come_from_the_manipulator_file(ros, tmp_path):
     node = _node(f"manipulator:={path}")
     assert node.get_parameter("radius").value == 0.02
     assert node.get_parameter("frequency").value == 4.0
-    with pytest.raises(ParameterUninitializedException):  # the file's centre: null
-        node.get_parameter("centre")
+    centre = node.get_parameter("centre")  # the file's null: an explicit empty array, so
+    assert (centre.type_, list(centre.value)) == (Parameter.Type.DOUBLE_ARRAY, [])  # it dumps
     node.destroy_node()
 
 
