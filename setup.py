@@ -35,6 +35,8 @@ setup(
         (f"share/{PACKAGE}/msg_config/manipulators", glob("msg_config/manipulators/*.yaml")),
         (f"share/{PACKAGE}/msg_config/studies", glob("msg_config/studies/*.yaml")),
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
+        (f"share/{PACKAGE}/rviz", glob("rviz/*.rviz")),
+        (f"share/{PACKAGE}/foxglove", glob("foxglove/*.json")),
     ],
     install_requires=["setuptools"],
     zip_safe=False,

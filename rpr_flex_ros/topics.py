@@ -84,6 +84,21 @@ DIAGNOSTICS = Topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray",
                     "the simulator's status at 1 Hz of wall time (ROS diagnostics convention)",
                     Qos(depth=10))
 
+# The robot's description for RViz and Foxglove (issue 19; published from phase 2 on), outside
+# the recorded contract (ALL) too. Frame names carry the prefix of the pipeline's namespace
+# (model/frames.frame_prefix); the topics are relative, so they follow the namespace as well.
+TF = Topic("/tf", "tf2_msgs/msg/TFMessage", "every moving frame of the URDF (model/frames.py) "
+           "in its parent's, stamped like the state", Qos(depth=100))
+TF_STATIC = Topic("/tf_static", "tf2_msgs/msg/TFMessage", "the URDF's fixed frames (the "
+                  "platform's corners), latched", Qos(depth=1, latched=True))
+ROBOT_DESCRIPTION = Topic("/robot_description", "std_msgs/msg/String",
+                          "the URDF of the manipulator (model/urdf.py), latched",
+                          Qos(depth=1, latched=True))
+URDF_JOINT_STATES = Topic("/rpr/urdf_joint_states", "sensor_msgs/msg/JointState",
+                          "the URDF's joint values (rad, m), segment bends included: what a "
+                          "robot_state_publisher turns into the same TF", Qos(depth=100))
+DESCRIPTION_TOPICS = (TF, TF_STATIC, ROBOT_DESCRIPTION, URDF_JOINT_STATES)
+
 # The trajectory node's plan, outside the recorded contract too (the reference pose a bag
 # records already follows it): latched, so a controller that starts later gets it.
 TRAJECTORY_CHANGES = Topic("/rpr/trajectory_changes", "std_msgs/msg/String",
