@@ -99,6 +99,11 @@ URDF_JOINT_STATES = Topic("/rpr/urdf_joint_states", "sensor_msgs/msg/JointState"
                           "robot_state_publisher turns into the same TF", Qos(depth=100))
 DESCRIPTION_TOPICS = (TF, TF_STATIC, ROBOT_DESCRIPTION, URDF_JOINT_STATES)
 
+# Every node's claim on its name (nodes/claim.py), private to the node (~ = its fully
+# qualified name), so only nodes of one name meet there.
+CLAIM = Topic("~/claim", "std_msgs/msg/String", "who runs under this node name, since when: "
+              "JSON {node, pid, host, started_ns, token}, latched", Qos(depth=1, latched=True))
+
 # The trajectory node's plan, outside the recorded contract too (the reference pose a bag
 # records already follows it): latched, so a controller that starts later gets it.
 TRAJECTORY_CHANGES = Topic("/rpr/trajectory_changes", "std_msgs/msg/String",

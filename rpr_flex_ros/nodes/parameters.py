@@ -27,6 +27,7 @@ from .. import schema
 from ..errors import ParameterError
 from ..model import params
 from ..model.trajectory import Plan
+from . import claim
 from .pacing import MAX_REAL_TIME_FACTOR
 
 MODEL = "the simulated model is built from it at start"
@@ -156,7 +157,8 @@ CONTROLLER = SHARED + (
          "the errors measured at the platform through the tip deflections",
          choices=("pd", "tip"), fixed=LAW),
     Spec("gains", None, "-", "controller gains as KEY=VALUE, e.g. kp_rho=2e4 "
-         "(control.laws.Gains: names, units, ranges); [] = the law's defaults", array_type=Parameter.Type.STRING_ARRAY,
+         "(control.laws.Gains: names, units, ranges); [] = the law's defaults",
+         array_type=Parameter.Type.STRING_ARRAY,
          fixed=LAW),
 )
 
@@ -190,7 +192,9 @@ def declare(node, specs: tuple[Spec, ...], apply=None) -> dict[str, object]:
     GetParameters answers nothing when one of them is unset). `ros2 param set` on the node
     then goes to apply({name: value}) for live specs, which returns None (accepted) or the
     reason it refuses; every other spec is refused naming why it is fixed, and a name the
-    node does not declare naming the nearest one it does."""
+    node does not declare naming the nearest one it does. First of all, the node refuses to
+    start where another of its name runs (nodes/claim.py)."""
+    claim.refuse_duplicate(node)  # before the node publishes anything
     values, base = {}, None
     for spec in specs:
         default = spec.default
