@@ -9,15 +9,24 @@ exits with that node's code: 0 done, 2 a rejected parameter, an unreachable circ
 failed integration. Arguments left empty keep the params file's values, and what that file
 leaves out the manipulator file's (no default is restated here). With record:=true the
 recorder writes every topic to `output` and both nodes wait for it (wait_for_subscribers).
+
+namespace:=NS puts every node, topic, /clock and frame of the pipeline under NS (default:
+the bare names, /rpr/..., /clock, frame base); a second pipeline started with the names of
+one that runs refuses to start, naming it and a namespace:= that separates them
+(nodes/claim.py). overrides:= adds manipulator overrides to the params file's, gains:= sets
+the law's gains (law:= only); both take KEY=VALUE items separated by spaces or a YAML list.
+rviz:=true also starts rviz2 with the shipped view (rviz/pipeline.rviz, rewritten for NS)
+where rviz2 is installed, and says so in one line where it is not.
 Same as `python -m rpr_flex_ros.nodes.launcher`, which needs no launch package.
 """
 import atexit
 import logging
 import os
 import sys
+import tempfile
 
 import yaml
-from ament_index_python.packages import get_package_share_directory
+from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
 from launch import LaunchDescription
 from launch.actions import (DeclareLaunchArgument, EmitEvent, LogInfo, OpaqueFunction,
                             RegisterEventHandler)
@@ -36,7 +45,16 @@ ARGUMENTS = {  # name: (default, description)
                 "simulator (effort, lockstep); '' = the paper's prescribed motion"),
     "record": ("false", "true: also run recorder_node, writing `output`"),
     "output": ("", "bag file (.mcap) of the recorder ('' = rpr_<date>-<time>.mcap)"),
+    "namespace": ("", "ROS namespace of every node, topic, /clock and frame ('' = none: "
+                      "/rpr/..., /clock, frame base)"),
+    "overrides": ("", "manipulator overrides added to the params file's: KEY=VALUE items "
+                      "separated by spaces, or a YAML list, e.g. 'link.diameter=0.006'"),
+    "gains": ("", "gains of law:= as KEY=VALUE items, e.g. 'kp_rho=2e4 kd_rho=200' "
+                  "(control.laws.Gains)"),
+    "rviz": ("false", "true: also start rviz2 with the shipped view (where installed)"),
 }
+TRUE = ("true", "1", "yes")
+EXIT_ERROR = 2
 
 
 def _exit_with(code: int) -> None:
@@ -77,53 +95,109 @@ def _params_file_value(params_file: str, name: str):
     return None
 
 
-def _recorder(value: dict, law: str) -> dict:
+def _items(name: str, text: str) -> list[str]:
+    """A list argument: KEY=VALUE items separated by spaces, or a YAML list of them."""
+    text = text.strip()
+    if not text.startswith("["):
+        return text.split()
+    try:
+        items = yaml.safe_load(text)
+    except yaml.YAMLError:
+        items = None
+    if not isinstance(items, list) or not all(isinstance(i, str) for i in items):
+        _refuse(f"{name}:={text}: expected KEY=VALUE items separated by spaces or a YAML "
+                "list of them, e.g. \"['link.diameter=0.006', 'trajectory.radius=0.02']\"")
+    return items
+
+
+def _refuse(message: str):
+    """End the launch with one line and exit code 2 (bad input, as the nodes' own)."""
+    _exit_with(EXIT_ERROR)
+    raise RuntimeError(message)  # launch prints it in one line and shuts down
+
+
+def _overrides(value: dict) -> list[str]:
+    """The params file's overrides and then the argument's (a later key wins)."""
+    overrides = _params_file_value(value["params_file"], "overrides")
+    overrides = overrides if isinstance(overrides, list) else []  # else the nodes refuse
+    return [str(o) for o in overrides] + _items("overrides", value["overrides"])
+
+
+def _rviz(namespace: str) -> list:
+    """rviz2 with the shipped view for namespace (on sim time, its TF and clock there), or
+    one line saying it is not installed."""
+    try:
+        get_package_share_directory("rviz2")
+    except PackageNotFoundError:
+        return [LogInfo(msg="rviz:=true: rviz2 is not installed here (a desktop ROS 2 Jazzy "
+                            "install brings it); running without it")]
+    from rpr_flex_ros import views
+    config = tempfile.NamedTemporaryFile("w", suffix=".rviz", prefix="rpr_", delete=False)
+    with config:
+        config.write(views.rviz(namespace))
+    ns = "/" + namespace.strip("/") if namespace.strip("/") else ""
+    remaps = [(f"/{t}", f"{ns}/{t}") for t in ("tf", "tf_static", "clock")] if ns else []
+    return [Node(package="rviz2", executable="rviz2", output="screen",
+                 arguments=["-d", config.name], parameters=[{"use_sim_time": True}],
+                 remappings=remaps)]
+
+
+def _recorder(value: dict, law: str, overrides: list[str], gains: list[str]) -> dict:
     """The recorder's parameters over the params file's: the manipulator the nodes run (the
     argument, else the params file's, else the nodes' own default; the recorder's default
-    is none), so a bag's metadata names what was simulated; in a closed loop also effort
-    mode (after the file's overrides), sync and law."""
+    is none) and their overrides, so a bag's metadata names what was simulated; in a closed
+    loop also effort mode (after those overrides), sync, law and gains."""
     from rpr_flex_ros.nodes.parameters import SHARED
     out = {"manipulator": value["manipulator"]
            or str(_params_file_value(value["params_file"], "manipulator") or "")
            or next(s.default for s in SHARED if s.name == "manipulator")}
+    if overrides:
+        out["overrides"] = overrides
     if law:
-        overrides = _params_file_value(value["params_file"], "overrides")
-        overrides = overrides if isinstance(overrides, list) else []  # else the nodes refuse
-        out.update(overrides=[str(o) for o in overrides] + ["actuation.mode=effort"],
-                   sync="lockstep", law=law)
+        out.update(overrides=overrides + ["actuation.mode=effort"], sync="lockstep", law=law,
+                   **({"gains": gains} if gains else {}))
     if value["output"]:
         out["output"] = value["output"]
     return out
 
 
 def _nodes(context):
+    from rpr_flex_ros.nodes.launcher import namespace_args
     value = {name: LaunchConfiguration(name).perform(context) for name in ARGUMENTS}
     params = {k: (float(v) if k != "manipulator" else v)
               for k, v in value.items() if k in ("manipulator", "duration", "real_time_factor")
               and v != ""}
-    record = value["record"].lower() in ("true", "1", "yes")
+    record = value["record"].lower() in TRUE
     law = value["law"]
+    gains = _items("gains", value["gains"])
+    if gains and not law:
+        _refuse(f"gains:={value['gains']} needs a control law: law:=pd or law:=tip")
+    overrides = _overrides(value) if value["overrides"].strip() else []
+    common = [{"overrides": overrides}] if overrides else []
+    ns = namespace_args(value["namespace"] or "/")
     gate = {"wait_for_subscribers": 1} if record else {}
     loop = {"actuation": "effort", "sync": "lockstep"} if law else {}
     manipulator = {k: v for k, v in params.items() if k == "manipulator"}
-    trajectory = Node(package="rpr_flex_ros", executable="trajectory_node", output="screen",
-                      parameters=[value["params_file"], manipulator, gate])
-    simulator = Node(package="rpr_flex_ros", executable="simulator_node", output="screen",
-                     parameters=[value["params_file"], params, gate, loop])
+
+    def node(executable: str, *extra: dict) -> Node:
+        return Node(package="rpr_flex_ros", executable=executable, output="screen",
+                    ros_arguments=ns, parameters=[value["params_file"], *extra])
+    trajectory = node("trajectory_node", manipulator, *common, gate)
+    simulator = node("simulator_node", params, *common, gate, loop)
     actions = [trajectory, simulator,
                RegisterEventHandler(OnProcessExit(target_action=simulator,
                                                   on_exit=_ends_launch("simulator_node", False))),
                RegisterEventHandler(OnProcessExit(target_action=trajectory,
                                                   on_exit=_ends_launch("trajectory_node", True)))]
     if law:
-        controller = Node(package="rpr_flex_ros", executable="controller_node", output="screen",
-                          parameters=[value["params_file"], manipulator, {"law": law}])
+        controller = node("controller_node", manipulator, *common,
+                          {"law": law, **({"gains": gains} if gains else {})})
         actions += [controller, RegisterEventHandler(OnProcessExit(
             target_action=controller, on_exit=_ends_launch("controller_node", True)))]
     if record:
-        actions.insert(0, Node(package="rpr_flex_ros", executable="recorder_node",
-                               output="screen",
-                               parameters=[value["params_file"], _recorder(value, law)]))
+        actions.insert(0, node("recorder_node", _recorder(value, law, _overrides(value), gains)))
+    if value["rviz"].lower() in TRUE:
+        actions += _rviz(value["namespace"])
     return actions
 
 
