@@ -134,7 +134,7 @@ def _rviz(namespace: str) -> list:
     from rpr_flex_ros import views
     config = tempfile.NamedTemporaryFile("w", suffix=".rviz", prefix="rpr_", delete=False)
     with config:
-        config.write(views.rviz(namespace))
+        config.write(views.view("rviz", namespace))
     ns = "/" + namespace.strip("/") if namespace.strip("/") else ""
     remaps = [(f"/{t}", f"{ns}/{t}") for t in ("tf", "tf_static", "clock")] if ns else []
     return [Node(package="rviz2", executable="rviz2", output="screen",

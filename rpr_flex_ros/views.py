@@ -4,7 +4,7 @@ namespace's prefix (model/frames.frame_prefix), so the view shows that pipeline'
 
     python -m rpr_flex_ros.views {rviz,foxglove} [--namespace NS]   prints the view
 
-`topics_of` and `frames_of` list what a view names (test/test_views.py holds them to the
+`view(kind, namespace)` gives either; `topics_of` and `frames_of` list what a view names (test/test_views.py holds them to the
 topic contract and the URDF's frames); the rewrites change exactly those entries.
 """
 from __future__ import annotations
@@ -64,17 +64,6 @@ def _walk_rviz(node, ns: str, topics: list, frames: list):
                 _walk_rviz(value, ns, topics, frames)
 
 
-def rviz(namespace: str = "") -> str:
-    """The RViz config for namespace ('' = as shipped)."""
-    ns = namespace.strip("/")
-    if not ns:
-        return text("rviz")
-    tree = yaml.safe_load(text("rviz"))
-    _walk_rviz(tree, ns, [], [])
-    return (f"# rviz/pipeline.rviz for namespace /{ns} (python -m rpr_flex_ros.views)\n"
-            + yaml.safe_dump(tree, sort_keys=False))
-
-
 # ------------------------------------------------------------------ Foxglove (JSON)
 
 def _plot_topic(value: str) -> str:
@@ -114,34 +103,48 @@ def _walk_foxglove(layout: dict, ns: str, topics: list, frames: list) -> None:
         script["sourceCode"] = source
 
 
-def foxglove(namespace: str = "") -> str:
-    """The Foxglove layout for namespace ('' = as shipped)."""
+# ------------------------------------------------------------------ either
+
+def _rviz_text(tree, ns: str) -> str:
+    return (f"# rviz/pipeline.rviz for namespace /{ns} (python -m rpr_flex_ros.views)\n"
+            + yaml.safe_dump(tree, sort_keys=False))
+
+
+_FORMATS = {  # kind: (parse, write, walk)
+    "rviz": (yaml.safe_load, _rviz_text, _walk_rviz),
+    "foxglove": (json.loads, lambda tree, ns: json.dumps(tree, indent=2) + "\n",
+                 _walk_foxglove),
+}
+
+
+def view(kind: str, namespace: str = "") -> str:
+    """The view of kind (rviz, foxglove) for namespace ('' = as shipped)."""
     ns = namespace.strip("/")
     if not ns:
-        return text("foxglove")
-    layout = json.loads(text("foxglove"))
-    _walk_foxglove(layout, ns, [], [])
-    return json.dumps(layout, indent=2) + "\n"
+        return text(kind)
+    parse, write, walk = _FORMATS[kind]
+    tree = parse(text(kind))
+    walk(tree, ns, [], [])
+    return write(tree, ns)
+
+
+def _named(kind: str, content: str) -> tuple[list, list]:
+    """(topics, frames) the view (content of kind rviz or foxglove) names."""
+    topics: list = []
+    frames: list = []
+    parse, _, walk = _FORMATS[kind]
+    walk(parse(content), "", topics, frames)
+    return topics, frames
 
 
 def topics_of(kind: str, content: str) -> set[str]:
-    """Every topic the view (content of kind rviz or foxglove) subscribes to."""
-    topics: list = []
-    if kind == "rviz":
-        _walk_rviz(yaml.safe_load(content), "", topics, [])
-    else:
-        _walk_foxglove(json.loads(content), "", topics, [])
-    return set(topics)
+    """Every topic the view subscribes to."""
+    return set(_named(kind, content)[0])
 
 
 def frames_of(kind: str, content: str) -> set[str]:
     """Every frame the view names (RViz's own <...> ones left out)."""
-    frames: list = []
-    if kind == "rviz":
-        _walk_rviz(yaml.safe_load(content), "", [], frames)
-    else:
-        _walk_foxglove(json.loads(content), "", [], frames)
-    return {f for f in frames if not f.startswith("<")}
+    return {f for f in _named(kind, content)[1] if not f.startswith("<")}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -150,7 +153,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("kind", choices=sorted(FILES))
     parser.add_argument("--namespace", default="", help="ROS namespace of the pipeline")
     args = parser.parse_args(argv)
-    sys.stdout.write((rviz if args.kind == "rviz" else foxglove)(args.namespace))
+    sys.stdout.write(view(args.kind, args.namespace))
     return 0
 
 

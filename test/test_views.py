@@ -56,17 +56,17 @@ def test_the_foxglove_layout_plots_deviation_and_tip_deflection():
 
 @pytest.mark.parametrize("kind", KINDS)
 def test_the_namespaced_view_follows_the_namespace(kind):
-    shipped, moved = views.text(kind), (views.rviz if kind == "rviz" else views.foxglove)
-    content = moved("/run1")
+    shipped = views.text(kind)
+    content = views.view(kind, "/run1")
     assert views.topics_of(kind, content) == {
         n if n.startswith(views.SCRIPT_TOPICS) else "/run1" + n
         for n in views.topics_of(kind, shipped)}
     frames = set(Frames(params.load("3rpr"), frame_prefix("/run1")).names)
     assert views.frames_of(kind, content) == {"run1/base"} and "run1/base" in frames
-    assert moved("") == moved("/") == shipped
+    assert views.view(kind, "") == views.view(kind, "/") == shipped
 
 
 def test_the_foxglove_script_pairs_the_namespaced_topics():
-    (script,) = json.loads(views.foxglove("run2"))["userNodes"].values()
+    (script,) = json.loads(views.view("foxglove", "run2"))["userNodes"].values()
     code = script["sourceCode"]
     assert '"/rpr/platform_pose"' not in code and code.count('"/run2/rpr/platform_pose"') >= 3

@@ -2,8 +2,21 @@
 from __future__ import annotations
 
 import pytest
+import rclpy
+
+from rpr_flex_ros.ros_env import ros_env
 
 from .harness import Launcher
+
+
+@pytest.fixture
+def ros(tmp_path, monkeypatch):
+    """rclpy initialised in this process, on the test's own DDS domain."""
+    for key, value in ros_env(log_dir=tmp_path / "roslog").items():
+        monkeypatch.setenv(key, value)
+    rclpy.init(args=[])
+    yield
+    rclpy.try_shutdown()
 
 
 @pytest.fixture

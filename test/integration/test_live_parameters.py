@@ -16,16 +16,6 @@ from std_msgs.msg import String
 from rpr_flex_ros.errors import ParameterError
 from rpr_flex_ros.model import params
 from rpr_flex_ros.nodes import controller, messages, trajectory
-from rpr_flex_ros.ros_env import ros_env
-
-
-@pytest.fixture
-def ros(tmp_path, monkeypatch):
-    for key, value in ros_env(log_dir=tmp_path / "roslog").items():
-        monkeypatch.setenv(key, value)
-    rclpy.init(args=[])
-    yield
-    rclpy.try_shutdown()
 
 
 def _node(*overrides: str):

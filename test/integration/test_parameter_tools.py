@@ -8,24 +8,13 @@ import subprocess
 import sys
 
 import pytest
-import rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from rpr_flex_ros.nodes import parameters, recorder, start
-from rpr_flex_ros.ros_env import ros_env
 
 SPECS = {"simulator": parameters.SIMULATOR, "trajectory": parameters.TRAJECTORY,
          "controller": parameters.CONTROLLER, "recorder": recorder.RECORDER}
-
-
-@pytest.fixture
-def ros(tmp_path, monkeypatch):
-    for key, value in ros_env(log_dir=tmp_path / "roslog").items():
-        monkeypatch.setenv(key, value)
-    rclpy.init(args=[])
-    yield
-    rclpy.try_shutdown()
 
 
 @pytest.mark.parametrize("node, extra", [("simulator", {}), ("trajectory", {}),
