@@ -116,6 +116,19 @@ def _refuse(message: str):
     raise RuntimeError(message)  # launch prints it in one line and shuts down
 
 
+def _namespace(text: str) -> str:
+    """The namespace argument as an absolute ROS namespace ('' = none, '/')."""
+    from rclpy.exceptions import InvalidNamespaceException
+    from rclpy.validate_namespace import validate_namespace
+    ns = "/" + text.strip().strip("/")
+    try:
+        validate_namespace(ns)
+    except InvalidNamespaceException:
+        _refuse(f"namespace:={text}: a ROS namespace holds letters, digits, _ and / only, "
+                "and no part starts with a digit (e.g. run2)")
+    return ns
+
+
 def _overrides(value: dict) -> list[str]:
     """The params file's overrides and then the argument's (a later key wins)."""
     overrides = _params_file_value(value["params_file"], "overrides")
@@ -174,14 +187,14 @@ def _nodes(context):
         _refuse(f"gains:={value['gains']} needs a control law: law:=pd or law:=tip")
     overrides = _overrides(value) if value["overrides"].strip() else []
     common = [{"overrides": overrides}] if overrides else []
-    ns = namespace_args(value["namespace"] or "/")
+    ns = namespace_args(_namespace(value["namespace"]))
     gate = {"wait_for_subscribers": 1} if record else {}
     loop = {"actuation": "effort", "sync": "lockstep"} if law else {}
     manipulator = {k: v for k, v in params.items() if k == "manipulator"}
 
     def node(executable: str, *extra: dict) -> Node:
         return Node(package="rpr_flex_ros", executable=executable, output="screen",
-                    ros_arguments=ns, parameters=[value["params_file"], *extra])
+                    ros_arguments=ns or None, parameters=[value["params_file"], *extra])
     trajectory = node("trajectory_node", manipulator, *common, gate)
     simulator = node("simulator_node", params, *common, gate, loop)
     actions = [trajectory, simulator,
