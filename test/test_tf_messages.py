@@ -50,7 +50,9 @@ def test_the_tf_transforms_compose_to_the_frames():
 def test_the_urdf_joint_state_names_every_moving_joint():
     m = params.load("2rpr")
     frames = Frames(m)
-    state = tf.TfMessages(frames).joint_state(5_000_000, _state(m), 3.0)
+    messages = tf.TfMessages(frames)
+    messages.fill(5_000_000, _state(m), 3.0)
+    state = messages.joints
     assert list(state.name) == [j.name for j in frames.moving]
     np.testing.assert_array_equal(state.position, frames.joint_values(_state(m), 3.0))
     assert (state.header.stamp.nanosec, state.header.frame_id) == (5_000_000, "base")

@@ -87,6 +87,8 @@ class Frames:
             raise ValueError(f"segments = {segments}: at least 1")
         self.m, self.prefix, self.segments = m, prefix, segments
         self.layout = Layout(m.n, m.r)
+        self._rho = [self.layout.rho(i) for i in range(m.n)]  # where X holds them
+        self._theta = [self.layout.theta(i) for i in range(m.n)]
         self.piece = m.link.length / segments  # m, length of one drawn segment
         # mode shapes at the segment ends xi_k = k / S, k = 0..S: (r, S + 1)
         self._shapes = psi(modal_integrals(m.r).alpha, np.linspace(0.0, 1.0, segments + 1))
@@ -95,6 +97,11 @@ class Frames:
         self.names = (self.base,) + tuple(j.child for j in self.joints)
         self.moving = tuple(j for j in self.joints if j.kind != "fixed")
         self.fixed = tuple(j for j in self.joints if j.kind == "fixed")
+        # the moving joints as arrays: origin (x, y, yaw), slide direction (0 if revolute)
+        self._origins = np.array([j.origin for j in self.moving])
+        self._slides = np.array([j.axis[:2] if j.kind == "prismatic" else (0.0, 0.0)
+                                 for j in self.moving])
+        self._turns = np.array([j.kind != "prismatic" for j in self.moving], float)
 
     # ------------------------------------------------------------ names
     def cylinder(self, i: int) -> str:
@@ -147,33 +154,27 @@ class Frames:
     # ------------------------------------------------------------ at a state
     def _chain(self, x: np.ndarray, exaggeration: float):
         """Per chain: (theta, rho, w at xi = 1, chord angles beta_1..S of the drawn beam)."""
-        lay = self.layout
-        out = []
-        for i in range(self.m.n):
-            w = x[lay.eta(i)] @ self._shapes  # (S + 1,) deflection at the segment ends, m
-            beta = np.arctan2(exaggeration * np.diff(w), self.piece)
-            out.append((float(x[lay.theta(i)]), float(x[lay.rho(i)]), float(w[-1]), beta))
-        return out
+        m = self.m
+        w = x[self.layout.flexible].reshape(m.n, m.r) @ self._shapes  # (n, S + 1) at the segment ends
+        beta = np.arctan2(exaggeration * np.diff(w, axis=1), self.piece)
+        return x[self._theta], x[self._rho], w[:, -1], beta
 
     def joint_values(self, x, exaggeration: float = 1.0) -> np.ndarray:
         """The value of every moving joint (self.moving, in order) at state x: rad for the
         revolute ones, m for the prismatic ones."""
         x = np.asarray(x, float)
-        values = []
-        chains = self._chain(x, exaggeration)
-        for theta, rho, w_tip, beta in chains:
-            values += [theta, rho, *np.diff(beta, prepend=0.0), w_tip]
-        theta_d = chains[self.m.driven_chain - 1][0]
-        values.append(float(x[self.layout.platform][2]) - theta_d)
-        return np.array(values)
+        theta, rho, w_tip, beta = self._chain(x, exaggeration)
+        per_chain = np.column_stack([theta, rho, np.diff(beta, axis=1, prepend=0.0), w_tip])
+        phi_p = x[self.layout.platform][2]
+        return np.append(per_chain.ravel(), phi_p - theta[self.m.driven_chain - 1])
 
     def poses(self, x, exaggeration: float = 1.0) -> dict[str, np.ndarray]:
         """{frame name: (x, y, yaw) in the base frame} at state x, in self.names order."""
         x = np.asarray(x, float)
         m, l = self.m, self.m.link.length
         out = {self.base: np.zeros(3)}
-        for i, (ch, (theta, rho, w_tip, beta)) in enumerate(
-                zip(m.chains, self._chain(x, exaggeration)), 1):
+        for i, (ch, theta, rho, w_tip, beta) in enumerate(
+                zip(m.chains, *self._chain(x, exaggeration)), 1):
             a = np.array([ch.base_joint[0], ch.base_joint[1], theta])
             out[self.cylinder(i)] = a
             out[self.slider(i)] = _compose(a, np.array([rho, 0.0, 0.0]))
@@ -193,6 +194,12 @@ class Frames:
             if i != d:
                 out[self.corner(i)] = _compose(platform, np.array(self._origin(f"corner_{i}")))
         return {name: out[name] for name in self.names}
+
+    def moving_transforms(self, q: np.ndarray) -> np.ndarray:
+        """(x, y, yaw) of each moving joint's child in its parent's frame at the joint values
+        q (joint_values): the joint's origin moved by its value, what /tf carries."""
+        slide = q[:, None] * self._slides
+        return _compose(self._origins, np.column_stack([slide, q * self._turns]))
 
     def _origin(self, joint: str) -> tuple[float, float, float]:
         return next(j.origin for j in self.joints if j.name == joint)

@@ -2,17 +2,18 @@
 them; nothing here is physics).
 
 `TfMessages(frames)` makes the messages once and refills them per sample, as nodes/messages
-does: `moving(t_ns, x, e)` the /tf message (every moving joint's child in its parent's frame,
-stamped with the state's sim time), `static(t_ns)` the /tf_static one (the fixed joints),
-`joint_state(t_ns, x, e)` the URDF's joint values (segment bends included) for a
-robot_state_publisher, whose TF then equals these. tf2_msgs has no wheel: where it is not
+does: `fill(t_ns, x, e)` sets, from one evaluation of the joint values at state x, the /tf
+transforms (every moving joint's child in its parent's frame, stamped with the state's sim
+time) and `joints`, the URDF's joint values (segment bends included) for a
+robot_state_publisher, whose TF then equals these; `moving()` is the /tf message and
+`static(t_ns)` the /tf_static one (the fixed joints). tf2_msgs has no wheel: where it is not
 importable `TF2_MISSING` says so in one line and `TfMessages.available` is False; the
 TransformStamped list (`transforms`) and the joint state still work (geometry_msgs,
 sensor_msgs have wheels).
 """
 from __future__ import annotations
 
-import math
+import array
 
 import numpy as np
 from geometry_msgs.msg import TransformStamped
@@ -36,11 +37,14 @@ def _transform(parent: str, child: str) -> TransformStamped:
     return msg
 
 
-def _fill(msg: TransformStamped, stamp, pose) -> None:
-    msg.header.stamp = stamp
-    x, y, yaw = (float(v) for v in pose)
-    msg.transform.translation.x, msg.transform.translation.y = x, y
-    msg.transform.rotation.z, msg.transform.rotation.w = math.sin(yaw / 2), math.cos(yaw / 2)
+def _fill(msgs: list[TransformStamped], stamp, poses: np.ndarray) -> None:
+    """Each msgs[k] at stamp, its transform the planar pose poses[k] = (x, y, yaw)."""
+    half = 0.5 * poses[:, 2]
+    for msg, x, y, qz, qw in zip(msgs, poses[:, 0].tolist(), poses[:, 1].tolist(),
+                                 np.sin(half).tolist(), np.cos(half).tolist()):
+        msg.header.stamp = stamp
+        t, r = msg.transform.translation, msg.transform.rotation
+        t.x, t.y, r.z, r.w = x, y, qz, qw
 
 
 class TfMessages:
@@ -56,32 +60,23 @@ class TfMessages:
         self.joints.header.frame_id = frames.base
 
     def fill(self, t_ns: int, x, exaggeration: float = 1.0) -> list[TransformStamped]:
-        """self.transforms at state x (sim time t_ns): each moving joint's child frame in its
-        parent's."""
-        poses, stamp = self.frames.poses(x, exaggeration), time_msg(t_ns)
-        for msg, pose in zip(self.transforms,
-                             self.frames.transforms(poses, self.frames.moving)):
-            _fill(msg, stamp, pose)
+        """self.transforms and self.joints at state x (sim time t_ns, deflections drawn
+        exaggeration times larger); returns self.transforms."""
+        q, stamp = self.frames.joint_values(x, exaggeration), time_msg(t_ns)
+        _fill(self.transforms, stamp, self.frames.moving_transforms(q))
+        self.joints.header.stamp = stamp
+        self.joints.position = array.array("d", q)  # rad (revolute), m (prismatic)
         return self.transforms
 
-    def moving(self, t_ns: int, x, exaggeration: float = 1.0):
-        """The /tf message at state x (needs tf2_msgs: `available`)."""
-        return TFMessage(transforms=self.fill(t_ns, x, exaggeration))
+    def moving(self):
+        """The /tf message of the last fill (needs tf2_msgs: `available`)."""
+        return TFMessage(transforms=self.transforms)
 
     def fill_static(self, t_ns: int = 0) -> list[TransformStamped]:
         """self.fixed: the fixed joints, whose transforms are their origins."""
-        stamp = time_msg(t_ns)
-        for msg, j in zip(self.fixed, self.frames.fixed):
-            _fill(msg, stamp, j.origin)
+        _fill(self.fixed, time_msg(t_ns), np.array([j.origin for j in self.frames.fixed]))
         return self.fixed
 
     def static(self, t_ns: int = 0):
         """The /tf_static message (needs tf2_msgs: `available`)."""
         return TFMessage(transforms=self.fill_static(t_ns))
-
-    def joint_state(self, t_ns: int, x, exaggeration: float = 1.0) -> JointState:
-        """The URDF's moving joints at state x: rad (revolute), m (prismatic)."""
-        self.joints.header.stamp = time_msg(t_ns)
-        self.joints.position = np.asarray(self.frames.joint_values(x, exaggeration),
-                                          float).tolist()
-        return self.joints

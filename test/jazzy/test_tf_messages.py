@@ -27,7 +27,8 @@ eta = np.random.default_rng(2).normal(0.0, 1e-4, (m.n, m.r))
 x = kinematics.coordinates_from_modes(m, trajectory.driving(m, 0.021)[0], eta)
 tf = TfMessages(Frames(m, prefix="run1/"))
 out = []
-for msg in (tf.moving(21_000_000, x, 10.0), tf.static(0)):
+tf.fill(21_000_000, x, 10.0)
+for msg in (tf.moving(), tf.static(0)):
     back = deserialize_message(serialize_message(msg), TFMessage)
     out.append([[t.header.frame_id, t.child_frame_id, t.header.stamp.nanosec,
                  t.transform.translation.x, t.transform.translation.y,
