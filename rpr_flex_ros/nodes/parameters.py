@@ -192,9 +192,8 @@ def declare(node, specs: tuple[Spec, ...], apply=None) -> dict[str, object]:
     GetParameters answers nothing when one of them is unset). `ros2 param set` on the node
     then goes to apply({name: value}) for live specs, which returns None (accepted) or the
     reason it refuses; every other spec is refused naming why it is fixed, and a name the
-    node does not declare naming the nearest one it does. First of all, the node refuses to
-    start where another of its name runs (nodes/claim.py)."""
-    claim.refuse_duplicate(node)  # before the node publishes anything
+    node does not declare naming the nearest one it does. Once its parameters are valid, the
+    node refuses to start where another of its name runs (nodes/claim.py)."""
     values, base = {}, None
     for spec in specs:
         default = spec.default
@@ -216,6 +215,7 @@ def declare(node, specs: tuple[Spec, ...], apply=None) -> dict[str, object]:
         if spec.choices and value not in spec.choices:
             raise ParameterError(f"parameter {spec.name} = {value!r} is not {spec.limits()}")
         values[spec.name] = (list(value) or None) if spec.array_type and value else value
+    claim.refuse_duplicate(node)  # valid parameters, and nothing published yet
     _serve_set(node, specs, apply)
     warn_unknown(node)
     return values
