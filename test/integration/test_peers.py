@@ -124,9 +124,12 @@ def test_a_1rpr_and_a_3rpr_launcher_side_by_side_both_complete_unmixed(launch, t
 
 
 def test_simulator_refuses_a_foreign_and_a_second_trajectory_publisher(launch, tmp_path):
-    # one namespace, no launcher: the identity in the preview keeps the run to its own peer
+    # one namespace, no launcher: the identity in the preview keeps the run to its own peer;
+    # the other two publishers have node names of their own (one of the same name would
+    # refuse to start: nodes/claim.py), so it is the simulator that refuses them
     out = tmp_path / "probe.pkl"
-    foreign = launch("trajectory_node", frequency=5.0)  # a 3-RPR circle, latched first
+    foreign = launch("trajectory_node", "--ros-args", "-r", "__node:=foreign",
+                     frequency=5.0)  # a 3-RPR circle, latched first
     foreign.wait_for_line("circle R = ")
     probe = launch("probe", str(out), f"{topics.PLATFORM_POSE.name}=0")
     sim = launch("simulator_node", manipulator="1rpr", real_time_factor=1.0,
@@ -134,7 +137,8 @@ def test_simulator_refuses_a_foreign_and_a_second_trajectory_publisher(launch, t
     sim.wait_for_line(r"refusing /rpr/actuator_command for another manipulator")
     traj = launch("trajectory_node", manipulator="1rpr")
     sim.wait_for_line("publishing from t = 0")
-    second = launch("trajectory_node", manipulator="1rpr", frequency=5.0)
+    second = launch("trajectory_node", "--ros-args", "-r", "__node:=second",
+                    manipulator="1rpr", frequency=5.0)
     sim.wait_for_line(r"refusing /rpr/actuator_command from a second trajectory publisher")
     sim.signal()
     assert_clean_exit(sim)
