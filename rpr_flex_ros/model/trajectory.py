@@ -215,8 +215,8 @@ class Change:
         return out
 
 
-MAX_CHECKED_REVOLUTIONS = 2000  # 1.4M samples, about 3 s: what a live change may ask for
-
+MAX_CHECKED_REVOLUTIONS = 2000  # 1.4M samples, about 1.5 s of CPU: what a live change may ask
+CHECK_CHUNK = 50_000  # samples of a reachability check evaluated at once (~30 MB)
 
 class Plan:
     """The reference over time with live changes: Eq (22) of the manipulator until the
@@ -226,6 +226,7 @@ class Plan:
     def __init__(self, m: Manipulator, changes: tuple[Change, ...] = ()) -> None:
         self.m = m
         self.changes = changes
+        self._starts = np.array([c.start for c in changes])  # increasing: see changed
 
     @property
     def trajectory(self) -> Trajectory:
@@ -262,13 +263,17 @@ class Plan:
         return last.phase_end() + 2.0 * math.pi * last.new.frequency * (t - self.settled)
 
     def rows(self, t) -> np.ndarray:
-        """(K, 3, 3) rows pos/vel/acc of the platform pose at the times t (s)."""
+        """(K, 3, 3) rows pos/vel/acc of the platform pose at the times t (s). Each time
+        takes the last change started by then (starts never decrease), found by bisection:
+        the cost grows with the changes in force over t, not with every past change."""
         t = np.ascontiguousarray(t, dtype=float).ravel()
         out = _reference_rows(self.m, t)  # Eq 22, bit for bit the unchanged reference
-        for change in self.changes:
-            later = t >= change.start
-            if later.any():
-                out[later] = change.rows(t[later])
+        if not self.changes:
+            return out
+        which = np.searchsorted(self._starts, t, side="right") - 1  # -1: before the first change
+        for k in np.unique(which[which >= 0]):
+            mine = which == k
+            out[mine] = self.changes[k].rows(t[mine])
         return out
 
     def reference(self, t) -> PoseDerivatives:
@@ -286,7 +291,8 @@ class Plan:
     def check_reachable(self, samples_per_period: int = 720) -> None:
         """WorkspaceError unless the last change's blend and one revolution of the circle
         after it (the start pose when f = 0) keep every chain in its stroke; ValueError
-        when that span is more than MAX_CHECKED_REVOLUTIONS (memory and time bounded)."""
+        when that span is more than MAX_CHECKED_REVOLUTIONS, before any work (time
+        bounded), and evaluated CHECK_CHUNK samples at a time (memory bounded)."""
         from .kinematics import check_poses  # kinematics imports this module
         start = self.changes[-1].start if self.changes else 0.0
         f = self.trajectory.frequency
@@ -300,5 +306,7 @@ class Plan:
                              "shorter blend_time or a smaller frequency")
         count = max(2, math.ceil(samples_per_period * revolutions) + 1)
         t = np.linspace(start, end, count)
-        with np.errstate(over="ignore", invalid="ignore"):  # an overflow fails the check
-            check_poses(self.m, t, self.reference(t).pos)
+        for first in range(0, count, CHECK_CHUNK):  # memory bounded by the chunk
+            chunk = t[first:first + CHECK_CHUNK]
+            with np.errstate(over="ignore", invalid="ignore"):  # an overflow fails the check
+                check_poses(self.m, chunk, self.reference(chunk).pos)
