@@ -50,5 +50,11 @@ setup(
             "recorder_node = rpr_flex_ros.nodes.start:recorder",
             "controller_node = rpr_flex_ros.nodes.start:controller",
         ],
+        # controller plugins (control.plugin), found by name like pluginlib; a third-party
+        # package registers its own in this group
+        "rpr_flex_ros.controllers": [
+            "pd = rpr_flex_ros.control.laws:Pd",
+            "tip = rpr_flex_ros.control.laws:Tip",
+        ],
     },
 )

@@ -28,7 +28,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))  # the test harness
 
-from rpr_flex_ros.control.laws import Controller, measure  # noqa: E402
+from rpr_flex_ros.control.loading import configured  # noqa: E402
+from rpr_flex_ros.control.plugin import Sensors  # noqa: E402
 from rpr_flex_ros.model import params  # noqa: E402
 from rpr_flex_ros.model.solver import Simulation  # noqa: E402
 from integration.harness import Launcher, assert_clean_exit, process_env  # noqa: E402
@@ -78,12 +79,13 @@ def offline_loop(manipulator: str, law: str, duration: float, rate: float,
     per sample of the law and of the model's step (this thread's process time), ms."""
     m = params.load(manipulator, {"actuation.mode": "effort",
                                   **dict(params.parse_override(o) for o in overrides)})
-    controller, sim = Controller(m, law, rate=rate), Simulation(m)
+    controller, sim = configured(m, law, rate=rate), Simulation(m)
+    sensors = Sensors(m, controller.reads)
     spent = {"law": 0.0, "step": 0.0}
     samples = round(duration * rate)
     for k in range(1, samples + 1):
         t0 = time.thread_time()
-        u = controller(sim.t, measure(m, sim.y))
+        u = controller.update(sim.t, sensors(sim.y))
         t1 = time.thread_time()
         sim.advance(k / rate, effort=u)
         spent["law"] += t1 - t0

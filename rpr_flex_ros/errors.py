@@ -21,6 +21,11 @@ class PeerError(RprFlexError):
     """A peer a running pipeline needs went silent for peer_timeout (names the topic)."""
 
 
+class ControllerError(RprFlexError):
+    """A controller plugin cannot be loaded or configured, or one of its updates failed
+    (raised, returned a wrong length or a non-finite effort, or ran past its watchdog)."""
+
+
 class BagError(RprFlexError):
     """A bag cannot be written, read or analysed: names the file and what is wrong."""
 

@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 from rpr_flex_ros.study import paper
-from rpr_flex_ros.control.laws import Controller, Gains
 from rpr_flex_ros.control.loop import closed_loop
 from rpr_flex_ros.model import params
 
@@ -92,7 +91,7 @@ def test_simulate_closed_loop_writes_the_applied_efforts(tmp_path):
     cols = [rows[0].index(f"effort_rho_{i}_N") for i in (1, 2, 3)]
     data = np.array(rows[1:], float)
     m = params.load("3rpr_prismatic")
-    ref = closed_loop(m, Controller(m, "pd", Gains(kp_rho=1e4)), 0.02, 1000.0)
+    ref = closed_loop(m, "pd", 0.02, 1000.0, gains={"kp_rho": 1e4})
     np.testing.assert_allclose(data[:, cols], ref.effort, rtol=1e-11, atol=1e-12)
 
 

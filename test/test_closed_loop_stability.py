@@ -7,7 +7,6 @@ modal coordinate over two half-second windows after the reference has come to re
 import numpy as np
 import pytest
 
-from rpr_flex_ros.control.laws import Controller
 from rpr_flex_ros.control.loop import closed_loop
 from rpr_flex_ros.model import params
 
@@ -15,7 +14,7 @@ from rpr_flex_ros.model import params
 def modal_growth(rate: float, **extra) -> float:
     m = params.load("3rpr", {"actuation.mode": "effort", "trajectory.stop_time": 0.2,
                              **extra})
-    res = closed_loop(m, Controller(m, "pd", rate=rate), 2.0, rate)
+    res = closed_loop(m, "pd", 2.0, rate)
     eta = np.abs(np.asarray(res.x)[:, -m.n * m.r:])
     early, late = (res.t >= 0.5) & (res.t < 1.0), (res.t >= 1.5) & (res.t < 2.0)
     return float(eta[late].max() / eta[early].max())

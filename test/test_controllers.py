@@ -5,9 +5,11 @@ import pytest
 
 from rpr_flex_ros.control import reference as ref
 from rpr_flex_ros.control.command import effort_vector
-from rpr_flex_ros.control.laws import Controller, gains_from, measure
+from rpr_flex_ros.control.laws import Pd, Tip
+from rpr_flex_ros.control.loading import configured
 from rpr_flex_ros.control.loop import closed_loop
-from rpr_flex_ros.errors import ParameterError
+from rpr_flex_ros.control.plugin import Sensors, gains_of
+from rpr_flex_ros.errors import ControllerError, ParameterError
 from rpr_flex_ros.model import params, solver
 from rpr_flex_ros.model.kinematics import rigid_ik
 from rpr_flex_ros.model.trajectory import Plan, reference
@@ -38,13 +40,15 @@ def test_joint_reference_is_the_rigid_ik_of_the_reference():
 
 
 def test_gains_are_validated_with_units():
-    assert gains_from({"kp_rho": 1e3}).kp_rho == 1e3
+    assert gains_of(Pd, {"kp_rho": 1e3}).kp_rho == 1e3
     with pytest.raises(ParameterError, match=r"gains.kd_theta = -1.0 N m s/rad is out of range"):
-        gains_from({"kd_theta": -1.0})
+        gains_of(Tip, {"kd_theta": -1.0})
     with pytest.raises(ParameterError, match="unknown key 'gains.kp'"):
-        gains_from({"kp": 1.0})
-    with pytest.raises(ParameterError, match="controller = 'lqr'"):
-        Controller(params.load("1rpr"), "lqr")
+        gains_of(Pd, {"kp": 1.0})
+    with pytest.raises(ParameterError, match="unknown key 'gains.alpha'"):  # law tip's only
+        gains_of(Pd, {"alpha": 0.5})
+    with pytest.raises(ControllerError, match="controller 'lqr' is not installed"):
+        configured(params.load("1rpr"), "lqr", rate=1000.0)
 
 
 @pytest.mark.parametrize("name", ["1rpr", "3rpr"])
@@ -53,10 +57,10 @@ def test_tip_feedback_beats_pd_at_equal_peak_effort(name):
     # gets (a)'s peak efforts as its saturation limits, so it can never use more. It must
     # cut the RMS platform deviation by at least 20 % (observed: 63 % 1-RPR, 61 % 3-RPR).
     m = params.load(name, {"actuation.mode": "effort"})
-    base = closed_loop(m, Controller(m, "pd"), 0.1, 1000.0)
+    base = closed_loop(m, "pd", 0.1, 1000.0)
     peak = np.abs(base.effort).max(0)
     capped = params.load(name, {"actuation.mode": "effort", "actuation.limits": peak.tolist()})
-    tip = closed_loop(capped, Controller(capped, "tip"), 0.1, 1000.0)
+    tip = closed_loop(capped, "tip", 0.1, 1000.0)
     assert np.all(np.abs(tip.effort).max(0) <= peak)
     rms = lambda r: float(np.sqrt(np.mean(r.deviation ** 2)))
     assert rms(tip) <= 0.8 * rms(base), (rms(tip), rms(base))
@@ -64,8 +68,15 @@ def test_tip_feedback_beats_pd_at_equal_peak_effort(name):
 
 def _states(m, count):
     """count states of a short PD closed loop at 1 kHz: measurements off the reference."""
-    run = closed_loop(m, Controller(m, "pd"), count / 1000.0, 1000.0)
-    return [measure(m, np.concatenate([x, xd])) for x, xd in zip(run.x, run.xd)]
+    run = closed_loop(m, "pd", count / 1000.0, 1000.0)
+    return [Sensors(m)(np.concatenate([x, xd])) for x, xd in zip(run.x, run.xd)]
+
+
+def per_sample(m, law, plan=None):
+    """The plugin with a Table of no rate: every sample's terms computed alone."""
+    plugin = configured(m, law, rate=1000.0, plan=plan)
+    plugin.table = ref.Table(m, None, platform=plugin.platform, plan=plan)
+    return plugin.update
 
 
 @pytest.mark.parametrize("name, law", [("3rpr", "pd"), ("3rpr", "tip"),
@@ -77,7 +88,7 @@ def test_blocks_of_reference_terms_give_the_per_sample_numbers(name, law):
     # run is checked against the offline loop at that level).
     m = params.load(name, {"actuation.mode": "effort"})
     meas = _states(m, 4)[-1]
-    blocked, single = Controller(m, law, rate=1000.0), Controller(m, law)
+    blocked, single = configured(m, law, rate=1000.0).update, per_sample(m, law)
     for k in [0, 1, ref.BLOCK - 1, ref.BLOCK, ref.BLOCK + 1, 3]:
         t = k / 1000.0
         np.testing.assert_array_equal(blocked(t, meas), single(t, meas))
@@ -93,14 +104,15 @@ def test_a_new_plan_drops_the_terms_of_the_old_one(law):
     # the stale ones by the change itself (2 mm of radius: far above rounding).
     m = params.load("3rpr", {"actuation.mode": "effort"})
     meas = _states(m, 4)[-1]
-    ctrl = Controller(m, law, rate=1000.0)
+    plugin = configured(m, law, rate=1000.0)
+    ctrl = plugin.update
     t_late, t_early = 0.06, 0.005
     stale = ctrl(t_late, meas)
     plan = Plan(m).changed(0.01, 0.04, radius=m.trajectory.radius + 2e-3)
-    ctrl.plan = plan
-    fresh = Controller(m, law, rate=1000.0, plan=plan)
+    plugin.follow(plan)
+    fresh = configured(m, law, rate=1000.0, plan=plan).update
     np.testing.assert_array_equal(ctrl(t_late, meas), fresh(t_late, meas))
-    np.testing.assert_array_equal(ctrl(t_early, meas), Controller(m, law)(t_early, meas))
+    np.testing.assert_array_equal(ctrl(t_early, meas), per_sample(m, law)(t_early, meas))
     assert np.abs(ctrl(t_late, meas) - stale).max() > 1e-3
 
 

@@ -7,7 +7,8 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicSpline
 
-from rpr_flex_ros.control.laws import Controller, measure
+from rpr_flex_ros.control.loading import configured
+from rpr_flex_ros.control.plugin import Sensors
 from rpr_flex_ros.control.loop import closed_loop
 from rpr_flex_ros.errors import ParameterError
 from rpr_flex_ros.model import params, solver
@@ -40,7 +41,7 @@ def test_prescribed_efforts_retrace_the_prescribed_run(name):
     assert np.abs(res.pose[:, 2] - pres.pose[:, 2]).max() < 1e-5  # rad
 
 
-def independent_loop(m, controller, duration, rate):
+def independent_loop(m, law, duration, rate):
     """The closed loop again, on the DAE with scipy: M, Q, closure Phi_q and gamma from the
     model (their own tests check them against Lagrange's equations), the effort added to Q
     by hand at the actuated coordinates, KKT solved by numpy, scipy's DOP853 per control
@@ -66,9 +67,11 @@ def independent_loop(m, controller, duration, rate):
         return np.concatenate([qd, sol[:N]])
 
     t = np.arange(int(round(duration * rate)) + 1) / rate
+    plugin = configured(m, law, rate=rate)
+    sensors = Sensors(m, plugin.reads)
     poses = [y[2 * m.n:2 * m.n + 3].copy()]
     for k in range(len(t) - 1):
-        u = np.clip(controller(t[k], measure(m, y)), -limits, limits)
+        u = np.clip(plugin.update(t[k], sensors(y)), -limits, limits)
         out = solve_ivp(rhs, (t[k], t[k + 1]), y, method="DOP853", rtol=1e-12, atol=1e-14,
                         args=(u,))
         y = out.y[:, -1]
@@ -83,9 +86,8 @@ def test_closed_loop_matches_an_independent_implementation(name, law):
     # the Python twin costs ~1 s per control interval at r = 3 (the 3 kHz third mode), and
     # the r = 3 effort DAE is checked by the retrace and energy tests.
     m = effort_model(name, **{"model.modes": 1})
-    ctrl = Controller(m, law)
-    res = closed_loop(m, ctrl, 0.05, 1000.0)
-    t, poses = independent_loop(m, ctrl, 0.05, 1000.0)
+    res = closed_loop(m, law, 0.05, 1000.0)
+    t, poses = independent_loop(m, law, 0.05, 1000.0)
     np.testing.assert_array_equal(res.t, t)
     gap = np.abs(res.pose - poses).max()
     assert gap < 1e-8, f"{name}/{law}: kernel loop and scipy loop differ by {gap:.3g}"

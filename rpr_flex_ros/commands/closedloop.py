@@ -113,12 +113,11 @@ def record(name: str, law: str, bag: Path, duration: float, extra: list[str], en
 
 def offline(name: str, law: str, duration: float, extra: list[str]):
     """The offline closed loop on the same grid (control.loop): the run the bag must be."""
-    from ..control.laws import Controller
     from ..control.loop import closed_loop
     from ..model import params
     m = params.load(name, dict(params.parse_override(o) for o in
                                extra + ["actuation.mode=effort"]))
-    return m, closed_loop(m, Controller(m, law, rate=RATE), duration, RATE)
+    return m, closed_loop(m, law, duration, RATE)
 
 
 def offline_figures(m, res, window: float | None) -> dict:

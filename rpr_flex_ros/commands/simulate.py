@@ -1,6 +1,8 @@
 """rpr-flex simulate: one batch run to a CSV time series."""
 from __future__ import annotations
 
+import logging
+import os
 import sys
 
 import numpy as np
@@ -25,12 +27,16 @@ def register(sub) -> None:
     p.add_argument("--output", "-o", type=path, default=None,
                    help="CSV file, '-' = standard output (default: none); the one-line "
                         "summary goes to stdout, or to stderr when a CSV is written")
-    p.add_argument("--controller", choices=("pd", "tip"), default=None,
-                   help="closed loop (needs actuation.mode=effort): pd = PD + rigid "
-                        "feedforward, tip = errors measured at the platform via the tip "
-                        "deflections")
+    p.add_argument("--controller", default=None, metavar="NAME",
+                   help="closed loop (needs actuation.mode=effort) with this controller "
+                        "plugin: pd = PD + rigid feedforward, tip = errors measured at the "
+                        "platform via the tip deflections, another installed plugin's name "
+                        "or module:Class")
     p.add_argument("--gain", dest="gains", action="append", default=[], metavar="KEY=VALUE",
-                   help="controller gain, e.g. kp_rho=2e4 (control.laws.Gains)")
+                   help="controller gain, e.g. kp_rho=2e4 (the plugin's Gains: names, units, "
+                        "ranges)")
+    p.add_argument("--debug", action="store_true",
+                   help="print the traceback of a controller plugin that fails")
     p.set_defaults(func=run)
 
 
@@ -64,6 +70,14 @@ def write_csv(path: str, res) -> None:
         np.savetxt(fh, data, delimiter=",", header=",".join(names), comments="", fmt="%.12g")
 
 
+def _expire(message: str) -> None:
+    """A controller update that never returns: this command's one line, exit 2 at once
+    (the update cannot be interrupted; nothing of the run is written)."""
+    sys.stderr.write(f"rpr-flex simulate: error: {message}\n")
+    sys.stderr.flush()
+    os._exit(2)
+
+
 def run(args) -> int:
     from ..model.solver import simulate
     from ..study.paper import result_metrics
@@ -71,11 +85,12 @@ def run(args) -> int:
         output.target(args.output)  # a directory or a missing folder: refused before the run
     m = model_from_args(args)
     if args.controller:
-        from ..control.laws import Controller, gains_from
         from ..control.loop import closed_loop
-        gains = gains_from(dict(params.parse_override(g) for g in args.gains))
-        res = closed_loop(m, Controller(m, args.controller, gains, rate=args.rate), args.duration,
-                          args.rate)
+        if args.debug:
+            logging.basicConfig(level=logging.DEBUG, format="%(message)s")
+        res = closed_loop(m, args.controller, args.duration, args.rate,
+                          gains=dict(params.parse_override(g) for g in args.gains),
+                          expire=_expire)
     else:
         if args.gains:
             raise RprFlexError("--gain needs --controller")

@@ -1,4 +1,5 @@
-"""Control laws for effort actuation, with their gains (units and ranges in the metadata).
+"""Control laws for effort actuation, the plugins pd and tip (control.plugin), with their
+gains (units and ranges in the metadata).
 
 A law sees what the simulator publishes: the joints of /rpr/joint_states (positions and
 rates of rho_i, theta_i, phi_p) and, for the vibration-aware law, the link tip deflections
@@ -26,64 +27,35 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ParameterError
-from ..model import params
-from ..model.kinematics import tip_deflections
-from ..model.params import Manipulator, _p
-from ..model.trajectory import Plan
+from .plugin import JOINTS, TIPS, Description, Plugin, State, gain
 from .reference import Table
 
-LAWS = ("pd", "tip")
+
+@dataclass(frozen=True)
+class PdGains:
+    """Gains per joint kind (the rigid 3-RPR tuned: about 30 Hz joint loops)."""
+    kp_rho: float = gain("N/m", "position gain of rho_i", 0.0, 1e7, default=2.0e4)
+    kd_rho: float = gain("N s/m", "rate gain of rho_i", 0.0, 1e5, default=2.0e2)
+    kp_theta: float = gain("N m/rad", "position gain of theta_i", 0.0, 1e6, default=2.0e2)
+    kd_theta: float = gain("N m s/rad", "rate gain of theta_i", 0.0, 1e4, default=2.0)
+    kp_phi: float = gain("N m/rad", "position gain of phi_p", 0.0, 1e6, default=2.0e1)
+    kd_phi: float = gain("N m s/rad", "rate gain of phi_p", 0.0, 1e4, default=0.2)
 
 
 @dataclass(frozen=True)
-class Gains:
-    """Gains of both laws, per joint kind (the rigid 3-RPR tuned: about 30 Hz joint loops)."""
-    kp_rho: float = _p("N/m", "position gain of rho_i", 0.0, 1e7, default=2.0e4)
-    kd_rho: float = _p("N s/m", "rate gain of rho_i", 0.0, 1e5, default=2.0e2)
-    kp_theta: float = _p("N m/rad", "position gain of theta_i", 0.0, 1e6, default=2.0e2)
-    kd_theta: float = _p("N m s/rad", "rate gain of theta_i", 0.0, 1e4, default=2.0)
-    kp_phi: float = _p("N m/rad", "position gain of phi_p", 0.0, 1e6, default=2.0e1)
-    kd_phi: float = _p("N m s/rad", "rate gain of phi_p", 0.0, 1e4, default=0.2)
-    alpha: float = _p("-", "law tip: share of the position error measured at the platform",
-                      0.0, 1.0, default=1.0)
-    beta: float = _p("-", "law tip: share of the rate error measured at the platform", 0.0,
-                     1.0, default=0.5)
+class TipGains(PdGains):
+    """Law pd's gains and the shares of the errors measured at the platform."""
+    alpha: float = gain("-", "share of the position error measured at the platform", 0.0,
+                        1.0, default=1.0)
+    beta: float = gain("-", "share of the rate error measured at the platform", 0.0, 1.0,
+                       default=0.5)
 
 
-def gains_from(values: dict) -> Gains:
-    """Gains from a {name: value} mapping (YAML, --gain), validated like the manipulator."""
-    return params._build(Gains, dict(values), "gains")
-
-
-@dataclass(frozen=True)
-class Measurement:
-    """What the laws read: q, qd of the joints (rho_1..n, theta_1..n, phi_p) and the tip
-    deflections w, wd (n) of every link (m, m/s)."""
-    q: np.ndarray
-    qd: np.ndarray
-    w: np.ndarray
-    wd: np.ndarray
-
-
-def measure(m: Manipulator, y: np.ndarray) -> Measurement:
-    """The measurement of state y = [X, X']: joints rho_i, theta_i, phi_p and tip deflections."""
-    size = len(y) // 2
-    joints = list(range(2 * m.n)) + [2 * m.n + 2]
-    x, xd = y[:size], y[size:]
-    return Measurement(x[joints], xd[joints], tip_deflections(m, x), tip_deflections(m, xd))
-
-
-def _joint_slot(m: Manipulator, names) -> list[int]:
-    """Positions of the named joints in the joint vector (rho.., theta.., phi_p)."""
-    order = params.joint_names(m)
-    return [order.index(name) for name in names]
-
-
-def platform_pose(m: Manipulator, meas: Measurement) -> np.ndarray:
+def platform_pose(m, state: State) -> np.ndarray:
     """(x_p, y_p, phi_p) from the driven chain's joints and tip deflection (closure)."""
     n, d = m.n, m.driven_chain - 1
-    rho, th, php, w = meas.q[d], meas.q[n + d], meas.q[2 * n], meas.w[d]
+    q, w = state.joints.position, state.tips.position
+    rho, th, php, w = q[d], q[n + d], q[2 * n], w[d]
     ch, r = m.chains[d], m.platform.attachment_radius
     L, ang = rho + m.link.length, ch.attachment_angle + php
     return np.array([ch.base_joint[0] + L * math.cos(th) - w * math.sin(th) - r * math.cos(ang),
@@ -91,13 +63,14 @@ def platform_pose(m: Manipulator, meas: Measurement) -> np.ndarray:
                      php])
 
 
-def platform_rate(m: Manipulator, meas: Measurement) -> np.ndarray:
+def platform_rate(m, state: State) -> np.ndarray:
     """(x_p', y_p', phi_p') from the driven chain's joints and tip deflection: the platform
     P = A_d + (rho_d + l) e(theta_d) + w_d n(theta_d) - r_PC e(phi_d + phi_p), differentiated."""
     n, d = m.n, m.driven_chain - 1
-    rho, th, php = meas.q[d], meas.q[n + d], meas.q[2 * n]
-    rhod, thd, phpd = meas.qd[d], meas.qd[n + d], meas.qd[2 * n]
-    w, wd = meas.w[d], meas.wd[d]
+    q, qd = state.joints.position, state.joints.velocity
+    rho, th, php = q[d], q[n + d], q[2 * n]
+    rhod, thd, phpd = qd[d], qd[n + d], qd[2 * n]
+    w, wd = state.tips.position[d], state.tips.velocity[d]
     L, r = rho + m.link.length, m.platform.attachment_radius
     c, s = math.cos(th), math.sin(th)  # e = (c, s), its normal (-s, c): plain floats (3 us)
     ang = m.chains[d].attachment_angle + php
@@ -106,49 +79,54 @@ def platform_rate(m: Manipulator, meas: Measurement) -> np.ndarray:
                      along * s + across * c + spin * -math.cos(ang), phpd])
 
 
-class Controller:
-    """Law (a) 'pd' or (b) 'tip' for manipulator m: call with (t, Measurement) -> efforts.
+class Pd(Plugin):
+    """Law (a) 'pd': PD on the actuated joints about the rigid inverse kinematics of the
+    reference, plus the rigid inverse dynamics as feedforward. The reference terms come
+    from a Table, a block of samples at a time (the same numbers as computed per sample)."""
 
-    rate: the sample rate it is called at (t = k / rate), so the reference terms come from a
-    Table a block of samples at a time (the same numbers as without; None: per call).
-    plan: the reference it tracks (default m's own); assigning `plan` follows a live change."""
+    reads = frozenset({JOINTS})
+    Gains = PdGains
+    platform = False  # whether the Table carries the platform terms (law tip)
 
-    def __init__(self, m: Manipulator, law: str = "pd", gains: Gains | None = None, *,
-                 rate: float | None = None, plan: Plan | None = None):
-        if law not in LAWS:
-            raise ParameterError(f"controller = {law!r}: must be one of {', '.join(LAWS)}")
-        self.m, self.law, self.gains = m, law, gains or Gains()
-        self.names = m.actuated
-        self.slot = np.array(_joint_slot(m, self.names))
-        g = self.gains
-        kinds = [name.split("_")[0] for name in self.names]
-        table = {"rho": (g.kp_rho, g.kd_rho), "theta": (g.kp_theta, g.kd_theta),
-                 "phi": (g.kp_phi, g.kd_phi)}
+    def configure(self, description: Description, gains) -> None:
+        super().configure(description, gains)
+        m = description.manipulator
+        order = description.joints
+        self.slot = np.array([order.index(name) for name in description.actuated])
+        kinds = [name.split("_")[0] for name in description.actuated]
+        table = {"rho": (gains.kp_rho, gains.kd_rho), "theta": (gains.kp_theta, gains.kd_theta),
+                 "phi": (gains.kp_phi, gains.kd_phi)}
         self.kp = np.array([table[k][0] for k in kinds])
         self.kd = np.array([table[k][1] for k in kinds])
-        self.table = Table(m, rate, platform=law == "tip", plan=plan)
+        self.table = Table(m, description.rate, platform=self.platform, plan=description.plan)
 
-    @property
-    def reads_tips(self) -> bool:
-        """Whether the law reads the tip deflections (law pd: only the joints)."""
-        return self.law == "tip"
+    def follow(self, plan) -> None:
+        super().follow(plan)
+        self.table.plan = plan  # drops the terms computed along the former plan
 
-    @property
-    def plan(self) -> Plan:
-        return self.table.plan
-
-    @plan.setter
-    def plan(self, plan: Plan) -> None:
-        self.table.plan = plan
-
-    def __call__(self, t: float, meas: Measurement) -> np.ndarray:
+    def update(self, t: float, state: State) -> np.ndarray:
         ref, k = self.table.at(t)
-        error = ref.pos[k] - meas.q[self.slot]
-        rate_error = ref.vel[k] - meas.qd[self.slot]
-        if self.law == "tip":
-            g, jac = self.gains, ref.jacobian[k]
-            error = (1.0 - g.alpha) * error + g.alpha * jac @ (ref.pose[k]
-                                                              - platform_pose(self.m, meas))
-            rate_error = ((1.0 - g.beta) * rate_error
-                          + g.beta * jac @ (ref.rate[k] - platform_rate(self.m, meas)))
+        error = ref.pos[k] - state.joints.position[self.slot]
+        rate_error = ref.vel[k] - state.joints.velocity[self.slot]
+        error, rate_error = self.errors(ref, k, state, error, rate_error)
         return ref.feedforward[k] + self.kp * error + self.kd * rate_error
+
+    def errors(self, ref, k: int, state: State, error, rate_error):
+        """The position and rate errors the gains act on: law pd's are the joints'."""
+        return error, rate_error
+
+
+class Tip(Pd):
+    """Law (b) 'tip': law pd's gains on errors measured at the platform through the driven
+    chain's tip deflection, mapped to the joints by the rigid Jacobian (alpha, beta)."""
+
+    reads = frozenset({JOINTS, TIPS})
+    Gains = TipGains
+    platform = True
+
+    def errors(self, ref, k: int, state: State, error, rate_error):
+        g, jac, m = self.gains, ref.jacobian[k], self.description.manipulator
+        error = (1.0 - g.alpha) * error + g.alpha * jac @ (ref.pose[k] - platform_pose(m, state))
+        rate_error = ((1.0 - g.beta) * rate_error
+                      + g.beta * jac @ (ref.rate[k] - platform_rate(m, state)))
+        return error, rate_error

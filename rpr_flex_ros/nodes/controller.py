@@ -1,19 +1,33 @@
-"""controller_node: a control law of rpr_flex_ros.control in the loop of the simulator.
+"""controller_node: a controller plugin (control.plugin) in the loop of the simulator.
 
-For every state sample (the /rpr/joint_states of one stamp t_k, with the /rpr/tip_deflection
-of the same stamp if its law reads them) it publishes /rpr/effort_command stamped t_k with
-the law's efforts for the actuated joints, the same numbers the offline closed loop
-(control.loop) computes from the same state. The law, its gains and the model it reads
-(manipulator, overrides, modes) are parameters; the node holds no physics. Topic names are
-relative, like the simulator's: a pipeline in a namespace keeps its loop to itself.
+For every state sample (the messages of one stamp t_k on each topic its plugin reads:
+/rpr/joint_states, and /rpr/tip_deflection, /rpr/modal_states if it reads them) it publishes
+/rpr/effort_command stamped t_k with the plugin's efforts for the actuated joints, the same
+numbers the offline closed loop (control.loop) computes from the same state. The plugin
+(parameter law: pd, tip, an installed plugin's name or module:Class), its gains (parameters
+gains.NAME, declared from the plugin's Gains with their units and ranges) and the model it
+reads (manipulator, overrides, modes) are parameters; the node holds no physics. It runs the
+plugin behind the guarded runner (control.runner): a failing update ends it with exit 2 and
+one line, a watchdog outside the callback's thread ends it when one never returns
+(update_timeout). Topic names are relative, like the simulator's: a pipeline in a namespace
+keeps its loop to itself.
+
+Every message from outside is checked before it is used: a state message must carry the
+names the simulator publishes, one finite position and velocity each (otherwise it is
+ignored with one error line); the samples waiting for their other topic are at most
+MAX_PENDING (the oldest dropped first, with one warning); a trajectory change list is
+decoded within bounds (messages.read_trajectory_changes) and checked in bounded time
+(Plan.check_reachable).
 
 The reference follows the trajectory node's live changes (`ros2 param set /trajectory_node
 radius ...`): each list of accepted changes on /rpr/trajectory_changes replaces the plan the
-law tracks, so the two nodes blend alike. A change whose blend starts before the last sample
-this node answered came too late for those samples: one error line says so.
+plugin tracks (Plugin.follow), so the two nodes blend alike. A change whose blend starts
+before the last sample this node answered came too late for those samples: one error line
+says so. A sample at t = 0 after others (a simulator reset) resets the plugin first.
 """
 from __future__ import annotations
 
+import os
 import threading
 import time
 
@@ -21,9 +35,10 @@ import numpy as np
 from rclpy.node import Node
 
 from .. import topics
-from ..control.laws import Controller, Measurement, gains_from
-from ..errors import ParameterError, WorkspaceError
-from ..model import params
+from ..control import loading
+from ..control.plugin import JOINTS, MODES, STATE_TOPICS, TIPS, Signals, State, gain_fields
+from ..control.runner import Runner
+from ..errors import ControllerError, ParameterError, WorkspaceError
 from ..model.trajectory import Plan
 from . import messages, parameters, process, qos
 from .preview import identity
@@ -31,47 +46,105 @@ from .simulator import POLL
 from .stop import Stop
 
 NAME = "controller_node"
+MAX_PENDING = 100  # samples held per state topic while their other topic is awaited
+GAIN_TYPES = (float, int, bool, str)  # what a gain can be as a ROS parameter
+
+
+def _gain_specs(cls) -> tuple:
+    """The parameters gains.NAME of a plugin class."""
+    for f in gain_fields(cls):
+        if type(f.default) not in GAIN_TYPES:
+            raise ControllerError(f"controller {cls.__name__}: gain {f.name} = {f.default!r} "
+                                  "cannot be a ROS parameter (float, int, bool or str)")
+    return tuple(parameters.gain_spec(f) for f in gain_fields(cls))
 
 
 class ControllerNode(Node):
     def __init__(self) -> None:
         super().__init__(NAME)
-        v = parameters.declare(self, parameters.CONTROLLER)
+        log = self.get_logger()
+        found = {}
+
+        def gains_of_law(values):
+            found["cls"] = loading.find(values["law"], log)
+            return _gain_specs(found["cls"])
+
+        v = parameters.declare(self, parameters.CONTROLLER, then=gains_of_law)
         self.m = parameters.manipulator(v, {"actuation.mode": "effort"},
                                         modes=v["modes"])
-        gains = gains_from(dict(params.parse_override(g) for g in v["gains"] or ()))
-        self.rate = v["publish_rate"]
-        self.law = Controller(self.m, v["law"], gains, rate=self.rate)
+        self.rate, self.name = v["publish_rate"], v["law"]
+        gains = {f.name: v[f"gains.{f.name}"] for f in gain_fields(found["cls"])}
+        self.plan = Plan(self.m)
+        plugin = loading.configured(self.m, self.name, gains, rate=self.rate, plan=self.plan,
+                                    log=log)
+        self.runner = Runner(plugin, self.name, timeout=v["update_timeout"], log=log,
+                             expire=self._expire)
         self.pub = self.create_publisher(messages.message_type(topics.EFFORT_COMMAND),
                                          topics.EFFORT_COMMAND.relative,
                                          qos.publisher(topics.EFFORT_COMMAND))
         self.msg = messages.new(topics.EFFORT_COMMAND, self.m.actuated)
-        self.joints: dict[int, tuple] = {}
-        # law pd reads no tips: one message less to receive per sample
-        self.tips: dict[int, tuple] | None = {} if self.law.reads_tips else None
-        self.no_tips = np.zeros(self.m.n)
+        # one store per kind of state the plugin reads: stamp (ns) -> (position, velocity)
+        self.reads = sorted(plugin.reads | {JOINTS})
+        self.names = {kind: plugin.description.names(kind) for kind in self.reads}
+        self.stores: dict[str, dict[int, tuple]] = {kind: {} for kind in self.reads}
         self.lock = threading.Lock()
-        self.answered = -1.0  # s: the sample last answered (back to 0 on a reset)
+        self.answered = -1.0  # s: the sample last answered (-1: none yet)
+        self.changes_text: str | None = None  # the change list followed, as received
         self.create_subscription(messages.message_type(topics.TRAJECTORY_CHANGES),
                                  topics.TRAJECTORY_CHANGES.relative, self._on_changes,
                                  qos.subscriber(topics.TRAJECTORY_CHANGES))
-        for topic, store in ((topics.JOINT_STATES, self.joints),
-                             (topics.TIP_DEFLECTION, self.tips)):
-            if store is not None:
-                self.create_subscription(messages.message_type(topic), topic.relative,
-                                         lambda msg, s=store: self._on_state(s, msg),
-                                         qos.subscriber(topic))
+        for kind in self.reads:  # only what the plugin reads: one delivery less per topic
+            topic = STATE_TOPICS[kind]
+            self.create_subscription(messages.message_type(topic), topic.relative,
+                                     lambda msg, k=kind: self._on_state(k, msg),
+                                     qos.subscriber(topic))
 
-    def _on_state(self, store, msg) -> None:
+    def _expire(self, message: str) -> None:
+        """The watchdog's way out: an update that never returns cannot be interrupted, and
+        the executor cannot be shut down under it, so the process ends here (exit 2)."""
+        self.get_logger().error(message)
+        os._exit(process.EXIT_ERROR)
+
+    def _checked(self, kind: str, msg) -> tuple[np.ndarray, np.ndarray]:
+        """(position, velocity) of a state message; ValueError unless it names exactly the
+        simulator's entries of that kind, in its order, with one finite value each."""
+        names = self.names[kind]
+        if tuple(msg.name) != names:
+            shown = ", ".join(list(msg.name)[:8]) + (", ..." if len(msg.name) > 8 else "")
+            raise ValueError(f"names [{shown}] are not this model's [{', '.join(names)}]")
+        position, velocity = np.array(msg.position, float), np.array(msg.velocity, float)
+        if position.shape != (len(names),) or velocity.shape != (len(names),):
+            raise ValueError(f"{position.size} positions and {velocity.size} velocities for "
+                             f"{len(names)} names")
+        if not (np.isfinite(position).all() and np.isfinite(velocity).all()):
+            raise ValueError("a position or velocity is not finite")
+        return position, velocity
+
+    def _on_state(self, kind: str, msg) -> None:
         """Callbacks answer at once: a lockstep round trip is DDS latency, not a poll."""
+        try:
+            values = self._checked(kind, msg)
+        except ValueError as exc:
+            self.get_logger().error(f"ignoring {STATE_TOPICS[kind].name}: {exc}",
+                                    throttle_duration_sec=process.NOTICE)
+            return
         with self.lock:
-            store[messages.to_ns(msg.header.stamp)] = (np.array(msg.position),
-                                                       np.array(msg.velocity))
+            store = self.stores[kind]
+            store[messages.to_ns(msg.header.stamp)] = values
+            if len(store) > MAX_PENDING:
+                dropped = min(store)
+                del store[dropped]
+                self.get_logger().warning(
+                    f"{STATE_TOPICS[kind].name}: more than {MAX_PENDING} samples without their "
+                    f"other state topics; dropping the oldest (t = {dropped / messages.NS:g} s)",
+                    throttle_duration_sec=process.NOTICE)
         self._answer()
 
     def _on_changes(self, msg) -> None:
         """Track the trajectory node's plan: its starting circle must be this node's."""
         log = self.get_logger()
+        if msg.data == self.changes_text:
+            return  # the list followed already (a repeat costs no work)
         try:
             trajectory, rows = messages.read_trajectory_changes(msg)
             if trajectory != identity(self.m)[1]:
@@ -91,12 +164,12 @@ class ControllerNode(Node):
                       throttle_duration_sec=process.NOTICE)
             return
         with self.lock:
-            new = plan.changes[len(self.law.plan.changes):] \
-                if plan.changes[:len(self.law.plan.changes)] == self.law.plan.changes \
-                else plan.changes
-            late = [c.start for c in new if c.start <= self.answered]
-            self.law.plan = plan
+            old = self.plan.changes
+            new = plan.changes[len(old):] if plan.changes[:len(old)] == old else plan.changes
             answered = self.answered
+            late = [c.start for c in new if c.start <= answered]
+            self.runner.follow(plan)
+            self.plan, self.changes_text = plan, msg.data
         if late:
             log.error(f"trajectory change from t = {min(late):g} s came after this node had "
                       f"answered t = {answered:g} s: those samples tracked the former "
@@ -106,30 +179,41 @@ class ControllerNode(Node):
                      f"{c.blend_time:g} s")
 
     def _answer(self) -> None:
-        """Publish the efforts of every sample whose state messages are in."""
+        """Publish the efforts of every sample whose state messages are all in."""
         if self.pub.get_subscription_count() < 1:
             return  # a command now could be lost: answer once the simulator listens
         with self.lock:
-            ready = set(self.joints) if self.tips is None else set(self.joints) & set(self.tips)
+            ready = set.intersection(*(set(s) for s in self.stores.values()))
             for t_ns in sorted(ready):
-                q, qd = self.joints.pop(t_ns)
-                # law pd never reads w, wd: zeros of the right size stand in
-                w, wd = self.tips.pop(t_ns) if self.tips is not None else (self.no_tips,) * 2
+                parts = {kind: Signals(self.names[kind], *self.stores[kind].pop(t_ns))
+                         for kind in self.reads}
+                if t_ns == 0 and self.answered >= 0:  # the run restarted (a reset)
+                    self.get_logger().info("the run restarted at t = 0: controller reset")
+                    self.runner.reset()
                 t = messages.sample_index(t_ns, self.rate) / self.rate
-                u = self.law(t, Measurement(q, qd, w, wd))
+                u = self.runner(t, State(parts[JOINTS], parts.get(TIPS), parts.get(MODES)))
                 self.pub.publish(messages.set_effort(self.msg, t_ns, u))
                 self.answered = t
 
     def run(self, stop: Stop, spinner: process.Spinner) -> None:
         spinner.start()
-        self.get_logger().info(f"{self.m.name}: law {self.law.law} on "
-                               f"{', '.join(self.m.actuated)} at {self.rate:g} Hz")
+        self.get_logger().info(f"{self.m.name}: controller {self.name} on "
+                               f"{', '.join(self.m.actuated)} at {self.rate:g} Hz, reading "
+                               f"{', '.join(STATE_TOPICS[k].name for k in self.reads)}")
         while not stop.requested:
             spinner.check()
             time.sleep(POLL)
             self._answer()  # samples that came before the simulator's subscription matched
 
     def close(self) -> None:
+        f = self.runner.figures()
+        if f["updates"]:
+            self.get_logger().info(
+                f"controller {self.name}: {f['updates']} updates, latency median "
+                f"{f['latency_median_ms']:.3g} ms, p99 {f['latency_p99_ms']:.3g} ms, worst "
+                f"{f['latency_worst_ms']:.3g} ms, {f['deadline_misses']} slower than the "
+                f"{1e3 / self.rate:g} ms sample")
+        self.runner.close()
         self.destroy_node()
 
 

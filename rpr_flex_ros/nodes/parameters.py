@@ -151,16 +151,33 @@ SIMULATOR = SHARED + (
          fixed="the drive is chosen at start"),
 )
 
+LAW_SPEC = Spec("law", "pd", "-", "the controller plugin: pd = PD on the actuated joints + "
+                "rigid feedforward; tip = with the errors measured at the platform through "
+                "the tip deflections; or another installed plugin's name (entry point group "
+                "rpr_flex_ros.controllers) or module:Class. Its gains are the parameters "
+                "gains.NAME", fixed=LAW)
+# the gains as KEY=VALUE: the recorder's way to be told them for the bag's control record
+GAINS_SPEC = Spec("gains", None, "-", "controller gains as KEY=VALUE, e.g. kp_rho=2e4 (the "
+                  "controller plugin's Gains: names, units, ranges)",
+                  array_type=Parameter.Type.STRING_ARRAY, fixed=LAW)
+
 CONTROLLER = SHARED + (
     model_spec("modes", "model.modes", description="assumed modes per link r of the model "
                "the law reads (model.modes, as the simulator's)"),
-    Spec("law", "pd", "-", "pd = PD on the actuated joints + rigid feedforward; tip = with "
-         "the errors measured at the platform through the tip deflections",
-         choices=("pd", "tip"), fixed=LAW),
-    Spec("gains", None, "-", "controller gains as KEY=VALUE, e.g. kp_rho=2e4 "
-         "(control.laws.Gains: names, units, ranges)", array_type=Parameter.Type.STRING_ARRAY,
-         fixed=LAW),
+    LAW_SPEC,
+    Spec("update_timeout", 10.0, "s", "wall-clock time one update of the controller plugin "
+         "may take before the node exits 2 naming it (a watchdog outside the callback's "
+         "thread); 0 = no watchdog", 0.0, 3600.0, fixed=LAW),
 )
+
+
+def gain_spec(field) -> Spec:
+    """The parameter gains.NAME of a controller plugin's Gains field: its default, unit,
+    range and description (control.plugin.gain)."""
+    meta = field.metadata
+    return Spec(f"gains.{field.name}", field.default, meta.get("unit", "-"),
+                meta.get("doc", field.name), meta.get("lo"), meta.get("hi"), fixed=LAW)
+
 
 # the trajectory node's, and the range a controller holds a change list it follows to
 BLEND_TIME = Spec("blend_time", 0.05, "s", "a live change of radius, frequency, orientation "
@@ -182,14 +199,29 @@ TRAJECTORY = SHARED + (
 )
 
 
-def declare(node, specs: tuple[Spec, ...], apply=None) -> dict[str, object]:
-    """Declare every spec on node and return {name: value}; unset arrays read as None.
+def declare(node, specs: tuple[Spec, ...], apply=None, then=None) -> dict[str, object]:
+    """Declare every spec on node and return {name: value}; unset arrays read as None;
+    then({name: value}) -> more specs that depend on those values (a plugin's gains),
+    declared in turn.
     Specs with a key take their default from the manipulator named by the parameters
     declared before them (manipulator, overrides), or are unset
     where the node names none (the recorder). `ros2 param set` on the node then goes
     to apply({name: value}) for live specs, which returns None (accepted) or the reason
     it refuses; every other spec is refused naming why it is fixed."""
-    values, base = {}, None
+    values: dict[str, object] = {}
+    _declare_each(node, specs, values)
+    if then is not None:
+        more = tuple(then(values))
+        _declare_each(node, more, values)
+        specs = specs + more
+    _serve_set(node, specs, apply)
+    warn_unknown(node)
+    return values
+
+
+def _declare_each(node, specs: tuple[Spec, ...], values: dict[str, object]) -> None:
+    """Declare specs in turn, adding {name: value} to values (declare's loop)."""
+    base = None
     for spec in specs:
         default = spec.default
         if spec.key and values.get("manipulator"):
@@ -208,9 +240,6 @@ def declare(node, specs: tuple[Spec, ...], apply=None) -> dict[str, object]:
         if spec.choices and value not in spec.choices:
             raise ParameterError(f"parameter {spec.name} = {value!r} is not {spec.limits()}")
         values[spec.name] = list(value) if spec.array_type and value is not None else value
-    _serve_set(node, specs, apply)
-    warn_unknown(node)
-    return values
 
 
 def _file_value(m: params.Manipulator, key: str):

@@ -11,7 +11,6 @@ bag; a SIGKILL loses at most 1.5 flush_period.
 """
 from __future__ import annotations
 
-import dataclasses
 import sys
 import time
 
@@ -21,7 +20,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from .. import topics
 from ..bag.writer import (COMPRESSION, CONTROL_RECORD, PACKAGE_RECORD, BagWriter,
                           control_metadata, package_metadata, qos_yaml)
-from ..control.laws import gains_from
+from ..control.loading import gains_record
 from ..errors import ParameterError
 from ..model import params
 from . import parameters, process
@@ -60,8 +59,8 @@ RECORDER = (
     # what a closed loop ran with, recorded (record rpr_flex_ros_control) when the recorded
     # manipulator is in effort mode (overrides actuation.mode=effort, or its file)
     next(s for s in parameters.SIMULATOR if s.name == "sync"),
-    next(s for s in parameters.CONTROLLER if s.name == "law"),
-    next(s for s in parameters.CONTROLLER if s.name == "gains"),
+    parameters.LAW_SPEC,
+    parameters.GAINS_SPEC,
     Spec("gate_topic", topics.PLATFORM_POSE.relative, "-", "subscribed last, once every other "
          "topic has a matched publisher ('' = no gate)"),
     Spec("gate_timeout", 30.0, "s", "open the gate anyway after this long", 0.0, 3600.0),
@@ -76,8 +75,8 @@ class Recorder(Node):
         package = package_metadata(p["manipulator"], m.to_dict()) if m else package_metadata()
         control = None
         if m and m.effort_mode:  # every gain recorded: the given ones over the defaults
-            gains = gains_from(dict(params.parse_override(g) for g in p["gains"] or ()))
-            control = control_metadata(p["sync"], p["law"], dataclasses.asdict(gains))
+            gains = gains_record(p["law"], dict(params.parse_override(g) for g in p["gains"] or ()))
+            control = control_metadata(p["sync"], p["law"], gains)
         self.wanted = self._topic_list(p["topics"])  # before a bag exists
         # the gate waits for a controller's topics only where one is expected (effort mode)
         self.optional = set() if control else {self.resolve_topic_name(t.relative)

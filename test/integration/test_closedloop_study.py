@@ -12,7 +12,8 @@ import pytest
 
 from rpr_flex_ros import topics
 from rpr_flex_ros.bag.reader import Bag
-from rpr_flex_ros.control.laws import Controller, measure
+from rpr_flex_ros.control.loading import configured, gains_record
+from rpr_flex_ros.control.plugin import Sensors
 from rpr_flex_ros.control.loop import closed_loop
 from rpr_flex_ros.model import params
 from rpr_flex_ros.ros_env import ros_env
@@ -41,7 +42,7 @@ def study(tmp_path_factory):
 def offline(name, law):
     m = params.load(name, {"actuation.mode": "effort", "trajectory.stop_time": STOP,
                            "trajectory.stop_duration": SPAN})
-    return m, closed_loop(m, Controller(m, law), DURATION, RATE)
+    return m, closed_loop(m, law, DURATION, RATE)
 
 
 @pytest.mark.parametrize("name, law", CASES)
@@ -75,7 +76,7 @@ def test_bag_records_the_commands_and_what_drove_the_run(study, name, law):
         parameters = bag.package()["parameters"]
         commands = [ros for _, ros in bag.decoded([topics.EFFORT_COMMAND.name])]
     assert control["sync"] == "lockstep" and control["law"] == law
-    assert control["gains"]["kp_rho"] == Controller(m, law).gains.kp_rho
+    assert control["gains"] == gains_record(law)
     assert parameters["actuation"]["mode"] == "effort"
     assert parameters["trajectory"]["stop_time"] == STOP
     # the command stamped t_k is held over [t_k, t_k+1]: the offline effort of row k + 1;
@@ -83,7 +84,8 @@ def test_bag_records_the_commands_and_what_drove_the_run(study, name, law):
     assert len(commands) == len(res.t)
     got = np.array([[dict(zip(c.name, c.effort))[j] for j in m.actuated] for c in commands])
     np.testing.assert_array_equal(got[:-1], res.effort[1:])
-    last = Controller(m, law)(res.t[-1], measure(m, np.concatenate([res.x[-1], res.xd[-1]])))
+    plugin = configured(m, law, rate=RATE)
+    last = plugin.update(res.t[-1], Sensors(m)(np.concatenate([res.x[-1], res.xd[-1]])))
     np.testing.assert_array_equal(got[-1], last)
 
 

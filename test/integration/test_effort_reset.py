@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 from rpr_flex_ros import topics
-from rpr_flex_ros.control.laws import Controller
 from rpr_flex_ros.control.loop import closed_loop
 from rpr_flex_ros.model import params
 
@@ -49,7 +48,7 @@ def test_reset_in_lockstep_restarts_a_run_equal_to_a_fresh_one(launch, tmp_path)
         assert len(before) == STEPS + 1 and len(after) == SAMPLES, topic.name
         assert after[:STEPS + 1] == before, topic.name  # every field equal
     m = params.load("3rpr", {"actuation.mode": "effort"})
-    offline = closed_loop(m, Controller(m, "pd"), DURATION, RATE)
+    offline = closed_loop(m, "pd", DURATION, RATE)
     poses = split[topics.PLATFORM_POSE][1]
     assert [stamp_ns(p) for p in poses] == [round(k * 1e9 / RATE) for k in range(SAMPLES)]
     xy = np.array([[p.pose.position.x, p.pose.position.y] for p in poses])

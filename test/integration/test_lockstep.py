@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 from rpr_flex_ros import topics
-from rpr_flex_ros.control.laws import Controller
 from rpr_flex_ros.control.loop import closed_loop
 from rpr_flex_ros.model import params
 from rpr_flex_ros.model.trajectory import Plan
@@ -36,7 +35,7 @@ def lockstep_run(launch, tmp_path, manipulator, law, rtf):
 @pytest.mark.parametrize("manipulator, law", [("3rpr", "tip"), ("3rpr_prismatic", "pd")])
 def test_lockstep_is_the_offline_closed_loop_bit_for_bit(launch, tmp_path, manipulator, law):
     m = params.load(manipulator, {"actuation.mode": "effort"})
-    offline = closed_loop(m, Controller(m, law), DURATION, RATE)
+    offline = closed_loop(m, law, DURATION, RATE)
     got = lockstep_run(launch, tmp_path, manipulator, law, 0.0)
     poses = got[topics.PLATFORM_POSE.name]
     joints = got[topics.JOINT_STATES.name]
@@ -79,7 +78,7 @@ def test_two_loops_on_one_domain_keep_to_their_namespaces(launch, tmp_path):
         ctrl.signal()
         assert_clean_exit(ctrl)
         joints = read_probe(out)[0][topics.JOINT_STATES.name]
-        offline = closed_loop(m, Controller(m, law), DURATION, RATE)
+        offline = closed_loop(m, law, DURATION, RATE)
         effort = np.array([np.array(j.effort)[slots] for j in joints])
         assert len(effort) == SAMPLES
         np.testing.assert_array_equal(effort[1:], offline.effort[1:], err_msg=f"{ns} ({law})")
@@ -115,8 +114,8 @@ def test_a_live_trajectory_change_reaches_the_controller(launch, tmp_path):
 
     m = params.load(name, {"actuation.mode": "effort"})
     plan = Plan(m).changed(start, blend_time, radius=0.02)
-    changed = closed_loop(m, Controller(m, law, plan=plan), duration, RATE)
-    unchanged = closed_loop(m, Controller(m, law), duration, RATE)
+    changed = closed_loop(m, law, duration, RATE, plan=plan)
+    unchanged = closed_loop(m, law, duration, RATE)
     slots = [topics.joint_names(m.n).index(j) for j in m.actuated]
     joints = read_probe(out)[0][topics.JOINT_STATES.name]
     effort = np.array([np.array(j.effort)[slots] for j in joints])
@@ -139,7 +138,7 @@ def test_the_launcher_closes_the_loop(launch, tmp_path):
     assert_clean_exit(pipe)
     assert_clean_exit(probe, timeout=20)
     assert "[ERROR]" not in pipe.stderr and "unknown parameter" not in pipe.stderr, pipe.stderr
-    offline = closed_loop(m, Controller(m, law), DURATION, RATE)
+    offline = closed_loop(m, law, DURATION, RATE)
     slots = [topics.joint_names(m.n).index(j) for j in m.actuated]
     joints = read_probe(out)[0][topics.JOINT_STATES.name]
     effort = np.array([np.array(j.effort)[slots] for j in joints])
@@ -148,5 +147,5 @@ def test_the_launcher_closes_the_loop(launch, tmp_path):
     bad = launch("launcher", "-m", name, "--namespace", "/loop_bad", "--law", "lqr",
                  duration=DURATION)
     assert_clean_exit(bad, code=2)
-    assert "parameter law = 'lqr' is not one of pd, tip" in bad.stderr
+    assert "controller 'lqr' is not installed (installed: pd, tip" in bad.stderr
     assert "[ERROR] [launcher]: controller_node exited 2" in bad.stderr

@@ -12,7 +12,6 @@ import pytest
 
 from rpr_flex_ros import topics
 from rpr_flex_ros.bag.reader import Bag
-from rpr_flex_ros.control.laws import Controller
 from rpr_flex_ros.control.loop import closed_loop
 from rpr_flex_ros.model import params
 from rpr_flex_ros.model.trajectory import Plan
@@ -66,7 +65,7 @@ def test_the_launch_closes_the_loop_and_records_it(jazzy, tmp_path):
     assert done.returncode == 0, out
     assert "controller_node" in out and "[ERROR]" not in out and "Traceback" not in out
     m = params.load("3rpr", {"actuation.mode": "effort", "trajectory.radius": 0.025})
-    offline = closed_loop(m, Controller(m, "pd"), duration, 1000.0)
+    offline = closed_loop(m, "pd", duration, 1000.0)
     slots = [topics.joint_names(m.n).index(j) for j in m.actuated]
     with Bag(bag_path) as bag:
         joints = [msg for _, msg in bag.decoded([topics.JOINT_STATES.name])]
