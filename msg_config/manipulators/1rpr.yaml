@@ -42,3 +42,4 @@ actuation:                  # who moves the robot (docs: effort mode)
   mode: prescribed          # prescribed (paper: Eqs 23-25 drive rho_d, theta_d, phi_p) | effort
   joints: null              # actuated joints, null = [rho_d, theta_d, phi_p]
   limits: null              # |effort| per joint, N (rho_i) / N m (theta_i, phi_p); null = none
+  initial_state: trajectory  # trajectory (on the reference, its rates) | rest (start pose, still)

@@ -48,3 +48,4 @@ actuation:                  # conventional 3-RPR: three active prismatic joints
   mode: effort              # the driving constraints (Eqs 23-25) are removed
   joints: [rho_1, rho_2, rho_3]
   limits: [200.0, 200.0, 200.0]   # N per cylinder (assumed)
+  initial_state: trajectory  # trajectory (on the reference, its rates) | rest (start pose, still)

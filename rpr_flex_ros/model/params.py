@@ -22,6 +22,7 @@ from ..errors import ParameterError, quote
 MANIPULATORS = ("1rpr", "2rpr", "3rpr")  # the paper's study set (compare and demo iterate it)
 NAMED = MANIPULATORS + ("3rpr_prismatic",)  # every name accepted wherever a manipulator is
 ACTUATION_MODES = ("prescribed", "effort")
+INITIAL_STATES = ("trajectory", "rest")
 
 
 def _p(unit: str, doc: str, lo: float | None = None, hi: float | None = None,
@@ -188,6 +189,11 @@ class Actuation:
     limits: typing.Optional[tuple[float, ...]] = _p(
         "N (rho_i), N m (theta_i, phi_p)", "effort limit |u| per actuated joint (saturation); "
         "null = none", 0.0, lo_open=True, default=None)
+    initial_state: str = _p(
+        "-", "where a run starts: trajectory = on the reference at t = 0 with its rates (the "
+        "paper's); rest = at the reference's start pose with zero rates (effort mode only: a "
+        "prescribed run moves with its drive from t = 0)", default="trajectory",
+        choices=INITIAL_STATES)
 
 
 @dataclass(frozen=True)
@@ -377,6 +383,9 @@ def _check_manipulator(m: Manipulator) -> Manipulator:
         joint_indices(m, a.joints, "actuation.joints")
         if not a.joints:
             raise ParameterError("actuation.joints: at least one joint is needed (or null)")
+    if a.initial_state == "rest" and a.mode != "effort":
+        raise ParameterError("actuation.initial_state = 'rest' needs actuation.mode = effort "
+                             "(a prescribed run moves with its drive from t = 0)")
     if a.limits is not None and len(a.limits) != len(m.actuated):
         raise ParameterError(f"actuation.limits: expected {len(m.actuated)} values (one per "
                              f"actuated joint {', '.join(m.actuated)}), got {len(a.limits)}")
