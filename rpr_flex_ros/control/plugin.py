@@ -13,8 +13,8 @@ controller_node and the simulator's own loop all run the same way.
             return efforts                     # one per description.actuated, N or N m
 
 Life cycle: `configure(description, gains)` once (the base class keeps both, and the plan
-as `self.plan`), then `update(t, state)` every sample, `reset()` when the run restarts at
-t = 0, `follow(plan)` when the reference changes live (the trajectory node's accepted
+as `self.plan`, then calls reset()), then `update(t, state)` every sample, `reset()` when
+the run restarts at t = 0 (a plugin with a state of its own sets it there), `follow(plan)` when the reference changes live (the trajectory node's accepted
 changes: from then on the plugin tracks `plan`, which equals the former plan before the
 change). `update` returns the efforts of the actuated joints in description.actuated order;
 the runner (control.runner) checks them (length, finite) and holds them over the sample.
@@ -167,8 +167,10 @@ class Plugin:
     Gains = NoGains
 
     def configure(self, description: Description, gains) -> None:
-        """Once, before the first update: the model's description and the gains."""
+        """Once, before the first update: the model's description and the gains; then
+        reset(), as the run starts."""
         self.description, self.gains, self.plan = description, gains, description.plan
+        self.reset()
 
     def update(self, t: float, state: State):
         """The efforts (description.actuated order) to hold over [t, t + period]."""
