@@ -9,6 +9,7 @@ import array
 import importlib
 import json
 import math
+import re
 
 import numpy as np
 from builtin_interfaces.msg import Duration, Time
@@ -190,6 +191,37 @@ def command_samples(msg: JointTrajectory):
 
 MAX_CHANGES = 1000  # in one /rpr/trajectory_changes message: a plan evaluates each in turn
 MAX_CHANGES_TEXT = 1000 * MAX_CHANGES  # characters: a change is written in about 200
+MAX_JSON_DEPTH = 8  # nesting of a change list: {changes: [{centre_m: [x, y]}]} is 4 deep
+MAX_NUMBER_DIGITS = 40  # characters of one number: a double needs at most 24 (-1.2345e-308)
+_JSON_STRING = re.compile(r'"(?:[^"\\]|\\.)*"')
+
+
+def _depth(text: str) -> int:
+    """The deepest nesting of [ and { in JSON text, outside its strings (C-speed scans)."""
+    bare = _JSON_STRING.sub("", text)
+    opens = np.frombuffer(bare.encode(), np.uint8)
+    steps = np.isin(opens, (ord("["), ord("{"))).astype(np.int64) \
+        - np.isin(opens, (ord("]"), ord("}")))
+    return int(np.cumsum(steps).max(initial=0))
+
+
+def _json_number(text: str) -> float:
+    """A JSON number of at most MAX_NUMBER_DIGITS characters, as a float (a 400-digit
+    integer would overflow float conversion later, a million digits cost seconds)."""
+    if len(text) > MAX_NUMBER_DIGITS:
+        raise ValueError(f"a number of {len(text)} characters, more than {MAX_NUMBER_DIGITS}")
+    return float(text)
+
+
+def bounded_json(text: str):
+    """json.loads within bounds: nesting at most MAX_JSON_DEPTH (checked before decoding:
+    the decoder recurses once per level), numbers of at most MAX_NUMBER_DIGITS characters,
+    read as floats (NaN and Infinity too: the caller names the key that holds one);
+    ValueError naming the bound otherwise. The size is the caller's to bound."""
+    depth = _depth(text)
+    if depth > MAX_JSON_DEPTH:
+        raise ValueError(f"nested {depth} deep, more than {MAX_JSON_DEPTH}")
+    return json.loads(text, parse_int=_json_number, parse_float=_json_number)
 
 
 def trajectory_changes(trajectory: str, changes) -> String:
@@ -204,7 +236,8 @@ def trajectory_changes(trajectory: str, changes) -> String:
 
 def read_trajectory_changes(msg: String) -> tuple[str, list[tuple[float, float, dict]]]:
     """(trajectory digest, [(start, blend_time, fields of Plan.changed)]) of a
-    /rpr/trajectory_changes message; ValueError naming what is wrong with one."""
+    /rpr/trajectory_changes message, decoded within bounds (MAX_CHANGES_TEXT characters,
+    bounded_json, MAX_CHANGES changes); ValueError naming what is wrong with one."""
     def finite(value, key: str) -> float:
         if isinstance(value, bool) or not isinstance(value, (int, float)) \
                 or not math.isfinite(value):
@@ -217,7 +250,7 @@ def read_trajectory_changes(msg: String) -> tuple[str, list[tuple[float, float, 
         raise ValueError(f"not a trajectory change list: {len(msg.data)} characters, more "
                          f"than {MAX_CHANGES_TEXT}")
     try:
-        data = json.loads(msg.data)
+        data = bounded_json(msg.data)
         if len(data["changes"]) > MAX_CHANGES:
             raise ValueError(f"{len(data['changes'])} changes, more than {MAX_CHANGES}")
         rows = []
@@ -232,7 +265,9 @@ def read_trajectory_changes(msg: String) -> tuple[str, list[tuple[float, float, 
                           "frequency": number(change, "frequency_hz"),
                           "orientation": number(change, "orientation_rad"),
                           "centre": centre}))
-        return str(data["trajectory"]), rows
+        if not isinstance(data["trajectory"], str):
+            raise ValueError(f"trajectory = {data['trajectory']!r} is not a digest")
+        return data["trajectory"], rows
     except (ValueError, KeyError, TypeError) as exc:
         raise ValueError(f"not a trajectory change list ({type(exc).__name__}: {exc})") \
             from None
