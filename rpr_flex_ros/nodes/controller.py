@@ -47,6 +47,7 @@ from .stop import Stop
 
 NAME = "controller_node"
 MAX_PENDING = 100  # samples held per state topic while their other topic is awaited
+MAX_CHANGE_LINES = 3  # new trajectory changes logged one by one; more: in one line
 GAIN_TYPES = (float, int, bool, str)  # what a gain can be as a ROS parameter
 
 
@@ -136,8 +137,8 @@ class ControllerNode(Node):
                 del store[dropped]
                 self.get_logger().warning(
                     f"{STATE_TOPICS[kind].name}: more than {MAX_PENDING} samples without their "
-                    f"other state topics; dropping the oldest (t = {dropped / messages.NS:g} s)",
-                    throttle_duration_sec=process.NOTICE)
+                    f"other state topics; dropping the oldest (t = {dropped / messages.NS:g} s)"
+                    " and those after it (said once)", once=True)
         self._answer()
 
     def _on_changes(self, msg) -> None:
@@ -174,15 +175,23 @@ class ControllerNode(Node):
             log.error(f"trajectory change from t = {min(late):g} s came after this node had "
                       f"answered t = {answered:g} s: those samples tracked the former "
                       "reference")
-        for c in new:
-            log.info(f"following the trajectory change from t = {c.start:g} s over "
-                     f"{c.blend_time:g} s")
+        if len(new) > MAX_CHANGE_LINES:  # one line for a long list, not one per change
+            log.info(f"following {len(new)} trajectory changes from t = {new[0].start:g} s "
+                     f"to t = {new[-1].start:g} s")
+        else:
+            for c in new:
+                log.info(f"following the trajectory change from t = {c.start:g} s over "
+                         f"{c.blend_time:g} s")
 
-    def _answer(self) -> None:
-        """Publish the efforts of every sample whose state messages are all in."""
+    def _answer(self, wait: bool = True) -> None:
+        """Publish the efforts of every sample whose state messages are all in. wait False
+        (the main loop's poll): nothing if a callback is answering (it may be in a long
+        update, and the main loop must still see a stop)."""
         if self.pub.get_subscription_count() < 1:
             return  # a command now could be lost: answer once the simulator listens
-        with self.lock:
+        if not self.lock.acquire(blocking=wait):
+            return
+        try:
             ready = set.intersection(*(set(s) for s in self.stores.values()))
             for t_ns in sorted(ready):
                 parts = {kind: Signals(self.names[kind], *self.stores[kind].pop(t_ns))
@@ -194,6 +203,8 @@ class ControllerNode(Node):
                 u = self.runner(t, State(parts[JOINTS], parts.get(TIPS), parts.get(MODES)))
                 self.pub.publish(messages.set_effort(self.msg, t_ns, u))
                 self.answered = t
+        finally:
+            self.lock.release()
 
     def run(self, stop: Stop, spinner: process.Spinner) -> None:
         spinner.start()
@@ -203,7 +214,7 @@ class ControllerNode(Node):
         while not stop.requested:
             spinner.check()
             time.sleep(POLL)
-            self._answer()  # samples that came before the simulator's subscription matched
+            self._answer(wait=False)  # samples that came before the simulator's subscription
 
     def close(self) -> None:
         f = self.runner.figures()

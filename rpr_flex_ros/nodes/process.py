@@ -14,6 +14,7 @@ wait for the stop flag). An exception in a callback stops the node as if raised 
 """
 from __future__ import annotations
 
+import os
 import sys
 import threading
 import time
@@ -31,6 +32,7 @@ NOTICE = 5.0  # s of waiting between two log lines about it
 DISCOVERY_SETTLE = 0.5  # s from a node's creation to its t = 0: time to discover subscribers
 MATCH_TIMEOUT = 2.0  # s for a discovered subscriber to match before t = 0
 ACK_TIMEOUT = Duration(seconds=5.0)  # for the last samples to reach their subscribers
+CALLBACK_GRACE = 2.0  # s a running callback has to end when the node closes
 
 
 def wait_for_subscribers(node, pub, count: int, stop: Stop, hint: str = "",
@@ -107,10 +109,16 @@ class Spinner:
             time.sleep(POLL)
         self.check()
 
-    def close(self) -> None:
+    def close(self) -> bool:
+        """Stop serving callbacks; False (and nothing shut down) when one is still running
+        after CALLBACK_GRACE s: shutting the executor down under it aborts the process
+        (rclpy's C++ events executor: exit 134, "terminate called without an active
+        exception"), so the caller ends the process instead."""
         self._closing = True
         if self._thread.is_alive():
-            self._thread.join(timeout=2.0)
+            self._thread.join(timeout=CALLBACK_GRACE)
+            if self._thread.is_alive():
+                return False
         self.executor.shutdown(timeout_sec=1.0)
         # rclpy 7.1's Executor.shutdown skips its wait for running callbacks, and a
         # MultiThreadedExecutor's pool is left running (shut down from ros2/rclpy#1309 on):
@@ -120,6 +128,7 @@ class Spinner:
         pool = getattr(self.executor, "_executor", None)
         if pool is not None:
             pool.shutdown(wait=True)
+        return True
 
 
 def run(name: str, make_node, args=None, stop: Stop | None = None) -> int:
@@ -155,8 +164,11 @@ def _close(name: str, node, spinner, code: int) -> int:
     try:
         for pub in node.publishers:
             pub.wait_for_all_acked(ACK_TIMEOUT)
-        if spinner is not None:
-            spinner.close()
+        if spinner is not None and not spinner.close():
+            node.get_logger().warning(f"a callback still runs after {CALLBACK_GRACE:g} s "
+                                      "(a long controller update?): exiting without it")
+            sys.stderr.flush()
+            os._exit(code)
         node.close()
     except RprFlexError as exc:  # e.g. a bag that cannot be finished on a full disk
         return code or _fail(name, node, exc)  # one line: the first error only
