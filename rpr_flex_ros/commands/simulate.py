@@ -8,6 +8,7 @@ import sys
 import numpy as np
 
 from .. import output
+from ..control import UPDATE_TIMEOUT
 from ..errors import RprFlexError
 from ..model import params
 from . import add_model_args, examples, model_from_args
@@ -35,6 +36,9 @@ def register(sub) -> None:
     p.add_argument("--gain", dest="gains", action="append", default=[], metavar="KEY=VALUE",
                    help="controller gain, e.g. kp_rho=2e4 (the plugin's Gains: names, units, "
                         "ranges)")
+    p.add_argument("--update-timeout", type=number(0.0, unit="s"), default=UPDATE_TIMEOUT,
+                   help="wall-clock time one controller update may take before the run "
+                        f"ends with exit 2 (a watchdog; default {UPDATE_TIMEOUT:g}, 0 = none)")
     p.add_argument("--debug", action="store_true",
                    help="print the traceback of a controller plugin that fails")
     p.set_defaults(func=run)
@@ -90,7 +94,7 @@ def run(args) -> int:
             logging.basicConfig(level=logging.DEBUG, format="%(message)s")
         res = closed_loop(m, args.controller, args.duration, args.rate,
                           gains=dict(params.parse_override(g) for g in args.gains),
-                          expire=_expire)
+                          timeout=args.update_timeout, expire=_expire)
     else:
         if args.gains:
             raise RprFlexError("--gain needs --controller")

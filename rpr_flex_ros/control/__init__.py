@@ -1,2 +1,5 @@
-"""Controllers for effort actuation (rclpy-free): references through the rigid inverse
-kinematics, rigid-model feedforward, the control laws and the offline closed loop."""
+"""Controllers for effort actuation (rclpy-free): the plugin contract and its loading, the
+guarded runner, the laws pd and tip, their references (rigid inverse kinematics, rigid-model
+feedforward) and the offline closed loop."""
+
+UPDATE_TIMEOUT = 10.0  # s of wall time one plugin update may run before its watchdog ends the run

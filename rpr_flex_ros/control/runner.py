@@ -22,12 +22,12 @@ import time
 
 import numpy as np
 
+from . import UPDATE_TIMEOUT
 from ..errors import ControllerError
 from ..model.trajectory import Plan
 from .loading import debug_traceback
 from .plugin import Plugin, State
 
-UPDATE_TIMEOUT = 10.0   # s of wall time one update may run before the watchdog ends the run
 LATENCY_WINDOW = 4096   # samples the latency figures are taken over (memory bounded)
 WATCH_POLL = 0.05       # s between two looks of the watchdog
 EXIT_ERROR = 2

@@ -191,9 +191,9 @@ class Actuation:
         "null = none", 0.0, lo_open=True, default=None)
     initial_state: str = _p(
         "-", "where a run starts: trajectory = on the reference at t = 0 with its rates (the "
-        "paper's); rest = at the reference's start pose with zero rates (effort mode only: a "
-        "prescribed run moves with its drive from t = 0)", default="trajectory",
-        choices=INITIAL_STATES)
+        "paper's); rest = at the reference's start pose with zero rates (effort mode: a "
+        "prescribed run starts on its drive, which moves from t = 0)",
+        default="trajectory", choices=INITIAL_STATES)
 
 
 @dataclass(frozen=True)
@@ -383,9 +383,6 @@ def _check_manipulator(m: Manipulator) -> Manipulator:
         joint_indices(m, a.joints, "actuation.joints")
         if not a.joints:
             raise ParameterError("actuation.joints: at least one joint is needed (or null)")
-    if a.initial_state == "rest" and a.mode != "effort":
-        raise ParameterError("actuation.initial_state = 'rest' needs actuation.mode = effort "
-                             "(a prescribed run moves with its drive from t = 0)")
     if a.limits is not None and len(a.limits) != len(m.actuated):
         raise ParameterError(f"actuation.limits: expected {len(m.actuated)} values (one per "
                              f"actuated joint {', '.join(m.actuated)}), got {len(a.limits)}")

@@ -127,7 +127,7 @@ class Simulation:
     """Stepping API: advance the DAE interval by interval (reproducible, no wall time).
 
     drive0 / each advance's drive are (pos, vel, acc) of (rho_d, theta_d, phi_p); omitted,
-    they come from the manipulator's built-in reference (at rest with
+    they come from the manipulator's built-in reference (in effort mode with
     actuation.initial_state = rest: its pose, zero rates). In effort mode (m.effort_mode)
     drive0 only places the initial state (as in prescribed mode) and each advance takes the
     efforts of m.actuated, held over the interval (zero-order hold), saturated to
@@ -144,7 +144,7 @@ class Simulation:
         self.memory = integrator.new_memory(self.packed, self.options)
         self.t = float(t0)
         start = np.array(drive0 if drive0 is not None else self._builtin(self.t), float)
-        if drive0 is None and m.actuation.initial_state == "rest":
+        if drive0 is None and m.effort_mode and m.actuation.initial_state == "rest":
             start[1:] = 0.0  # the start pose, zero rates (params.Actuation.initial_state)
         self.y = consistent_state(m, start, eta0, eta_dot0)
         self.drive = np.zeros((3, 3)) if m.effort_mode else start

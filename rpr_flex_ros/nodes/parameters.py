@@ -22,6 +22,7 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
 from rclpy.exceptions import ParameterException
 from rclpy.parameter import Parameter
 
+from ..control import UPDATE_TIMEOUT
 from ..errors import ParameterError
 from ..model import params
 from ..model.trajectory import Plan
@@ -165,7 +166,7 @@ CONTROLLER = SHARED + (
     model_spec("modes", "model.modes", description="assumed modes per link r of the model "
                "the law reads (model.modes, as the simulator's)"),
     LAW_SPEC,
-    Spec("update_timeout", 10.0, "s", "wall-clock time one update of the controller plugin "
+    Spec("update_timeout", UPDATE_TIMEOUT, "s", "wall-clock time one update of the controller plugin "
          "may take before the node exits 2 naming it (a watchdog outside the callback's "
          "thread); 0 = no watchdog", 0.0, 3600.0, fixed=LAW),
 )
