@@ -75,7 +75,8 @@ class Recorder(Node):
         package = package_metadata(p["manipulator"], m.to_dict()) if m else package_metadata()
         control = None
         if m and m.effort_mode:  # every gain recorded: the given ones over the defaults
-            gains = gains_record(p["law"], dict(params.parse_override(g) for g in p["gains"] or ()))
+            given = dict(params.parse_override(g) for g in p["gains"] or ())
+            gains = gains_record(p["law"], given)
             control = control_metadata(p["sync"], p["law"], gains)
         self.wanted = self._topic_list(p["topics"])  # before a bag exists
         # the gate waits for a controller's topics only where one is expected (effort mode)
