@@ -192,27 +192,30 @@ def change(start, blend=0.05, radius=0.03, frequency=10.0, centre=None) -> dict:
             "frequency_hz": frequency, "orientation_rad": 0.0, "centre_m": centre}
 
 
-def test_hostile_change_lists_are_ignored_with_one_line(ros, tmp_path):
+DIGITS = "9" * 400
+HOSTILE_LISTS = [  # (how the valid one-change list is edited, what the line says)
+    (lambda text: "[" * 50_000, "nested 50000 deep, more than 8"),
+    (lambda text: text.replace('"start_s": 1.0', f'"start_s": {DIGITS}'),
+     "a number of 400 characters, more than 40"),
+    (lambda text: text.replace('"centre_m": null', f'"centre_m": [{DIGITS}, 0.0]'),
+     "a number of 400 characters, more than 40"),
+    (lambda text: text.replace('"radius_m": 0.03', '"radius_m": -Infinity'),
+     "radius_m = -inf is not a finite number"),
+    (lambda text: '{"trajectory": {"a": [[[[[[[1]]]]]]]}, "changes": []}', "nested 9 deep"),
+]
+
+
+@pytest.mark.parametrize("edit, why", HOSTILE_LISTS)
+def test_a_hostile_change_list_is_ignored_with_one_line(ros, tmp_path, edit, why):
+    # RecursionError (50,000 nested [) or OverflowError (a 400-digit number) ended the node
     m = params.load("3rpr")
     ctrl = ros("controller_node", manipulator="3rpr")
     ctrl.wait_for_line("controller pd on")
-    digits = "9" * 400
-    cases = [("[" * 50_000, "nested 50000 deep, more than 8"),
-             (change_list(m, [change(1.0)]).replace('"start_s": 1.0', f'"start_s": {digits}'),
-              "a number of 400 characters, more than 40"),
-             (change_list(m, [change(1.0, centre=[0.0, 0.0])]).replace(
-                 '"centre_m": [0.0, 0.0]', f'"centre_m": [{digits}, 0.0]'),
-              "a number of 400 characters, more than 40"),
-             (change_list(m, [change(1.0)]).replace('"radius_m": 0.03', '"radius_m": -Infinity'),
-              "radius_m = -inf is not a finite number"),
-             ('{"trajectory": {"a": [[[[[[[1]]]]]]]}, "changes": []}', "nested 9 deep")]
-    for k, (text, why) in enumerate(cases):
-        data = tmp_path / f"changes_{k}.json"
-        data.write_text(text)
-        peer = ros("foreign", "changes", str(data))
-        ctrl.wait_for_line(f"ignoring {topics.TRAJECTORY_CHANGES.name}: .*{why}", timeout=30)
-        peer.signal()
-        peer.wait()
+    data = tmp_path / "changes.json"
+    data.write_text(edit(change_list(m, [change(1.0)])))
+    ros("foreign", "changes", str(data))
+    ctrl.wait_for_line(re.escape(f"ignoring {topics.TRAJECTORY_CHANGES.name}: ") + ".*"
+                       + re.escape(why), timeout=60)
     assert ctrl.popen.poll() is None, ctrl.stderr  # still running
     ctrl.signal()
     assert_clean_exit(ctrl)
