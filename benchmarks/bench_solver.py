@@ -185,13 +185,15 @@ def stepping_cpu(m, duration: float, repeat: int) -> tuple[float, int]:
 def loop_per_sample(m, duration: float) -> dict:
     """The offline closed loop (pd law, 1 kHz; control.loop.closed_loop's steps), each sample
     one kernel call: its rhs evaluations (mean, max) and kernel CPU time (mean, us)."""
-    from rpr_flex_ros.control.laws import Controller, measure
+    from rpr_flex_ros.control.loading import configured
+    from rpr_flex_ros.control.plugin import Sensors
     from rpr_flex_ros.model import solver
-    sim, law = solver.Simulation(m), Controller(m, "pd", rate=1000.0)
+    sim, law = solver.Simulation(m), configured(m, "pd", rate=1000.0)
+    sensors = Sensors(m, law.reads)
     rhs, cpu = [], []
     c0 = time.process_time()
     for t in solver.time_grid(duration, 1000.0)[1:]:
-        sim.advance(t, effort=law(sim.t, measure(m, sim.y)))
+        sim.advance(t, effort=law.update(sim.t, sensors(sim.y)))
         rhs.append(sim.last_call["evaluations"])
         cpu.append(sim.last_call["cpu_s"])
     return {"rhs_mean": float(np.mean(rhs)), "rhs_max": int(np.max(rhs)),

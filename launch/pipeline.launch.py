@@ -50,7 +50,7 @@ ARGUMENTS = {  # name: (default, description)
     "overrides": ("", "manipulator overrides added to the params file's: KEY=VALUE items "
                       "separated by spaces, or a YAML list, e.g. 'link.diameter=0.006'"),
     "gains": ("", "gains of law:= as KEY=VALUE items, e.g. 'kp_rho=2e4 kd_rho=200' "
-                  "(control.laws.Gains)"),
+                  "(the plugin's Gains, its parameters gains.NAME)"),
     "rviz": ("false", "true: also start rviz2 with the shipped view (where installed)"),
 }
 TRUE = ("true", "1", "yes")
@@ -155,6 +155,25 @@ def _rviz(namespace: str) -> list:
                  remappings=remaps)]
 
 
+def _gain_parameters(gains: list[str]) -> dict:
+    """gains:= KEY=VALUE items as the controller's parameters gains.KEY (a number written
+    2e4, a string to YAML, as a float); the plugin's Gains check them."""
+    from rpr_flex_ros.errors import ParameterError
+    from rpr_flex_ros.schema import parse_override
+    out = {}
+    for item in gains:
+        try:
+            key, value = parse_override(item)
+        except ParameterError as exc:
+            _refuse(f"gains:=: {exc}")
+        try:
+            value = float(value) if isinstance(value, str) else value
+        except ValueError:
+            pass
+        out[f"gains.{key}"] = value
+    return out
+
+
 def _recorder(value: dict, law: str, overrides: list[str], gains: list[str]) -> dict:
     """The recorder's parameters over the params file's: the manipulator the nodes run (the
     argument, else the params file's, else the nodes' own default; the recorder's default
@@ -204,7 +223,7 @@ def _nodes(context):
                                                   on_exit=_ends_launch("trajectory_node", True)))]
     if law:
         controller = node("controller_node", manipulator, *common,
-                          {"law": law, **({"gains": gains} if gains else {})})
+                          {"law": law, **_gain_parameters(gains)})
         actions += [controller, RegisterEventHandler(OnProcessExit(
             target_action=controller, on_exit=_ends_launch("controller_node", True)))]
     if record:

@@ -24,7 +24,6 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .control.laws import Controller
 from .control.loop import closed_loop
 from .model import solver
 from .model.params import Manipulator
@@ -114,7 +113,7 @@ def stepped(m: Manipulator, duration: float):
     depend on the state and enter as a zero-order hold. The Result starts at t = 0."""
     c0 = time.process_time()
     if m.effort_mode:
-        res = closed_loop(m, Controller(m, LAW, rate=RATE), duration, RATE)
+        res = closed_loop(m, LAW, duration, RATE)
     else:
         sim = solver.Simulation(m)
         rows = [sim.current()]

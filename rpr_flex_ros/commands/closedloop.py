@@ -121,10 +121,9 @@ def manipulator(name: str, extra: list[str]):
 
 def offline(name: str, law: str, duration: float, extra: list[str]):
     """The offline closed loop on the same grid (control.loop): the run the bag must be."""
-    from ..control.laws import Controller
     from ..control.loop import closed_loop
     m = manipulator(name, extra)
-    return m, closed_loop(m, Controller(m, law, rate=RATE), duration, RATE)
+    return m, closed_loop(m, law, duration, RATE)
 
 
 def offline_figures(m, res, window: float | None) -> dict:

@@ -24,6 +24,7 @@ from ..schema import field
 MANIPULATORS = ("1rpr", "2rpr", "3rpr")  # the paper's study set (compare and demo iterate it)
 NAMED = MANIPULATORS + ("3rpr_prismatic",)  # every name accepted wherever a manipulator is
 ACTUATION_MODES = ("prescribed", "effort")
+INITIAL_STATES = ("trajectory", "rest")
 
 # The largest value of each kind of field: far beyond any planar manipulator, and far below
 # what float64 can hold through the model's powers and products (a diameter to the 4th power
@@ -216,6 +217,11 @@ class Actuation:
     limits: typing.Optional[tuple[float, ...]] = field(
         "N (rho_i), N m (theta_i, phi_p)", "effort limit |u| per actuated joint (saturation); "
         "null = none", 0.0, MAX_FORCE, lo_open=True, default=None)
+    initial_state: str = field(
+        "-", "where a run starts: trajectory = on the reference at t = 0 with its rates (the "
+        "paper's); rest = at the reference's start pose with zero rates (effort mode: a "
+        "prescribed run starts on its drive, which moves from t = 0)",
+        default="trajectory", choices=INITIAL_STATES)
 
 
 @dataclass(frozen=True)

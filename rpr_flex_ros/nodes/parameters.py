@@ -24,6 +24,7 @@ from rclpy.exceptions import ParameterException, ParameterNotDeclaredException
 from rclpy.parameter import Parameter
 
 from .. import schema
+from ..control import UPDATE_TIMEOUT
 from ..errors import ParameterError
 from ..model import params
 from ..model.trajectory import Plan
@@ -38,7 +39,9 @@ GRID = "the sample times t_k = k / publish_rate are fixed for the run"
 @dataclass(frozen=True)
 class Spec:
     """One parameter. default None: typed by array_type without a value, or (with key)
-    the manipulator file's value. live: may change at run time; fixed: why it may not."""
+    the manipulator file's value. live: may change at run time; fixed: why it may not.
+    dynamic: any type is taken (a gain given as 20000 or "2e4" for a float), the caller
+    converts and checks it (schema.build)."""
     name: str
     default: object
     unit: str
@@ -50,11 +53,13 @@ class Spec:
     key: str = ""
     live: bool = False
     fixed: str = MODEL
+    dynamic: bool = False
 
     def descriptor(self, default=None) -> ParameterDescriptor:
         unit = "" if self.unit == "-" else f" [{self.unit}]"
         when = " Live: may be set at run time." if self.live else f" Fixed: {self.fixed}."
-        d = ParameterDescriptor(name=self.name, description=self.description + unit + when)
+        d = ParameterDescriptor(name=self.name, description=self.description + unit + when,
+                                dynamic_typing=self.dynamic)
         if self.choices:
             d.additional_constraints = "one of: " + ", ".join(self.choices)
         value = self.default if default is None else default
@@ -150,17 +155,35 @@ SIMULATOR = SHARED + (
          fixed="the drive is chosen at start"),
 )
 
+LAW_SPEC = Spec("law", "pd", "-", "the controller plugin: pd = PD on the actuated joints + "
+                "rigid feedforward; tip = with the errors measured at the platform through "
+                "the tip deflections; or another installed plugin's name (entry point group "
+                "rpr_flex_ros.controllers) or module:Class. Its gains are the parameters "
+                "gains.NAME", fixed=LAW)
+# the gains as KEY=VALUE: the recorder's way to be told them for the bag's control record
+GAINS_SPEC = Spec("gains", None, "-", "controller gains as KEY=VALUE, e.g. kp_rho=2e4 (the "
+                  "controller plugin's Gains: names, units, ranges); [] = the law's defaults",
+                  array_type=Parameter.Type.STRING_ARRAY, fixed=LAW)
+
 CONTROLLER = SHARED + (
     model_spec("modes", "model.modes", description="assumed modes per link r of the model "
                "the law reads (model.modes, as the simulator's)"),
-    Spec("law", "pd", "-", "pd = PD on the actuated joints + rigid feedforward; tip = with "
-         "the errors measured at the platform through the tip deflections",
-         choices=("pd", "tip"), fixed=LAW),
-    Spec("gains", None, "-", "controller gains as KEY=VALUE, e.g. kp_rho=2e4 "
-         "(control.laws.Gains: names, units, ranges); [] = the law's defaults",
-         array_type=Parameter.Type.STRING_ARRAY,
-         fixed=LAW),
+    LAW_SPEC,
+    Spec("update_timeout", UPDATE_TIMEOUT, "s", "wall-clock time one update of the controller "
+         "plugin may take before the node exits 2 naming it (a watchdog outside the "
+         "callback's thread); 0 = no watchdog", 0.0, 3600.0, fixed=LAW),
 )
+
+
+def gain_spec(field) -> Spec:
+    """The parameter gains.NAME of a controller plugin's Gains field: its default, unit,
+    range and description (its schema.field metadata); dynamically typed, as the plugin's
+    Gains convert and check what is given (schema.build)."""
+    meta = field.metadata
+    return Spec(f"gains.{field.name}", field.default, meta.get("unit", "-"),
+                meta.get("doc", field.name), meta.get("lo"), meta.get("hi"), fixed=LAW,
+                dynamic=True)
+
 
 # the trajectory node's, and the range a controller holds a change list it follows to
 BLEND_TIME = Spec("blend_time", 0.05, "s", "a live change of radius, frequency, orientation "
@@ -182,8 +205,10 @@ TRAJECTORY = SHARED + (
 )
 
 
-def declare(node, specs: tuple[Spec, ...], apply=None) -> dict[str, object]:
-    """Declare every spec on node and return {name: value}; an empty array reads as None.
+def declare(node, specs: tuple[Spec, ...], apply=None, then=None) -> dict[str, object]:
+    """Declare every spec on node and return {name: value}; an empty array reads as None;
+    then({name: value}) -> more specs that depend on those values (a plugin's gains),
+    declared in turn.
     Specs with a key take their default from the manipulator named by the parameters
     declared before them (manipulator, overrides); where the node names none (the recorder)
     they are not declared, as nothing could give them a value. No parameter is left unset:
@@ -194,7 +219,21 @@ def declare(node, specs: tuple[Spec, ...], apply=None) -> dict[str, object]:
     reason it refuses; every other spec is refused naming why it is fixed, and a name the
     node does not declare naming the nearest one it does. Once its parameters are valid, the
     node refuses to start where another of its name runs (nodes/claim.py)."""
-    values, base = {}, None
+    values: dict[str, object] = {}
+    _declare_each(node, specs, values)
+    if then is not None:
+        more = tuple(then(values))
+        _declare_each(node, more, values)
+        specs = specs + more
+    claim.refuse_duplicate(node)  # valid parameters, and nothing published yet
+    _serve_set(node, specs, apply)
+    warn_unknown(node)
+    return values
+
+
+def _declare_each(node, specs: tuple[Spec, ...], values: dict[str, object]) -> None:
+    """Declare specs in turn, adding {name: value} to values (declare's loop)."""
+    base = None
     for spec in specs:
         default = spec.default
         if spec.key and not values.get("manipulator"):
@@ -215,10 +254,6 @@ def declare(node, specs: tuple[Spec, ...], apply=None) -> dict[str, object]:
         if spec.choices and value not in spec.choices:
             raise ParameterError(f"parameter {spec.name} = {value!r} is not {spec.limits()}")
         values[spec.name] = (list(value) or None) if spec.array_type and value else value
-    claim.refuse_duplicate(node)  # valid parameters, and nothing published yet
-    _serve_set(node, specs, apply)
-    warn_unknown(node)
-    return values
 
 
 def _file_value(m: params.Manipulator, key: str):

@@ -37,7 +37,7 @@ def _closed_loop(jazzy, tmp_path, bag, dumps=None):
                                                 "sync:=lockstep", "-p", "duration:=0.04",
                                                 "-p", "modes:=2"],
              "controller_node": shared + ["-p", "law:=pd", "-p", "modes:=2", "-p",
-                                          "gains:=[kp_rho=21000.0]"],
+                                          "gains.kp_rho:=21000.0"],
              "recorder_node": ["-p", "manipulator:=1rpr", "-p", "modes:=2", "-p",
                                "overrides:=[link.diameter=0.011,actuation.mode=effort]",
                                "-p", "sync:=lockstep", "-p", "law:=pd", "-p",
@@ -81,7 +81,7 @@ def test_param_dump_lists_every_parameter_and_reruns_the_run_bit_for_bit(jazzy, 
         assert {s.name for s in NODES[name]} <= set(dumped), (name, path.read_text())
         assert None not in dumped.values(), (name, dumped)
     assert yaml.safe_load(dumps["controller_node"].read_text())["/controller_node"][
-        "ros__parameters"]["gains"] == ["kp_rho=21000.0"]
+        "ros__parameters"]["gains"]["kp_rho"] == 21000.0  # gains.kp_rho, nested by the dump
     first.rename(tmp_path / "first_kept.mcap")  # its output name is in the dump
     dumps_again = _closed_loop(jazzy, tmp_path, first, dumps)
     first.rename(again)

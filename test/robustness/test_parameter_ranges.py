@@ -16,7 +16,6 @@ import numpy as np
 import pytest
 from cli_child import assert_refused, rpr_flex
 
-from rpr_flex_ros.control.laws import Controller
 from rpr_flex_ros.control.loop import closed_loop
 from rpr_flex_ros.errors import ParameterError, RprFlexError
 from rpr_flex_ros.model import params
@@ -81,7 +80,7 @@ def _runs(m) -> None:
     res = simulate(m, DURATION, rate=RATE)
     assert _finite(res.x, res.xd, res.multipliers), "simulate gave non-finite results"
     effort = params.from_dict({**m.to_dict(), "actuation": {"mode": "effort"}})
-    res = closed_loop(effort, Controller(effort, "pd", rate=RATE), DURATION, RATE)
+    res = closed_loop(effort, "pd", DURATION, RATE)
     assert _finite(res.x, res.xd, res.effort), "the closed loop gave non-finite results"
 
 
