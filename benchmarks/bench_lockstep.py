@@ -32,6 +32,7 @@ from rpr_flex_ros import schema  # noqa: E402
 from rpr_flex_ros.control.loading import configured  # noqa: E402
 from rpr_flex_ros.control.plugin import Sensors  # noqa: E402
 from rpr_flex_ros.model import params  # noqa: E402
+from rpr_flex_ros.model.layout import Layout  # noqa: E402
 from rpr_flex_ros.model.solver import Simulation  # noqa: E402
 from integration.harness import Launcher, assert_clean_exit, process_env  # noqa: E402
 
@@ -148,7 +149,7 @@ def round_trip(samples: int, tmp: Path) -> dict:
                 and time.monotonic() < deadline:
             time.sleep(0.05)
         time.sleep(1.0)  # discovery settled
-        msg = messages.new(topics.JOINT_STATES, topics.joint_names(3))
+        msg = messages.new(topics.JOINT_STATES, Layout(3, 0).joint_names)
         values = [0.1] * 7
         wall, cpu = time.perf_counter(), time.process_time()
         for k in range(samples):

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from .model.layout import PLATFORM_JOINT
+
 BASE_FRAME = "base"
 
 
@@ -127,19 +129,6 @@ BY_NAME = {t.name: t for t in ALL}
 # Absolute: rclpy publishes it at /parameter_events whatever the node's namespace.
 PARAMETER_EVENTS = Topic("/parameter_events", "rcl_interfaces/msg/ParameterEvent",
                          "parameters declared or changed by any node (rclpy), wall-clock stamps")
-
-
-PLATFORM_JOINT = "phi_p"  # the platform angle, driven by Eq (25)
-
-
-def joint_names(n: int) -> list[str]:
-    """Names in /rpr/joint_states: rho_1..rho_n, theta_1..theta_n, phi_p."""
-    return ([f"rho_{i}" for i in range(1, n + 1)] + [f"theta_{i}" for i in range(1, n + 1)]
-            + [PLATFORM_JOINT])
-
-
-def modal_names(n: int, r: int) -> list[str]:
-    return [f"eta_{i}_{j}" for i in range(1, n + 1) for j in range(1, r + 1)]
 
 
 def link_names(n: int) -> list[str]:

@@ -47,7 +47,7 @@ def independent_loop(m, law, duration, rate):
     by hand at the actuated coordinates, KKT solved by numpy, scipy's DOP853 per control
     interval, no projection, saturation by np.clip."""
     p = Packed(m, "prescribed")  # closure rows come first
-    idx = list(params.joint_indices(m, m.actuated))
+    idx = list(m.actuated_coordinates)
     limits = np.array(m.actuation.limits) if m.actuation.limits else np.full(len(idx), np.inf)
     nc = 2 * m.n
     y = solver.Simulation(m).y.copy()
@@ -122,7 +122,7 @@ def test_energy_change_equals_the_work_of_held_efforts(name):
     # relative, observed 1e-10).
     m = effort_model(name, **{"solver.rtol": 1e-12, "solver.atol": 1e-13})
     sim = rest_with_modal_displacement(m)
-    idx = list(params.joint_indices(m, m.actuated))
+    idx = list(m.actuated_coordinates)
     rng = np.random.default_rng(7)
     scale = np.array([0.5 if j.startswith("rho") else 0.02 for j in m.actuated])
     e = [sim.energy()]

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from rpr_flex_ros.model import _clib, integrator, params, solver
-from rpr_flex_ros.model.kinematics import Layout
+from rpr_flex_ros.model.layout import Layout
 
 ROOT = Path(__file__).resolve().parents[1]
 HEADER = ROOT / "rpr_flex_ros" / "model" / "kernel" / "kernel.h"

@@ -4,10 +4,11 @@ import math
 import numpy as np
 import pytest
 
-from rpr_flex_ros.errors import WorkspaceError
+from rpr_flex_ros.errors import ParameterError, WorkspaceError
 from rpr_flex_ros.model import kinematics as kin
 from rpr_flex_ros.model import params, trajectory
 from rpr_flex_ros.model.dynamics import Packed, constraints
+from rpr_flex_ros.model.layout import Layout
 
 
 def test_workspace_radii_of_eqs_3_to_5():
@@ -51,17 +52,35 @@ def test_rigid_ik_reaches_the_reference():
     m = params.load("1rpr")
     t = np.linspace(0, 0.1, 7)
     (rho, th, php), ref = trajectory.driving(m, t)[0].T, trajectory.reference(m, t).pos
-    ch, l, r = m.chains[0], m.link.length, m.platform.attachment_radius
-    px = ch.base_joint[0] + (rho + l) * np.cos(th) - r * np.cos(ch.attachment_angle + php)
-    py = ch.base_joint[1] + (rho + l) * np.sin(th) - r * np.sin(ch.attachment_angle + php)
-    np.testing.assert_allclose(np.c_[px, py], ref[:, :2], atol=1e-15)
+    np.testing.assert_allclose(np.array(kin.platform_position(m, rho, th, php)), ref[:, :2].T,
+                               atol=1e-15)
+
+
+def test_the_layout_names_and_finds_every_joint(any_manipulator):
+    # X from the closure of a deflected state: the named joints are the drive, the other
+    # chains' strokes and phi_p at 2n+2; eta_i_j follow link by link.
+    m = any_manipulator
+    lay, drive = Layout(m.n, m.r), trajectory.driving(m, 0.013)[0]
+    eta = np.arange(1, m.n * m.r + 1).reshape(m.n, m.r) * 1e-4
+    x = kin.coordinates_from_modes(m, drive, eta)
+    q = dict(zip(lay.joint_names, x[list(lay.joints)]))
+    d = m.driven_chain
+    assert (q[f"rho_{d}"], q[f"theta_{d}"], q["phi_p"]) == tuple(drive)
+    assert lay.joints[-1] == 2 * m.n + 2 and len(set(lay.joints)) == 2 * m.n + 1
+    modal = dict(zip(lay.modal_names, x[lay.flexible]))
+    assert modal[f"eta_{m.n}_{m.r}"] == eta[-1, -1] and modal["eta_1_1"] == eta[0, 0]
+    assert lay.joint_indices(m.actuated) == m.actuated_coordinates
+    with pytest.raises(ParameterError, match=r"x: unknown joint 'rho_9' \(known: rho_1"):
+        lay.joint_indices(["rho_9"], "x")
+    with pytest.raises(ParameterError, match="x: joint 'phi_p' is named twice"):
+        lay.joint_indices(["phi_p", "phi_p"], "x")
 
 
 def test_trajectory_outside_the_workspace_names_chain_and_time():
     m = params.load("3rpr", {"trajectory.radius": 0.2})
     with pytest.raises(WorkspaceError, match=r"chain \d needs rho_\d = .* m at t = .* s"):
-        kin.check_trajectory(m, 0.1)
-    kin.check_trajectory(params.load("3rpr"), 0.1)  # the paper's circle is inside
+        trajectory.check_trajectory(m, 0.1)
+    trajectory.check_trajectory(params.load("3rpr"), 0.1)  # the paper's circle is inside
 
 
 def test_single_chain_workspace_is_the_annulus_of_eqs_2_and_5():

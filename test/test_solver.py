@@ -10,7 +10,7 @@ from scipy.optimize import brentq
 
 from rpr_flex_ros.errors import IntegrationError
 from rpr_flex_ros.model import _clib, minimal, modes, params, solver
-from rpr_flex_ros.model.kinematics import Layout
+from rpr_flex_ros.model.layout import Layout
 
 
 def test_tableau_equals_scipys():

@@ -9,9 +9,8 @@ import pytest
 from rpr_flex_ros.control.reference import joint_reference
 from rpr_flex_ros.errors import ParameterError, WorkspaceError
 from rpr_flex_ros.model import params
-from rpr_flex_ros.model.kinematics import check_trajectory
 from rpr_flex_ros.model.solver import Simulation, simulate
-from rpr_flex_ros.model.trajectory import Plan, driving, reference
+from rpr_flex_ros.model.trajectory import Plan, check_trajectory, driving, reference
 
 STOP, SPAN = 0.1, 0.05  # s
 

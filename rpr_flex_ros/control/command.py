@@ -8,7 +8,7 @@ import math
 import numpy as np
 
 from ..errors import ParameterError
-from ..model import params
+from ..model.layout import Layout
 from ..model.params import Manipulator
 
 
@@ -18,7 +18,7 @@ def effort_vector(m: Manipulator, names, efforts) -> np.ndarray:
     names, efforts = list(names), list(efforts)
     if len(names) != len(efforts):
         raise ParameterError(f"effort command: {len(names)} names but {len(efforts)} efforts")
-    params.joint_indices(m, names, "effort command")  # unknown or repeated names
+    Layout(m.n, m.r).joint_indices(names, "effort command")  # unknown or repeated names
     actuated = m.actuated
     for name, value in zip(names, efforts):
         if name not in actuated:

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..model.kinematics import platform_position
 from ..schema import field
 from .plugin import JOINTS, TIPS, Description, Plugin, State
 from .reference import Table
@@ -56,12 +57,7 @@ def platform_pose(m, state: State) -> np.ndarray:
     """(x_p, y_p, phi_p) from the driven chain's joints and tip deflection (closure)."""
     n, d = m.n, m.driven_chain - 1
     q, w = state.joints.position, state.tips.position
-    rho, th, php, w = q[d], q[n + d], q[2 * n], w[d]
-    ch, r = m.chains[d], m.platform.attachment_radius
-    L, ang = rho + m.link.length, ch.attachment_angle + php
-    return np.array([ch.base_joint[0] + L * math.cos(th) - w * math.sin(th) - r * math.cos(ang),
-                     ch.base_joint[1] + L * math.sin(th) + w * math.cos(th) - r * math.sin(ang),
-                     php])
+    return np.array([*platform_position(m, q[d], q[n + d], q[2 * n], w[d]), q[2 * n]])
 
 
 def platform_rate(m, state: State) -> np.ndarray:

@@ -36,8 +36,8 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from .. import schema, topics
-from ..model import params
-from ..model.kinematics import Layout, tip_deflections
+from ..model.kinematics import tip_deflections
+from ..model.layout import Layout
 from ..model.params import Manipulator
 from ..model.trajectory import Plan
 
@@ -88,7 +88,8 @@ class Description:
 
     @property
     def joints(self) -> tuple[str, ...]:
-        return params.joint_names(self.manipulator)
+        m = self.manipulator
+        return Layout(m.n, m.r).joint_names
 
     @property
     def links(self) -> tuple[str, ...]:
@@ -97,7 +98,7 @@ class Description:
     @property
     def modes(self) -> tuple[str, ...]:
         m = self.manipulator
-        return tuple(topics.modal_names(m.n, m.r))
+        return Layout(m.n, m.r).modal_names
 
     def names(self, kind: str) -> tuple[str, ...]:
         """The names of one kind of state (JOINTS, TIPS, MODES), in the simulator's order."""
@@ -133,11 +134,11 @@ class Sensors:
 
     def __init__(self, m: Manipulator, reads=frozenset({JOINTS, TIPS, MODES})) -> None:
         self.m, self.reads = m, frozenset(reads)
-        self.joints = list(params.joint_indices(m, params.joint_names(m)))
-        self.flexible = Layout(m.n, m.r).flexible
-        self.names = {JOINTS: tuple(params.joint_names(m)),
-                      TIPS: tuple(topics.link_names(m.n)),
-                      MODES: tuple(topics.modal_names(m.n, m.r))}
+        lay = Layout(m.n, m.r)
+        self.joints = list(lay.joints)
+        self.flexible = lay.flexible
+        self.names = {JOINTS: lay.joint_names, TIPS: tuple(topics.link_names(m.n)),
+                      MODES: lay.modal_names}
 
     def __call__(self, y: np.ndarray) -> State:
         half = len(y) // 2

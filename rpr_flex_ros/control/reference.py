@@ -20,10 +20,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model import params
 from ..model.dynamics import Packed, systems
+from ..model.kinematics import PoseDerivatives, chain_ik
+from ..model.layout import Layout
 from ..model.params import Manipulator
-from ..model.trajectory import Plan, PoseDerivatives, chain_ik
+from ..model.trajectory import Plan
 
 BLOCK = 250  # samples of a Table computed at once: 0.25 s at 1 kHz, ~10 ms of CPU
 
@@ -51,7 +52,7 @@ def rigid_coordinates(m: Manipulator, t):
 
 def joint_reference(m: Manipulator, t):
     """References of the actuated joints (order m.actuated) at times t: pos, vel, acc (K, a)."""
-    idx = list(params.joint_indices(m, m.actuated))
+    idx = list(m.actuated_coordinates)
     return tuple(c[:, idx] for c in rigid_coordinates(m, t))
 
 
@@ -60,7 +61,7 @@ class _InverseDynamics:
 
     def __init__(self, m: Manipulator) -> None:
         self.packed = Packed(rigid(m), "prescribed")  # its closure rows come first
-        self.idx = list(params.joint_indices(m, m.actuated))
+        self.idx = list(m.actuated_coordinates)
         self.nc, N = 2 * m.n, self.packed.layout.size
         self.basis = np.zeros((N, len(self.idx)))
         self.basis[self.idx, range(len(self.idx))] = 1.0
@@ -92,7 +93,7 @@ def rigid_jacobian(m: Manipulator, pose: np.ndarray, names) -> np.ndarray:
     """J (K, a, 3) with q_a' = J p' for the rigid inverse kinematics at platform poses
     (K, 3), rows of J in the order of the joints `names`."""
     pose = np.reshape(pose, (-1, 3))
-    order = params.joint_names(m)
+    order = Layout(m.n, m.r).joint_names
     slot = [order.index(name) for name in names]
     zero, cols = np.zeros_like(pose), []
     for k in range(3):
@@ -124,7 +125,7 @@ class Table:
     def __init__(self, m: Manipulator, rate: float | None = None, platform: bool = False,
                  plan: Plan | None = None) -> None:
         self.m, self.rate, self.platform = m, rate, platform
-        self.idx = list(params.joint_indices(m, m.actuated))
+        self.idx = list(m.actuated_coordinates)
         self.dynamics = _InverseDynamics(m)
         self.plan = plan
 

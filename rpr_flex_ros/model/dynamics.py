@@ -34,8 +34,7 @@ import math
 import numpy as np
 
 from . import _clib as C
-from . import params
-from .kinematics import Layout
+from .layout import Layout
 from .modes import modal_integrals
 from .params import Manipulator
 
@@ -53,7 +52,7 @@ class Packed:
 
     def __init__(self, m: Manipulator, actuation: str | None = None):
         actuation = actuation or m.actuation.mode  # effort: closure rows only, Q_q += u_q
-        act = list(params.joint_indices(m, m.actuated)) if actuation == "effort" else []
+        act = list(m.actuated_coordinates) if actuation == "effort" else []
         lk, mi = m.link, modal_integrals(m.r)
         mass, ei, l = lk.mass, lk.bending_stiffness, lk.length
         stiff = ei * mi.alpha ** 4 / l ** 3

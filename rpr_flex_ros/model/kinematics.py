@@ -1,6 +1,8 @@
 """Closure (Eqs 17-19), rigid inverse kinematics and the workspace (Eqs 1-5 and sampling).
 
-Coordinate vector X = [rho_1..n, theta_1..n, x_p, y_p, phi_p, eta_11..eta_1r, .., eta_nr].
+Coordinate vector X: layout.Layout. The platform from the driven chain (platform_position) and
+each chain's rigid inverse kinematics (chain_ik, the kernel's rpr_chain_ik) are defined here
+once; model.trajectory builds the drive on them.
 """
 from __future__ import annotations
 
@@ -10,63 +12,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ParameterError, WorkspaceError
-from .modes import modal_integrals
+from . import _clib as C
+from .layout import Layout
+from .modes import modal_integrals, psi
 from .params import Manipulator
-from .trajectory import PoseDerivatives, chain_ik, reference
 
-
-@dataclass(frozen=True)
-class Layout:
-    """Index layout of X for n chains and r modes, and of the constraint rows (2n closure
-    rows, Eqs 18-19, then the actuation's `driving` rows: three for the prescribed drive of
-    Eqs 23-25, _clib.ACTUATION_ROWS for the others). The one place of this arithmetic on the
-    Python side (kernel.h holds the C side's)."""
-    n: int
-    r: int
-    driving: int = 3
-
-    @property
-    def size(self) -> int:
-        return 2 * self.n + 3 + self.n * self.r
-
-    @property
-    def rigid(self) -> slice:
-        """rho, theta of every chain and the platform pose: as many as constraint rows."""
-        return slice(0, 2 * self.n + 3)
-
-    @property
-    def flexible(self) -> slice:
-        """All the eta_ij, link by link."""
-        return slice(2 * self.n + 3, self.size)
-
-    @property
-    def constraints(self) -> int:
-        return 2 * self.n + self.driving
-
-    @property
-    def closure_rows(self) -> slice:
-        return slice(0, 2 * self.n)
-
-    @property
-    def driving_rows(self) -> slice:
-        """Rows of the driving constraints (prescribed: on rho_d, theta_d, phi_p; their
-        multipliers are the actuator force, the actuator torque and the torque holding
-        phi_p)."""
-        return slice(2 * self.n, 2 * self.n + self.driving)
-
-    def rho(self, i: int) -> int:
-        return i
-
-    def theta(self, i: int) -> int:
-        return self.n + i
-
-    @property
-    def platform(self) -> slice:
-        return slice(2 * self.n, 2 * self.n + 3)
-
-    def eta(self, i: int) -> slice:
-        start = 2 * self.n + 3 + i * self.r
-        return slice(start, start + self.r)
+_P, _D, _L = C.VOIDP, C.DBL, C.LONG
+_chain_ik_c = C.declare("rpr_chain_ik", None, _P, _L, _D, _D, _D, _D, _D, _P)
 
 
 def tip_deflections(m: Manipulator, x: np.ndarray) -> np.ndarray:
@@ -79,6 +31,63 @@ def deviation(pose: np.ndarray, reference: np.ndarray) -> np.ndarray:
     """|P_actual - P_desired| (m) of platform poses (..., 3) against the reference at the same
     times: the paper's tracking error, of a solver Result and of a recorded bag alike."""
     return np.hypot(*np.moveaxis(pose[..., :2] - reference[..., :2], -1, 0))
+
+
+def platform_position(m: Manipulator, rho, theta, phi_p, w=0.0) -> tuple:
+    """(x_p, y_p) (m) of the platform centre from the driven chain d's joints and its link's
+    tip deflection w_d(l) (w = 0: rigid links), closure Eqs (18)-(19):
+    P = A_d + (rho_d + l) e(theta_d) + w_d n(theta_d) - r_PC e(phi_d + phi_p), e(a) =
+    (cos a, sin a), n(a) = (-sin a, cos a). Scalars or arrays of one shape."""
+    ch = m.chains[m.driven_chain - 1]
+    reach, r, ang = rho + m.link.length, m.platform.attachment_radius, ch.attachment_angle + phi_p
+    c, s = np.cos(theta), np.sin(theta)
+    return (ch.base_joint[0] + reach * c - w * s - r * np.cos(ang),
+            ch.base_joint[1] + reach * s + w * c - r * np.sin(ang))
+
+
+@dataclass(frozen=True)
+class PoseDerivatives:
+    """Platform pose and its rates: arrays of shape (..., 3) = (x_p, y_p, phi_p)."""
+    pos: np.ndarray
+    vel: np.ndarray
+    acc: np.ndarray
+
+
+def _chain_ik(pose, ax, ay, phi_i, r_pc, length, out):
+    """Rigid IK of one chain for poses (K, 3 rows pos/vel/acc, 3): out[k] rows = (rho, theta)
+    and their first and second derivatives. C_i = P + r_PC e(phi_i + phi_p),
+    D = C_i - A_i = (rho + l) e(theta)."""
+    pose = C.arg_in(pose, "pose")
+    if pose.ndim != 3 or pose.shape[1:] != (3, 3):
+        raise ValueError(f"pose: expected shape (K, 3, 3), got {pose.shape}")
+    out = C.arg_out(out, "out", shape=(pose.shape[0], 3, 2))
+    _chain_ik_c(C.addr(pose), pose.shape[0], float(ax), float(ay), float(phi_i), float(r_pc),
+                float(length), C.addr(out))
+
+
+def _pose_rows(pose: PoseDerivatives) -> np.ndarray:
+    """(K, 3, 3) rows pos/vel/acc from PoseDerivatives of any leading shape."""
+    return np.ascontiguousarray(np.stack([np.reshape(pose.pos, (-1, 3)),
+                                          np.reshape(pose.vel, (-1, 3)),
+                                          np.reshape(pose.acc, (-1, 3))], 1), dtype=float)
+
+
+def ik_rows(m: Manipulator, chain: int, rows: np.ndarray) -> np.ndarray:
+    """Rigid IK of one chain (0-based) for pose rows (K, 3 pos/vel/acc, 3): (K, 3, 2) rows of
+    (rho, theta) and their first and second derivatives (the kernel's rpr_chain_ik)."""
+    ch = m.chains[chain]
+    out = np.empty((rows.shape[0], 3, 2))
+    _chain_ik(rows, ch.base_joint[0], ch.base_joint[1], ch.attachment_angle,
+              m.platform.attachment_radius, m.link.length, out)
+    return out
+
+
+def chain_ik(m: Manipulator, chain: int, pose: PoseDerivatives):
+    """Rigid IK of one chain (0-based) with rates: (rho, theta) and their 1st/2nd derivatives,
+    each array of the pose's leading shape."""
+    shape = np.shape(pose.pos)[:-1]
+    out = ik_rows(m, chain, _pose_rows(pose))
+    return tuple((out[:, d, 0].reshape(shape), out[:, d, 1].reshape(shape)) for d in range(3))
 
 
 def rigid_ik(m: Manipulator, pose: np.ndarray):
@@ -101,10 +110,7 @@ def coordinates_from_modes(m: Manipulator, drive_pos, eta: np.ndarray) -> np.nda
     w = eta @ tip
     d = m.driven_chain - 1
     rho_d, th_d, php = (float(v) for v in drive_pos)
-    a_d, phi_d = np.asarray(m.chains[d].base_joint), m.chains[d].attachment_angle
-    e, nrm = np.array([math.cos(th_d), math.sin(th_d)]), np.array([-math.sin(th_d), math.cos(th_d)])
-    p = (a_d + (rho_d + l) * e + w[d] * nrm
-         - r_pc * np.array([math.cos(phi_d + php), math.sin(phi_d + php)]))
+    p = np.array(platform_position(m, rho_d, th_d, php, w[d]))
     x = np.zeros(lay.size)
     x[lay.platform] = [p[0], p[1], php]
     for i, ch in enumerate(m.chains):
@@ -118,20 +124,6 @@ def coordinates_from_modes(m: Manipulator, drive_pos, eta: np.ndarray) -> np.nda
         x[lay.rho(i)] = length - l
         x[lay.theta(i)] = math.atan2(dv[1], dv[0]) - math.atan2(w[i], length)
     return x
-
-
-def check_trajectory(m: Manipulator, duration: float, samples_per_period: int = 720) -> None:
-    """Raise WorkspaceError naming the chain and the first time a rigid stroke leaves [0, l]."""
-    f = m.trajectory.frequency
-    span = duration if f == 0 else min(duration, 1.0 / f)
-    count = max(2, int(math.ceil(samples_per_period * (span * f if f else 1.0))) + 1)
-    t = np.linspace(0.0, span, count)
-    stop = m.trajectory.stop_time
-    if stop is not None and stop < duration:  # the deceleration and the held pose too
-        t = np.concatenate([t[t < stop], np.linspace(stop, min(duration, stop
-                                                                + m.trajectory.stop_duration),
-                                                      samples_per_period + 1)])
-    check_poses(m, t, reference(m, t).pos)
 
 
 def check_poses(m: Manipulator, t: np.ndarray, pos: np.ndarray) -> None:
@@ -200,7 +192,6 @@ def workspace_grid(m: Manipulator, orientation: float, resolution: float = 0.002
 def deformed_links(m: Manipulator, x: np.ndarray, samples: int = 21) -> np.ndarray:
     """Points of every deformed link B_iC_i in the base frame, shape (n, samples, 2) in m:
     A_i + (rho_i + xi l) e(theta_i) + w_i(xi l) n(theta_i) for xi in [0, 1] (Eq 6)."""
-    from .modes import psi
     lay, l = Layout(m.n, m.r), m.link.length
     xi = np.linspace(0.0, 1.0, samples)
     shapes = psi(modal_integrals(m.r).alpha, xi)  # (r, samples)

@@ -18,7 +18,7 @@ from ..errors import WorkspaceError
 from .dynamics import Packed, constraints, gamma, mass_and_forces
 from .kinematics import coordinates_from_modes, rigid_ik
 from .params import Manipulator
-from .trajectory import driving
+from .trajectory import driving, reference
 
 
 def _partition(x: np.ndarray, drv: np.ndarray, packed: Packed):
@@ -109,5 +109,4 @@ def modal_analysis(m: Manipulator, pose=None) -> tuple[np.ndarray, np.ndarray]:
 
 def start_pose(m: Manipulator) -> np.ndarray:
     """(x_p, y_p, phi_p) of the trajectory at t = 0: the default pose of the modal analysis."""
-    from .trajectory import reference
     return reference(m, 0.0).pos

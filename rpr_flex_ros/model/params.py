@@ -20,6 +20,7 @@ from pathlib import Path
 from .. import inputs, schema
 from ..errors import ParameterError, quote
 from ..schema import field
+from .layout import Layout
 
 MANIPULATORS = ("1rpr", "2rpr", "3rpr")  # the paper's study set (compare and demo iterate it)
 NAMED = MANIPULATORS + ("3rpr_prismatic",)  # every name accepted wherever a manipulator is
@@ -255,6 +256,11 @@ class Manipulator:
         return self.actuation.joints or (f"rho_{d}", f"theta_{d}", "phi_p")
 
     @property
+    def actuated_coordinates(self) -> tuple[int, ...]:
+        """Indices in X (layout.Layout) of the actuated joints, in the order of `actuated`."""
+        return Layout(self.n, self.r).joint_indices(self.actuated, "actuation.joints")
+
+    @property
     def effort_mode(self) -> bool:
         return self.actuation.mode == "effort"
 
@@ -307,33 +313,12 @@ def _check_manipulator(m: Manipulator) -> Manipulator:
         raise ParameterError(f"driven_chain = {m.driven_chain} is out of range: must be 1..{m.n}")
     a = m.actuation
     if a.joints is not None:
-        joint_indices(m, a.joints, "actuation.joints")
+        Layout(m.n, m.r).joint_indices(a.joints, "actuation.joints")
     if a.limits is not None and len(a.limits) != len(m.actuated):
         raise ParameterError(f"actuation.limits: expected {len(m.actuated)} values (one per "
                              f"actuated joint {', '.join(m.actuated)}), got {len(a.limits)}")
     _check_physics(m)
     return m
-
-
-def joint_names(m: Manipulator) -> tuple[str, ...]:
-    """Every joint as named on /rpr/joint_states, in coordinate order."""
-    return (tuple(f"rho_{i}" for i in range(1, m.n + 1))
-            + tuple(f"theta_{i}" for i in range(1, m.n + 1)) + ("phi_p",))
-
-
-def joint_indices(m: Manipulator, names, what: str = "joints") -> tuple[int, ...]:
-    """Coordinate indices in X of joints given by name (rho_i -> i-1, theta_i -> n+i-1,
-    phi_p -> 2n+2); an unknown or repeated name is a ParameterError naming it."""
-    known = joint_names(m)
-    index = {name: (k if k < 2 * m.n else 2 * m.n + 2) for k, name in enumerate(known)}
-    seen = set()
-    for name in names:
-        if name not in index:
-            raise ParameterError(f"{what}: unknown joint {name!r} (known: {', '.join(known)})")
-        if name in seen:
-            raise ParameterError(f"{what}: joint {name!r} is named twice")
-        seen.add(name)
-    return tuple(index[name] for name in names)
 
 
 def from_dict(data: dict) -> Manipulator:

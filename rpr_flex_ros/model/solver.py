@@ -17,9 +17,10 @@ import numpy as np
 from ..errors import IntegrationError, ParameterError
 from . import integrator
 from .dynamics import Packed, closure_residual, constraints, energy, layout_of
-from .kinematics import Layout, check_trajectory, coordinates_from_modes, deviation, tip_deflections
+from .kinematics import coordinates_from_modes, deviation, platform_position, tip_deflections
+from .layout import Layout
 from .params import Manipulator
-from .trajectory import driving, reference_struct
+from .trajectory import check_trajectory, driving, reference_struct
 
 MAX_STEPS_PER_INTERVAL = 200_000
 MAX_SAMPLES = 1_000_000  # output times of one batch run held in memory (~0.6 GB for the 3-RPR)
@@ -82,13 +83,8 @@ class Result:
     def reference(self) -> np.ndarray:
         """Desired pose: rigid forward kinematics of the driven chain's prescribed coordinates
         (equal to the Eq 22 reference for the built-in drive)."""
-        m = self.manipulator
-        ch = m.chains[m.driven_chain - 1]
         rho, th, php = self.drive.T
-        l, r = m.link.length, m.platform.attachment_radius
-        px = ch.base_joint[0] + (rho + l) * np.cos(th) - r * np.cos(ch.attachment_angle + php)
-        py = ch.base_joint[1] + (rho + l) * np.sin(th) - r * np.sin(ch.attachment_angle + php)
-        return np.stack([px, py, php], -1)
+        return np.stack([*platform_position(self.manipulator, rho, th, php), php], -1)
 
     @property
     def deviation(self) -> np.ndarray:

@@ -16,22 +16,14 @@ import numpy as np
 
 from .. import schema
 from . import _clib as C
+from .kinematics import PoseDerivatives, check_poses, ik_rows
 from .params import Manipulator, Trajectory
 
 # called on every interval of the stepping API: arrays checked here, passed as addresses
 _P, _D, _L = C.VOIDP, C.DBL, C.LONG
 _circle_c = C.declare("rpr_circle", None, _P, _L, _D, _D, _D, _D, _D, _P)
-_chain_ik_c = C.declare("rpr_chain_ik", None, _P, _L, _D, _D, _D, _D, _D, _P)
 _drive_eval = C.declare("rpr_drive_eval", None, C.F64, _D, C.F64W)
 _hermite = C.declare("rpr_hermite", None, _D, C.F64, C.F64, C.F64W)
-
-
-@dataclass(frozen=True)
-class PoseDerivatives:
-    """Platform pose and its rates: arrays of shape (..., 3) = (x_p, y_p, phi_p)."""
-    pos: np.ndarray
-    vel: np.ndarray
-    acc: np.ndarray
 
 
 def _circle(t, cx, cy, radius, omega, phi, out):
@@ -42,25 +34,6 @@ def _circle(t, cx, cy, radius, omega, phi, out):
     out = C.arg_out(out, "out", shape=(t.shape[0], 3, 3))
     _circle_c(C.addr(t), t.shape[0], float(cx), float(cy), float(radius), float(omega),
               float(phi), C.addr(out))
-
-
-def _chain_ik(pose, ax, ay, phi_i, r_pc, length, out):
-    """Rigid IK of one chain for poses (K, 3 rows pos/vel/acc, 3): out[k] rows = (rho, theta)
-    and their first and second derivatives. C_i = P + r_PC e(phi_i + phi_p),
-    D = C_i - A_i = (rho + l) e(theta)."""
-    pose = C.arg_in(pose, "pose")
-    if pose.ndim != 3 or pose.shape[1:] != (3, 3):
-        raise ValueError(f"pose: expected shape (K, 3, 3), got {pose.shape}")
-    out = C.arg_out(out, "out", shape=(pose.shape[0], 3, 2))
-    _chain_ik_c(C.addr(pose), pose.shape[0], float(ax), float(ay), float(phi_i), float(r_pc),
-                float(length), C.addr(out))
-
-
-def _pose_rows(pose: PoseDerivatives) -> np.ndarray:
-    """(K, 3, 3) rows pos/vel/acc from PoseDerivatives of any leading shape."""
-    return np.ascontiguousarray(np.stack([np.reshape(pose.pos, (-1, 3)),
-                                          np.reshape(pose.vel, (-1, 3)),
-                                          np.reshape(pose.acc, (-1, 3))], 1), dtype=float)
 
 
 def _circle_of(m: Manipulator) -> tuple:
@@ -111,22 +84,6 @@ def reference(m: Manipulator, t) -> PoseDerivatives:
                            rows[:, 2].reshape(shape))
 
 
-def _ik_rows(m: Manipulator, chain: int, rows: np.ndarray) -> np.ndarray:
-    ch = m.chains[chain]
-    out = np.empty((rows.shape[0], 3, 2))
-    _chain_ik(rows, ch.base_joint[0], ch.base_joint[1], ch.attachment_angle,
-              m.platform.attachment_radius, m.link.length, out)
-    return out
-
-
-def chain_ik(m: Manipulator, chain: int, pose: PoseDerivatives):
-    """Rigid IK of one chain (0-based) with rates: (rho, theta) and their 1st/2nd derivatives,
-    each array of the pose's leading shape."""
-    shape = np.shape(pose.pos)[:-1]
-    out = _ik_rows(m, chain, _pose_rows(pose))
-    return tuple((out[:, d, 0].reshape(shape), out[:, d, 1].reshape(shape)) for d in range(3))
-
-
 def driving(m: Manipulator, t):
     """Driving coordinates (rho_d, theta_d, phi_p) of the driven chain at t: pos, vel, acc,
     each of shape t.shape + (3,). This is what /rpr/actuator_command carries."""
@@ -135,10 +92,24 @@ def driving(m: Manipulator, t):
 
 
 def _driving_rows(m: Manipulator, rows: np.ndarray, shape: tuple) -> tuple:
-    ik = _ik_rows(m, m.driven_chain - 1, rows)
+    ik = ik_rows(m, m.driven_chain - 1, rows)
     out = np.concatenate([ik, rows[:, :, 2:3]], axis=2)  # (K, 3, 3): rho, theta, phi_p
     shape = shape + (3,)
     return out[:, 0].reshape(shape), out[:, 1].reshape(shape), out[:, 2].reshape(shape)
+
+
+def check_trajectory(m: Manipulator, duration: float, samples_per_period: int = 720) -> None:
+    """Raise WorkspaceError naming the chain and the first time a rigid stroke leaves [0, l]."""
+    f = m.trajectory.frequency
+    span = duration if f == 0 else min(duration, 1.0 / f)
+    count = max(2, int(math.ceil(samples_per_period * (span * f if f else 1.0))) + 1)
+    t = np.linspace(0.0, span, count)
+    stop = m.trajectory.stop_time
+    if stop is not None and stop < duration:  # the deceleration and the held pose too
+        t = np.concatenate([t[t < stop], np.linspace(stop, min(duration, stop
+                                                                + m.trajectory.stop_duration),
+                                                      samples_per_period + 1)])
+    check_poses(m, t, reference(m, t).pos)
 
 
 def drive_eval(dc, tau, out):
@@ -294,7 +265,6 @@ class Plan:
         after it (the start pose when f = 0) keep every chain in its stroke; ValueError
         when that span is more than MAX_CHECKED_REVOLUTIONS, before any work (time
         bounded), and evaluated CHECK_CHUNK samples at a time (memory bounded)."""
-        from .kinematics import check_poses  # kinematics imports this module
         start = self.changes[-1].start if self.changes else 0.0
         f = self.trajectory.frequency
         end = self.settled + (1.0 / f if f > 0 else 0.0)

@@ -43,14 +43,6 @@ def message_type(topic):
     return message_class(topic.type)
 
 
-def joint_indices(layout) -> list[int]:
-    """Where the /rpr/joint_states joints (topics.joint_names order: rho_i, theta_i, phi_p)
-    sit in the coordinates X of a model.kinematics.Layout."""
-    n = layout.n
-    return ([layout.rho(i) for i in range(n)] + [layout.theta(i) for i in range(n)]
-            + [layout.platform.stop - 1])
-
-
 def sample_ns(k: int, rate: float) -> int:
     """Sim time of sample k at rate (Hz), in ns."""
     return round(k * NS / rate)

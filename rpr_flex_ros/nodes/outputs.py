@@ -7,7 +7,8 @@ import numpy as np
 
 from .. import topics
 from ..errors import IntegrationError
-from ..model.kinematics import Layout, deformed_links, platform_corners, tip_deflections
+from ..model.kinematics import deformed_links, platform_corners, tip_deflections
+from ..model.layout import Layout
 from ..model.solver import Result
 from . import messages, qos
 
@@ -15,8 +16,8 @@ from . import messages, qos
 class SampleOutputs:
     def __init__(self, node, m, rate: float) -> None:
         self.m, self.rate = m, rate
-        names = {topics.JOINT_STATES: topics.joint_names(m.n),
-                 topics.MODAL_STATES: topics.modal_names(m.n, m.r),
+        lay = Layout(m.n, m.r)  # where each published joint sits in X, found once
+        names = {topics.JOINT_STATES: lay.joint_names, topics.MODAL_STATES: lay.modal_names,
                  topics.TIP_DEFLECTION: topics.link_names(m.n)}
         self.pub = {t: node.create_publisher(messages.message_type(t), t.relative,
                                              qos.publisher(t))
@@ -25,11 +26,10 @@ class SampleOutputs:
                     if t is not topics.MARKERS}  # refilled for every sample
         self.marker_msg = None  # made from the first marker sample, then refilled
         self.marker_every = 0   # every marker_every-th sample carries markers (0: none)
-        lay = Layout(m.n, m.r)  # where each published joint sits in X, found once
-        self.joints = np.array(messages.joint_indices(lay))
+        self.joints = np.array(lay.joints)
         self.modal = slice(lay.eta(0).start, lay.size)
         if m.effort_mode:
-            self.effort_slots = [topics.joint_names(m.n).index(j) for j in m.actuated]
+            self.effort_slots = [lay.joint_names.index(j) for j in m.actuated]
 
     def set_marker_rate(self, rate: float) -> None:
         self.marker_every = max(1, round(self.rate / rate)) if rate > 0 else 0

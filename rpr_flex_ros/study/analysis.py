@@ -19,6 +19,7 @@ from ..bag.reader import Bag
 from ..errors import BagError, ParameterError, quote
 from ..model import params
 from ..model.kinematics import deviation
+from ..model.layout import Layout
 from . import paper
 from .metrics import closed_loop_metrics, run_metrics
 
@@ -214,7 +215,7 @@ def _align(path, pkg, poses, refs, tips, joints) -> Run:
 
     tip = np.array([list(tips[s].position) if s in tips else [np.nan] * n for s in stamps],
                    float).reshape(len(stamps), -1)
-    names = topics.joint_names(n)
+    names = Layout(n, 0).joint_names
     joint_rows = [dict(zip(joints[s].name, zip(joints[s].position, joints[s].effort
                                                or [np.nan] * len(joints[s].name))))
                   if s in joints else {} for s in stamps]

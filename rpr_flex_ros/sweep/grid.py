@@ -15,9 +15,9 @@ import math
 import numpy as np
 
 from ..errors import ParameterError, WorkspaceError, quote
-from ..model.kinematics import check_trajectory, reachable, workspace_grid
+from ..model.kinematics import reachable, workspace_grid
 from ..model.params import Manipulator
-from ..model.trajectory import reference
+from ..model.trajectory import check_trajectory, reference
 
 CENTRE_KEY = "trajectory.centre"
 RANGE_KEYS = {"start", "stop", "step"}

@@ -13,7 +13,7 @@
 
 The file's own keys are a schema dataclass (File: types, ranges, choices, unknown keys), its
 samples are bounded by solver.check_samples, every point's parameter set is loaded through
-params.load (unknown keys and ranges) and its trajectory through kinematics.check_trajectory
+params.load (unknown keys and ranges) and its trajectory through trajectory.check_trajectory
 (workspace) here, so a bad SPEC fails with one line naming the point before any work.
 """
 from __future__ import annotations
@@ -27,8 +27,8 @@ from pathlib import Path
 from .. import inputs, schema
 from ..errors import ParameterError, RprFlexError, quote
 from ..model import params
-from ..model.kinematics import check_trajectory
 from ..model.solver import check_samples
+from ..model.trajectory import check_trajectory
 from ..schema import field
 from . import grid
 from .task import METRICS, Task

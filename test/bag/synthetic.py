@@ -21,9 +21,9 @@ def write(path, res, name: str, skip=(), platform_joint=True, then=(), **writer)
                  (topics.PLATFORM_POSE, topics.REFERENCE_POSE, topics.TIP_DEFLECTION,
                   topics.JOINT_STATES) if t.name not in skip}
         d = m.driven_chain - 1
-        joints = len(topics.joint_names(m.n)) - (0 if platform_joint else 1)
-        index = messages.joint_indices(lay)[:joints]
-        names = topics.joint_names(m.n)[:joints]
+        joints = len(lay.joint_names) - (0 if platform_joint else 1)
+        index = list(lay.joints[:joints])
+        names = list(lay.joint_names[:joints])
         for res, k, t in ((r, k, t) for r in (res, *then) for k, t in enumerate(r.t)):
             ns = round(t * 1e9)
             effort = [0.0] * (2 * m.n + 1)

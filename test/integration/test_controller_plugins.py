@@ -20,6 +20,7 @@ import pytest
 from rpr_flex_ros import topics
 from rpr_flex_ros.control.loop import closed_loop
 from rpr_flex_ros.model import params
+from rpr_flex_ros.model.layout import Layout
 from rpr_flex_ros.nodes import messages
 from rpr_flex_ros.nodes.preview import identity
 
@@ -93,7 +94,7 @@ def test_the_example_plugin_drives_a_lockstep_run_as_offline(ros, tmp_path, exam
     finally:
         sys.path.remove(str(example_path))
     joints, log = lockstep(ros, tmp_path, law, **{"gains.kp": 1e4})
-    slots = [topics.joint_names(m.n).index(j) for j in m.actuated]
+    slots = [Layout(m.n, m.r).joint_names.index(j) for j in m.actuated]
     effort = np.array([np.array(j.effort)[slots] for j in joints])
     assert len(effort) == SAMPLES
     assert np.abs(offline.effort[1:, 0]).max() > 1.0  # N: the hold is working
@@ -244,7 +245,7 @@ def test_a_long_valid_change_list_costs_one_bounded_callback(ros, tmp_path):
     assert_clean_exit(sim)
     assert_clean_exit(probe, timeout=20)
     joints = read_probe(out)[0][topics.JOINT_STATES.name]
-    slots = [topics.joint_names(m.n).index(j) for j in m.actuated]
+    slots = [Layout(m.n, m.r).joint_names.index(j) for j in m.actuated]
     effort = np.array([np.array(j.effort)[slots] for j in joints])
     np.testing.assert_array_equal(effort[1:], closed_loop(m, "pd", DURATION, RATE).effort[1:])
     ctrl.signal()

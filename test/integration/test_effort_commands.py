@@ -13,6 +13,7 @@ import pytest
 
 from rpr_flex_ros import topics
 from rpr_flex_ros.model import params
+from rpr_flex_ros.model.layout import Layout
 
 from .harness import assert_clean_exit, read_probe, stamp_ns
 
@@ -63,7 +64,7 @@ def assert_finite(joints, poses) -> None:
 
 def actuated_efforts(joints, manipulator=PRISMATIC) -> np.ndarray:
     m = params.load(manipulator)
-    slots = [topics.joint_names(m.n).index(j) for j in m.actuated]
+    slots = [Layout(m.n, m.r).joint_names.index(j) for j in m.actuated]
     return np.array([np.array(j.effort)[slots] for j in joints])
 
 

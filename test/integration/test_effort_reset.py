@@ -10,6 +10,7 @@ import pytest
 from rpr_flex_ros import topics
 from rpr_flex_ros.control.loop import closed_loop
 from rpr_flex_ros.model import params
+from rpr_flex_ros.model.layout import Layout
 
 from .harness import assert_clean_exit, read_probe, results, runs, stamp_ns
 
@@ -54,7 +55,7 @@ def test_reset_in_lockstep_restarts_a_run_equal_to_a_fresh_one(launch, tmp_path)
     xy = np.array([[p.pose.position.x, p.pose.position.y] for p in poses])
     np.testing.assert_array_equal(xy, offline.pose[:, :2])
     joints = split[topics.JOINT_STATES][1]
-    slots = [topics.joint_names(m.n).index(j) for j in m.actuated]
+    slots = [Layout(m.n, m.r).joint_names.index(j) for j in m.actuated]
     effort = np.array([np.array(j.effort)[slots] for j in joints])
     np.testing.assert_array_equal(effort[0], 0.0)  # nothing held over the reset
     np.testing.assert_array_equal(effort[1:], offline.effort[1:])

@@ -8,6 +8,7 @@ import pytest
 from rpr_flex_ros import topics
 from rpr_flex_ros.control.loop import closed_loop
 from rpr_flex_ros.model import params
+from rpr_flex_ros.model.layout import Layout
 from rpr_flex_ros.model.trajectory import Plan
 
 from .harness import assert_clean_exit, read_probe, results, stamp_ns
@@ -42,7 +43,7 @@ def test_lockstep_is_the_offline_closed_loop_bit_for_bit(launch, tmp_path, manip
     assert [stamp_ns(p) for p in poses] == [round(k * 1e9 / RATE) for k in range(SAMPLES)]
     xy = np.array([[p.pose.position.x, p.pose.position.y] for p in poses])
     np.testing.assert_array_equal(xy, offline.pose[:, :2])
-    slots = [topics.joint_names(m.n).index(j) for j in m.actuated]
+    slots = [Layout(m.n, m.r).joint_names.index(j) for j in m.actuated]
     effort = np.array([np.array(j.effort)[slots] for j in joints])
     np.testing.assert_array_equal(effort[1:], offline.effort[1:])
     # and a second run at real time gives the same payloads, field for field (not the
@@ -59,7 +60,7 @@ def test_two_loops_on_one_domain_keep_to_their_namespaces(launch, tmp_path):
     efforts (the laws differ from the first sample with a deflection on)."""
     name, runs = "2rpr", {"/loop_a": "pd", "/loop_b": "tip"}
     m = params.load(name, {"actuation.mode": "effort"})
-    slots = [topics.joint_names(m.n).index(j) for j in m.actuated]
+    slots = [Layout(m.n, m.r).joint_names.index(j) for j in m.actuated]
     procs = {}
     for ns, law in runs.items():
         remap = ("--ros-args", "-r", f"__ns:={ns}")
@@ -116,7 +117,7 @@ def test_a_live_trajectory_change_reaches_the_controller(launch, tmp_path):
     plan = Plan(m).changed(start, blend_time, radius=0.02)
     changed = closed_loop(m, law, duration, RATE, plan=plan)
     unchanged = closed_loop(m, law, duration, RATE)
-    slots = [topics.joint_names(m.n).index(j) for j in m.actuated]
+    slots = [Layout(m.n, m.r).joint_names.index(j) for j in m.actuated]
     joints = read_probe(out)[0][topics.JOINT_STATES.name]
     effort = np.array([np.array(j.effort)[slots] for j in joints])
     np.testing.assert_array_equal(effort[1:], changed.effort[1:])
@@ -139,7 +140,7 @@ def test_the_launcher_closes_the_loop(launch, tmp_path):
     assert_clean_exit(probe, timeout=20)
     assert "[ERROR]" not in pipe.stderr and "unknown parameter" not in pipe.stderr, pipe.stderr
     offline = closed_loop(m, law, DURATION, RATE)
-    slots = [topics.joint_names(m.n).index(j) for j in m.actuated]
+    slots = [Layout(m.n, m.r).joint_names.index(j) for j in m.actuated]
     joints = read_probe(out)[0][topics.JOINT_STATES.name]
     effort = np.array([np.array(j.effort)[slots] for j in joints])
     np.testing.assert_array_equal(effort[1:], offline.effort[1:])

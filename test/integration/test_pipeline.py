@@ -6,6 +6,7 @@ import pytest
 
 from rpr_flex_ros import topics
 from rpr_flex_ros.model import params, solver
+from rpr_flex_ros.model.layout import Layout
 from rpr_flex_ros.model.trajectory import driving, reference
 from rpr_flex_ros.nodes import messages
 
@@ -76,8 +77,8 @@ def test_every_sample_arrives_once_on_the_grid(run):
 
 def test_joint_names_follow_the_contract(run):
     m = params.load(MANIPULATOR)
-    names = {topics.JOINT_STATES: topics.joint_names(m.n),
-             topics.MODAL_STATES: topics.modal_names(m.n, m.r),
+    names = {topics.JOINT_STATES: list(Layout(m.n, m.r).joint_names),
+             topics.MODAL_STATES: list(Layout(m.n, m.r).modal_names),
              topics.TIP_DEFLECTION: topics.link_names(m.n)}
     for t, expected in names.items():
         assert all(list(msg.name) == expected for msg in run["got"][t.name]), t.name

@@ -15,8 +15,7 @@ import pytest
 
 from rpr_flex_ros import topics
 from rpr_flex_ros.model import params, solver
-from rpr_flex_ros.model.kinematics import Layout
-from rpr_flex_ros.nodes.messages import joint_indices
+from rpr_flex_ros.model.layout import Layout
 
 from .harness import assert_clean_exit, positions, read_probe, results, runs, stamp_ns
 
@@ -28,7 +27,7 @@ QUIET = 1.0   # s of wall time a paused simulation is watched for a /clock sampl
 def offline():
     """The 1-RPR's unpaused run on the node's grid: /rpr/joint_states positions, 0.1 s."""
     res = solver.simulate(params.load("1rpr"), 0.1, RATE)
-    return res.x[:, joint_indices(Layout(res.manipulator.n, res.manipulator.r))]
+    return res.x[:, list(Layout(res.manipulator.n, res.manipulator.r).joints)]
 
 
 def test_pause_step_reset_with_std_srvs(launch, tmp_path, offline):

@@ -14,8 +14,7 @@ import numpy as np
 
 from rpr_flex_ros import topics
 from rpr_flex_ros.model import params, solver
-from rpr_flex_ros.model.kinematics import Layout
-from rpr_flex_ros.nodes.messages import joint_indices
+from rpr_flex_ros.model.layout import Layout
 
 from .harness import assert_clean_exit, positions, read_probe, results, runs, stamp_ns
 from .test_sim_control import QUIET, RATE
@@ -72,6 +71,6 @@ def test_simulation_interfaces_pause_step_action_cancel_stop(launch_jazzy, tmp_p
     (second,) = rest  # STOPPED: back to t = 0, then played until quitting
     res = solver.simulate(params.load("1rpr"), (max(len(first), len(second)) - 1) / RATE,
                           RATE)
-    offline = res.x[:, joint_indices(Layout(res.manipulator.n, res.manipulator.r))]
+    offline = res.x[:, list(Layout(res.manipulator.n, res.manipulator.r).joints)]
     np.testing.assert_array_equal(positions(first), offline[:len(first)])
     np.testing.assert_array_equal(positions(second), offline[:len(second)])

@@ -14,6 +14,7 @@ from rpr_flex_ros import topics
 from rpr_flex_ros.bag.reader import Bag
 from rpr_flex_ros.control.loop import closed_loop
 from rpr_flex_ros.model import params
+from rpr_flex_ros.model.layout import Layout
 from rpr_flex_ros.model.trajectory import Plan
 from rpr_flex_ros.nodes import messages
 
@@ -66,7 +67,7 @@ def test_the_launch_closes_the_loop_and_records_it(jazzy, tmp_path):
     assert "controller_node" in out and "[ERROR]" not in out and "Traceback" not in out
     m = params.load("3rpr", {"actuation.mode": "effort", "trajectory.radius": 0.025})
     offline = closed_loop(m, "pd", duration, 1000.0)
-    slots = [topics.joint_names(m.n).index(j) for j in m.actuated]
+    slots = [Layout(m.n, m.r).joint_names.index(j) for j in m.actuated]
     with Bag(bag_path) as bag:
         joints = [msg for _, msg in bag.decoded([topics.JOINT_STATES.name])]
         commands = [msg for _, msg in bag.decoded([topics.EFFORT_COMMAND.name])]
