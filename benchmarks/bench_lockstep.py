@@ -34,7 +34,8 @@ from rpr_flex_ros.control.plugin import Sensors  # noqa: E402
 from rpr_flex_ros.model import params  # noqa: E402
 from rpr_flex_ros.model.layout import Layout  # noqa: E402
 from rpr_flex_ros.model.solver import Simulation  # noqa: E402
-from integration.harness import Launcher, assert_clean_exit, process_env  # noqa: E402
+from integration.harness import Launcher, assert_clean_exit  # noqa: E402
+from rpr_flex_ros.ros_env import ros_env  # noqa: E402
 
 ECHO = "--echo"  # hidden mode: this script as the round trip's echo node
 
@@ -131,7 +132,7 @@ def round_trip(samples: int, tmp: Path) -> dict:
     from rpr_flex_ros import topics
     from rpr_flex_ros.nodes import messages, qos
     from rpr_flex_ros.nodes.taker import Taker
-    env = process_env(tmp / "log")
+    env = ros_env(log_dir=tmp / "log")
     for key in ("ROS_DOMAIN_ID", "ROS_LOG_DIR", "ROS_AUTOMATIC_DISCOVERY_RANGE",
                 "FASTRTPS_DEFAULT_PROFILES_FILE"):
         if key in env:

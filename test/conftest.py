@@ -1,4 +1,5 @@
-"""Shared fixtures: the default manipulators, and a circle that pushes chain 2 out."""
+"""Shared fixtures: a ROS domain per test, the default manipulators, and a circle that pushes
+chain 2 out."""
 import numpy as np
 import pytest
 from scipy.optimize import brentq
@@ -6,6 +7,18 @@ from scipy.optimize import brentq
 from rpr_flex_ros.model import params
 from rpr_flex_ros.model.kinematics import rigid_ik
 from rpr_flex_ros.model.trajectory import reference
+from rpr_flex_ros.ros_env import Domain
+
+
+@pytest.fixture(autouse=True)
+def ros_domain(monkeypatch):
+    """A ROS domain of this test's own (ros_env.Domain: no other process on the machine
+    holds it) as ROS_DOMAIN_ID, released after the test: every ros_env() of the test and
+    rclpy in this process use it (a Launcher claims one of its own)."""
+    domain = Domain()
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain.id))
+    yield domain.id
+    domain.release()
 
 
 @pytest.fixture(scope="session", params=params.MANIPULATORS)

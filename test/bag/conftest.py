@@ -1,69 +1,36 @@
-"""Fixtures of the bag tests: a private localhost ROS domain and real node processes."""
-import random
-import signal
-import subprocess
+"""Fixtures of the bag tests: recorder_node and the test publisher as real processes on a
+domain of their own (the one harness, test/integration/harness.py)."""
 import sys
 from pathlib import Path
 
 import pytest
 
-from rpr_flex_ros.ros_env import ros_env as environment
+from integration.harness import Launcher
 
 HERE = Path(__file__).parent
-PUBLISHER = HERE / "publisher.py"
 RECORDED = ["/clock", "/rpr/platform_pose", "/rpr/joint_states"]  # what publisher.py sends
 
 
-@pytest.fixture
-def ros_env(tmp_path):
-    """A private domain per test (the demo's environment)."""
-    return environment(random.randint(1, 232), tmp_path / "roslog")
+class Recording:
+    """recorder(output, ...) and publisher(count) on one Launcher's domain."""
 
-
-class Procs:
-    """Processes of one test; whatever is still running at the end gets SIGINT, then SIGKILL."""
-
-    def __init__(self, env):
-        self.env, self.all = env, []
-
-    def start(self, *args, **kw):
-        p = subprocess.Popen([sys.executable, *map(str, args)], env=self.env,
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
-        self.all.append(p)
-        return p
+    def __init__(self, launcher: Launcher) -> None:
+        self.launcher = launcher
+        self.start = launcher.start
 
     def recorder(self, output, topics=RECORDED, **params):
-        args = ["-m", "rpr_flex_ros.nodes.start", "recorder", "--ros-args", "-p", f"output:={output}",
-                "-p", f"topics:=[{','.join(topics)}]"]
-        for k, v in params.items():
-            args += ["-p", f"{k}:={v}"]
-        return self.start(*args)
+        return self.start("recorder_node", output=str(output), topics=list(topics),
+                          **{k: str(v) for k, v in params.items()})
 
     def publisher(self, count, rate=1000.0):
-        return self.start(PUBLISHER, count, rate)
-
-    @staticmethod
-    def interrupt(p, timeout=20):
-        p.send_signal(signal.SIGINT)
-        out, err = p.communicate(timeout=timeout)
-        return p.returncode, out, err
-
-    def close(self):
-        for p in self.all:
-            if p.poll() is None:
-                p.send_signal(signal.SIGINT)
-                try:
-                    p.wait(timeout=10)
-                except subprocess.TimeoutExpired:
-                    p.kill()
-                    p.wait()
+        return self.start("publisher", str(count), str(rate))
 
 
 @pytest.fixture
-def procs(ros_env):
-    p = Procs(ros_env)
-    yield p
-    p.close()
+def procs(tmp_path):
+    launcher = Launcher(tmp_path / "roslog")
+    yield Recording(launcher)
+    launcher.close()
 
 
-sys.path.insert(0, str(HERE))  # synthetic.py and publisher.py beside the tests
+sys.path.insert(0, str(HERE))  # synthetic.py beside the tests

@@ -1,16 +1,20 @@
 """Test publisher (a real rclpy process): COUNT samples at RATE Hz of sim time on /clock,
 /rpr/platform_pose and /rpr/joint_states, stamped k / RATE; starts once /rpr/platform_pose
-has a subscriber (the recorder's gate). Prints "started", then the number of samples sent."""
+has a subscriber (the recorder's gate). Prints "started", then, once every subscriber has
+acknowledged every sample (reliable QoS), the number of samples sent; on stderr."""
 import sys
 import time
 
 import rclpy
+from rclpy.duration import Duration
 from geometry_msgs.msg import PoseStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from rpr_flex_ros import topics
 from rpr_flex_ros.nodes import qos
+
+ACK_TIMEOUT = 30.0  # s: a hang guard for a loaded machine, not a measurement
 
 
 def main():
@@ -25,7 +29,7 @@ def main():
         if time.monotonic() > deadline:
             sys.exit("no subscriber on the gate topic within 30 s")
         time.sleep(0.01)
-    print("started", flush=True)
+    print("started", file=sys.stderr, flush=True)
     start = time.monotonic()
     for k in range(count):
         stamp = rclpy.time.Time(nanoseconds=round(k * 1e9 / rate)).to_msg()
@@ -38,8 +42,10 @@ def main():
         j.header.stamp = stamp
         joints.publish(j)
         time.sleep(max(0.0, start + (k + 1) / rate - time.monotonic()))
-    time.sleep(0.5)  # let reliable delivery finish before the participant goes away
-    print(count, flush=True)
+    # the participant must not go away before reliable delivery is done
+    if not all(p.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT)) for p in (clock, pose, joints)):
+        sys.exit(f"samples not acknowledged within {ACK_TIMEOUT} s")
+    print(count, file=sys.stderr, flush=True)
     node.destroy_node()
     rclpy.shutdown()
 

@@ -1,7 +1,5 @@
 """A bag recorded from the real pipeline (recorder, trajectory, simulator processes): every
 sample present, and its analysis equal to the offline model on the same grid."""
-import random
-
 import pytest
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
@@ -23,7 +21,7 @@ def bag(tmp_path_factory):
     path = tmp / "1rpr.mcap"
     with open(tmp / "nodes.log", "w") as log:
         demo.record("1rpr", path, params.load("1rpr").study.window, 1.0,
-                    environment(random.randint(1, 232), tmp / "roslog"), log)
+                    environment(log_dir=tmp / "roslog"), log)
     return path
 
 

@@ -9,6 +9,7 @@ from mcap.reader import make_reader
 from mcap_ros2._dynamic import generate_dynamic
 
 from conftest import RECORDED
+from integration.harness import assert_clean_exit
 from rpr_flex_ros.bag import recover
 from rpr_flex_ros.bag.reader import Bag
 
@@ -16,14 +17,29 @@ N = 1000  # samples per topic at 1 kHz
 
 
 def record(procs, path, count=N, **params):
-    """Recorder + test publisher; SIGINT once the publisher is done -> recorder's exit code."""
+    """Recorder + test publisher; SIGINT once every sample is acknowledged by the recorder's
+    readers (the publisher waits for that) and written to disk -> recorder's exit code."""
     rec = procs.recorder(path, **params)
     pub = procs.publisher(count)
-    out, err = pub.communicate(timeout=60)
-    assert pub.returncode == 0, err
-    assert out.split() == ["started", str(count)]
-    code, _, err = procs.interrupt(rec)
-    return code, err
+    assert_clean_exit(pub)
+    assert pub.stderr.split() == ["started", str(count)]
+    wait_on_disk(path, count)
+    return interrupt(rec)
+
+
+def interrupt(proc):
+    """SIGINT (a clean stop) -> (exit code, stderr)."""
+    proc.signal(signal.SIGINT)
+    return proc.wait(), proc.stderr
+
+
+def wait_on_disk(path, count):
+    """Until the recorder's periodic flushes have put count samples of each topic on disk
+    (a hang guard of two minutes, not a measurement)."""
+    deadline = time.monotonic() + 120
+    while min(_on_disk(path).values()) < count:
+        assert time.monotonic() < deadline, f"on disk: {_on_disk(path)}"
+        time.sleep(0.05)
 
 
 @pytest.fixture
@@ -80,22 +96,22 @@ def test_sigkill_keeps_what_was_flushed_and_recovers(procs, tmp_path):
     path = tmp_path / "killed.mcap"
     rec = procs.recorder(path, flush_period=0.5)
     pub = procs.publisher(10000)  # 10 s at 1 kHz: still running when the kill comes
-    assert pub.stdout.readline().strip() == "started"
+    pub.wait_for_line("^started$")
     deadline = time.monotonic() + 120  # a hang guard only: the loop ends on the counts
     while min((before := _on_disk(path)).values()) <= 1000:
-        assert pub.poll() is None, "the publisher finished before a second was flushed"
+        assert pub.popen.poll() is None, "the publisher finished before a second was flushed"
         assert time.monotonic() < deadline, f"flushed so far: {before}"
         time.sleep(0.05)
     killed_ns = time.time_ns()
-    rec.send_signal(signal.SIGKILL)
+    rec.signal(signal.SIGKILL)
     rec.wait(timeout=10)
-    pub.wait(timeout=60)
+    pub.wait()
     scan = recover.scan(path)
     assert not scan.complete
     assert all(scan.counts[t] >= before[t] for t in RECORDED), (before, scan.counts)
     print(f"\nSIGKILL lost the last {(killed_ns - scan.last_ns) * 1e-9:.2f} s (wall)")
     out = subprocess.run([sys.executable, "-m", "rpr_flex_ros.cli", "bag", "check", str(path)],
-                         capture_output=True, text=True, env=procs.env, timeout=60)
+                         capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
     assert "TRUNCATED" in out.stdout and "recovered" in out.stdout
     with Bag(tmp_path / "killed.recovered.mcap") as bag:
@@ -109,11 +125,11 @@ def test_replayed_bag_rerecorded_has_equal_payloads(procs, recorded, tmp_path):
     # Payloads only: receive times depend on the machine's load (see the pacing test below).
     again = tmp_path / "again.mcap"
     rec = procs.recorder(again)
-    rep = procs.start("-m", "rpr_flex_ros.cli", "replay", recorded, "--rate", "0.5",
+    rep = procs.start("rpr-flex", "replay", str(recorded), "--rate", "0.5",
                       "--wait-for-subscribers", "1")
-    _, err = rep.communicate(timeout=60)
-    assert rep.returncode == 0, err
-    code, _, err = procs.interrupt(rec)
+    assert_clean_exit(rep)
+    wait_on_disk(again, N)
+    code, err = interrupt(rec)
     assert code == 0, err
     with Bag(recorded) as a, Bag(again) as b:
         for topic in RECORDED:
@@ -133,7 +149,7 @@ class _Clock:
         self.now += max(seconds, 0.0)
 
 
-def test_replay_sends_each_message_at_its_log_time_over_rate(recorded, monkeypatch, ros_env):
+def test_replay_sends_each_message_at_its_log_time_over_rate(recorded, monkeypatch):
     # The pacing itself, without the machine's speed: on a clock that only sleeping moves,
     # message k goes out exactly (log_time_k - log_time_0) / rate after the first.
     from rclpy.publisher import Publisher
@@ -144,7 +160,6 @@ def test_replay_sends_each_message_at_its_log_time_over_rate(recorded, monkeypat
     monkeypatch.setattr(Publisher, "publish",
                         lambda self, msg: (sent.append((self.topic_name, clock.now)),
                                            publish(self, msg)))
-    monkeypatch.setenv("ROS_DOMAIN_ID", ros_env["ROS_DOMAIN_ID"])
     assert replay.replay(recorded, rate=0.5) == 3 * N
     with Bag(recorded) as bag:
         logs = [r.log_time for r in bag.raw(RECORDED)]
@@ -155,15 +170,14 @@ def test_replay_sends_each_message_at_its_log_time_over_rate(recorded, monkeypat
 
 def test_unwritable_output_is_a_clear_startup_error(procs, tmp_path):
     rec = procs.recorder(tmp_path / "missing" / "x.mcap")
-    _, err = rec.communicate(timeout=30)
-    assert rec.returncode == 2
-    assert "does not exist" in err and "Traceback" not in err
+    assert_clean_exit(rec, 2)
+    assert "does not exist" in rec.stderr
 
 
 def test_existing_bag_is_not_overwritten(procs, tmp_path):
     path = tmp_path / "keep.mcap"
     path.write_bytes(b"old")
     rec = procs.recorder(path)
-    _, err = rec.communicate(timeout=30)
-    assert rec.returncode == 2 and "already exists" in err
+    assert_clean_exit(rec, 2)
+    assert "already exists" in rec.stderr
     assert path.read_bytes() == b"old"

@@ -1,13 +1,12 @@
 """Real node processes on an isolated DDS domain (shared notes/ros2_wheels.md): start them,
-await their log lines, read what the probe recorded. Used by the tests and the benchmark."""
+await their log lines, read what the probe recorded. The one harness of every real-process
+test (integration, bag, jazzy) and of the benchmarks."""
 from __future__ import annotations
 
-import itertools
 import json
 import os
 import pickle
 import queue
-import random
 import re
 import signal
 import subprocess
@@ -20,25 +19,17 @@ from rclpy.serialization import deserialize_message
 
 from rpr_flex_ros import topics
 from rpr_flex_ros.nodes import messages
-from rpr_flex_ros.ros_env import ros_env
+from rpr_flex_ros.ros_env import Domain, ros_env
 
 ROOT = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
 SCRIPTS = {"probe": Path(__file__).with_name("probe.py"),      # records topics
            "control": Path(__file__).with_name("control.py"),  # calls the control services
-           "commander": Path(__file__).with_name("commander.py")}  # sends effort commands
+           "commander": Path(__file__).with_name("commander.py"),  # sends effort commands
+           "publisher": ROOT / "test" / "bag" / "publisher.py"}  # sends samples to record
 # the Jazzy tools installer: ../shared/jazzy beside the clone (CI has it), or $RPR_JAZZY_TOOLS
 SHARED_JAZZY = Path(os.environ.get("RPR_JAZZY_TOOLS") or ROOT.parent / "shared" / "jazzy")
 START_TIMEOUT = 60.0  # s: node start-up (~1 s) with generous room for a loaded 2-core machine
-# Domain ids: a random start (another suite may run on this machine) stepped per test.
-_DOMAINS = itertools.count(random.SystemRandom().randrange(1, 233))
-
-
-def process_env(log_dir: Path) -> dict:
-    """Environment of one test's processes: a domain of their own, localhost only."""
-    return ros_env(next(_DOMAINS) % 232 + 1, log_dir)
-
-
 class Proc:
     """A child process whose stderr is read by a thread, so lines can be awaited (stdout
     too with merged=True: `ros2 launch` prints its nodes' logs there). group=True: a
@@ -141,13 +132,15 @@ def jazzy_env(env: dict) -> tuple[str, dict]:
 
 
 class Launcher:
-    """start(exe, *args, **params) -> Proc on one domain; close() stops what is still up.
+    """start(exe, *args, **params) -> Proc on a domain of their own (a Domain, held until
+    close()); close() stops what is still up.
     args are the program's own arguments, params ROS parameters (a list: a string array).
     exe: a console script of the project venv, or a test script (SCRIPTS). With jazzy=True
     every process runs in the Jazzy venv (jazzy_env), nodes as `python -m ...nodes.start`."""
 
     def __init__(self, log_dir: Path, jazzy: bool = False) -> None:
-        self.env = process_env(log_dir)
+        self.domain = Domain()
+        self.env = ros_env(self.domain.id, log_dir)
         self.python = sys.executable
         if jazzy:
             self.python, self.env = jazzy_env(self.env)
@@ -169,6 +162,7 @@ class Launcher:
     def close(self) -> None:
         for proc in self.procs:
             proc.kill()
+        self.domain.release()
 
 
 def stamp_ns(msg) -> int:

@@ -5,7 +5,7 @@ an entity the node's close() destroyed. The node here has one timer whose callba
 import subprocess
 import sys
 
-from .harness import process_env
+from rpr_flex_ros.ros_env import ros_env
 
 SCRIPT = """
 import gc, sys, threading, time
@@ -41,7 +41,7 @@ print(f"published {len(published)}", file=sys.stderr)
 
 
 def test_close_waits_for_the_running_callback(tmp_path):
-    done = subprocess.run([sys.executable, "-c", SCRIPT], env=process_env(tmp_path),
+    done = subprocess.run([sys.executable, "-c", SCRIPT], env=ros_env(log_dir=tmp_path),
                           capture_output=True, text=True, timeout=60)
     assert done.returncode == 0, done.stderr
     # the callback running at close() finished with its publish, before the node was gone

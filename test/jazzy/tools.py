@@ -7,9 +7,9 @@ import sys
 import time
 from pathlib import Path
 
-from rpr_flex_ros.ros_env import ros_env
+from rpr_flex_ros.ros_env import Domain, ros_env
 
-from integration.harness import SCRIPTS, Proc, process_env
+from integration.harness import SCRIPTS, Proc
 
 # of the test process's ROS settings (harness), those the tools' processes take over
 ROS_KEYS = ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_DOMAIN_ID", "FASTRTPS_DEFAULT_PROFILES_FILE",
@@ -24,7 +24,8 @@ class Jazzy:
 
     def __init__(self, install_env: dict, tmp: Path) -> None:
         self.log_dir = tmp / "roslog"
-        ros = process_env(self.log_dir)
+        self.domain = Domain()
+        ros = ros_env(self.domain.id, self.log_dir)
         self.env = dict(install_env, **{k: ros[k] for k in ROS_KEYS})
         self.env.pop("RMW_IMPLEMENTATION", None)
         self.procs: list[Proc] = []
@@ -53,6 +54,7 @@ class Jazzy:
     def close(self) -> None:
         for proc in self.procs:
             proc.kill()
+        self.domain.release()
 
 
 def rates(proc: Proc) -> list[float]:
@@ -69,3 +71,15 @@ def rate(proc: Proc, index: int, timeout: float = TIMEOUT) -> float:
             raise AssertionError(f"no rate report {index} from ros2 topic hz:\n{proc.stderr}")
         time.sleep(0.05)
     return got[index]
+
+
+def paced_rate(proc: Proc, want: float, tolerance: float, first: int = 0,
+               timeout: float = TIMEOUT) -> float:
+    """The first figure of `ros2 topic hz` from the first-th on that lies within tolerance
+    (relative) of want, Hz, waiting for it: AssertionError (rate) if none comes in timeout."""
+    deadline = time.monotonic() + timeout
+    index = first
+    while abs((got := rate(proc, index, max(deadline - time.monotonic(), 0.0))) - want) \
+            > tolerance * want:
+        index += 1
+    return got
