@@ -11,7 +11,7 @@ export FASTRTPS_DEFAULT_PROFILES_FILE := $(CURDIR)/msg_config/fast_announce.xml
 export ROS_LOG_DIR ?= $(CURDIR)/log/ros
 unexport RMW_IMPLEMENTATION
 
-.PHONY: setup demo closedloop test bench clean
+.PHONY: setup demo closedloop test test-quick lint bench clean
 
 setup: $(STAMP)
 
@@ -33,6 +33,15 @@ closedloop: setup
 
 test: setup
 	$(BIN)/python -m pytest -q test
+
+# The quick tier (about a minute on a quiet machine): physics and CLI, no ROS process, no
+# long run (pytest markers ros and slow, setup.cfg).
+test-quick: setup
+	$(BIN)/python -m pytest -q -m "not ros and not slow" test
+
+# pyflakes, pycodestyle and PEP 257 docstrings (ruff.toml).
+lint: setup
+	$(BIN)/ruff check .
 
 # The Exudyn baseline lives in its own venv (never mixed with the project's).
 EXU_VENV ?= .venv-exudyn

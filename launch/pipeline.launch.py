@@ -234,6 +234,7 @@ def _nodes(context):
 
 
 def generate_launch_description():
+    """The pipeline's launch arguments and the nodes they start (ros2 launch's entry point)."""
     return LaunchDescription(
         [DeclareLaunchArgument(name, default_value=default, description=text)
          for name, (default, text) in ARGUMENTS.items()] + [OpaqueFunction(function=_nodes)])

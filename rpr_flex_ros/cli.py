@@ -19,6 +19,7 @@ class Parser(argparse.ArgumentParser):
     """Usage errors in one line (the standard of the package), exit 2; subparsers inherit it."""
 
     def error(self, message: str):
+        """Print the one-line usage error and exit 2."""
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
@@ -30,6 +31,7 @@ def _stdout_closed() -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run `rpr-flex` with argv (default: the command line); the exit code."""
     parser = Parser(
         prog="rpr-flex", description="Flexible-link n-RPR manipulators: simulate, compare, analyse.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")

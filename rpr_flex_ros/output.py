@@ -162,11 +162,13 @@ def open_output(path, mode: str = "w"):
 
 
 def write_text(path, text: str) -> None:
+    """Write text to path (open_output: never half a file over the old one)."""
     with open_output(path, "w") as fh:
         fh.write(text)
 
 
 def write_bytes(path, data: bytes) -> None:
+    """Write bytes to path (open_output: never half a file over the old one)."""
     with open_output(path, "wb") as fh:
         fh.write(data)
 

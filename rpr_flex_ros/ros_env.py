@@ -50,6 +50,7 @@ class Domain:
         return self._fd is not None
 
     def release(self) -> None:
+        """Let the id go (another process may claim it from now)."""
         if self._fd is not None:
             os.close(self._fd)
             self._fd = None

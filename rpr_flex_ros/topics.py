@@ -39,6 +39,7 @@ EFFORT_QOS = Qos(depth=100)
 
 @dataclass(frozen=True)
 class Topic:
+    """One topic of the contract: name, type, what it carries, QoS."""
     name: str
     type: str  # ROS 2 type name, pkg/msg/Type
     description: str
@@ -132,6 +133,7 @@ PARAMETER_EVENTS = Topic("/parameter_events", "rcl_interfaces/msg/ParameterEvent
 
 
 def link_names(n: int) -> list[str]:
+    """Names in /rpr/tip_deflection: link_1..link_n."""
     return [f"link_{i}" for i in range(1, n + 1)]
 
 

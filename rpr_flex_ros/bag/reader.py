@@ -30,6 +30,7 @@ READ_ERRORS = CHUNK_ERRORS + (IndexError, KeyError, NotImplementedError)  # + CD
 
 @dataclass(frozen=True)
 class Raw:
+    """One recorded message: topic, type name, receive and stamp times, CDR bytes."""
     topic: str
     type: str
     log_time: int      # ns, receive time
@@ -93,6 +94,7 @@ class Bag:
                 raise BagError(f"{self.path}: topic {quote(ch.topic)} has no schema record")
 
     def close(self) -> None:
+        """Close the file."""
         self._file.close()
 
     def __enter__(self):
@@ -114,6 +116,7 @@ class Bag:
 
     @property
     def counts(self) -> dict[str, int]:
+        """Messages per topic, from the summary's statistics."""
         s = self.summary
         stats = s.statistics.channel_message_counts if s.statistics else {}
         out: dict[str, int] = {}
@@ -122,6 +125,7 @@ class Bag:
         return out
 
     def metadata(self) -> dict[str, dict[str, str]]:
+        """Every metadata record, name -> {key: value}."""
         try:
             return {m.name: dict(m.metadata) for m in self._reader.iter_metadata()}
         except READ_ERRORS as exc:

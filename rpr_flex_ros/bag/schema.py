@@ -1,4 +1,4 @@
-"""ros2msg schema texts and type hashes in rosbag2's layout, from the installed .msg files.
+r"""ros2msg schema texts and type hashes in rosbag2's layout, from the installed .msg files.
 
 The layout is the one of rosbag2_storage_mcap's message definition cache: the root .msg text,
 then for every dependency not yet written, depth-first in sorted order,
@@ -57,6 +57,7 @@ def _share_file(pkg: str, name: str, suffix: str) -> Path:
 
 @lru_cache(maxsize=None)
 def msg_text(pkg: str, name: str) -> str:
+    """The text of the installed message definition pkg/msg/name.msg."""
     return _share_file(pkg, name, ".msg").read_text()
 
 

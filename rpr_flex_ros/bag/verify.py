@@ -45,17 +45,20 @@ class Fault:
     problem: str
 
     def describe(self, origin_ns: int | None) -> str:
+        """One line: where the chunk is, which log times it held (from origin_ns), why refused."""
         t0 = origin_ns if origin_ns is not None else self.start_ns
         return (f"chunk at byte {self.offset} (messages logged {(self.start_ns - t0) * 1e-9:.3f}"
                 f"..{(self.end_ns - t0) * 1e-9:.3f} s into the bag) {self.problem}")
 
     def as_dict(self) -> dict:
+        """The fault as plain data (JSON)."""
         return {"offset": self.offset, "start_ns": self.start_ns, "end_ns": self.end_ns,
                 "problem": self.problem}
 
 
 @dataclass
 class Scan:
+    """What a scan of an MCAP file found: completeness, counts, times and damage."""
     path: Path
     size: int
     complete: bool = False          # footer read: summary and indexes present
@@ -80,6 +83,7 @@ class Scan:
 
     @property
     def messages(self) -> int:
+        """Messages read, all topics."""
         return sum(self.counts.values())
 
     @property
@@ -123,6 +127,7 @@ class Scan:
         return self.complete and not self.error and not self.damage
 
     def as_dict(self) -> dict:
+        """The scan as plain data (JSON, `rpr-flex bag check --format json`)."""
         span = (self.last_ns - self.first_ns) * 1e-9 if self.messages else 0.0
         return {"path": str(self.path), "bytes": self.size, "complete": self.complete,
                 "intact": self.intact, "error": self.error, "profile": self.profile,

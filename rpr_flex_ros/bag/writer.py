@@ -107,6 +107,7 @@ class _Counted:
 
 @dataclass
 class Channel:
+    """One topic of the bag: channel id, name, type, offered QoS and messages written."""
     id: int
     topic: str
     type: str
@@ -195,6 +196,7 @@ class BagWriter:
         return ""
 
     def add_metadata(self, name: str, data: dict[str, str]) -> None:
+        """Add a metadata record (values as strings), flushed at once."""
         self._io(lambda: (self._mcap.add_metadata(name, {k: str(v) for k, v in data.items()}),
                           self._file.flush()))
 
@@ -245,6 +247,7 @@ class BagWriter:
 
     @property
     def message_count(self) -> int:
+        """Messages written, all topics."""
         return sum(ch.count for ch in self.channels.values())
 
     def rosbag2_metadata(self) -> str:

@@ -25,8 +25,10 @@ def add_model_args(parser: argparse.ArgumentParser, manipulator: bool = True) ->
 
 
 def overrides_from_args(args) -> dict:
+    """The --set KEY=VALUE options as {dotted key: value}."""
     return dict(schema.parse_override(text) for text in args.overrides)
 
 
 def model_from_args(args, manipulator: str | None = None) -> params.Manipulator:
+    """The validated manipulator of the shared model options (-m, --set, --modes)."""
     return params.load(manipulator or args.manipulator, overrides_from_args(args), args.modes)

@@ -12,6 +12,7 @@ from .argtypes import number, path
 
 
 def register(sub) -> None:
+    """Add the `analyze` subcommand to the parser."""
     p = sub.add_parser("analyze", help="error analysis of recorded bags (no ROS needed)",
                        **examples("rpr-flex analyze bags/1rpr.mcap bags/3rpr.mcap --format json",
                                   "rpr-flex analyze bags/3rpr.mcap --report out/analysis/report.md"))
@@ -49,6 +50,7 @@ def report(runs, results, report_path, plots_dir, *, title, intro, offline=None,
 
 
 def run(args) -> int:
+    """Analyse the bags; print the table (or JSON), write plots and report if asked."""
     from ..study import analysis
     from ..study.report import actuation_line, closed_loop_table, table
     runs, results = analysis.analyze(args.bags, args.window)

@@ -11,6 +11,7 @@ from .argtypes import path as path_arg
 
 
 def register(sub) -> None:
+    """Add the `bag` subcommand (verb check) to the parser."""
     p = sub.add_parser("bag", help="inspect and recover MCAP bags")
     verbs = p.add_subparsers(dest="verb", required=True, metavar="VERB")
     c = verbs.add_parser("check", help="report a bag's contents and verify its CRCs; recover "
@@ -27,6 +28,7 @@ def register(sub) -> None:
 
 
 def describe(info: dict) -> str:
+    """The human-readable state of a scanned bag (bag check's text output)."""
     if info["intact"]:
         state = f"complete (summary and indexes present), {info['chunks']} chunks, CRCs verified"
     elif info["complete"] and not info["error"]:
@@ -47,6 +49,7 @@ def describe(info: dict) -> str:
 
 
 def check(args) -> int:
+    """`rpr-flex bag check`: scan a bag, print its state, recover a damaged one."""
     from ..bag import recover
     path = Path(args.file)
     result = recover.scan(path)

@@ -46,6 +46,7 @@ SETTLE = 1.0           # s after the simulator's end for the last references to 
 
 
 def register(sub) -> None:
+    """Add the `closedloop` subcommand to the parser."""
     p = sub.add_parser("closedloop", help="the closed-loop study through the ROS nodes "
                        "(lockstep): bags, report, table",
                        **examples("rpr-flex closedloop --manipulators 1rpr --laws pd "
@@ -67,6 +68,7 @@ def register(sub) -> None:
 
 
 def overrides(args) -> list[str]:
+    """The stop-and-hold overrides of the run (trajectory.stop_time, stop_duration)."""
     return [f"trajectory.stop_time={args.stop_time!r}",
             f"trajectory.stop_duration={args.stop_duration!r}"]
 
@@ -151,6 +153,7 @@ def largest_difference(a: dict, b: dict) -> float:
 
 
 def run(args) -> int:
+    """Record every case through the nodes, check it against the offline loop, report."""
     from ..study import analysis
     from ..study.report import closed_loop_markdown, closed_loop_table
     from ..model import params

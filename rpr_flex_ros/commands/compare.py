@@ -10,6 +10,7 @@ from .argtypes import number
 
 
 def register(sub) -> None:
+    """Add the `compare` subcommand to the parser."""
     p = sub.add_parser("compare", help="the paper's study: 1-, 2-, 3-RPR side by side",
                        **examples("rpr-flex compare",
                                   "rpr-flex compare --set trajectory.frequency=5 --format json"))
@@ -23,6 +24,7 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
+    """Run the paper's study offline; print the table beside the paper (or JSON)."""
     from ..model import params
     from ..model.solver import check_samples
     from ..study import paper

@@ -24,6 +24,7 @@ RUN_TIMEOUT = 120.0     # s for one simulated run of 100 ms (the model compiles 
 
 
 def register(sub) -> None:
+    """Add the `demo` subcommand to the parser."""
     p = sub.add_parser("demo", help="the study through the ROS pipeline: bags, report, table",
                        **examples("rpr-flex demo --output out/demo"))
     p.add_argument("--output", "-o", type=path, default=DEFAULT_OUTPUT, metavar="DIR",
@@ -86,6 +87,7 @@ def record(name: str, bag: Path, window: float, rtf: float, env: dict, log) -> N
 
 
 def run(args) -> int:
+    """Record the three manipulators through the pipeline, analyse, report, check."""
     from ..study import analysis
     from ..study import paper
     from ..study.report import table

@@ -8,6 +8,7 @@ from .argtypes import integer, number
 
 
 def register(sub) -> None:
+    """Add the `modes` subcommand to the parser."""
     p = sub.add_parser("modes", help="natural frequencies at a pose, driven coordinates locked",
                        **examples("rpr-flex modes -m 3rpr --pose 0 0 0.785 --count 3",
                                   "rpr-flex modes -m 1rpr --format json"))
@@ -20,6 +21,7 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
+    """Print the natural frequencies at the pose (default: the trajectory's start)."""
     from ..model.minimal import natural_frequencies, start_pose
     m = model_from_args(args)
     pose = [float(v) for v in (start_pose(m) if args.pose is None else args.pose)]

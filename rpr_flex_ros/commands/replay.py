@@ -18,6 +18,7 @@ def package(text: str) -> str:
 
 
 def register(sub) -> None:
+    """Add the `replay` subcommand to the parser."""
     p = sub.add_parser("replay", help="republish a bag's messages (and its /clock) over ROS",
                        **examples("rpr-flex replay bags/3rpr.mcap --rate 2 "
                                   "--topics /rpr/platform_pose /clock"))
@@ -34,6 +35,7 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
+    """Replay the bag over ROS; say how many messages went out."""
     from ..nodes.replay import replay
     sent = replay(args.bag, rate=args.rate, topics=args.topics, loop=args.loop,
                   wait_for_subscribers=args.wait_for_subscribers,

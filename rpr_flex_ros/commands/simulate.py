@@ -15,6 +15,7 @@ from .argtypes import number, path
 
 
 def register(sub) -> None:
+    """Add the `simulate` subcommand to the parser."""
     p = sub.add_parser("simulate", help="simulate one manipulator and write a CSV time series",
                        **examples("rpr-flex simulate -m 1rpr --duration 0.05 -o run.csv",
                                   "rpr-flex simulate -m 2rpr --set link.diameter=0.012 "
@@ -66,6 +67,7 @@ def columns(res) -> tuple[list[str], np.ndarray]:
 
 
 def write_csv(path: str, res) -> None:
+    """Write the run's time series (simulate's columns) as CSV to path."""
     names, data = columns(res)
     if not np.all(np.isfinite(data)):
         raise RprFlexError("refusing to write non-finite values")  # the solver raises first
@@ -82,6 +84,7 @@ def _expire(message: str) -> None:
 
 
 def run(args) -> int:
+    """Simulate one manipulator (prescribed, or closed loop with --controller)."""
     from ..model.solver import simulate
     from ..study.paper import result_metrics
     if args.output:

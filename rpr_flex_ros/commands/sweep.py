@@ -9,6 +9,7 @@ from .argtypes import integer, path, scheduler
 
 
 def register(sub) -> None:
+    """Add the `sweep` subcommand to the parser."""
     p = sub.add_parser("sweep", help="run a parameter sweep from a SPEC YAML (local pool or Dask)",
                        **examples("rpr-flex sweep msg_config/studies/quick.yaml --report",
                                   "rpr-flex sweep msg_config/studies/quick.yaml --resume"))
@@ -28,6 +29,7 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
+    """Check the SPEC, run its points (pool or Dask), store them, report if asked."""
     from ..sweep import runner, spec as spec_mod
     spec = spec_mod.load(args.spec)
     runner.check_workers(args.workers)

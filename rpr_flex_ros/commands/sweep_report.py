@@ -8,6 +8,7 @@ from .argtypes import path
 
 
 def register(sub) -> None:
+    """Add the `sweep-report` subcommand to the parser."""
     p = sub.add_parser("sweep-report", help="PNG figures and summary.md of a finished sweep",
                        **examples("rpr-flex sweep-report out/sweeps/quick"))
     p.add_argument("directory", type=path, metavar="DIR", help="the sweep's --output directory")
@@ -17,6 +18,7 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
+    """Write the figures and summary.md of a finished sweep."""
     from ..sweep import report
     target = args.output or f"{args.directory}/report"
     files = report.write(args.directory, target)

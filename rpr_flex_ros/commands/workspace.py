@@ -10,6 +10,7 @@ from .argtypes import image, number
 
 
 def register(sub) -> None:
+    """Add the `workspace` subcommand to the parser."""
     p = sub.add_parser("workspace", help="reachable workspace of a manipulator (Figs 4, 5)",
                        **examples("rpr-flex workspace -m 3rpr --plot workspace.png",
                                   "rpr-flex workspace -m 1rpr --orientation 0 --format json"))
@@ -23,6 +24,8 @@ def register(sub) -> None:
 
 
 def summary(m, orientation: float, resolution: float) -> dict:
+    """Radii, sampled and geometric workspace areas at one orientation, and whether the circle
+    stays inside."""
     from ..model.kinematics import geometric_radii, workspace_grid
     from ..model.trajectory import reference
     xs, ys, exact, geometric = workspace_grid(m, orientation, resolution)
@@ -41,6 +44,7 @@ def summary(m, orientation: float, resolution: float) -> dict:
 
 
 def run(args) -> int:
+    """Print the workspace summary (or JSON); draw it if asked."""
     m = model_from_args(args)
     phi = m.trajectory.orientation if args.orientation is None else args.orientation
     s = summary(m, phi, args.resolution)

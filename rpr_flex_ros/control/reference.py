@@ -131,6 +131,7 @@ class Table:
 
     @property
     def plan(self) -> Plan:
+        """The plan the table's terms come from."""
         return self._plan
 
     @plan.setter

@@ -26,6 +26,7 @@ class Layout:
 
     @property
     def size(self) -> int:
+        """Length of X: 2n + 3 rigid coordinates and n r modal ones."""
         return 2 * self.n + 3 + self.n * self.r
 
     @property
@@ -40,10 +41,12 @@ class Layout:
 
     @property
     def constraints(self) -> int:
+        """Constraint rows: 2n closure rows and the driving ones."""
         return 2 * self.n + self.driving
 
     @property
     def closure_rows(self) -> slice:
+        """Rows of the closure constraints, Eqs (18)-(19)."""
         return slice(0, 2 * self.n)
 
     @property
@@ -54,16 +57,20 @@ class Layout:
         return slice(2 * self.n, 2 * self.n + self.driving)
 
     def rho(self, i: int) -> int:
+        """Index of rho_(i+1) in X (chain i, 0-based)."""
         return i
 
     def theta(self, i: int) -> int:
+        """Index of theta_(i+1) in X (chain i, 0-based)."""
         return self.n + i
 
     @property
     def platform(self) -> slice:
+        """x_p, y_p, phi_p in X."""
         return slice(2 * self.n, 2 * self.n + 3)
 
     def eta(self, i: int) -> slice:
+        """eta_(i+1)1..eta_(i+1)r of link i (0-based) in X."""
         start = 2 * self.n + 3 + i * self.r
         return slice(start, start + self.r)
 

@@ -45,6 +45,7 @@ def alpha_root(j: int) -> float:
 
 
 def alphas(r: int) -> np.ndarray:
+    """The first r roots alpha_j of the cantilever's frequency equation, Eq (9)."""
     return np.array([alpha_root(j) for j in range(1, r + 1)])
 
 

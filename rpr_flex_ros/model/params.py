@@ -53,6 +53,7 @@ class Link:
 
     @property
     def area(self) -> float:
+        """Cross-section pi d^2 / 4, m^2."""
         return math.pi * self.diameter ** 2 / 4.0
 
     @property
@@ -88,6 +89,7 @@ class Platform:
 
     @property
     def attachment_radius(self) -> float:
+        """r_PC = b / sqrt(3), m: distance from P to each attachment point C_i."""
         return self.side / math.sqrt(3.0)
 
 
@@ -119,6 +121,7 @@ class Trajectory:
 
     @property
     def centre_xy(self) -> tuple[float, float]:
+        """The circle centre in effect: the one set, else Eq (22)'s (-R, 0)."""
         return self.centre if self.centre is not None else (-self.radius, 0.0)
 
 
@@ -243,10 +246,12 @@ class Manipulator:
 
     @property
     def n(self) -> int:
+        """Number of chains."""
         return len(self.chains)
 
     @property
     def r(self) -> int:
+        """Assumed modes per link."""
         return self.model.modes
 
     @property
@@ -262,9 +267,11 @@ class Manipulator:
 
     @property
     def effort_mode(self) -> bool:
+        """Whether the actuated joints take efforts (actuation.mode = effort)."""
         return self.actuation.mode == "effort"
 
     def replace(self, **changes) -> "Manipulator":
+        """A copy with the given parts replaced (not re-validated: for validated parts)."""
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict:

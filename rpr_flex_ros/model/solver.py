@@ -63,6 +63,7 @@ class Result:
 
     @property
     def layout(self) -> Layout:
+        """Where every coordinate and constraint row of the run sits."""
         return layout_of(self.manipulator)
 
     @property
@@ -72,6 +73,7 @@ class Result:
 
     @property
     def tip_rate(self) -> np.ndarray:
+        """Rates of the link tip deflections w_i(l), m/s."""
         return tip_deflections(self.manipulator, self.xd)
 
     @property
@@ -99,10 +101,12 @@ class Result:
                 else self.multipliers[:, self.layout.driving_rows])
 
     def energy(self) -> np.ndarray:
+        """Energy T + V (Eqs 14, 15), J, at every output time."""
         p = Packed(self.manipulator)
         return np.array([energy(p, np.concatenate([a, b])) for a, b in zip(self.x, self.xd)])
 
     def window(self, t_end: float) -> "Result":
+        """The run up to t_end (its first rows: same grid, same start)."""
         keep = self.t <= t_end + 1e-12
         cut = lambda a: None if a is None else a[keep]
         return Result(self.manipulator, self.t[keep], self.x[keep], self.xd[keep],
@@ -308,6 +312,7 @@ class Simulation:
         return f"integration failed after t = {t:.6g} s: {text}"
 
     def energy(self) -> float:
+        """Energy T + V (Eqs 14, 15), J, of the current state."""
         return float(energy(self.packed, self.y))
 
 

@@ -61,6 +61,7 @@ def _gain_specs(cls) -> tuple:
 
 
 class ControllerNode(Node):
+    """controller_node: a control law between /rpr/joint_states and /rpr/effort_command."""
     def __init__(self) -> None:
         super().__init__(NAME)
         log = self.get_logger()
@@ -207,6 +208,7 @@ class ControllerNode(Node):
             self.lock.release()
 
     def run(self, stop: Stop, spinner: process.Spinner) -> None:
+        """Spin until stop; the law answers each state in its callback."""
         spinner.start()
         self.get_logger().info(f"{self.m.name}: controller {self.name} on "
                                f"{', '.join(self.m.actuated)} at {self.rate:g} Hz, reading "

@@ -20,6 +20,7 @@ RTF_TOLERANCE = 0.05  # achieved below (1 - this) x target is WARN: pacing sleep
 
 
 class Monitor:
+    """The simulator's /diagnostics status: real-time factor achieved, step cost, state."""
     def __init__(self, name: str, target_rtf: float) -> None:
         self.name = name
         self.target = target_rtf
@@ -73,6 +74,7 @@ class Monitor:
         return self._array(stamp, level, message, values)
 
     def fault(self, message: str, stamp) -> DiagnosticArray:
+        """An ERROR status naming the fault, with the last sample's figures."""
         with self._lock:
             values = {"state": "fault", "samples_published": str(self._samples),
                       "sim_time_s": f"{self._t:.6f}"}

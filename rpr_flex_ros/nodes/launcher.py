@@ -39,12 +39,14 @@ def namespace_args(namespace: str) -> list[str]:
 
 
 def how(name: str, code: int) -> str:
+    """How a node process ended, in words (exit code or the signal that killed it)."""
     if code < 0:
         return f"{name}_node was killed by {signal.Signals(-code).name}"
     return f"{name}_node exited {code}"
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Start the pipeline's nodes as processes, supervise them, stop them together."""
     argv = sys.argv[1:] if argv is None else argv
     split = argv.index("--ros-args") if "--ros-args" in argv else len(argv)
     parser = argparse.ArgumentParser(prog="python -m rpr_flex_ros.nodes.launcher",

@@ -49,10 +49,12 @@ def sample_ns(k: int, rate: float) -> int:
 
 
 def sample_index(t_ns: int, rate: float) -> int:
+    """Index k of the sample at t_ns on the grid t_k = k / rate."""
     return round(t_ns * rate / NS)
 
 
 def time_msg(t_ns: int) -> Time:
+    """A builtin_interfaces/Time of t_ns."""
     stamp = Time()
     _stamp(stamp, t_ns)
     return stamp
@@ -85,11 +87,13 @@ def _doubles(values) -> array.array:
 
 
 def set_clock(msg: Clock, t_ns: int) -> Clock:
+    """msg refilled for sim time t_ns."""
     _stamp(msg.clock, t_ns)
     return msg
 
 
 def set_joint_state(msg: JointState, t_ns: int, position, velocity, effort=None) -> JointState:
+    """msg refilled with the sample at t_ns (effort: where it is set)."""
     _stamp(msg.header.stamp, t_ns)
     msg.position, msg.velocity = _doubles(position), _doubles(velocity)
     if effort is not None:
@@ -113,6 +117,7 @@ def set_pose(msg: PoseStamped, t_ns: int, x: float, y: float, phi: float) -> Pos
 
 
 def yaw(msg: PoseStamped) -> float:
+    """phi_p (rad) of a planar pose: the yaw of its quaternion."""
     q = msg.pose.orientation
     return 2.0 * math.atan2(q.z, q.w)
 

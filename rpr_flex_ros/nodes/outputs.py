@@ -14,6 +14,7 @@ from . import messages, qos
 
 
 class SampleOutputs:
+    """The state topics' publishers and messages, and how a sample fills them."""
     def __init__(self, node, m, rate: float) -> None:
         self.m, self.rate = m, rate
         lay = Layout(m.n, m.r)  # where each published joint sits in X, found once
@@ -32,6 +33,7 @@ class SampleOutputs:
             self.effort_slots = [lay.joint_names.index(j) for j in m.actuated]
 
     def set_marker_rate(self, rate: float) -> None:
+        """Markers on every round(publish_rate / rate)-th sample (rate 0: none)."""
         self.marker_every = max(1, round(self.rate / rate)) if rate > 0 else 0
 
     def check(self, k: int, res: Result) -> None:
@@ -42,6 +44,7 @@ class SampleOutputs:
                                    "published for it")
 
     def clock(self, t_ns: int) -> None:
+        """Publish /clock at t_ns."""
         self.pub[topics.CLOCK].publish(messages.set_clock(self.msg[topics.CLOCK], t_ns))
 
     def publish(self, k: int, res: Result, clock: bool = True) -> None:

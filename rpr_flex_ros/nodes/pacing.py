@@ -17,6 +17,8 @@ MAX_REAL_TIME_FACTOR = 1000.0
 
 
 class Pacer:
+    """Wall-clock pacing of the samples at real_time_factor rtf (0: unpaced), re-anchored when rtf
+    changes."""
     def __init__(self, rate: float, rtf: float) -> None:
         self.rate = rate
         self.rtf = rtf          # target; set from another thread (a parameter callback)

@@ -56,6 +56,7 @@ class Spec:
     dynamic: bool = False
 
     def descriptor(self, default=None) -> ParameterDescriptor:
+        """The ROS descriptor: description with unit and live/fixed, range, choices."""
         unit = "" if self.unit == "-" else f" [{self.unit}]"
         when = " Live: may be set at run time." if self.live else f" Fixed: {self.fixed}."
         d = ParameterDescriptor(name=self.name, description=self.description + unit + when,
@@ -75,6 +76,7 @@ class Spec:
         return d
 
     def limits(self) -> str:
+        """The allowed values in words, for error messages."""
         if self.choices:
             return "one of " + ", ".join(self.choices)
         unit = "" if self.unit == "-" else f" {self.unit}"

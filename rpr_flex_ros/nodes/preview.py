@@ -35,6 +35,7 @@ def identity(m) -> tuple[str, str]:
 
 
 class Preview:
+    """The drive preview points the simulator has received (/rpr/actuator_command), by time."""
     def __init__(self) -> None:
         self._times: list[int] = []  # ns, sorted
         self._samples: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
@@ -66,6 +67,7 @@ class Preview:
             self._changed.notify_all()
 
     def span_ns(self) -> tuple[int, int] | None:
+        """First and last time held (ns), or None."""
         with self._changed:
             return (self._times[0], self._times[-1]) if self._times else None
 
@@ -86,6 +88,7 @@ class Preview:
             self._spans = [(max(lo, first), hi) for lo, hi in self._spans if hi >= first]
 
     def covers(self, t_ns: int) -> bool:
+        """Whether the points held cover t_ns."""
         with self._changed:
             return self._covers(t_ns)
 

@@ -84,6 +84,7 @@ class Spinner:
         self._thread = threading.Thread(target=self._spin, name="spinner", daemon=True)
 
     def start(self) -> None:
+        """Start spinning in the thread."""
         self._thread.start()
 
     def _spin(self) -> None:

@@ -10,6 +10,7 @@ from .. import topics
 
 @cache
 def profile(q: topics.Qos, subscriber: bool = False) -> QoSProfile:
+    """The rclpy profile of a topic's QoS (the subscriber's depth where it has one)."""
     depth = q.subscriber_depth if subscriber and q.subscriber_depth else q.depth
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
                       reliability=ReliabilityPolicy.RELIABLE if q.reliable
@@ -19,10 +20,12 @@ def profile(q: topics.Qos, subscriber: bool = False) -> QoSProfile:
 
 
 def publisher(topic: topics.Topic) -> QoSProfile:
+    """The publisher profile of a topics.Topic."""
     return profile(topic.qos)
 
 
 def subscriber(topic: topics.Topic) -> QoSProfile:
+    """The subscriber profile of a topics.Topic."""
     return profile(topic.qos, subscriber=True)
 
 

@@ -67,6 +67,7 @@ RECORDER = (
 
 
 class Recorder(Node):
+    """recorder_node: the topic list into one MCAP bag, see the module docstring."""
     def __init__(self):
         super().__init__(NAME)
         p = parameters.declare(self, RECORDER)

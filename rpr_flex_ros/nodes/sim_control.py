@@ -37,6 +37,7 @@ class Control:
 
     @property
     def state(self) -> int:
+        """The current state (PLAYING, PAUSED, ...)."""
         return self._state
 
     @property

@@ -12,6 +12,7 @@ from . import messages, qos
 
 
 class SimulationStateWatch:
+    """The latest /rpr/simulation_state heard, and whether it says paused."""
     def __init__(self, node) -> None:
         self.state: int | None = None  # None: nothing heard from a simulator yet
         self._log = node.get_logger()

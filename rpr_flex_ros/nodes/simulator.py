@@ -39,6 +39,8 @@ LATE_CHECK = 50     # samples between two looks for subscribers that joined afte
 
 
 class SimulatorNode(Node):
+    """simulator_node: the model stepped on the sample grid by a drive source, its state
+    published."""
     # service callbacks block until the loop has done their request (sim_services); a
     # wait-set executor, so that it leaves the effort commands to the loop (nodes.taker)
     executor_class = functools.partial(MultiThreadedExecutor, num_threads=SERVICE_THREADS)
@@ -99,6 +101,7 @@ class SimulatorNode(Node):
     # ------------------------------------------------------------------ main loop
 
     def run(self, stop: Stop, spinner: process.Spinner) -> None:
+        """The sample loop: step, publish, pace, serve the control requests until stop."""
         m = self.m
         spinner.start()
         self.get_logger().info(
@@ -204,6 +207,7 @@ class SimulatorNode(Node):
         self.monitor.sample(k / self.rate, float(res.residual[0]), cpu)
 
     def close(self) -> None:
+        """Destroy the node."""
         self.destroy_node()
 
 

@@ -42,18 +42,22 @@ def _main(node: str, args=None) -> int:
 
 
 def simulator() -> int:
+    """Console script simulator_node."""
     return _main("simulator")
 
 
 def trajectory() -> int:
+    """Console script trajectory_node."""
     return _main("trajectory")
 
 
 def recorder() -> int:
+    """Console script recorder_node."""
     return _main("recorder")
 
 
 def controller() -> int:
+    """Console script controller_node."""
     return _main("controller")
 
 

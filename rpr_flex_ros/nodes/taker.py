@@ -20,12 +20,15 @@ class Unserved(CallbackGroup):
     """A callback group whose entities no executor ever runs."""
 
     def can_execute(self, entity) -> bool:
+        """Never: no executor runs this group's entities."""
         return False
 
     def beginning_execution(self, entity) -> bool:
+        """Never: no executor runs this group's entities."""
         return False
 
     def ending_execution(self, entity) -> None:
+        """Nothing began, so nothing ends."""
         pass
 
 
@@ -42,6 +45,7 @@ class Taker:
 
     @property
     def topic_name(self) -> str:
+        """The subscribed topic's resolved name."""
         return self.sub.topic_name
 
     def take(self, timeout: float) -> list:

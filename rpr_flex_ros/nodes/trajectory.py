@@ -38,6 +38,7 @@ NAME = "trajectory_node"
 
 
 class TrajectoryNode(Node):
+    """trajectory_node: the reference and the drive preview from the manipulator file."""
     def __init__(self) -> None:
         # The preview is defined in simulation time: sim time is not optional here.
         super().__init__(NAME, parameter_overrides=[Parameter("use_sim_time", value=True)])
@@ -142,6 +143,7 @@ class TrajectoryNode(Node):
                                                              self.plan.changes))
 
     def run(self, stop: Stop, spinner: process.Spinner) -> None:
+        """Publish the previews as sim time advances, until stop."""
         c = self.m.trajectory.centre_xy
         self.get_logger().info(
             f"{self.m.name}: circle R = {self.m.trajectory.radius:g} m about "
@@ -180,6 +182,7 @@ class TrajectoryNode(Node):
         self.clock_heard = None
 
     def close(self) -> None:
+        """Destroy the node."""
         self.destroy_node()
 
 

@@ -66,6 +66,7 @@ class Run:
         return float(self.parameters.get("study", {}).get("window", params.Study().window))
 
     def manipulator(self) -> params.Manipulator:
+        """The recorded manipulator (BagError where the bag has no parameters)."""
         if not self.parameters:
             raise BagError(f"{self.bag}: no manipulator parameters recorded (metadata "
                            f"record rpr_flex_ros)")
@@ -109,6 +110,7 @@ class Run:
 
     @property
     def effort_mode(self) -> bool:
+        """Whether the run was in effort mode (recorded actuation.mode)."""
         return self.parameters.get("actuation", {}).get("mode") == "effort"
 
     def actuation(self) -> dict:

@@ -7,6 +7,7 @@ import numpy as np
 
 
 def window_mask(t: np.ndarray, window: float) -> np.ndarray:
+    """The samples inside the window 0 <= t <= window (1e-9 s of rounding allowed)."""
     return t <= window + 1e-9
 
 

@@ -16,6 +16,7 @@ STUDY_RATE = 10_000.0  # Hz: output grid of the offline study (peak under-read <
 
 
 def result_metrics(result: Result, window: float) -> dict:
+    """The figures of a solver Result over 0 <= t <= window (metrics.run_metrics)."""
     return run_metrics(result.t, result.deviation, result.tip_deflection, result.actuator,
                        result.residual, window)
 

@@ -198,8 +198,8 @@ def _cell_edges(centres) -> np.ndarray:
 def crossover_segments(x, y, v, level: float = 1.0) -> list:
     """The outline of the cells below `level` (ratio < 1: the ordering flipped), on every
     side where the neighbour is not below (above, failed, or the map's edge): visible even
-    for a single cell, where a contour of the centres shrinks to a dot.
-    -> [((x0, y0), (x1, y1)), ...]"""
+    for a single cell, where a contour of the centres shrinks to a dot. Returns the edges as
+    [((x0, y0), (x1, y1)), ...]."""
     v = np.asarray(v, float)
     xe, ye = _cell_edges(x), _cell_edges(y)
     below = np.pad(v < level, 1)  # NaN < level is False; the pad is the outside

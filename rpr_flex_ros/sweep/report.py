@@ -52,6 +52,7 @@ class Sweep:
         self.nominal = {k: self._nominal(k) for k in self.axes}
 
     def condition(self, row) -> tuple:
+        """The axis values of a row (hashable), i.e. its operating condition."""
         return tuple(_hashable(row[k]) for k in self.axes)
 
     def _nominal(self, key):
@@ -74,10 +75,12 @@ class Sweep:
         return own if isinstance(own, (int, float, tuple)) and not isinstance(own, bool) else None
 
     def value(self, cond, manipulator, metric=METRIC):
+        """metric of manipulator at condition cond, None where that point failed."""
         row = self.by.get((cond, manipulator))
         return row[metric] if row and row["status"] == "ok" else None
 
     def ratio(self, cond, par, ser, metric=METRIC):
+        """metric of parallel manipulator par over serial ser at cond, None if missing."""
         a, b = self.value(cond, par, metric), self.value(cond, ser, metric)
         return a / b if a is not None and b else None
 
@@ -208,6 +211,7 @@ def _runs(directory: Path) -> list[dict]:
 
 
 def summary_markdown(sw: Sweep, figures: list[str]) -> str:
+    """summary.md of the sweep: its SPEC, the counts, the figures."""
     src = sw.source
     ok = sum(r["status"] == "ok" for r in sw.rows)
     lines = [f"# Sweep `{src.get('name')}`", "", str(src.get("description") or "").strip(), "",

@@ -23,6 +23,7 @@ FLUSH_SECONDS = 1.0  # rows reach disk at least this often: a kill loses no more
 
 
 def default_workers() -> int:
+    """The cores this process may run on."""
     return len(os.sched_getaffinity(0))
 
 

@@ -67,6 +67,7 @@ class Point:
 
 @dataclass(frozen=True)
 class Spec:
+    """A validated sweep: its settings, the expanded points and the SPEC as read."""
     name: str
     description: str
     manipulators: tuple[str, ...]
@@ -81,6 +82,7 @@ class Spec:
 
 
 def task_key(task: Task) -> str:
+    """The key of a task's result in the store: a hash of everything the task computes."""
     text = json.dumps([task.params, task.duration, task.rate, task.window, task.metrics],
                       sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:20]

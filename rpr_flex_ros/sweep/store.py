@@ -109,6 +109,7 @@ class Store:
         self.next_part = len(list((self.dir / PARTS).glob("part-*.parquet")))
 
     def add(self, row: dict) -> None:
+        """Buffer a finished point's row (written at the next flush)."""
         self.buffer.append(row)
         self.done.add(row["key"])
 

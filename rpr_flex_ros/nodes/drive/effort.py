@@ -88,10 +88,12 @@ class EffortSource(DriveSource):
                               qos.subscriber(topics.EFFORT_COMMAND))
 
     def describe(self) -> str:
+        """The source in the node's start-up line: the actuated joints and the sync."""
         sync = "lockstep" if self.lockstep else "free"
         return f"efforts on {', '.join(self.m.actuated)} ({sync})"
 
     def restart(self, reset: bool) -> None:
+        """The run (re)starts at t = 0: no command of the run before is held or awaited."""
         self.inbox.restart(reset)  # no command of the run before is held or awaited
 
     def diagnostics(self) -> dict[str, str]:
@@ -114,6 +116,7 @@ class EffortSource(DriveSource):
 
 
 class Free(EffortSource):
+    """sync free: paced by real_time_factor, the latest command held (zeros once stale)."""
     def __init__(self, node, effort_timeout: float) -> None:
         super().__init__(node)
         self.effort_timeout = effort_timeout
@@ -133,6 +136,7 @@ class Free(EffortSource):
 
 
 class Lockstep(EffortSource):
+    """sync lockstep: t_k published, the command stamped t_k awaited, then [t_k, t_k+1]."""
     lockstep = True
 
     def wait_for_peers(self, stop) -> bool:

@@ -15,10 +15,13 @@ from .source import Command, DriveSource, Halted
 
 
 class Internal(DriveSource):
+    """reference_source internal: the manipulator file's built-in Eq 22 drive."""
     def describe(self) -> str:
+        """The source in the node's start-up line."""
         return "reference internal"
 
     def command(self, k: int, halted: Halted) -> Command:
+        """The built-in drive: nothing to take (the simulation computes it)."""
         return Command()
 
 
@@ -44,6 +47,7 @@ class TopicPreview(DriveSource):
             self._on_command, qos.subscriber(topics.ACTUATOR_COMMAND))
 
     def describe(self) -> str:
+        """The source in the node's start-up line."""
         return "reference topic"
 
     def wait_for_peers(self, stop) -> bool:
@@ -59,12 +63,14 @@ class TopicPreview(DriveSource):
             self.preview.restore(self.first_preview)
 
     def initial(self, halted: Halted) -> Command | None:
+        """The drive at t = 0 from the preview (kept for a reset); None if halted first."""
         command = self._drive(0, halted)
         if command is not None and self.first_preview is None:
             self.first_preview = self.preview.snapshot()
         return command
 
     def command(self, k: int, halted: Halted) -> Command | None:
+        """The drive at t_k+1 from the preview (waited for); None if halted first."""
         return self._drive(k + 1, halted)
 
     def _drive(self, k: int, halted: Halted) -> Command | None:
