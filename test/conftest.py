@@ -10,6 +10,17 @@ from rpr_flex_ros.model.trajectory import reference
 from rpr_flex_ros.ros_env import Domain
 
 
+# Folders whose every test starts real ROS processes (the markers: setup.cfg)
+ROS_FOLDERS = ("integration", "jazzy")
+
+
+def pytest_collection_modifyitems(items):
+    """Mark every test of ROS_FOLDERS `ros` (elsewhere a module or test says it itself)."""
+    for item in items:
+        if item.path.parent.name in ROS_FOLDERS:
+            item.add_marker(pytest.mark.ros)
+
+
 @pytest.fixture(autouse=True)
 def ros_domain(monkeypatch):
     """A ROS domain of this test's own (ros_env.Domain: no other process on the machine

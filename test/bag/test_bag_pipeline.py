@@ -13,6 +13,8 @@ from rpr_flex_ros.nodes import messages
 from rpr_flex_ros.ros_env import ros_env as environment
 from rpr_flex_ros.study import analysis, paper
 
+pytestmark = pytest.mark.ros  # real recorder, publisher and pipeline processes
+
 
 @pytest.fixture(scope="module")
 def bag(tmp_path_factory):

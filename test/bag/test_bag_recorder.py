@@ -13,6 +13,8 @@ from integration.harness import assert_clean_exit
 from rpr_flex_ros.bag import recover
 from rpr_flex_ros.bag.reader import Bag
 
+pytestmark = pytest.mark.ros  # real recorder, publisher and pipeline processes
+
 N = 1000  # samples per topic at 1 kHz
 
 

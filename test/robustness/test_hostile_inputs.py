@@ -201,6 +201,7 @@ def test_anchors_within_the_bound_still_load(tmp_path):
     assert m == params.load("1rpr").replace(name=m.name)
 
 
+@pytest.mark.ros
 @pytest.mark.parametrize("node, case", [("simulator", "billion laughs under name"),
                                         ("trajectory", "random bytes"),
                                         ("recorder", "Latin-1 text")])
