@@ -19,10 +19,13 @@ from rpr_flex_ros.model.trajectory import Plan
 from rpr_flex_ros.nodes import messages
 
 from integration.harness import assert_clean_exit, read_probe, stamp_ns
-from .tools import TIMEOUT, rate, rates
+from .tools import TIMEOUT, paced_rate, rate, rates
 
 LAUNCH = ("launch", "rpr_flex_ros", "pipeline.launch.py")
 EXIT_ERROR = 2
+# the pacing is exact on average; 15 % for the reception jitter of a subscriber (ros2 topic
+# hz) on a loaded machine (bursts of queued messages)
+RATE_TOLERANCE = 0.15
 
 
 def test_the_pipeline_launch_ends_after_duration_with_code_0(jazzy):
@@ -92,7 +95,9 @@ def test_real_time_factor_is_live(jazzy):
                       "duration:=0.0")
     sim.wait_for_line("publishing from t = 0")
     hz = jazzy.start("topic", "hz", "/clock", "--window", "100")
-    before = rate(hz, 2)  # the third report: a full window (2 s) at 0.25
+    # from the third report on (a full window, 2 s at 0.25), the first at the pace: a loaded
+    # machine (other suites on its cores) may need a while to reach it; never: a failure
+    before = paced_rate(hz, 50.0, RATE_TOLERANCE, first=2)
     done = jazzy.param("set", "/simulator_node", "real_time_factor", "0.5")
     assert "Set parameter successful" in done.stdout, done.stdout + done.stderr
     # ros2 topic hz reports once a second on its last 100 messages (1 s at 100 Hz): the
@@ -100,14 +105,7 @@ def test_real_time_factor_is_live(jazzy):
     # set, so the new pace held from within a second of it
     time.sleep(1.0)
     after = rate(hz, len(rates(hz)))
-    # the pacing is exact on average; 15 % for the reception jitter of a subscriber on a
-    # loaded machine (bursts of queued messages). A machine that does not even reach the
-    # first pace (other suites on its cores) cannot show the change: said, not failed.
-    if before < 0.85 * 50.0:
-        pytest.skip(f"this machine is too loaded to pace: /clock at {before:g} Hz at "
-                    "real_time_factor 0.25, 50 Hz wanted")
-    assert before == pytest.approx(50.0, rel=0.15)
-    assert after / before == pytest.approx(2.0, rel=0.15), (before, after)
+    assert after / before == pytest.approx(2.0, rel=RATE_TOLERANCE), (before, after)
     sim.signal(signal.SIGINT)
     assert_clean_exit(sim)
 
