@@ -18,6 +18,8 @@ import pytest
 from rpr_flex_ros import accuracy
 from rpr_flex_ros.model import _clib, minimal, params, solver
 
+pytestmark = pytest.mark.slow  # 2 s runs of every case against rtol = 1e-12 references
+
 METHODS = tuple(_clib.METHODS)
 DAMPINGS = (0.0, params.DAMPED_FROM, 0.01)  # undamped, where the damped defaults start, 0.01
 CASES = [(name, zeta) for zeta in DAMPINGS for name in params.NAMED]

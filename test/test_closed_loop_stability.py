@@ -10,6 +10,8 @@ import pytest
 from rpr_flex_ros.control.loop import closed_loop
 from rpr_flex_ros.model import params
 
+pytestmark = pytest.mark.slow  # closed loops over whole seconds, up to 10 kHz
+
 
 def modal_growth(rate: float, **extra) -> float:
     m = params.load("3rpr", {"actuation.mode": "effort", "trajectory.stop_time": 0.2,

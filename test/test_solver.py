@@ -95,6 +95,7 @@ def _minimal_platform(name, duration):
     return xs[:, lay.platform][:, :2]
 
 
+@pytest.mark.slow  # scipy's own integrator on the minimal coordinates
 @pytest.mark.parametrize("method", METHODS)
 @pytest.mark.parametrize("name, duration", [("1rpr", 0.1), ("3rpr", 0.03)])
 def test_two_formulations_agree(name, duration, method):

@@ -55,6 +55,7 @@ def test_2x2_sweep_equals_four_separate_runs(tmp_path):
         assert deviation.max() * 1e3 == pytest.approx(row["max_deviation_mm"], rel=1e-11)
 
 
+@pytest.mark.slow  # a Dask local cluster
 def test_dask_local_cluster_equals_local_pool(tmp_path):
     # The task function is the same on both backends and deterministic: identical tables.
     from distributed import LocalCluster
@@ -93,6 +94,7 @@ def _stored_rows(parts: Path) -> dict:
     return {r["key"]: r for f in parts.glob("part-*.parquet") for r in pq.read_table(f).to_pylist()}
 
 
+@pytest.mark.slow  # a sweep of 77 points, run twice
 def test_killed_sweep_resumes_without_recomputing(tmp_path):
     data = {**GRID, "name": "kill", "duration": 0.2, "rate": 5000, "manipulators": ["1rpr"],
             "axes": {"trajectory.frequency": {"start": 1, "stop": 20, "step": 0.25}}}
