@@ -11,7 +11,6 @@ is counted. R rises until messages are missing. Then the real thing: the demo's 
 from __future__ import annotations
 
 import argparse
-import random
 import re
 import signal
 import subprocess
@@ -33,7 +32,7 @@ RATES = (1000, 2000, 3000, 4000, 5000, 6000)  # samples/s; 3 messages each
 
 def trial(rate: int, folder: Path) -> tuple[int, int, float]:
     """(messages sent, messages recorded, publishing wall time s) at `rate` samples/s."""
-    env = ros_env(random.randint(1, 232), folder / "roslog")
+    env = ros_env(log_dir=folder / "roslog")
     bag = folder / f"bench_{rate}.mcap"
     count = int(rate * SECONDS)
     rec = subprocess.Popen([sys.executable, "-m", "rpr_flex_ros.nodes.start", "recorder",
@@ -59,8 +58,7 @@ def pipeline(seconds: float, folder: Path) -> None:
     """Record the 3-RPR pipeline at real_time_factor 1 and count what the bag holds."""
     bag, log_path = folder / "pipeline.mcap", folder / "pipeline.log"
     with open(log_path, "w") as log:
-        demo.record("3rpr", bag, seconds, 1.0, ros_env(random.randint(1, 232),
-                                                       folder / "roslog"), log)
+        demo.record("3rpr", bag, seconds, 1.0, ros_env(log_dir=folder / "roslog"), log)
     achieved = re.search(r"wall: real-time factor ([0-9.]+)", log_path.read_text()).group(1)
     samples = round(seconds * demo.RATE) + 1
     with Bag(bag) as b:

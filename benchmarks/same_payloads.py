@@ -31,7 +31,8 @@ from rclpy.serialization import deserialize_message  # noqa: E402
 
 from rpr_flex_ros import topics  # noqa: E402
 from rpr_flex_ros.nodes import messages  # noqa: E402
-from integration.harness import SCRIPTS, Proc, assert_clean_exit, process_env, ros_args  # noqa: E402
+from rpr_flex_ros.ros_env import ros_env  # noqa: E402
+from integration.harness import SCRIPTS, Proc, assert_clean_exit, ros_args  # noqa: E402
 
 RECORDED = [t.name for t in topics.SIMULATOR_TOPICS]
 FAST = {"real_time_factor": "0.0", "wait_for_subscribers": "1"}
@@ -77,7 +78,7 @@ def run(checkout: Path, name: str, duration: float, work: Path) -> dict[str, lis
     """The simulator's messages of one run with checkout's nodes: {topic: [canonical]}."""
     sim_params, peers, calls = RUNS[name]
     bin_dir = checkout / ".venv" / "bin"
-    env = process_env(work / "roslog")
+    env = ros_env(log_dir=work / "roslog")  # a domain of its own (ros_env.Domain)
     out = work / f"{name}.pkl"
     started = []
 
