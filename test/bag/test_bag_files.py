@@ -221,6 +221,7 @@ def test_analysis_of_an_empty_bag_is_a_clear_error(tmp_path):
         analysis.analyze([tmp_path / "empty.mcap"])
 
 
+@pytest.mark.slow  # draws every figure (matplotlib)
 def test_analyze_command_writes_json_report_and_figures(tmp_path, offline_1rpr, capsys):
     import json
     from rpr_flex_ros import cli

@@ -22,6 +22,8 @@ import yaml
 from rpr_flex_ros import cli
 from rpr_flex_ros.ros_env import ros_env
 
+pytestmark = pytest.mark.slow  # runs every README and --help example (sweeps, a Dask cluster)
+
 REPO = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
 TINY = {"name": "tiny", "manipulators": ["1rpr"], "duration": 0.02, "rate": 1000,
