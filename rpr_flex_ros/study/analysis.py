@@ -247,8 +247,9 @@ def _check_names(path, pkg, n: int, tips: dict, joints: dict) -> None:
     """Every tip deflection and joint state must name the links and joints of the recorded
     manipulator (n chains; joint states recorded before phi_p joined them lack it): messages
     of another manipulator than the metadata names are refused, never labelled as it."""
+    joint_names = list(Layout(n, 0).joint_names)
     allowed = {topics.TIP_DEFLECTION.name: (topics.link_names(n),),
-               topics.JOINT_STATES.name: (topics.joint_names(n), topics.joint_names(n)[:-1])}
+               topics.JOINT_STATES.name: (joint_names, joint_names[:-1])}
     for topic, series in ((topics.TIP_DEFLECTION.name, tips),
                           (topics.JOINT_STATES.name, joints)):
         names = next((list(m.name) for m in series.values()
