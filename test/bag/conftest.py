@@ -7,8 +7,8 @@ import pytest
 
 from integration.harness import Launcher
 
-HERE = Path(__file__).parent
-RECORDED = ["/clock", "/rpr/platform_pose", "/rpr/joint_states"]  # what publisher.py sends
+sys.path.insert(0, str(Path(__file__).parent))  # publisher.py and synthetic.py beside the tests
+from publisher import RECORDED  # noqa: E402
 
 
 class Recording:
@@ -32,5 +32,3 @@ def procs(tmp_path):
     yield Recording(launcher)
     launcher.close()
 
-
-sys.path.insert(0, str(HERE))  # synthetic.py beside the tests

@@ -14,6 +14,7 @@ from sensor_msgs.msg import JointState
 from rpr_flex_ros import topics
 from rpr_flex_ros.nodes import qos
 
+RECORDED = [topics.CLOCK.name, topics.PLATFORM_POSE.name, topics.JOINT_STATES.name]  # sent here
 ACK_TIMEOUT = 30.0  # s: a hang guard for a loaded machine, not a measurement
 
 

@@ -8,8 +8,8 @@ import pytest
 from mcap.reader import make_reader
 from mcap_ros2._dynamic import generate_dynamic
 
-from conftest import RECORDED
 from integration.harness import assert_clean_exit
+from publisher import RECORDED
 from rpr_flex_ros.bag import recover
 from rpr_flex_ros.bag.reader import Bag
 
