@@ -34,6 +34,7 @@ def path(kind: str) -> Path:
 
 
 def text(kind: str) -> str:
+    """The text of the shipped view file of kind (path)."""
     return path(kind).read_text(encoding="utf-8")
 
 
@@ -148,6 +149,7 @@ def frames_of(kind: str, content: str) -> set[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Print the view file of kind for the pipeline in --namespace; exit code 0."""
     parser = argparse.ArgumentParser(prog="python -m rpr_flex_ros.views",
                                      description=__doc__.split("\n\n")[0])
     parser.add_argument("kind", choices=sorted(FILES))

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .kinematics import Layout
+from .layout import Layout
 from .modes import modal_integrals, psi
 from .params import Manipulator
 
@@ -105,22 +105,28 @@ class Frames:
 
     # ------------------------------------------------------------ names
     def cylinder(self, i: int) -> str:
+        """Frame name of chain i's cylinder A_iB_i."""
         return f"{self.prefix}cylinder_{i}"
 
     def slider(self, i: int) -> str:
+        """Frame name of chain i's slider (the prismatic joint rho_i)."""
         return f"{self.prefix}slider_{i}"
 
     def segment(self, i: int, k: int) -> str:
+        """Frame name of segment k of link i."""
         return f"{self.prefix}segment_{i}_{k}"
 
     def tip(self, i: int) -> str:
+        """Frame name of link i's tip."""
         return f"{self.prefix}tip_{i}"
 
     def corner(self, i: int) -> str:
+        """Frame name of the platform corner C_i."""
         return f"{self.prefix}corner_{i}"
 
     @property
     def platform(self) -> str:
+        """Frame name of the platform."""
         return f"{self.prefix}platform"
 
     # ------------------------------------------------------------ the tree
