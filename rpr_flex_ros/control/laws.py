@@ -86,6 +86,8 @@ class Pd(Plugin):
     platform = False  # whether the Table carries the platform terms (law tip)
 
     def configure(self, description: Description, gains) -> None:
+        """Once, before the first update: the actuated joints' slots and gains per kind, the
+        reference table."""
         super().configure(description, gains)
         m = description.manipulator
         order = description.joints
@@ -98,10 +100,12 @@ class Pd(Plugin):
         self.table = Table(m, description.rate, platform=self.platform, plan=description.plan)
 
     def follow(self, plan) -> None:
+        """Track plan from now on: the table drops the terms of the former plan."""
         super().follow(plan)
         self.table.plan = plan  # drops the terms computed along the former plan
 
     def update(self, t: float, state: State) -> np.ndarray:
+        """The efforts (description.actuated order) to hold over [t, t + period]."""
         ref, k = self.table.at(t)
         error = ref.pos[k] - state.joints.position[self.slot]
         rate_error = ref.vel[k] - state.joints.velocity[self.slot]
@@ -122,6 +126,7 @@ class Tip(Pd):
     platform = True
 
     def errors(self, ref, k: int, state: State, error, rate_error):
+        """Law tip's errors: shares alpha, beta of them measured at the platform."""
         g, jac, m = self.gains, ref.jacobian[k], self.description.manipulator
         error = (1.0 - g.alpha) * error + g.alpha * jac @ (ref.pose[k] - platform_pose(m, state))
         rate_error = ((1.0 - g.beta) * rate_error

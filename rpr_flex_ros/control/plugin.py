@@ -88,15 +88,18 @@ class Description:
 
     @property
     def joints(self) -> tuple[str, ...]:
+        """The joints as /rpr/joint_states names them (layout.Layout)."""
         m = self.manipulator
         return Layout(m.n, m.r).joint_names
 
     @property
     def links(self) -> tuple[str, ...]:
+        """The links as /rpr/tip_deflection names them."""
         return tuple(topics.link_names(self.manipulator.n))
 
     @property
     def modes(self) -> tuple[str, ...]:
+        """The modal coordinates as /rpr/modal_states names them (layout.Layout)."""
         m = self.manipulator
         return Layout(m.n, m.r).modal_names
 
@@ -141,6 +144,7 @@ class Sensors:
                       MODES: lay.modal_names}
 
     def __call__(self, y: np.ndarray) -> State:
+        """The State of the kinds read, from the model state y = [X, X']."""
         half = len(y) // 2
         x, xd = y[:half], y[half:]
         tips = modes = None

@@ -52,9 +52,11 @@ class Watchdog:
         self._thread.start()
 
     def arm(self, t: float) -> None:
+        """An update for the sample at t begins now."""
         self.armed = (t, time.monotonic())  # one reference: read whole by the watchdog
 
     def disarm(self) -> None:
+        """The update ended in time."""
         self.armed = None
 
     def _watch(self) -> None:
@@ -68,6 +70,7 @@ class Watchdog:
                 return
 
     def close(self) -> None:
+        """Stop the watching thread."""
         self._stop.set()
 
 
@@ -96,9 +99,11 @@ class Runner:
 
     @property
     def reads(self) -> frozenset:
+        """The kinds of State the plugin reads."""
         return self.plugin.reads
 
     def __call__(self, t: float, state: State) -> np.ndarray:
+        """The plugin's efforts for the sample at t, checked, timed and watched."""
         watchdog, start = self.watchdog, time.perf_counter()
         if watchdog is not None:
             watchdog.arm(t)
@@ -149,12 +154,14 @@ class Runner:
                 "updates": self.samples}
 
     def reset(self) -> None:
+        """The plugin's reset, a failure of it reported as the plugin's."""
         try:
             self.plugin.reset()
         except (Exception, SystemExit) as exc:
             raise self._error("reset", exc) from None
 
     def follow(self, plan: Plan) -> None:
+        """The plugin's follow(plan), a failure of it reported as the plugin's."""
         try:
             self.plugin.follow(plan)
         except (Exception, SystemExit) as exc:
@@ -166,5 +173,6 @@ class Runner:
                                f"{type(exc).__name__}: {exc}")
 
     def close(self) -> None:
+        """Stop the watchdog."""
         if self.watchdog is not None:
             self.watchdog.close()

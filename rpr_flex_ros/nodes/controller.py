@@ -219,6 +219,7 @@ class ControllerNode(Node):
             self._answer(wait=False)  # samples that came before the simulator's subscription
 
     def close(self) -> None:
+        """Log the update latencies, close the runner, destroy the node."""
         f = self.runner.figures()
         if f["updates"]:
             self.get_logger().info(
