@@ -11,6 +11,7 @@ import yourdfpy
 from rpr_flex_ros.model import kinematics as kin
 from rpr_flex_ros.model import params, trajectory
 from rpr_flex_ros.model.frames import Frames, frame_prefix
+from rpr_flex_ros.model.layout import Layout
 from rpr_flex_ros.model.urdf import urdf
 
 FK_TOL = 1e-12  # m and rad: rounding of ~40 composed transforms of 0.5 m lengths is ~1e-16
@@ -69,7 +70,7 @@ def test_tips_platform_and_corners_are_the_models():
     platform's attachment point, which the other chains' tips reach (closure, Eqs 18-19)."""
     m = params.load("3rpr")
     frames = Frames(m)
-    lay = kin.Layout(m.n, m.r)
+    lay = Layout(m.n, m.r)
     for x in _states(m, amplitude=1e-3):
         poses = frames.poses(x, exaggeration=500.0)
         curve = kin.deformed_links(m, x)
@@ -93,7 +94,7 @@ def test_the_drawn_beam_follows_the_deflection_curve_exaggerated():
     to the relative (E max|w'|)^2 by which a chord's sine and tangent differ."""
     m = params.load("3rpr")
     frames = Frames(m)
-    lay, l, e = kin.Layout(m.n, m.r), m.link.length, 50.0
+    lay, l, e = Layout(m.n, m.r), m.link.length, 50.0
     checked = 0
     for amplitude in (1e-3, 1e-5):
         x = _states(m, count=1, amplitude=amplitude)[0]
@@ -127,7 +128,7 @@ def test_the_urdf_inertias_are_the_models():
     robot = _parsed(frames)
     x = kin.coordinates_from_modes(m, trajectory.driving(m, 0.02)[0], np.zeros((m.n, m.r)))
     robot.update_cfg(frames.joint_values(x))
-    lay, l = kin.Layout(m.n, m.r), m.link.length
+    lay, l = Layout(m.n, m.r), m.link.length
     for i in range(1, m.n + 1):
         rho, a = x[lay.rho(i - 1)], np.array(m.chains[i - 1].base_joint)
         mass = about_a = 0.0

@@ -13,13 +13,13 @@ from ..model.solver import Result, Simulation, concatenate, time_grid
 from ..model.trajectory import Plan
 from .loading import configured
 from .plugin import Sensors
-from .runner import UPDATE_TIMEOUT, Runner, _exit
+from .runner import UPDATE_TIMEOUT, Runner, exit_at_once
 
 
 def closed_loop(m: Manipulator, controller: str, duration: float, rate: float, *,
                 gains: dict | None = None, plan: Plan | None = None, eta0=None,
                 eta_dot0=None, timeout: float = UPDATE_TIMEOUT, log=None,
-                expire=_exit) -> Result:
+                expire=exit_at_once) -> Result:
     """Run the plugin `controller` (pd, tip, an entry point name or module:Class) with
     gains {name: value} along plan (default m's own) in the loop from t = 0 over duration
     at `rate` Hz; the Result has one row per control sample. timeout, log, expire: the

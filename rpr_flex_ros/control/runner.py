@@ -33,7 +33,7 @@ WATCH_POLL = 0.05       # s between two looks of the watchdog
 EXIT_ERROR = 2
 
 
-def _exit(message: str) -> None:
+def exit_at_once(message: str) -> None:
     """The watchdog's default way out: the message on stderr, then exit 2 at once."""
     sys.stderr.write(f"error: {message}\n")
     sys.stderr.flush()
@@ -44,7 +44,7 @@ class Watchdog:
     """A daemon thread that calls expire(message) once when an update armed by arm() has
     not been disarmed within timeout s (wall clock)."""
 
-    def __init__(self, name: str, timeout: float, expire=_exit) -> None:
+    def __init__(self, name: str, timeout: float, expire=exit_at_once) -> None:
         self.name, self.timeout, self.expire = name, timeout, expire
         self.armed: tuple[float, float] | None = None  # (t of the sample, monotonic start)
         self._stop = threading.Event()
@@ -83,7 +83,7 @@ class Runner:
     keep up is. real_time False (a loop not paced by the wall clock: offline): never said."""
 
     def __init__(self, plugin: Plugin, name: str, *, timeout: float = UPDATE_TIMEOUT,
-                 log=None, expire=_exit, real_time: bool = True) -> None:
+                 log=None, expire=exit_at_once, real_time: bool = True) -> None:
         d = plugin.description
         self.plugin, self.name = plugin, name
         self.names, self.period = d.actuated, d.period

@@ -114,7 +114,7 @@ _layout = declare("rpr_layout", LONG, VOIDP, ctypes.POINTER(LONG))
 
 def layout(model_address: int) -> dict[str, int]:
     """The kernel's layout of a model's vectors ({LAYOUT name: index or count}), for the test
-    against kinematics.Layout."""
+    against layout.Layout."""
     out = (LONG * len(LAYOUT))()
     check_status(_layout(model_address, out), "layout")
     return {name: int(out[i]) for name, i in LAYOUT.items()}

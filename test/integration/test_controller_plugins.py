@@ -279,7 +279,7 @@ def test_law_tip_keeps_a_bounded_number_of_unmatched_joint_states(ros):
     # held every one (RSS 76 -> 121 MB and growing); now MAX_PENDING at most, said once
     ctrl = ros("controller_node", manipulator="3rpr", law="tip")
     ctrl.wait_for_line("controller tip on")
-    names = ",".join(topics.joint_names(3))
+    names = ",".join(Layout(3, 0).joint_names)
     peer = ros("foreign", "joints", names, "0.1,0.1,0.1,2.4,-1.7,0.4,0.0", "3000")
     peer.wait_for_line("foreign: sent 3000", timeout=120)
     ctrl.wait_for_line(f"{topics.JOINT_STATES.name}: more than 100 samples without their "
