@@ -110,21 +110,23 @@ class Spinner:
         """Stop serving callbacks; False (and nothing shut down) when one is still running
         after CALLBACK_GRACE s: shutting the executor down under it aborts the process
         (rclpy's C++ events executor: exit 134, "terminate called without an active
-        exception"), so the caller ends the process instead."""
+        exception"), so the caller ends the process instead. A MultiThreadedExecutor's
+        callback queued in its pool but not yet run triggers the executor's guard condition
+        when it runs: rclpy 7.1's Executor.shutdown destroys that guard at once (it skips
+        its wait for running callbacks), so the pool is drained before the shutdown, or
+        the callback fails ("The following exception was never retrieved: cannot use
+        Destroyable because destruction was requested", at exit) and any still running uses
+        an entity the node's close() destroys. They all return: the simulator's service
+        callbacks give way once its loop ended."""
         self._closing = True
         if self._thread.is_alive():
             self._thread.join(timeout=CALLBACK_GRACE)
             if self._thread.is_alive():
                 return False
-        self.executor.shutdown(timeout_sec=1.0)
-        # rclpy 7.1's Executor.shutdown skips its wait for running callbacks, and a
-        # MultiThreadedExecutor's pool is left running (shut down from ros2/rclpy#1309 on):
-        # wait for its callbacks here, so none uses an entity the node's close() destroys
-        # ("The following exception was never retrieved: cannot use Destroyable..." at exit).
-        # They all return: the simulator's service callbacks give way once its loop ended.
         pool = getattr(self.executor, "_executor", None)
         if pool is not None:
             pool.shutdown(wait=True)
+        self.executor.shutdown(timeout_sec=1.0)
         return True
 
 
