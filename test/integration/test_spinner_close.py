@@ -41,12 +41,17 @@ print(f"published {len(published)}", file=sys.stderr)
 """
 
 
-def test_close_waits_for_the_running_callback(tmp_path):
-    done = subprocess.run([sys.executable, "-c", SCRIPT], env=ros_env(log_dir=tmp_path),
+def stderr_lines(script: str, tmp_path) -> list[str]:
+    """Run script in a process of its own; its stderr lines (it must exit 0)."""
+    done = subprocess.run([sys.executable, "-c", script], env=ros_env(log_dir=tmp_path),
                           capture_output=True, text=True, timeout=60)
     assert done.returncode == 0, done.stderr
+    return done.stderr.strip().splitlines()
+
+
+def test_close_waits_for_the_running_callback(tmp_path):
     # the callback running at close() finished with its publish, before the node was gone
-    assert done.stderr.strip().splitlines() == ["published 1"], done.stderr
+    assert stderr_lines(SCRIPT, tmp_path) == ["published 1"]
 
 
 QUEUED = """
@@ -91,8 +96,5 @@ def test_close_runs_the_queued_callbacks_before_the_executor_is_gone(tmp_path):
     # guard condition when it runs; rclpy 7.1's shutdown destroys that guard: closed in the
     # wrong order, the run ends "The following exception was never retrieved: cannot use
     # Destroyable because destruction was requested" (10 of 57 simulator logs, issue 17).
-    done = subprocess.run([sys.executable, "-c", QUEUED], env=process_env(tmp_path),
-                          capture_output=True, text=True, timeout=60)
-    assert done.returncode == 0, done.stderr
-    last = done.stderr.strip().splitlines()[-1]
-    assert re.fullmatch(r"queued [1-9]\d*, failed \[\]", last), done.stderr
+    last = stderr_lines(QUEUED, tmp_path)[-1]
+    assert re.fullmatch(r"queued [1-9]\d*, failed \[\]", last), last
