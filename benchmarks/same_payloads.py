@@ -1,7 +1,7 @@
 """Do two checkouts publish the same messages? The simulator's drive sources run in each
 (real processes, one DDS domain per run) and every message on the simulator's topics is
-compared, topic by topic, bit for bit: the check that a refactor of the nodes changes no
-published value.
+compared, topic by topic, bit for bit (and the trajectory node's /rpr/reference_pose where
+it runs): the check that a refactor of the nodes changes no published value.
 
 Payloads, not CDR bytes: the serialised padding is not initialised and differs from run to
 run, so each message is decoded and its fields compared with their floats as IEEE bit
@@ -74,8 +74,14 @@ def canonical(value):
     return value
 
 
+def recorded(name: str) -> list[str]:
+    """The topics compared in a run: the simulator's, and the trajectory node's reference."""
+    peers = [node for node, _ in RUNS[name][1]]
+    return RECORDED + ([topics.REFERENCE_POSE.name] if "trajectory_node" in peers else [])
+
+
 def run(checkout: Path, name: str, duration: float, work: Path) -> dict[str, list]:
-    """The simulator's messages of one run with checkout's nodes: {topic: [canonical]}."""
+    """The messages of one run with checkout's nodes: {topic: [canonical]}."""
     sim_params, peers, calls = RUNS[name]
     bin_dir = checkout / ".venv" / "bin"
     env = ros_env(log_dir=work / "roslog")  # a domain of its own (ros_env.Domain)
@@ -87,7 +93,7 @@ def run(checkout: Path, name: str, duration: float, work: Path) -> dict[str, lis
         return started[-1]
     try:
         probe = start([bin_dir / "python", SCRIPTS["probe"], out]
-                      + [f"{t}=0" for t in RECORDED])
+                      + [f"{t}=0" for t in recorded(name)])
         probe.wait_for_line("probe: subscribed")
         for node, values in peers:
             start([bin_dir / node] + ros_args(**values))
@@ -105,7 +111,7 @@ def run(checkout: Path, name: str, duration: float, work: Path) -> dict[str, lis
     with open(out, "rb") as f:
         raw = pickle.load(f)["messages"]
     return {t: [canonical(deserialize_message(b, messages.message_type(topics.BY_NAME[t])))
-                for b in raw[t]] for t in RECORDED}
+                for b in raw[t]] for t in recorded(name)}
 
 
 def first_difference(a: list, b: list) -> str:
@@ -127,7 +133,7 @@ def main() -> int:
         for name in args.only:
             got = [run(c.resolve(), name, args.duration, Path(tmp) / f"{name}_{i}")
                    for i, c in enumerate((args.a, args.b))]
-            for topic in RECORDED:
+            for topic in recorded(name):
                 a, b = got[0][topic], got[1][topic]
                 same = a == b and len(a) > 0
                 differ += not same

@@ -1,6 +1,7 @@
 """simulator_node's state topics: one sample, published in one place (a new output joins
-here). The messages are made once and refilled for every sample; the node holds no physics,
-so what a topic carries is computed by the model (kinematics) from the sample's state."""
+here). The per-sample messages go out as CDR bytes laid out once (nodes.cdr), the markers
+as a message made once and refilled; the node holds no physics, so what a topic carries is
+computed by the model (kinematics) from the sample's state."""
 from __future__ import annotations
 
 import numpy as np
@@ -10,7 +11,7 @@ from ..errors import IntegrationError
 from ..model.kinematics import deformed_links, platform_corners, tip_deflections
 from ..model.layout import Layout
 from ..model.solver import Result
-from . import messages, qos
+from . import cdr, messages, qos
 
 
 class SampleOutputs:
@@ -23,8 +24,9 @@ class SampleOutputs:
         self.pub = {t: node.create_publisher(messages.message_type(t), t.relative,
                                              qos.publisher(t))
                     for t in topics.SIMULATOR_TOPICS}
-        self.msg = {t: messages.new(t, names.get(t, ())) for t in topics.SIMULATOR_TOPICS
-                    if t is not topics.MARKERS}  # refilled for every sample
+        self.cdr = {topics.CLOCK: cdr.Clock(), topics.PLATFORM_POSE: cdr.PoseStamped(),
+                    **{t: cdr.JointState(names[t], effort=t is topics.JOINT_STATES)
+                       for t in names}}
         self.marker_msg = None  # made from the first marker sample, then refilled
         self.marker_every = 0   # every marker_every-th sample carries markers (0: none)
         self.joints = np.array(lay.joints)
@@ -45,13 +47,13 @@ class SampleOutputs:
 
     def clock(self, t_ns: int) -> None:
         """Publish /clock at t_ns."""
-        self.pub[topics.CLOCK].publish(messages.set_clock(self.msg[topics.CLOCK], t_ns))
+        self.pub[topics.CLOCK].publish(self.cdr[topics.CLOCK].encode(t_ns))
 
     def publish(self, k: int, res: Result, clock: bool = True) -> None:
         """Sample k on every state topic (a lockstep controller's inputs first: it computes
         while the rest goes out); clock False: its /clock went out before."""
         x, xd, act = res.x[0], res.xd[0], res.actuator[0]
-        m, pub, msg, joints, modal = self.m, self.pub, self.msg, self.joints, self.modal
+        m, pub, out, joints, modal = self.m, self.pub, self.cdr, self.joints, self.modal
         t_ns = messages.sample_ns(k, self.rate)
         effort = np.zeros(len(joints))
         if m.effort_mode:  # the applied (saturated) efforts
@@ -64,11 +66,10 @@ class SampleOutputs:
                 (topics.JOINT_STATES, x[joints], xd[joints], effort),
                 (topics.TIP_DEFLECTION, tip, tip_rate),
                 (topics.MODAL_STATES, x[modal], xd[modal])):
-            pub[topic].publish(messages.set_joint_state(msg[topic], t_ns, *values))
+            pub[topic].publish(out[topic].encode(t_ns, *values))
         if clock:
             self.clock(t_ns)
-        pub[topics.PLATFORM_POSE].publish(messages.set_pose(msg[topics.PLATFORM_POSE], t_ns,
-                                                            *res.pose[0]))
+        pub[topics.PLATFORM_POSE].publish(out[topics.PLATFORM_POSE].encode(t_ns, *res.pose[0]))
         if self.marker_every and k % self.marker_every == 0:
             links, corners = deformed_links(m, x), platform_corners(m, x)
             if self.marker_msg is None:

@@ -28,7 +28,7 @@ from rclpy.parameter import Parameter
 from .. import topics
 from ..errors import ParameterError, PeerError, WorkspaceError
 from ..model.trajectory import Plan
-from . import messages, parameters, process, qos
+from . import cdr, messages, parameters, process, qos
 from .preview import identity
 from .sim_state import SimulationStateWatch
 from .stop import POLL
@@ -64,7 +64,7 @@ class TrajectoryNode(Node):
             messages.message_type(topics.TRAJECTORY_CHANGES), topics.TRAJECTORY_CHANGES.relative,
             qos.publisher(topics.TRAJECTORY_CHANGES))
         self._publish_changes()  # none yet: a controller drops what an earlier node changed
-        self.ref_msg = messages.new(topics.REFERENCE_POSE)  # refilled for every sample
+        self.ref_cdr = cdr.PoseStamped()  # rewritten for every sample
         self.references = {}             # sample -> desired pose, computed with a preview
         self.next_reference = 0          # first sample whose reference pose is not yet sent
         self.preview_span = (0, -1)      # sample indices covered by the last preview
@@ -93,8 +93,7 @@ class TrajectoryNode(Node):
             p = self.references.pop(j, None)
             if p is None:  # not in a preview of the current plan
                 p = self.plan.reference(j / self.rate).pos
-            self.ref_pub.publish(messages.set_pose(self.ref_msg, messages.sample_ns(
-                j, self.rate), *p))
+            self.ref_pub.publish(self.ref_cdr.encode(messages.sample_ns(j, self.rate), *p))
         self.next_reference = max(self.next_reference, k + 1)
         first, last = self.preview_span
         if restart or k < first or k + self.points // 2 >= last:

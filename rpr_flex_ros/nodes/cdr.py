@@ -1,0 +1,137 @@
+"""The per-sample state messages as CDR bytes, written in place: what the nodes publish.
+
+rclpy's Publisher.publish takes pre-serialised bytes (publish_raw): ~3 us of its own, where
+a message object costs 10-13 us more to convert and serialise, five times per sample. The
+messages of a run keep one layout (frame, joint names, array lengths), so each is laid out
+once as CDR (little endian, as rmw_fastrtps writes it) and only its stamp and numbers are
+rewritten per sample; padding is zero (rclpy leaves it unset). The bytes are those rclpy's
+publish puts on the wire (same length; decoded, the message messages.set_* fills, field
+for field: test_cdr.py). No rclpy here.
+"""
+from __future__ import annotations
+
+import math
+import struct
+
+import numpy as np
+
+from ..topics import BASE_FRAME
+
+ENCAPSULATION = b"\x00\x01\x00\x00"  # CDR little endian; offsets align from its end
+NS = 1_000_000_000
+_STAMP = struct.Struct("<iI")  # builtin_interfaces/Time: int32 sec, uint32 nanosec
+
+
+class _Layout:
+    """A message's bytes written field by field in CDR order; each writer returns the
+    offset of what it wrote, where the per-sample values go."""
+
+    def __init__(self) -> None:
+        self.buf = bytearray(ENCAPSULATION)
+
+    def _align(self, size: int) -> int:
+        self.buf += bytes(-(len(self.buf) - len(ENCAPSULATION)) % size)
+        return len(self.buf)
+
+    def uint32(self, value: int = 0) -> int:
+        at = self._align(4)
+        self.buf += struct.pack("<I", value)
+        return at
+
+    def stamp(self) -> int:
+        at = self._align(4)
+        self.buf += bytes(_STAMP.size)
+        return at
+
+    def string(self, text: str) -> None:
+        data = text.encode() + b"\0"
+        self.uint32(len(data))
+        self.buf += data
+
+    def header(self, frame: str) -> int:
+        """std_msgs/Header: its stamp's offset."""
+        at = self.stamp()
+        self.string(frame)
+        return at
+
+    def float64(self) -> int:
+        at = self._align(8)
+        self.buf += bytes(8)
+        return at
+
+    def float64s(self, count: int) -> int:
+        """A float64[] of count elements (an empty one unaligned, as on the wire)."""
+        self.uint32(count)
+        at = self._align(8) if count else len(self.buf)
+        self.buf += bytes(8 * count)
+        return at
+
+
+class _Message:
+    """The bytes of one message and writable float64 views into them."""
+
+    def __init__(self, layout: _Layout, stamp: int) -> None:
+        self._buf, self._stamp = layout.buf, stamp
+
+    def _doubles(self, at: int, count: int) -> np.ndarray:
+        return np.frombuffer(self._buf, "<f8", count, at)
+
+    def _set_stamp(self, t_ns: int) -> None:
+        _STAMP.pack_into(self._buf, self._stamp, t_ns // NS, t_ns % NS)
+
+
+class Clock(_Message):
+    """rosgraph_msgs/Clock."""
+
+    def __init__(self) -> None:
+        layout = _Layout()
+        super().__init__(layout, layout.stamp())
+
+    def encode(self, t_ns: int) -> bytes:
+        self._set_stamp(t_ns)
+        return bytes(self._buf)
+
+
+class JointState(_Message):
+    """sensor_msgs/JointState of fixed joint names, frame base; effort: whether the
+    efforts are carried (else empty, as tip deflections and modal states have them)."""
+
+    def __init__(self, names, effort: bool) -> None:
+        layout = _Layout()
+        stamp = layout.header(BASE_FRAME)
+        layout.uint32(len(names))
+        for name in names:
+            layout.string(name)
+        n = len(names)
+        at = [layout.float64s(n), layout.float64s(n), layout.float64s(n if effort else 0)]
+        super().__init__(layout, stamp)
+        self._arrays = [self._doubles(a, n) for a in at[:3 if effort else 2]]
+
+    def encode(self, t_ns: int, *arrays) -> bytes:
+        """position, velocity (and effort) of the joints, in name order."""
+        self._set_stamp(t_ns)
+        for view, values in zip(self._arrays, arrays, strict=True):
+            view[:] = values
+        return bytes(self._buf)
+
+
+class PoseStamped(_Message):
+    """geometry_msgs/PoseStamped of a planar pose in the base frame: z = 0, yaw quaternion
+    about z (as messages.set_pose)."""
+
+    def __init__(self) -> None:
+        layout = _Layout()
+        stamp = layout.header(BASE_FRAME)
+        x = layout.float64()
+        for _ in range(4):  # y, z, orientation x, y: float64s follow each other unpadded
+            layout.float64()
+        qz = layout.float64()
+        layout.float64()  # w
+        super().__init__(layout, stamp)
+        self._xy, self._zw = self._doubles(x, 2), self._doubles(qz, 2)
+
+    def encode(self, t_ns: int, x: float, y: float, phi: float) -> bytes:
+        self._set_stamp(t_ns)
+        self._xy[0], self._xy[1] = float(x), float(y)
+        self._zw[0], self._zw[1] = math.sin(phi / 2), math.cos(phi / 2)
+        return bytes(self._buf)

@@ -1,0 +1,85 @@
+"""nodes.cdr's bytes are the messages the nodes published before (messages.set_*), field for
+field: decoded by rclpy, every field equal with its floats bit for bit (-0.0, NaN and inf
+included), and decoded by rosbags' own CDR code (no rclpy), which refuses a message whose
+length is not what its fields take, as rclpy's publish puts it on the wire (an empty
+float64[] unpadded: rclpy's serialize_message pads it, the wire does not)."""
+from __future__ import annotations
+
+import math
+import struct
+
+import numpy as np
+import pytest
+from rclpy.serialization import deserialize_message
+from rosbags.typesys import Stores, get_typestore
+
+from rpr_flex_ros import topics
+from rpr_flex_ros.nodes import cdr, messages
+
+SPECIAL = [0.0, -0.0, math.nan, math.inf, -math.inf, 5e-324, 1.7976931348623157e308]
+STAMPS = [0, 1, 999_999_999, 1_000_000_000, 2 ** 31 * messages.NS - 1]
+ROSBAGS = get_typestore(Stores.LATEST)
+
+
+def canonical(value):
+    """A message as nested tuples, floats as their IEEE bits."""
+    if hasattr(value, "get_fields_and_field_types"):
+        return tuple((f, canonical(getattr(value, f))) for f in value.get_fields_and_field_types())
+    if isinstance(value, float):
+        return struct.pack("<d", value)
+    if hasattr(value, "tobytes"):
+        return value.tobytes()
+    if isinstance(value, (list, tuple)):
+        return tuple(canonical(v) for v in value)
+    return value
+
+
+def same(raw: bytes, msg, type_name: str) -> None:
+    assert raw[:4] == cdr.ENCAPSULATION
+    assert canonical(deserialize_message(raw, type(msg))) == canonical(msg)
+    theirs = ROSBAGS.deserialize_cdr(raw, type_name)  # raises on a length mismatch
+    stamp = theirs.clock if hasattr(theirs, "clock") else theirs.header.stamp
+    ours = msg.clock if hasattr(msg, "clock") else msg.header.stamp
+    assert (stamp.sec, stamp.nanosec) == (ours.sec, ours.nanosec)
+
+
+def values(n: int, seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    out = rng.normal(size=n) * 10.0 ** rng.integers(-300, 300, size=n)
+    out[: min(n, len(SPECIAL))] = SPECIAL[:n]
+    return rng.permutation(out)
+
+
+@pytest.mark.parametrize("n, r", [(1, 0), (1, 3), (2, 2), (3, 3), (3, 8)])
+def test_joint_states_tips_and_modes(n, r):
+    cases = [(topics.JOINT_STATES, topics.joint_names(n), True),
+             (topics.TIP_DEFLECTION, topics.link_names(n), False),
+             (topics.MODAL_STATES, topics.modal_names(n, r), False)]
+    for topic, names, effort in cases:
+        encoder, msg = cdr.JointState(names, effort), messages.new(topic, names)
+        for seed, t_ns in enumerate(STAMPS):
+            arrays = [values(len(names), 3 * seed + i) for i in range(3 if effort else 2)]
+            same(encoder.encode(t_ns, *arrays), messages.set_joint_state(msg, t_ns, *arrays),
+                 topic.type)
+
+
+def test_clock():
+    encoder, msg = cdr.Clock(), messages.new(topics.CLOCK)
+    for t_ns in STAMPS:
+        same(encoder.encode(t_ns), messages.set_clock(msg, t_ns), topics.CLOCK.type)
+
+
+def test_pose():
+    encoder, msg = cdr.PoseStamped(), messages.new(topics.PLATFORM_POSE)
+    rng = np.random.default_rng(7)
+    for t_ns in STAMPS:
+        for x, y, phi in [rng.normal(size=3), (-0.0, 0.0, -0.0), (1e300, -1e-300, math.pi),
+                          (math.nan, math.inf, 12.5)]:
+            pose = np.array([x, y, phi])
+            same(encoder.encode(t_ns, *pose), messages.set_pose(msg, t_ns, *pose),
+                 topics.PLATFORM_POSE.type)
+
+
+def test_a_wrong_count_of_arrays_is_refused():
+    with pytest.raises(ValueError):
+        cdr.JointState(["a", "b"], effort=False).encode(0, [1.0, 2.0], [3.0, 4.0], [5.0, 6.0])
