@@ -130,7 +130,7 @@ def round_trip(samples: int, tmp: Path) -> dict:
     import rclpy
     from rclpy.node import Node
     from rpr_flex_ros import topics
-    from rpr_flex_ros.nodes import messages, qos
+    from rpr_flex_ros.nodes import cdr, messages, qos
     from rpr_flex_ros.nodes.taker import Taker
     env = ros_env(log_dir=tmp / "log")
     for key in ("ROS_DOMAIN_ID", "ROS_LOG_DIR", "ROS_AUTOMATIC_DISCOVERY_RANGE",
@@ -143,18 +143,19 @@ def round_trip(samples: int, tmp: Path) -> dict:
         node = Node("bench_ping")
         pub = node.create_publisher(messages.message_type(topics.JOINT_STATES),
                                     topics.JOINT_STATES.relative, qos.publisher(topics.JOINT_STATES))
-        taker = Taker(node, messages.message_type(topics.EFFORT_COMMAND),
-                      topics.EFFORT_COMMAND.relative, qos.subscriber(topics.EFFORT_COMMAND))
+        command = topics.EFFORT_COMMAND
+        taker = Taker(node, messages.message_type(command), command.relative,
+                      qos.subscriber(command), command.max_bytes, lambda _size: None)
         deadline = time.monotonic() + 30
-        while (pub.get_subscription_count() < 1 or taker.sub.get_publisher_count() < 1) \
+        while (pub.get_subscription_count() < 1 or taker.get_publisher_count() < 1) \
                 and time.monotonic() < deadline:
             time.sleep(0.05)
         time.sleep(1.0)  # discovery settled
-        msg = messages.new(topics.JOINT_STATES, Layout(3, 0).joint_names)
+        state = cdr.JointState(Layout(3, 0).joint_names, effort=True)  # as the simulator
         values = [0.1] * 7
         wall, cpu = time.perf_counter(), time.process_time()
         for k in range(samples):
-            pub.publish(messages.set_joint_state(msg, k, values, values, values))
+            pub.publish(state.encode(k, values, values, values))
             while not any(messages.to_ns(m.header.stamp) == k for m, _ in taker.take(1.0)):
                 pass
         wall, cpu = time.perf_counter() - wall, time.process_time() - cpu

@@ -35,6 +35,9 @@ COMMAND_QOS = Qos(depth=1, latched=True, subscriber_depth=10)
 # /rpr/effort_command: reliable, every command kept until taken (lockstep answers each state
 # sample with one), volatile: a command is only meaningful for the run it answers.
 EFFORT_QOS = Qos(depth=100)
+# The largest effort command decoded: a command of the three actuated joints is ~150 bytes;
+# one of a million names was ~28 MB, and 100 of them queued ran a simulator out of memory.
+MAX_COMMAND_BYTES = 65_536
 
 
 @dataclass(frozen=True)
@@ -44,6 +47,7 @@ class Topic:
     type: str  # ROS 2 type name, pkg/msg/Type
     description: str
     qos: Qos = STATE_QOS
+    max_bytes: int | None = None  # a subscriber decodes no larger message (serialised)
 
     @property
     def relative(self) -> str:
@@ -74,7 +78,9 @@ ACTUATOR_COMMAND = Topic("/rpr/actuator_command", "trajectory_msgs/msg/JointTraj
 EFFORT_COMMAND = Topic("/rpr/effort_command", "sensor_msgs/msg/JointState",
                        "effort mode: efforts (N on rho_i, N m on theta_i and phi_p) of the "
                        "actuated joints by name, any order; header.stamp = the sim time of "
-                       "the state sample they answer", EFFORT_QOS)
+                       "the state sample they answer (one answer per sample; a larger "
+                       f"message than {MAX_COMMAND_BYTES} bytes is dropped undecoded)",
+                       EFFORT_QOS, MAX_COMMAND_BYTES)
 MARKERS = Topic("/rpr/markers", "visualization_msgs/msg/MarkerArray",
                 "deformed links (line strips) and platform (triangle) for RViz / Foxglove")
 

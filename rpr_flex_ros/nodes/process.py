@@ -70,14 +70,13 @@ def settle_discovery(node, pubs, created: float, stop: Stop) -> None:
 
 
 class Spinner:
-    """The node's callbacks served in a thread. The executor is rclpy's events executor (C++
-    dispatch: profiled, SingleThreadedExecutor spent more than half of the trajectory node's
-    time collecting ready callbacks, one /clock at a time) unless the node names another in
-    `executor_class` (the simulator: its service callbacks block until the main loop has done
-    what they ask, which needs a multi-threaded executor)."""
+    """The node's callbacks served in a thread, by rclpy's events executor (C++ dispatch:
+    profiled, SingleThreadedExecutor spent more than half of the trajectory node's time
+    collecting ready callbacks, one /clock at a time). No callback of the package blocks:
+    what a node's loop waits for it takes itself (nodes.taker)."""
 
     def __init__(self, node) -> None:
-        self.executor = getattr(node, "executor_class", EventsExecutor)()
+        self.executor = EventsExecutor()
         self.executor.add_node(node)
         self.error: BaseException | None = None
         self._closing = False
@@ -110,22 +109,12 @@ class Spinner:
         """Stop serving callbacks; False (and nothing shut down) when one is still running
         after CALLBACK_GRACE s: shutting the executor down under it aborts the process
         (rclpy's C++ events executor: exit 134, "terminate called without an active
-        exception"), so the caller ends the process instead. A MultiThreadedExecutor's
-        callback queued in its pool but not yet run triggers the executor's guard condition
-        when it runs: rclpy 7.1's Executor.shutdown destroys that guard at once (it skips
-        its wait for running callbacks), so the pool is drained before the shutdown, or
-        the callback fails ("The following exception was never retrieved: cannot use
-        Destroyable because destruction was requested", at exit) and any still running uses
-        an entity the node's close() destroys. They all return: the simulator's service
-        callbacks give way once its loop ended."""
+        exception"), so the caller ends the process instead."""
         self._closing = True
         if self._thread.is_alive():
             self._thread.join(timeout=CALLBACK_GRACE)
             if self._thread.is_alive():
                 return False
-        pool = getattr(self.executor, "_executor", None)
-        if pool is not None:
-            pool.shutdown(wait=True)
         self.executor.shutdown(timeout_sec=1.0)
         return True
 

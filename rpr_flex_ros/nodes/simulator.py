@@ -17,11 +17,9 @@ jump marks the restart for subscribers and in bags).
 from __future__ import annotations
 
 import dataclasses
-import functools
 import time
 
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 
 from .. import topics
@@ -34,16 +32,12 @@ from .pacing import Pacer
 from .stop import Stop
 
 NAME = "simulator_node"
-SERVICE_THREADS = 8  # callbacks at once: blocking requests must leave the preview its thread
 LATE_CHECK = 50     # samples between two looks for subscribers that joined after t = 0
 
 
 class SimulatorNode(Node):
     """simulator_node: the model stepped on the sample grid by a drive source, its state
     published."""
-    # service callbacks block until the loop has done their request (sim_services); a
-    # wait-set executor, so that it leaves the effort commands to the loop (nodes.taker)
-    executor_class = functools.partial(MultiThreadedExecutor, num_threads=SERVICE_THREADS)
 
     def __init__(self) -> None:
         super().__init__(NAME)
@@ -70,7 +64,7 @@ class SimulatorNode(Node):
             for t in (topics.SIMULATION_STATE, topics.DIAGNOSTICS))
         self.monitor = diagnostics.Monitor(NAME, self.pacer.rtf)
         self.control = ctl.Control(v["start_paused"], self._on_state)
-        self.service_set = sim_services.serve(self, self.control)
+        self.control_services = sim_services.Services(self, self.control)
         self.create_timer(diagnostics.PERIOD, self._diagnose,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
 
@@ -104,11 +98,12 @@ class SimulatorNode(Node):
         """The sample loop: step, publish, pace, serve the control requests until stop."""
         m = self.m
         spinner.start()
+        self.control_services.start()
         self.get_logger().info(
             f"{m.name}: n = {m.n}, r = {m.r}, {self.rate:g} Hz, real-time factor "
             f"{self.pacer.rtf:g}, {self.source.describe()}, "
             + (f"until t = {self.last_k / self.rate:g} s" if self.last_k else "until stopped")
-            + f"; {ctl.NAMES[self.control.state]}, services: {self.service_set}")
+            + f"; {ctl.NAMES[self.control.state]}, services: {self.control_services.kind}")
         try:
             self._loop(stop, spinner)
         finally:
@@ -134,7 +129,7 @@ class SimulatorNode(Node):
             return stop.requested or self.control.interrupted
         while self.last_k is None or k < self.last_k:
             spinner.check()
-            todo, paced = self.control.take(lambda: stop.requested)
+            todo, paced = self.control.take(lambda: stop.requested, source.idle)
             if todo is None:
                 break
             if todo == ctl.RESET:
@@ -207,7 +202,9 @@ class SimulatorNode(Node):
         self.monitor.sample(k / self.rate, float(res.residual[0]), cpu)
 
     def close(self) -> None:
-        """Destroy the node."""
+        """Stop serving the control requests; destroy the node."""
+        self.control_services.close()
+        self.source.close()
         self.destroy_node()
 
 

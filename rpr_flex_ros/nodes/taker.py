@@ -1,69 +1,127 @@
-"""A subscription whose messages the node's own loop takes, outside every executor.
+"""Inputs a node takes itself, outside every executor: a subscription's messages and service
+requests, each taken by the thread that acts on them.
 
-The subscription sits in a callback group that no wait-set executor serves (`can_execute`
-is always false), and the loop waits for its messages in a wait set of its own, as rclpy's
-wait_for_message does. The simulator's lockstep loop so waits for each effort command
-itself: no hand-over between threads, and no work for its MultiThreadedExecutor, whose
-rclpy 7.1 busy loop (ros2/rclpy#1452) took a whole core per command stream. Only for nodes
-spun by a wait-set executor (rclpy's SingleThreaded/MultiThreadedExecutor): the events
-executor serves every subscription of a node whatever its group.
+The rcl subscription or service is made on the node's handle (so the graph, `ros2 topic
+info` and `ros2 service list` show it under the node) but not registered with the node, so
+no executor ever sees it, whatever its kind; the taker waits for it in a wait set of its
+own, as rclpy's wait_for_message does. The simulator's loop so takes each effort command
+itself (no hand-over between threads, no executor work per command: rclpy 7.1's
+MultiThreadedExecutor busy loop, ros2/rclpy#1452, took a whole core per command stream),
+and its control services are answered when the loop has done what they ask, with no
+executor thread held meanwhile (issue 17: eight blocking reset calls held the eight threads
+the pipeline needed).
 """
 from __future__ import annotations
 
+import contextlib
 import time
+from typing import Callable
 
-from rclpy.callback_groups import CallbackGroup
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
-
-
-class Unserved(CallbackGroup):
-    """A callback group whose entities no executor ever runs."""
-
-    def can_execute(self, entity) -> bool:
-        """Never: no executor runs this group's entities."""
-        return False
-
-    def beginning_execution(self, entity) -> bool:
-        """Never: no executor runs this group's entities."""
-        return False
-
-    def ending_execution(self, entity) -> None:
-        """Nothing began, so nothing ends."""
-        pass
+from rclpy.qos import qos_profile_services_default
+from rclpy.serialization import deserialize_message
+from rclpy.type_support import check_is_valid_msg_type, check_is_valid_srv_type
 
 
 class Taker:
     """Messages of one topic, taken by the caller: take(timeout) -> [(message, arrival)],
-    arrival the time.monotonic() at which it was taken."""
+    arrival the time.monotonic() at which it was taken. A message of more than max_bytes
+    (serialised) is never decoded: it is dropped, and oversized(its size) told."""
 
-    def __init__(self, node, msg_type, topic: str, qos) -> None:
-        self.msg_type = msg_type
+    def __init__(self, node, msg_type, topic: str, qos, max_bytes: int,
+                 oversized: Callable[[int], None]) -> None:
+        self.msg_type, self.max_bytes, self._oversized = msg_type, max_bytes, oversized
         self.most = qos.depth  # one take drains at most a full queue: a flood cannot hold it
-        self.sub = node.create_subscription(msg_type, topic, _never_called, qos,
-                                            callback_group=Unserved())
+        check_is_valid_msg_type(msg_type)  # loads its type support, as create_subscription
+        with node.handle:
+            self._sub = _rclpy.Subscription(node.handle, msg_type, topic,
+                                            qos.get_c_qos_profile())
         self._wait_set = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, node.context.handle)
 
     @property
     def topic_name(self) -> str:
-        """The subscribed topic's resolved name."""
-        return self.sub.topic_name
+        with self._sub:
+            return self._sub.get_topic_name()
+
+    def get_publisher_count(self) -> int:
+        with self._sub:
+            return self._sub.get_publisher_count()
 
     def take(self, timeout: float) -> list:
         """The messages waiting (at most a queue's depth), after waiting up to timeout s
         (0: not at all) for one."""
-        handle = self.sub.handle
+        sub = self._sub
         if timeout > 0:
-            with handle:
+            with sub:
                 self._wait_set.clear_entities()
-                self._wait_set.add_subscription(handle)
+                self._wait_set.add_subscription(sub)
                 self._wait_set.wait(round(timeout * 1e9))
+        raws = []
+        with sub:
+            while len(raws) < self.most and (taken := sub.take_message(self.msg_type, True)):
+                raws.append((taken[0], time.monotonic()))
         out = []
-        with handle:
-            while len(out) < self.most and \
-                    (taken := handle.take_message(self.msg_type, False)) is not None:
-                out.append((taken[0], time.monotonic()))
+        for raw, arrival in raws:
+            if len(raw) > self.max_bytes:
+                self._oversized(len(raw))
+            else:
+                out.append((deserialize_message(raw, self.msg_type), arrival))
         return out
 
+    def destroy(self) -> None:
+        self._sub.destroy_when_not_in_use()
 
-def _never_called(_msg) -> None:
-    raise AssertionError("an Unserved subscription's callback ran")
+
+class Requests:
+    """Service servers whose requests the caller takes: serve(timeout) waits up to timeout
+    s for requests and hands each to its handler as handler(request, reply); reply(response)
+    sends the answer, at once or later, from any thread."""
+
+    def __init__(self, node) -> None:
+        self._node = node
+        self._services: list[tuple] = []  # (rcl service, srv type, handler)
+        self._wait_set = None
+
+    def add(self, srv_type, name: str, handler: Callable) -> None:
+        node = self._node
+        check_is_valid_srv_type(srv_type)  # loads its type support, as create_service
+        with node.handle:
+            srv = _rclpy.Service(node.handle, srv_type, name,
+                                 qos_profile_services_default.get_c_qos_profile())
+        self._services.append((srv, srv_type, handler))
+        self._wait_set = _rclpy.WaitSet(0, 0, 0, 0, len(self._services), 0,
+                                        node.context.handle)
+
+    def serve(self, timeout: float) -> None:
+        if not self._services:
+            time.sleep(timeout)
+            return
+        ws = self._wait_set
+        with contextlib.ExitStack() as held:
+            ws.clear_entities()
+            for srv, _, _ in self._services:
+                held.enter_context(srv)
+                ws.add_service(srv)
+            ws.wait(round(timeout * 1e9))
+        for srv, srv_type, handler in self._services:
+            while True:
+                with srv:
+                    request, header = srv.service_take_request(srv_type.Request)
+                if header is None:
+                    break
+                handler(request, self._replier(srv, header))
+
+    def _replier(self, srv, header) -> Callable:
+        def reply(response) -> None:
+            """Send the answer; a client gone, or the node closing, is no error of the
+            caller's (the loop's): logged."""
+            try:
+                with srv:
+                    srv.service_send_response(response, header.request_id)
+            except (_rclpy.RCLError, _rclpy.InvalidHandle) as exc:
+                self._node.get_logger().warning(f"a service answer was not sent: {exc}")
+        return reply
+
+    def destroy(self) -> None:
+        for srv, _, _ in self._services:
+            srv.destroy_when_not_in_use()

@@ -83,9 +83,9 @@ class EffortSource(DriveSource):
         self.rate, self.peer_timeout = node.rate, node.peer_timeout
         self.inbox = Inbox(self.lockstep)
         self.refusal = None  # the last command refused, for the timeout's line
-        self.commands = Taker(node, messages.message_type(topics.EFFORT_COMMAND),
-                              topics.EFFORT_COMMAND.relative,
-                              qos.subscriber(topics.EFFORT_COMMAND))
+        topic = topics.EFFORT_COMMAND
+        self.commands = Taker(node, messages.message_type(topic), topic.relative,
+                              qos.subscriber(topic), topic.max_bytes, self._oversized)
 
     def describe(self) -> str:
         """The source in the node's start-up line: the actuated joints and the sync."""
@@ -96,11 +96,24 @@ class EffortSource(DriveSource):
         """The run (re)starts at t = 0: no command of the run before is held or awaited."""
         self.inbox.restart(reset)  # no command of the run before is held or awaited
 
+    def idle(self) -> None:
+        """Paused: commands are taken (a flood is bounded where it is received)."""
+        self._receive(0.0)
+
+    def close(self) -> None:
+        self.commands.destroy()
+
     def diagnostics(self) -> dict[str, str]:
         """Wall time since the last effort command arrived."""
         latest = self.inbox.latest
         return {"command_age_s": f"{time.monotonic() - latest[2]:.3f}" if latest
                 else "none yet"}
+
+    def _oversized(self, size: int) -> None:
+        self.refusal = (f"a message of {size} bytes, more than the {self.commands.max_bytes} "
+                        "an effort command may have")
+        self.node.get_logger().error(f"ignoring {self.commands.topic_name}: {self.refusal}",
+                                     throttle_duration_sec=NOTICE)
 
     def _receive(self, timeout: float) -> None:
         """Every effort command waiting (after waiting up to timeout s for one) into the
@@ -207,3 +220,4 @@ class Lockstep(EffortSource):
                                 "(is a controller running?)",
                  hint_at_once=False, timeout=self.peer_timeout, expired=expired)
         return None if u is None else Command(effort=u)
+

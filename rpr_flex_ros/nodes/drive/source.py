@@ -65,6 +65,12 @@ class DriveSource:
     def observe(self, t_ns: int, res: Result) -> None:
         """The sample at t_ns, about to go out (nothing of it is published yet)."""
 
+    def idle(self) -> None:
+        """The loop waits between two samples (paused): take what must not pile up."""
+
     def diagnostics(self) -> dict[str, str]:
         """The source's key/values on /diagnostics (read from the executor's thread)."""
         return {}
+
+    def close(self) -> None:
+        """The node closes: what the source made outside the node's own entities goes."""
