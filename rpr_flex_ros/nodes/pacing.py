@@ -3,7 +3,9 @@
 Sample k is due at wall + (k - k_a) / (rate rtf) from an anchor (wall, k_a) taken when the
 factor last changed or pacing last resumed (release: paused, stepped or reset), so a new
 factor or a play acts from the next sample on (no catch-up burst and no stall for the
-samples already published). No rclpy here.
+samples already published). A factor that changes while a sample waits acts at once: the
+wait looks at it every POLL s and re-anchors (a sample due in 1000 s at 1e-6 is due in
+1 ms once the factor is 1 again). No rclpy here.
 """
 from __future__ import annotations
 
@@ -36,12 +38,14 @@ class Pacer:
         """Sleep until sample k is due (at once for rtf 0), or a stop is requested."""
         if self._anchor is None:
             self.start(k - 1)
-        wall, k_a, rtf = self._anchor
-        if rtf != self.rtf:     # changed since: re-anchor at the previous sample, due now
-            self.start(k - 1)
+        while not stop.requested:
             wall, k_a, rtf = self._anchor
-        if rtf <= 0:
-            return
-        deadline = wall + (k - k_a) / self.rate / rtf
-        while not stop.requested and (left := deadline - time.monotonic()) > 0:
+            if rtf != self.rtf:  # changed: re-anchor at the previous sample, due now
+                self.start(k - 1)
+                continue
+            if rtf <= 0:
+                return
+            left = wall + (k - k_a) / self.rate / rtf - time.monotonic()
+            if left <= 0:
+                return
             time.sleep(min(left, POLL))
