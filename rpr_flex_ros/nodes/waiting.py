@@ -22,14 +22,14 @@ T = TypeVar("T")
 
 def wait(attempt: Callable[[float], T | None], halted: Callable[[], bool], log,
          hint: Callable[[bool], str], *, hint_at_once: bool = True, timeout: float = 0.0,
-         expired: Callable[[], str] = lambda: "", absent: Callable[[], bool] = lambda: False
-         ) -> T | None:
+         expired: Callable[[], str] = lambda: "", absent: Callable[[], bool] = lambda: False,
+         gone: Callable[[], str | None] = lambda: None) -> T | None:
     """attempt(0), then attempt(POLL) until it returns something else than None (it may
     block up to the time given for it) -> that; None once halted() is true. hint(again) is
     logged (log: a logger's info) at once (hint_at_once) or after NOTICE s, then every
     NOTICE s; after timeout s (0 = never) without success, PeerError(expired()). absent()
     true: the peer waited for is not there yet, and the timeout counts from when it last
-    was not."""
+    was not; gone() -> a reason: the peer has left for good, PeerError(reason) at once."""
     start = silent_since = time.monotonic()
     next_hint, again = (0.0 if hint_at_once else NOTICE), False
     value = attempt(0.0)
@@ -44,6 +44,8 @@ def wait(attempt: Callable[[float], T | None], halted: Callable[[], bool], log,
             silent_since = now
         if timeout > 0 and now - silent_since > timeout:
             raise PeerError(expired())
+        if (reason := gone()) is not None:
+            raise PeerError(reason)
         value = attempt(POLL)
     return value
 

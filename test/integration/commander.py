@@ -8,6 +8,7 @@ Usage: commander.py KEY=VALUE ... [--ros-args ...]
   from=K               first sample answered with `bad` (default 0 with `bad`)
   shift=S              `bad` is stamped S samples after the state it answers (default 0)
   until=K              no answer from sample K on (default: answer to the end)
+  twice=F              answer every sample a second time, same stamp, efforts times F
   rate=HZ              the simulator's publish_rate (default 1000)
 Subscribes /rpr/tip_deflection too (the simulator's lockstep wait looks for a controller
 reading both state topics). Answers only once the simulator's subscription has matched, as
@@ -36,6 +37,7 @@ class Commander(Node):
         self.first_bad = int(options.get("from", 0)) if self.bad else float("inf")
         self.shift = int(options.get("shift", 0))
         self.until = int(options["until"]) if "until" in options else None
+        self.twice = float(options["twice"]) if "twice" in options else None
         self.rate = float(options.get("rate", 1000.0))
         self.pending: list[int] = []
         self.lock = threading.Lock()  # answered from callbacks and from the main loop
@@ -68,11 +70,12 @@ class Commander(Node):
             chosen = self.bad if use_bad else self.good
             if chosen is None:
                 continue
-            msg = messages.new(topics.EFFORT_COMMAND, chosen[0])
             stamp = messages.sample_ns(k + (self.shift if use_bad else 0), self.rate)
-            msg.header.stamp = messages.time_msg(stamp)
-            msg.effort = chosen[1]
-            self.pub.publish(msg)
+            for factor in (1.0,) if self.twice is None else (1.0, self.twice):
+                msg = messages.new(topics.EFFORT_COMMAND, chosen[0])
+                msg.header.stamp = messages.time_msg(stamp)
+                msg.effort = [factor * e for e in chosen[1]]
+                self.pub.publish(msg)
 
     def run(self, stop, spinner) -> None:
         spinner.start()

@@ -30,25 +30,33 @@ NAME_WAIT = 2.0     # s for the graph to learn the node of a command publisher i
 
 class Inbox:
     """Effort commands taken by the loop. Lockstep: by stamp, only the one for the sample
-    last published (`awaited`, set before it goes out) accepted; free: the latest one with
-    its wall-clock arrival (read by the diagnostics timer too: one tuple, swapped whole)."""
+    last published (`awaited`, set before it goes out) accepted, the first one (a second
+    answer to a sample is refused, so the run never depends on which came last); free: the
+    latest one with its wall-clock arrival (read by the diagnostics timer too: one tuple,
+    swapped whole)."""
 
     def __init__(self, lockstep: bool) -> None:
         self.lockstep = lockstep
         self.by_stamp: dict[int, np.ndarray] = {}
         self.awaited = 0         # lockstep: the stamp of the last sample published
         self.leftover = None     # lockstep: the sample left unanswered by a reset
+        self.taken = None        # lockstep: the stamp of the last command taken
         self.latest = None       # (stamp ns, efforts, time.monotonic() of arrival)
         self.stale = False       # free: the efforts are zero since the last warning
 
     def put(self, t_ns: int, u: np.ndarray, arrival: float) -> None:
         """Take a checked command (arrival: its time.monotonic()); ParameterError for a
-        lockstep stamp in the past or the future. The controller's answer to the last
-        sample before a reset, late, is dropped without a word."""
+        lockstep stamp in the past or the future, or a second one for a sample. The
+        controller's answer to the last sample before a reset, late, is dropped without a
+        word."""
         if self.lockstep:
             if t_ns == self.leftover and t_ns > self.awaited:
                 self.leftover = None
                 return
+            if t_ns == self.awaited and (t_ns in self.by_stamp or t_ns == self.taken):
+                raise ParameterError(
+                    f"a second effort command stamped t = {t_ns / messages.NS:g} s: the "
+                    "first one is kept (one answer per sample)")
             if t_ns != self.awaited:
                 when = "past" if t_ns < self.awaited else "future"
                 raise ParameterError(
@@ -61,7 +69,7 @@ class Inbox:
         """A start or a reset: nothing held or awaited (zero efforts until a command comes,
         lockstep: the one stamped 0); a late answer to the sample before is dropped."""
         self.leftover = self.awaited if reset else None
-        self.awaited = 0
+        self.awaited, self.taken = 0, None
         self.by_stamp.clear()
         self.latest, self.stale = None, False
 
@@ -70,6 +78,8 @@ class Inbox:
         u = self.by_stamp.pop(t_ns, None)
         for old in [s for s in self.by_stamp if s < t_ns]:
             del self.by_stamp[old]
+        if u is not None:
+            self.taken = t_ns
         return u
 
 
@@ -149,8 +159,14 @@ class Free(EffortSource):
 
 
 class Lockstep(EffortSource):
-    """sync lockstep: t_k published, the command stamped t_k awaited, then [t_k, t_k+1]."""
+    """sync lockstep: t_k published, the command stamped t_k awaited, then [t_k, t_k+1].
+    The controller is the one node publishing the command topic once the run starts; when
+    the graph no longer has it (a clean exit at once; a kill, or a stop past the DDS lease,
+    when its lease ends) the run ends with one line naming it, whatever peer_timeout: the
+    state it missed is never sent again."""
+
     lockstep = True
+    controller: str | None = None  # the controller's node, once named
 
     def wait_for_peers(self, stop) -> bool:
         """Until a node publishes /rpr/effort_command and every state topic it reads has it
@@ -188,8 +204,10 @@ class Lockstep(EffortSource):
             if not unknown or time.monotonic() > deadline:
                 break
             time.sleep(POLL)
-        nodes = sorted({f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos
-                        if i.node_name != UNKNOWN_NODE}) + ["a node not yet named"] * unknown
+        named = sorted({_node_name(i) for i in infos if i.node_name != UNKNOWN_NODE})
+        nodes = named + ["a node not yet named"] * unknown
+        if len(named) == 1 and not unknown:
+            self.controller = named[0]
         if len(nodes) > 1:
             raise PeerError(f"lockstep: {len(nodes)} nodes publish {topic} "
                             f"({', '.join(nodes)}): one controller per loop (a loop of its "
@@ -215,9 +233,21 @@ class Lockstep(EffortSource):
             return (f"no valid {name} for t = {t_ns / messages.NS:g} s within peer_timeout = "
                     f"{self.peer_timeout:g} s{refused}")
 
+        def gone() -> str | None:
+            if self.controller is None or self.controller in {
+                    _node_name(i) for i in self.node.get_publishers_info_by_topic(name)}:
+                return None
+            return (f"lockstep: the controller {self.controller} left the graph before "
+                    f"answering t = {t_ns / messages.NS:g} s (it exited, or its DDS lease "
+                    f"ended: killed or stopped); the state it missed is not sent again")
+
         u = wait(attempt, halted, self.node.get_logger().info,
                  lambda _again: f"waiting for {name} stamped t = {t_ns / messages.NS:g} s "
                                 "(is a controller running?)",
-                 hint_at_once=False, timeout=self.peer_timeout, expired=expired)
+                 hint_at_once=False, timeout=self.peer_timeout, expired=expired, gone=gone)
         return None if u is None else Command(effort=u)
 
+
+def _node_name(info) -> str:
+    """The fully qualified node name of a graph endpoint's info."""
+    return f"{info.node_namespace.rstrip('/')}/{info.node_name}"
