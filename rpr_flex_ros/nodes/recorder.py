@@ -21,7 +21,7 @@ from .. import schema, topics
 from ..bag.writer import (COMPRESSION, CONTROL_RECORD, PACKAGE_RECORD, BagWriter,
                           control_metadata, package_metadata, qos_yaml)
 from ..control.loading import gains_record
-from ..errors import ParameterError
+from ..errors import ParameterError, RprFlexError
 from . import parameters, process
 from .messages import message_class
 from .parameters import Spec
@@ -95,6 +95,7 @@ class Recorder(Node):
         self.subs = {}
         self.types = {}
         self.channels = {}
+        self.warned = set()  # (topic, type) of publishers not recorded, each named once
         self.create_timer(GATE_POLL, self._connect)
         self.create_timer(p["flush_period"] / 2, self._flush)  # unwritten data < 1.5 periods
         self._connect()
@@ -136,10 +137,28 @@ class Recorder(Node):
                 self.get_logger().info(f"recording {len(self.subs)} topics to {self.bag.path}")
 
     def _subscribe(self, name: str) -> bool:
+        """Subscribe to name with the type its publishers offer: the contract's where one
+        of them offers it, else the first one installed here; publishers of other types
+        (a foreign peer, a type this install lacks) are not recorded, named once each."""
         offers = self.get_publishers_info_by_topic(name)
-        if not offers:
+        contract = topics.BY_NAME.get(self._bag_name(name))
+        offered = list(dict.fromkeys(o.topic_type for o in offers))
+        if contract is not None and contract.type in offered:
+            offered.remove(contract.type)
+            offered.insert(0, contract.type)
+        chosen = msg_class = None
+        for type_name in offered:
+            try:
+                msg_class = message_class(type_name)
+            except RprFlexError:
+                continue
+            chosen = type_name
+            break
+        self._name_foreign(name, offered, chosen)
+        if chosen is None:
             return False
-        self.types[name] = offers[0].topic_type
+        offers = [o for o in offers if o.topic_type == chosen]
+        self.types[name] = chosen
         every = [o.qos_profile for o in offers]
         qos = QoSProfile(
             depth=self.depth, history=HistoryPolicy.KEEP_LAST,
@@ -150,22 +169,41 @@ class Recorder(Node):
             if all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in every)
             else DurabilityPolicy.VOLATILE)
         self.subs[name] = self.create_subscription(
-            message_class(self.types[name]), name,
+            msg_class, name,
             lambda data, n=name: self._on_message(n, data), qos, raw=True)
         return True
+
+    def _name_foreign(self, name: str, offered, chosen: str | None) -> None:
+        """One warning for each type offered on name that is not recorded."""
+        for type_name in offered:
+            if type_name != chosen and (name, type_name) not in self.warned:
+                self.warned.add((name, type_name))
+                self.get_logger().warning(
+                    f"not recording the publisher(s) of {type_name} on {name}: "
+                    + (f"recording its {chosen} messages" if chosen else
+                       "the type is not installed here, or not one the topic carries"))
+
+    def _check_foreign(self) -> None:
+        """A publisher of another type that came after the subscription: named once."""
+        for name, sub in self.subs.items():
+            if self.count_publishers(name) > sub.get_publisher_count():
+                offered = {o.topic_type for o in self.get_publishers_info_by_topic(name)}
+                self._name_foreign(name, sorted(offered), self.types[name])
 
     def _on_message(self, topic: str, data: bytes) -> None:
         """A write error (full disk...) propagates out of spin: main reports it, exits 2."""
         received = time.time_ns()
         ch = self.channels.get(topic)
         if ch is None:
-            offers = [qos_dict(i.qos_profile) for i in self.get_publishers_info_by_topic(topic)]
+            offers = [qos_dict(i.qos_profile) for i in self.get_publishers_info_by_topic(topic)
+                      if i.topic_type == self.types[topic]]
             ch = self.channels[topic] = self.bag.add_topic(self._bag_name(topic),
                                                            self.types[topic], qos_yaml(offers))
         self.bag.write(ch, data, received)
 
     def _flush(self) -> None:
         self.bag.flush_if_due()
+        self._check_foreign()
 
     def run(self, stop, spinner: process.Spinner) -> None:
         """Record until SIGINT / SIGTERM; a write error (full disk...) propagates: exit 2."""
