@@ -83,3 +83,23 @@ def test_pose():
 def test_a_wrong_count_of_arrays_is_refused():
     with pytest.raises(ValueError):
         cdr.JointState(["a", "b"], effort=False).encode(0, [1.0, 2.0], [3.0, 4.0], [5.0, 6.0])
+
+
+@pytest.mark.parametrize("points", [1, 2, 51, 500])
+def test_preview(points):
+    # a preview of the trajectory node, as rclpy messages built it (message by message)
+    from builtin_interfaces.msg import Duration
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+    names, frame = topics.drive_names(2), "3rpr kinematics=abc trajectory=def source=0123"
+    encoder = cdr.JointTrajectory(names, frame, points)
+    for seed, t0 in enumerate(STAMPS):
+        offsets = [messages.sample_ns(k, 1000.0) for k in range(points)]
+        offsets[-1] += 3 * messages.NS  # seconds too
+        pos, vel, acc = (values(3 * points, 10 * seed + i).reshape(points, 3) for i in range(3))
+        msg = JointTrajectory(joint_names=names)
+        msg.header.stamp, msg.header.frame_id = messages.time_msg(t0), frame
+        for off, p, v, a in zip(offsets, pos.tolist(), vel.tolist(), acc.tolist()):
+            msg.points.append(JointTrajectoryPoint(
+                positions=p, velocities=v, accelerations=a,
+                time_from_start=Duration(sec=off // messages.NS, nanosec=off % messages.NS)))
+        same(encoder.encode(t0, offsets, pos, vel, acc), msg, topics.ACTUATOR_COMMAND.type)

@@ -135,3 +135,36 @@ class PoseStamped(_Message):
         self._xy[0], self._xy[1] = float(x), float(y)
         self._zw[0], self._zw[1] = math.sin(phi / 2), math.cos(phi / 2)
         return bytes(self._buf)
+
+
+class JointTrajectory(_Message):
+    """trajectory_msgs/JointTrajectory of a fixed count of points of the named joints, each
+    with positions, velocities and accelerations (efforts empty), frame_id fixed (a preview
+    of the trajectory node: its pipeline's identity)."""
+
+    def __init__(self, names, frame_id: str, points: int) -> None:
+        layout = _Layout()
+        stamp = layout.header(frame_id)
+        layout.uint32(len(names))
+        for name in names:
+            layout.string(name)
+        layout.uint32(points)
+        n, arrays, durations = len(names), [], []
+        for _ in range(points):
+            arrays.append([layout.float64s(n) for _ in range(3)])
+            layout.float64s(0)  # effort
+            durations.append(layout.stamp())  # time_from_start: int32 sec, uint32 nanosec
+        super().__init__(layout, stamp)
+        start = len(ENCAPSULATION)  # float64s are 8-aligned from here
+        self._values = np.frombuffer(self._buf, "<f8", (len(self._buf) - start) // 8, start)
+        self._index = (np.array(arrays, np.int64) - start)[:, :, None] // 8 + np.arange(n)
+        self._words = np.frombuffer(self._buf, "<u4")  # 4-aligned from the buffer's start
+        self._seconds = np.array(durations, np.int64) // 4
+
+    def encode(self, t0_ns: int, offsets_ns, pos, vel, acc) -> bytes:
+        """The points at t0 + offset (ns), pos, vel, acc (points, joints)."""
+        self._set_stamp(t0_ns)
+        self._values[self._index] = np.stack([pos, vel, acc], axis=1)
+        offsets = np.asarray(offsets_ns, np.int64)
+        self._words[self._seconds], self._words[self._seconds + 1] = offsets // NS, offsets % NS
+        return bytes(self._buf)

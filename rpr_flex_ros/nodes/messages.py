@@ -12,12 +12,12 @@ import math
 import re
 
 import numpy as np
-from builtin_interfaces.msg import Duration, Time
+from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, PoseStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import ColorRGBA, String
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import Marker, MarkerArray
 
 from ..errors import RprFlexError
@@ -151,18 +151,6 @@ def _marker(ns, ident, kind, points, colour) -> Marker:
     m.scale.x = m.scale.y = m.scale.z = LINK_WIDTH if kind == Marker.LINE_STRIP else 1.0
     m.points = [Point(x=float(x), y=float(y)) for x, y in points]
     return m
-
-
-def command(t0_ns: int, offsets_ns, names, pos, vel, acc, pipeline: str) -> JointTrajectory:
-    """Preview of the moving constraints: points at t0 + offset with pos, vel, acc (n, 3);
-    header.frame_id = pipeline_frame(...) (a joint trajectory has no spatial frame)."""
-    msg = JointTrajectory(joint_names=list(names))
-    msg.header.stamp, msg.header.frame_id = time_msg(t0_ns), pipeline
-    for off, p, v, a in zip(offsets_ns, *(np.asarray(x, float).tolist() for x in (pos, vel, acc))):
-        msg.points.append(JointTrajectoryPoint(
-            positions=p, velocities=v, accelerations=a,
-            time_from_start=Duration(sec=int(off) // NS, nanosec=int(off) % NS)))
-    return msg
 
 
 def pipeline_frame(name: str, kinematics: str, trajectory: str, source: str) -> str:

@@ -65,6 +65,7 @@ class TrajectoryNode(Node):
             qos.publisher(topics.TRAJECTORY_CHANGES))
         self._publish_changes()  # none yet: a controller drops what an earlier node changed
         self.ref_cdr = cdr.PoseStamped()  # rewritten for every sample
+        self.preview_cdr = cdr.JointTrajectory(self.names, self.pipeline, self.points)
         self.references = {}             # sample -> desired pose, computed with a preview
         self.next_reference = 0          # first sample whose reference pose is not yet sent
         self.preview_span = (0, -1)      # sample indices covered by the last preview
@@ -100,16 +101,16 @@ class TrajectoryNode(Node):
             self._send_preview(k)
 
     def _send_preview(self, k0: int) -> None:
-        """The preview from sample k0; the desired poses of its samples are computed with it,
-        in one vectorised call (one call per sample cost the node as much as its publish)."""
+        """The preview from sample k0 (CDR bytes: built as a message, point by point, it cost
+        ~5 ms); the desired poses of its samples are computed with it, in one vectorised
+        call (one call per sample cost the node as much as its publish)."""
         ks = range(k0, k0 + self.points)
         times = [k / self.rate for k in ks]
         pos, vel, acc = self.plan.driving(times)
         self.references.update(zip(ks, self.plan.reference(times).pos.tolist()))
         t0 = messages.sample_ns(k0, self.rate)
         offsets = [messages.sample_ns(k, self.rate) - t0 for k in ks]
-        self.cmd_pub.publish(messages.command(t0, offsets, self.names, pos, vel, acc,
-                                              self.pipeline))
+        self.cmd_pub.publish(self.preview_cdr.encode(t0, offsets, pos, vel, acc))
         self.preview_span = (k0, ks[-1])
 
     def _on_set(self, live: dict) -> str | None:
