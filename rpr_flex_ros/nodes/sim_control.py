@@ -78,6 +78,8 @@ class Control:
 
     def _send(self) -> None:
         """The answers made under the lock, sent (called after releasing it)."""
+        if not self._answers:  # the loop's case, every sample: no lock taken
+            return
         with self._cv:
             answers, self._answers = self._answers, []
         for done, outcome in answers:
