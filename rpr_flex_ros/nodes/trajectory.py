@@ -165,16 +165,23 @@ class TrajectoryNode(Node):
 
     def _check_clock(self) -> None:
         """A run's /clock silent for peer_timeout: its simulator is gone. One that said
-        "quitting" or left the graph ended its run (wait for the next); one still in it
-        stalled or was killed. A
-        paused simulation (its latched state says so) stops the clock by design."""
-        if self.simulation.paused and self.clock_heard is not None:
-            self.clock_heard = time.monotonic()
-        if not self.peer_timeout or self.clock_heard is None or \
-                time.monotonic() - self.clock_heard <= self.peer_timeout:
+        "quitting" ended its run (at once: wait for the next, whose simulator may come
+        before peer_timeout; an earlier run's silence once blamed it, exit 2), one that left
+        the graph too; one still in it stalled or was killed. A paused simulation (its
+        latched state says so) stops the clock by design."""
+        if self.clock_heard is None:
             return
         t = self.get_clock().now().nanoseconds / messages.NS
-        if self.count_publishers(self.clock_topic) and not self.simulation.ended:
+        if self.simulation.ended:  # at once: a next simulator may come before peer_timeout
+            self.get_logger().info(f"the simulator left at t = {t:g} s; waiting for the next "
+                                   "run")
+            self.clock_heard = None
+            return
+        if self.simulation.paused:
+            self.clock_heard = time.monotonic()
+        if not self.peer_timeout or time.monotonic() - self.clock_heard <= self.peer_timeout:
+            return
+        if self.count_publishers(self.clock_topic):
             raise PeerError(f"{self.clock_topic} silent for {self.peer_timeout:g} s "
                             f"(peer_timeout) at t = {t:g} s while its publisher is still "
                             "there: the simulator stalled or was killed")

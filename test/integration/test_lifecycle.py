@@ -43,6 +43,28 @@ def test_a_trajectory_node_left_by_an_earlier_run_restarts_its_preview(launch):
     assert_clean_exit(traj)
 
 
+def test_a_next_simulator_waiting_before_t0_is_not_taken_for_a_stalled_one(launch, tmp_path):
+    # The first run ends; the next simulator is up at once but waits for a subscriber for
+    # longer than peer_timeout. The trajectory node counted that wait from the first run's
+    # last /clock and exited 2 ("/clock silent ... while its publisher is still there"): the
+    # rare failure of the test above, made certain here.
+    # peer_timeout well above the next simulator's start-up (so it is up when the old count
+    # expires), and waited out
+    traj = launch("trajectory_node", manipulator="1rpr", peer_timeout=8.0)
+    first = launch("simulator_node", manipulator="1rpr", duration=0.03, real_time_factor=0.0)
+    assert_clean_exit(first)
+    second = launch("simulator_node", manipulator="1rpr", duration=0.03, real_time_factor=0.0,
+                    wait_for_subscribers=1)
+    second.wait_for_line("waiting for 1 subscriber")
+    time.sleep(9.0)  # more than peer_timeout since the first run's last /clock
+    assert traj.popen.poll() is None, traj.stderr
+    probe = launch("probe", str(tmp_path / "probe.pkl"), f"{topics.PLATFORM_POSE.name}=31")
+    assert_clean_exit(second)
+    assert_clean_exit(probe)
+    traj.signal()
+    assert_clean_exit(traj)
+
+
 def test_trajectory_node_holds_the_run_until_its_reference_is_heard(launch, tmp_path):
     # A subscriber matched late would miss the first reference samples of an unpaced run
     # (the simulator's own gate says nothing about the trajectory node's publisher). With
