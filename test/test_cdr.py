@@ -14,6 +14,7 @@ from rclpy.serialization import deserialize_message
 from rosbags.typesys import Stores, get_typestore
 
 from rpr_flex_ros import topics
+from rpr_flex_ros.model.layout import Layout
 from rpr_flex_ros.nodes import cdr, messages
 
 SPECIAL = [0.0, -0.0, math.nan, math.inf, -math.inf, 5e-324, 1.7976931348623157e308]
@@ -52,9 +53,10 @@ def values(n: int, seed: int) -> np.ndarray:
 
 @pytest.mark.parametrize("n, r", [(1, 0), (1, 3), (2, 2), (3, 3), (3, 8)])
 def test_joint_states_tips_and_modes(n, r):
-    cases = [(topics.JOINT_STATES, topics.joint_names(n), True),
+    lay = Layout(n, r)
+    cases = [(topics.JOINT_STATES, lay.joint_names, True),
              (topics.TIP_DEFLECTION, topics.link_names(n), False),
-             (topics.MODAL_STATES, topics.modal_names(n, r), False)]
+             (topics.MODAL_STATES, lay.modal_names, False)]
     for topic, names, effort in cases:
         encoder, msg = cdr.JointState(names, effort), messages.new(topic, names)
         for seed, t_ns in enumerate(STAMPS):

@@ -88,6 +88,7 @@ class Clock(_Message):
         super().__init__(layout, layout.stamp())
 
     def encode(self, t_ns: int) -> bytes:
+        """The clock at t_ns."""
         self._set_stamp(t_ns)
         return bytes(self._buf)
 
@@ -131,6 +132,7 @@ class PoseStamped(_Message):
         self._xy, self._zw = self._doubles(x, 2), self._doubles(qz, 2)
 
     def encode(self, t_ns: int, x: float, y: float, phi: float) -> bytes:
+        """The pose x, y (m), phi (rad) at t_ns."""
         self._set_stamp(t_ns)
         self._xy[0], self._xy[1] = float(x), float(y)
         self._zw[0], self._zw[1] = math.sin(phi / 2), math.cos(phi / 2)

@@ -40,6 +40,7 @@ class Services:
         self._thread = threading.Thread(target=self._serve, name="services", daemon=True)
 
     def start(self) -> None:
+        """Serve requests from now on (the loop answers them)."""
         self._thread.start()
 
     def _serve(self) -> None:
@@ -47,6 +48,7 @@ class Services:
             self.requests.serve(POLL)
 
     def close(self) -> None:
+        """Stop serving; the services go."""
         self._closing = True
         if self._thread.is_alive():
             self._thread.join()

@@ -40,10 +40,12 @@ class Taker:
 
     @property
     def topic_name(self) -> str:
+        """The subscribed topic's resolved name."""
         with self._sub:
             return self._sub.get_topic_name()
 
     def get_publisher_count(self) -> int:
+        """Publishers matched with the subscription."""
         with self._sub:
             return self._sub.get_publisher_count()
 
@@ -69,6 +71,7 @@ class Taker:
         return out
 
     def destroy(self) -> None:
+        """The subscription goes (once no take uses it)."""
         self._sub.destroy_when_not_in_use()
 
 
@@ -83,6 +86,7 @@ class Requests:
         self._wait_set = None
 
     def add(self, srv_type, name: str, handler: Callable) -> None:
+        """A service srv_type at name (resolved as the node's), its requests to handler."""
         node = self._node
         check_is_valid_srv_type(srv_type)  # loads its type support, as create_service
         with node.handle:
@@ -93,6 +97,7 @@ class Requests:
                                         node.context.handle)
 
     def serve(self, timeout: float) -> None:
+        """Wait up to timeout s for requests; hand each one waiting to its handler."""
         if not self._services:
             time.sleep(timeout)
             return
@@ -123,5 +128,6 @@ class Requests:
         return reply
 
     def destroy(self) -> None:
+        """The services go (once no take uses them)."""
         for srv, _, _ in self._services:
             srv.destroy_when_not_in_use()

@@ -20,6 +20,7 @@ from rpr_flex_ros import topics
 from rpr_flex_ros.control.laws import Controller
 from rpr_flex_ros.control.loop import closed_loop
 from rpr_flex_ros.model import params
+from rpr_flex_ros.model.layout import Layout
 
 from .harness import assert_clean_exit, read_probe, stamp_ns
 from .test_effort_commands import GOOD_CMD, PRISMATIC, error_lines
@@ -124,6 +125,6 @@ def test_a_controller_stopped_within_its_lease_resumes_the_same_run(launch, tmp_
     m = params.load(PRISMATIC, {"actuation.mode": "effort"})
     offline = closed_loop(m, Controller(m, "pd"), 0.3, RATE)
     assert len(joints) == 301
-    slots = [topics.joint_names(m.n).index(j) for j in m.actuated]
+    slots = [Layout(m.n, m.r).joint_names.index(j) for j in m.actuated]
     effort = np.array([np.array(j.effort)[slots] for j in joints])
     np.testing.assert_array_equal(effort[1:], offline.effort[1:])

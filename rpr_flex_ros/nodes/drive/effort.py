@@ -111,6 +111,7 @@ class EffortSource(DriveSource):
         self._receive(0.0)
 
     def close(self) -> None:
+        """The command subscription goes."""
         self.commands.destroy()
 
     def diagnostics(self) -> dict[str, str]:
