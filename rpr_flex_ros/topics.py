@@ -111,7 +111,8 @@ DESCRIPTION_TOPICS = (TF, TF_STATIC, ROBOT_DESCRIPTION, URDF_JOINT_STATES)
 # Every node's claim on its name (nodes/claim.py), private to the node (~ = its fully
 # qualified name), so only nodes of one name meet there.
 CLAIM = Topic("~/claim", "std_msgs/msg/String", "who runs under this node name, since when: "
-              "JSON {node, pid, host, started_ns, token}, latched", Qos(depth=1, latched=True))
+              "JSON {node, pid, host, started_ns, token}, latched", Qos(depth=1, latched=True),
+              max_bytes=4096)
 
 # The trajectory node's plan, outside the recorded contract too (the reference pose a bag
 # records already follows it): latched, so a controller that starts later gets it.

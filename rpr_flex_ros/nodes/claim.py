@@ -45,7 +45,8 @@ def refuse_duplicate(node) -> None:
     profile = qos.publisher(topics.CLAIM)
     node.claim_pub = node.create_publisher(String, topics.CLAIM.relative, profile)
     node.claim_pub.publish(String(data=json.dumps(mine)))
-    taker = Taker(node, String, topics.CLAIM.relative, qos.subscriber(topics.CLAIM))
+    taker = Taker(node, String, topics.CLAIM.relative, qos.subscriber(topics.CLAIM),
+                  topics.CLAIM.max_bytes, lambda size: None)  # too large: not a claim
     claims, start = {}, time.monotonic()
     try:
         while True:
@@ -60,7 +61,7 @@ def refuse_duplicate(node) -> None:
                     node.count_publishers(taker.topic_name))):
                 break
     finally:
-        node.destroy_subscription(taker.sub)
+        taker.destroy()
     key = (mine["started_ns"], mine["token"])
     older = sorted((c for c in claims.values() if isinstance(c.get("started_ns"), int)
                     and (c["started_ns"], str(c["token"])) < key), key=lambda c: c["started_ns"])

@@ -8,6 +8,8 @@ after peer_timeout exits 2 with one line naming the topic, the awaited stamp and
 refusal. What was published is finite and carries the good command's efforts."""
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -165,6 +167,11 @@ def test_lockstep_with_two_controllers_exits_2_naming_both(launch, tmp_path):
     sim = launch("simulator_node", manipulator="3rpr", actuation="effort", sync="lockstep",
                  duration=0.5)
     assert_clean_exit(sim, code=2)
-    assert error_lines(sim) == [f"lockstep: 2 nodes publish {TOPIC} (/ctrl_a, /ctrl_b): one "
-                                "controller per loop (a loop of its own: -r __ns:=/NAME)"], \
-        sim.stderr
+    *refusals, last = error_lines(sim)
+    assert last == (f"lockstep: 2 nodes publish {TOPIC} (/ctrl_a, /ctrl_b): one controller "
+                    "per loop (a loop of its own: -r __ns:=/NAME)"), sim.stderr
+    # until the second controller is discovered its answers come a sample late or twice:
+    # each is refused with its line (which of the two is a matter of discovery timing)
+    assert all(re.match(r"(ignoring /rpr/effort_command: )?(a second effort command stamped"
+                        r"|effort command stamped t = [0-9.]+ s is in the past)", line)
+               for line in refusals), sim.stderr
