@@ -166,6 +166,9 @@ DAMPED_FROM = 0.005     # -, model.damping_ratio from which the damped defaults 
 METHOD_TOLERANCES = {   # (rtol, atol) per regime: (undamped, damped); atol in m, rad (per s)
     "dop853": ((1e-6, 1e-6), (1e-7, 1e-7)),
     "radau": ((1e-6, 1e-6), (1e-5, 1e-5)),
+    # one step per 1 kHz sample on the prescribed runs (2 % more on the 3-RPR); a coarser
+    # output grid lets the step grow only to ~1.5 ms (100 Hz: 7e-7 m, 0.2 N over 2 s)
+    "exprb": ((1e-3, 5e-5), (1e-3, 5e-5)),
 }
 DEFAULT_METHOD = ("dop853", "radau")  # solver.method auto per regime: (undamped, damped)
 AUTO = "auto"
@@ -177,7 +180,9 @@ class Solver:
     method: str = field("-", "integrator: auto (by the damping: dop853 below "
                         f"model.damping_ratio {DAMPED_FROM:g}, radau from it), dop853 "
                         "(explicit, order 8; step bound by the stiffest link mode) or radau "
-                        "(Radau IIA, implicit, order 5; step set by accuracy alone)",
+                        "(Radau IIA, implicit, order 5; step set by accuracy alone) or exprb "
+                        "(exponential Rosenbrock, order 4; the link modes integrated "
+                        "exactly, about one step per 1 kHz sample)",
                         default=AUTO, choices=(AUTO, *METHOD_TOLERANCES))
     rtol: typing.Optional[float] = field(
         "-", "relative tolerance; null = the method's default for the damping "

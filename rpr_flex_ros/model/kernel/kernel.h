@@ -10,6 +10,8 @@
  *                           methods' Newton matrices)
  *   dop853.c                adaptive DOP853 over one output interval, step control constants
  *   radau5.c                adaptive Radau IIA (order 5, implicit) over one output interval
+ *   exprb.c                 adaptive exponential Rosenbrock exprb43 (order 4) over one interval,
+ *                           in the chart of exprb_chart.c, with the phi-functions of exprb_phi.c
  *   run.c                   the output-grid loop shared by every integrator (integrator.py)
  *   trajectory.c            reference circle, rigid IK, quintic Hermite drive (trajectory.py)
  *   registry.c              the tables: method id -> integrator, actuation id -> actuation,
@@ -71,7 +73,7 @@ enum rpr_status {
     RPR_N_STATUS
 };
 
-enum rpr_method { RPR_METHOD_DOP853, RPR_METHOD_RADAU, RPR_N_METHODS };
+enum rpr_method { RPR_METHOD_DOP853, RPR_METHOD_RADAU, RPR_METHOD_EXPRB, RPR_N_METHODS };
 enum rpr_actuation_mode { RPR_ACTUATION_PRESCRIBED, RPR_ACTUATION_EFFORT, RPR_N_ACTUATIONS };
 
 /* The counters of a run (rpr_run_io.stats), summed over its intervals. */
@@ -302,6 +304,60 @@ RPR_INTERNAL extern const rpr_integrator *const rpr_integrators[RPR_N_METHODS];
 /* the DOP853 tableau as used (A 12x12, B 12, C 12, E3 13, E5 13: 194 doubles), for the test
  * that compares it with scipy's */
 RPR_API void rpr_dop853_tableau(double *out);
+
+/* ------------------------------------------------- exprb_phi.c, exprb_chart.c (exprb.c) */
+/* phi-functions of h a (n x n) applied to vectors, by scaling and squaring (exprb_phi.c).
+ * A plan (rpr_phi_plan_size doubles of data) holds the scaled matrix and its exponentials;
+ * rpr_phi_apply puts phi_1..phi_k (k <= RPR_PHI_MAX_ORDER) of h a, applied to x, into the k
+ * rows (n) of out and, unless half is NULL, the same of h a / 2 into half. */
+#define RPR_PHI_MAX_ORDER 5
+#define RPR_PHI_MAX_LEVELS 24 /* doublings: ||h a||_1 up to 2^24 */
+typedef struct {
+    i64 n;
+    int levels;
+    double *data;
+} rpr_phi_plan;
+RPR_INTERNAL i64 rpr_phi_plan_size(i64 n);
+RPR_INTERNAL i64 rpr_phi_workspace(i64 n);
+/* 0 if a is not finite or ||h a|| needs more than RPR_PHI_MAX_LEVELS doublings */
+RPR_INTERNAL int rpr_phi_prepare(const double *a, i64 n, double h, rpr_phi_plan *plan,
+                                 double *ws);
+RPR_INTERNAL void rpr_phi_apply(const rpr_phi_plan *plan, const double *x, i64 k, double *out,
+                                double *half, double *ws);
+/* the matrices phi_1..phi_p of h a (p n x n) and of h a / 2 (or NULL), with their own
+ * scratch, for the test against scipy: RPR_OK, RPR_NO_MEMORY or RPR_BAD_OPTION */
+RPR_API i64 rpr_phi_functions(const double *a, i64 n, double h, i64 p, double *out,
+                              double *half);
+
+/* The chart of a linearisation state y (exprb_chart.c): coordinate partition, tangent basis,
+ * the right-hand side's derivatives along it. Arrays owned by the caller. */
+typedef struct {
+    i64 d;          /* independent coordinates, N - mc */
+    i64 *dep;       /* (mc) dependent coordinates (indices into X), in pivot order */
+    i64 *ind;       /* (d) independent coordinates, ascending */
+    i64 *rowp;      /* (mc) row pivots of lu */
+    double *lu;     /* (mc, 2n + 3) complete-pivoting LU of the rigid columns of Phi_q(y) */
+    double *jac;    /* (mc, N) Phi_q(y), X order */
+    double *Z, *K;  /* (N, d) position part of tangent direction j, and its rate part */
+    double *U;      /* (2N, 2d) F'(y) T: the derivative along each tangent direction */
+    double *A;      /* (2d, 2d) T^+ U */
+    double *v;      /* (2N) d/dt F(t, Pi_t(y)) */
+} rpr_chart;
+
+/* F at local time tau of the interval (multipliers into lam), counted in *evaluations */
+RPR_INTERNAL int rpr_interval_rhs(const rpr_model *m, const rpr_interval *iv, double tau,
+                                  const double *y, double *out, double *lam, double *ws,
+                                  i64 *evaluations);
+RPR_INTERNAL i64 rpr_chart_workspace(const rpr_model *m);
+RPR_INTERNAL i64 rpr_chart_project_workspace(const rpr_model *m);
+/* linearise F^ at (tau, y), y on the manifold, f0 = F(tau, y); 0 if a right-hand side failed
+ * or the rigid columns lost rank; evaluations counts right-hand sides */
+RPR_INTERNAL int rpr_chart_linearise(const rpr_model *m, const rpr_interval *iv, double tau,
+                                     const double *y, const double *f0, rpr_chart *c,
+                                     i64 *evaluations, double *ws);
+/* u := Pi(u) at the drive drv with c's partition; 0 if it does not converge */
+RPR_INTERNAL int rpr_chart_project(const rpr_model *m, const rpr_chart *c, const double *drv,
+                                   double *u, double *ws);
 
 /* ------------------------------------------------- run.c */
 /* doubles of rpr_run_io.workspace the run needs, -1 for unknown options or a bad model */

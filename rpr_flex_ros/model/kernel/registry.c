@@ -8,12 +8,14 @@
 
 extern const rpr_integrator rpr_dop853;
 extern const rpr_integrator rpr_radau;
+extern const rpr_integrator rpr_exprb;
 extern const rpr_actuation rpr_actuation_prescribed;
 extern const rpr_actuation rpr_actuation_effort;
 
 const rpr_integrator *const rpr_integrators[RPR_N_METHODS] = {
     [RPR_METHOD_DOP853] = &rpr_dop853,
     [RPR_METHOD_RADAU] = &rpr_radau,
+    [RPR_METHOD_EXPRB] = &rpr_exprb,
 };
 
 const rpr_actuation *const rpr_actuations[RPR_N_ACTUATIONS] = {

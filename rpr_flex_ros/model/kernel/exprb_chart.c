@@ -1,0 +1,302 @@
+/* The chart exprb.c integrates in: a partition of the coordinates X into mc dependent ones
+ * (rigid coordinates, chosen by complete pivoting on the rigid columns of Phi_q) and
+ * d = N - mc independent ones (every modal coordinate eta, and in effort mode the rigid
+ * coordinates left over), after Wehage & Haug (1982, J. Mech. Design 104). Pi_t(u), the
+ * chart projection, keeps u's independent coordinates and rates and solves the constraints
+ * (position, then velocity level) for the dependent ones. The linearisation of
+ * F^(t, u) = F(t, Pi_t(u)) at a state y on the manifold is then of rank 2d: with the tangent
+ * basis T (2N x 2d; column j moves independent coordinate j, or its rate, and the dependent
+ * ones with it so that both constraint levels hold to first order) and T^+ (2N -> 2d: read
+ * the independent coordinates and rates),
+ *   F^'(y) = U T^+,  U = F'(y) T  (2d directional derivatives of F),  A = T^+ U (2d x 2d).
+ * The modal coordinates, where the link stiffness acts, are coordinates of the chart, so
+ * composing F with Pi_t adds no curvature to the stiff terms.
+ */
+#include <math.h>
+#include <string.h>
+
+#include "kernel.h"
+
+/* chord-Newton iterations of the chart projection and the constraint residual that ends
+ * them (m; rad for angle rows), as rpr_project's */
+#define CHART_ITERATIONS 10
+static const double CHART_CONVERGED = 1e-14;
+/* forward-difference step of the directional derivatives: sqrt(DBL_EPSILON) times the
+ * largest coordinate (rate) of the state, at least FD_FLOOR (m or rad; per s for rates): the
+ * rounding of y + step t in the rigid coordinates stays ~1e-8 of the step, and the
+ * truncation (F'' ~ omega^2 / l along a modal direction) ~1e-8 of the derivative */
+static const double FD_FLOOR = 1e-3;
+/* central-difference time step of dF^/dt, s: its truncation (drive time scale ~ 16 ms at
+ * 10 Hz) ~1e-7 relative, its rounding ~1e-12 */
+static const double TIME_STEP = 1e-5;
+static const double SQRT_EPS = 1.4901161193847656e-08; /* sqrt(DBL_EPSILON) */
+
+/* Gaussian elimination with complete pivoting, in place, of a (rows x cols, rows <= cols,
+ * row-major): P a Q = L [U1 U2]. rowp[k] (rows) is the row swapped into k at step k,
+ * colp (cols) the column order: its first `rows` entries are the pivot columns. 0 if the rank
+ * is below rows. */
+static int lu_complete(double *a, i64 rows, i64 cols, i64 *rowp, i64 *colp)
+{
+    for (i64 j = 0; j < cols; j++)
+        colp[j] = j;
+    for (i64 k = 0; k < rows; k++) {
+        i64 pr = k, pc = k;
+        double big = 0.0;
+        for (i64 i = k; i < rows; i++)
+            for (i64 j = k; j < cols; j++)
+                if (fabs(a[i * cols + j]) > big) {
+                    big = fabs(a[i * cols + j]);
+                    pr = i;
+                    pc = j;
+                }
+        if (big == 0.0)
+            return 0;
+        rowp[k] = pr;
+        if (pr != k)
+            for (i64 j = 0; j < cols; j++) {
+                const double t = a[k * cols + j];
+                a[k * cols + j] = a[pr * cols + j];
+                a[pr * cols + j] = t;
+            }
+        if (pc != k) {
+            for (i64 i = 0; i < rows; i++) {
+                const double t = a[i * cols + k];
+                a[i * cols + k] = a[i * cols + pc];
+                a[i * cols + pc] = t;
+            }
+            const i64 t = colp[k];
+            colp[k] = colp[pc];
+            colp[pc] = t;
+        }
+        const double inv = 1.0 / a[k * cols + k];
+        for (i64 i = k + 1; i < rows; i++) {
+            const double f = a[i * cols + k] * inv;
+            a[i * cols + k] = f;
+            if (f != 0.0)
+                for (i64 j = k + 1; j < cols; j++)
+                    a[i * cols + j] -= f * a[k * cols + j];
+        }
+    }
+    return 1;
+}
+
+/* b (rows) := (L U1)^-1 P b with lu_complete's factor: entry k of the result belongs to
+ * pivot column colp[k] */
+static void lu_complete_solve(const double *a, i64 rows, i64 cols, const i64 *rowp, double *b)
+{
+    for (i64 k = 0; k < rows; k++) {
+        const i64 p = rowp[k];
+        if (p != k) {
+            const double t = b[k];
+            b[k] = b[p];
+            b[p] = t;
+        }
+    }
+    for (i64 k = 0; k < rows; k++)
+        for (i64 i = k + 1; i < rows; i++)
+            b[i] -= a[i * cols + k] * b[k];
+    for (i64 k = rows - 1; k >= 0; k--) {
+        double acc = b[k];
+        for (i64 j = k + 1; j < rows; j++)
+            acc -= a[k * cols + j] * b[j];
+        b[k] = acc / a[k * cols + k];
+    }
+}
+
+/* rpr_chart_project's scratch: phi, b (mc), jac (mc N), dependent_rates' (mc mc + mc) */
+i64 rpr_chart_project_workspace(const rpr_model *m)
+{
+    const i64 N = rpr_coords(m), mc = rpr_cons(m);
+    return 3 * mc + mc * N + mc * mc;
+}
+
+/* rpr_chart_linearise's: phi, lam (mc), jac (mc N), yy, fy (2N), F's, the projection's */
+i64 rpr_chart_workspace(const rpr_model *m)
+{
+    const i64 N = rpr_coords(m), mc = rpr_cons(m);
+    return 2 * mc + mc * N + 4 * N + rpr_accelerations_workspace(m) + rpr_chart_project_workspace(m);
+}
+
+/* the state's largest coordinate (half 0) or rate (half 1) times sqrt(eps), at least the floor */
+static double fd_step(const double *y, i64 N, int half)
+{
+    double big = FD_FLOOR;
+    for (i64 i = 0; i < N; i++)
+        big = rpr_max(big, fabs(y[half * N + i]));
+    return SQRT_EPS * big;
+}
+
+/* the velocity-level dependent rates of u at its (projected) q from the factor of the
+ * dependent columns of jac: Phi_q qd = target */
+static int dependent_rates(const rpr_model *m, const rpr_chart *c, const double *drv,
+                           const double *jac, double *u, double *ws)
+{
+    const i64 N = rpr_coords(m), mc = rpr_cons(m), rows = rpr_closure_rows(m);
+    double *sub = ws, *b = sub + mc * mc;
+    i64 rowp[mc], colp[mc];
+    for (i64 r = 0; r < mc; r++)
+        for (i64 k = 0; k < mc; k++)
+            sub[r * mc + k] = jac[r * N + c->dep[k]];
+    if (!lu_complete(sub, mc, mc, rowp, colp))
+        return 0;
+    memset(b, 0, sizeof(double) * (size_t)mc);
+    rpr_actuation_of(m)->velocity(m, drv, b + rows); /* minus the driving rows' target */
+    for (i64 r = 0; r < mc; r++) {
+        double acc = -b[r];
+        for (i64 j = 0; j < c->d; j++)
+            acc -= jac[r * N + c->ind[j]] * u[N + c->ind[j]];
+        b[r] = acc;
+    }
+    lu_complete_solve(sub, mc, mc, rowp, b);
+    for (i64 k = 0; k < mc; k++)
+        u[N + c->dep[colp[k]]] = b[k];
+    return 1;
+}
+
+int rpr_chart_project(const rpr_model *m, const rpr_chart *c, const double *drv, double *u,
+                      double *ws)
+{
+    const i64 N = rpr_coords(m), mc = rpr_cons(m), nr = rpr_rigid(m);
+    double *phi = ws, *jac = phi + mc, *b = jac + mc * N, *rates_ws = b + mc;
+    for (i64 it = 0;; it++) {
+        rpr_constraints(m, u, drv, phi, jac);
+        double res = 0.0;
+        for (i64 k = 0; k < mc; k++)
+            res = rpr_max(res, fabs(phi[k]));
+        if (!isfinite(res))
+            return 0;
+        if (res <= CHART_CONVERGED)
+            break;
+        if (it == CHART_ITERATIONS)
+            return 0;
+        memcpy(b, phi, sizeof(double) * (size_t)mc);
+        lu_complete_solve(c->lu, mc, nr, c->rowp, b);
+        for (i64 k = 0; k < mc; k++)
+            u[c->dep[k]] -= b[k];
+    }
+    return dependent_rates(m, c, drv, jac, u, rates_ws);
+}
+
+int rpr_interval_rhs(const rpr_model *m, const rpr_interval *iv, double tau, const double *y,
+                     double *out, double *lam, double *ws, i64 *evaluations)
+{
+    double drv[9];
+    rpr_drive_eval(iv->dc, tau, drv);
+    *evaluations += 1;
+    return rpr_accelerations(m, y, iv->t0 + tau, drv, out, lam, ws);
+}
+
+/* the interval's right-hand side has no explicit time dependence: a constant drive (e.g. a
+ * held effort) and no harmonic load */
+static int autonomous(const rpr_model *m, const rpr_interval *iv)
+{
+    for (int k = 0; k < 3; k++) {
+        for (int p = 1; p < 6; p++)
+            if (iv->dc[6 * k + p] != 0.0)
+                return 0;
+        if (m->harmonic[k] != 0.0 && m->harmonic_omega != 0.0)
+            return 0;
+    }
+    return 1;
+}
+
+int rpr_chart_linearise(const rpr_model *m, const rpr_interval *iv, double tau,
+                        const double *y, const double *f0, rpr_chart *c, i64 *evaluations,
+                        double *ws)
+{
+    const i64 N = rpr_coords(m), mc = rpr_cons(m), nr = rpr_rigid(m), d = c->d, D = 2 * d;
+    double *phi = ws, *jac = phi + mc, *yy = jac + mc * N, *fy = yy + 2 * N;
+    double *lam = fy + 2 * N, *acc_ws = lam + mc;
+    double *proj_ws = acc_ws + rpr_accelerations_workspace(m);
+    double drv[9];
+    i64 colp[nr];
+    rpr_drive_eval(iv->dc, tau, drv);
+    rpr_constraints(m, y, drv, phi, c->jac);
+    /* partition: the mc pivot columns of the rigid block are the dependent coordinates */
+    for (i64 r = 0; r < mc; r++)
+        memcpy(c->lu + r * nr, c->jac + r * N, sizeof(double) * (size_t)nr);
+    if (!lu_complete(c->lu, mc, nr, c->rowp, colp))
+        return 0;
+    memcpy(c->dep, colp, sizeof(i64) * (size_t)mc);
+    i64 count = 0;
+    for (i64 j = 0; j < nr; j++) {
+        int dependent = 0;
+        for (i64 k = 0; k < mc; k++)
+            dependent |= c->dep[k] == j;
+        if (!dependent)
+            c->ind[count++] = j;
+    }
+    for (i64 j = nr; j < N; j++)
+        c->ind[count++] = j;
+    /* tangent basis: Z (position level), K (the rates that keep the velocity level) */
+    const double eq = fd_step(y, N, 0);
+    memset(c->Z, 0, sizeof(double) * (size_t)(N * d));
+    memset(c->K, 0, sizeof(double) * (size_t)(N * d));
+    for (i64 j = 0; j < d; j++) {
+        double b[mc];
+        for (i64 r = 0; r < mc; r++)
+            b[r] = -c->jac[r * N + c->ind[j]];
+        lu_complete_solve(c->lu, mc, nr, c->rowp, b);
+        c->Z[c->ind[j] * d + j] = 1.0;
+        for (i64 k = 0; k < mc; k++)
+            c->Z[c->dep[k] * d + j] = b[k];
+        /* H Z_j = d/de Phi_q(q + e Z_j) qd */
+        memcpy(yy, y, sizeof(double) * (size_t)N);
+        for (i64 i = 0; i < N; i++)
+            yy[i] += eq * c->Z[i * d + j];
+        rpr_constraints(m, yy, drv, phi, jac);
+        for (i64 r = 0; r < mc; r++) {
+            double moved = 0.0, here = 0.0;
+            for (i64 i = 0; i < N; i++) {
+                moved += jac[r * N + i] * y[N + i];
+                here += c->jac[r * N + i] * y[N + i];
+            }
+            b[r] = -(moved - here) / eq;
+        }
+        lu_complete_solve(c->lu, mc, nr, c->rowp, b);
+        for (i64 k = 0; k < mc; k++)
+            c->K[c->dep[k] * d + j] = b[k];
+    }
+    /* U = F'(y) T by forward differences along the 2d directions */
+    const double ev = fd_step(y, N, 1);
+    for (i64 j = 0; j < D; j++) {
+        const int rate = j >= d;
+        const i64 col = rate ? j - d : j;
+        const double e = rate ? ev : eq;
+        memcpy(yy, y, sizeof(double) * (size_t)(2 * N));
+        for (i64 i = 0; i < N; i++) {
+            if (rate)
+                yy[N + i] += e * c->Z[i * d + col];
+            else {
+                yy[i] += e * c->Z[i * d + col];
+                yy[N + i] += e * c->K[i * d + col];
+            }
+        }
+        if (!rpr_interval_rhs(m, iv, tau, yy, fy, lam, acc_ws, evaluations))
+            return 0;
+        for (i64 i = 0; i < 2 * N; i++)
+            c->U[i * D + j] = (fy[i] - f0[i]) / e;
+    }
+    for (i64 i = 0; i < d; i++)
+        for (i64 j = 0; j < D; j++) {
+            c->A[i * D + j] = c->U[c->ind[i] * D + j];
+            c->A[(d + i) * D + j] = c->U[(N + c->ind[i]) * D + j];
+        }
+    /* dF^/dt = d/dt F(t, Pi_t(y)), central difference */
+    memset(c->v, 0, sizeof(double) * (size_t)(2 * N));
+    if (autonomous(m, iv))
+        return 1;
+    for (int side = -1; side <= 1; side += 2) {
+        const double ts = tau + side * TIME_STEP;
+        double drs[9];
+        rpr_drive_eval(iv->dc, ts, drs);
+        memcpy(yy, y, sizeof(double) * (size_t)(2 * N));
+        if (!rpr_chart_project(m, c, drs, yy, proj_ws))
+            return 0;
+        if (!rpr_interval_rhs(m, iv, ts, yy, fy, lam, acc_ws, evaluations))
+            return 0;
+        for (i64 i = 0; i < 2 * N; i++)
+            c->v[i] += side * fy[i] / (2.0 * TIME_STEP);
+    }
+    return 1;
+}
