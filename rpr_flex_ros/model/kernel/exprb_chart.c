@@ -110,11 +110,11 @@ i64 rpr_chart_project_workspace(const rpr_model *m)
     return 3 * mc + mc * N + mc * mc;
 }
 
-/* rpr_chart_linearise's: phi, lam (mc), jac (mc N), yy, fy (2N), F's, the projection's */
+/* rpr_chart_linearise's: phi, lam (mc), jac (mc N), yy, fy, dir (2N), F's */
 i64 rpr_chart_workspace(const rpr_model *m)
 {
     const i64 N = rpr_coords(m), mc = rpr_cons(m);
-    return 2 * mc + mc * N + 4 * N + rpr_accelerations_workspace(m) + rpr_chart_project_workspace(m);
+    return 2 * mc + mc * N + 6 * N + rpr_accelerations_workspace(m);
 }
 
 /* the state's largest coordinate (half 0) or rate (half 1) times sqrt(eps), at least the floor */
@@ -177,6 +177,65 @@ int rpr_chart_project(const rpr_model *m, const rpr_chart *c, const double *drv,
     return dependent_rates(m, c, drv, jac, u, rates_ws);
 }
 
+/* out = -H x, H x = d/de Phi_q(q + e x) qd by a forward difference of step e (mc) */
+static void minus_rate_sensitivity(const rpr_model *m, const rpr_chart *c, const double *y,
+                                   const double *x, const double *drv, double e, double *yy,
+                                   double *phi, double *jac, double *out)
+{
+    const i64 N = rpr_coords(m), mc = rpr_cons(m);
+    memcpy(yy, y, sizeof(double) * (size_t)N);
+    for (i64 i = 0; i < N; i++)
+        yy[i] += e * x[i];
+    rpr_constraints(m, yy, drv, phi, jac);
+    for (i64 r = 0; r < mc; r++) {
+        double moved = 0.0, here = 0.0;
+        for (i64 i = 0; i < N; i++) {
+            moved += jac[r * N + i] * y[N + i];
+            here += c->jac[r * N + i] * y[N + i];
+        }
+        out[r] = -(moved - here) / e;
+    }
+}
+
+/* dir = d/dt Pi_t(y) for y on the manifold: at fixed independent coordinates and rates, the
+ * dependent ones follow Phi(q, t) = 0 (dq = -G_dep^-1 Phi_t) and Phi_q qd = target(t)
+ * (dqd = G_dep^-1 (target' - H dq)); Phi_t and target' by central differences in t */
+static void time_direction(const rpr_model *m, const rpr_interval *iv, double tau,
+                           const double *y, const rpr_chart *c, double e, double *yy,
+                           double *phi, double *jac, double *dir)
+{
+    const i64 N = rpr_coords(m), mc = rpr_cons(m), nr = rpr_rigid(m);
+    const i64 rows = rpr_closure_rows(m);
+    double phi_t[mc], target_t[mc], b[mc], drs[9];
+    memset(phi_t, 0, sizeof phi_t);
+    memset(target_t, 0, sizeof target_t);
+    for (int side = -1; side <= 1; side += 2) {
+        const double w = side / (2.0 * TIME_STEP);
+        rpr_drive_eval(iv->dc, tau + side * TIME_STEP, drs);
+        rpr_constraints(m, y, drs, phi, jac);
+        memset(b, 0, sizeof b);
+        rpr_actuation_of(m)->velocity(m, drs, b + rows); /* minus the driving rows' target */
+        for (i64 r = 0; r < mc; r++) {
+            phi_t[r] += w * phi[r];
+            target_t[r] -= w * b[r];
+        }
+    }
+    memset(dir, 0, sizeof(double) * (size_t)(2 * N));
+    for (i64 r = 0; r < mc; r++)
+        b[r] = -phi_t[r];
+    lu_complete_solve(c->lu, mc, nr, c->rowp, b);
+    for (i64 k = 0; k < mc; k++)
+        dir[c->dep[k]] = b[k];
+    double drv[9];
+    rpr_drive_eval(iv->dc, tau, drv);
+    minus_rate_sensitivity(m, c, y, dir, drv, e, yy, phi, jac, b);
+    for (i64 r = 0; r < mc; r++)
+        b[r] += target_t[r];
+    lu_complete_solve(c->lu, mc, nr, c->rowp, b);
+    for (i64 k = 0; k < mc; k++)
+        dir[N + c->dep[k]] = b[k];
+}
+
 int rpr_interval_rhs(const rpr_model *m, const rpr_interval *iv, double tau, const double *y,
                      double *out, double *lam, double *ws, i64 *evaluations)
 {
@@ -207,7 +266,7 @@ int rpr_chart_linearise(const rpr_model *m, const rpr_interval *iv, double tau,
     const i64 N = rpr_coords(m), mc = rpr_cons(m), nr = rpr_rigid(m), d = c->d, D = 2 * d;
     double *phi = ws, *jac = phi + mc, *yy = jac + mc * N, *fy = yy + 2 * N;
     double *lam = fy + 2 * N, *acc_ws = lam + mc;
-    double *proj_ws = acc_ws + rpr_accelerations_workspace(m);
+    double *dir = acc_ws + rpr_accelerations_workspace(m);
     double drv[9];
     i64 colp[nr];
     rpr_drive_eval(iv->dc, tau, drv);
@@ -240,19 +299,11 @@ int rpr_chart_linearise(const rpr_model *m, const rpr_interval *iv, double tau,
         c->Z[c->ind[j] * d + j] = 1.0;
         for (i64 k = 0; k < mc; k++)
             c->Z[c->dep[k] * d + j] = b[k];
-        /* H Z_j = d/de Phi_q(q + e Z_j) qd */
-        memcpy(yy, y, sizeof(double) * (size_t)N);
+        /* K_j: the dependent rates that keep Phi_q qd with q moved along Z_j */
+        double zj[N];
         for (i64 i = 0; i < N; i++)
-            yy[i] += eq * c->Z[i * d + j];
-        rpr_constraints(m, yy, drv, phi, jac);
-        for (i64 r = 0; r < mc; r++) {
-            double moved = 0.0, here = 0.0;
-            for (i64 i = 0; i < N; i++) {
-                moved += jac[r * N + i] * y[N + i];
-                here += c->jac[r * N + i] * y[N + i];
-            }
-            b[r] = -(moved - here) / eq;
-        }
+            zj[i] = c->Z[i * d + j];
+        minus_rate_sensitivity(m, c, y, zj, drv, eq, yy, phi, jac, b);
         lu_complete_solve(c->lu, mc, nr, c->rowp, b);
         for (i64 k = 0; k < mc; k++)
             c->K[c->dep[k] * d + j] = b[k];
@@ -282,17 +333,15 @@ int rpr_chart_linearise(const rpr_model *m, const rpr_interval *iv, double tau,
             c->A[i * D + j] = c->U[c->ind[i] * D + j];
             c->A[(d + i) * D + j] = c->U[(N + c->ind[i]) * D + j];
         }
-    /* dF^/dt = d/dt F(t, Pi_t(y)), central difference */
+    /* dF^/dt = d/dt F(t, Pi_t(y)): F along (1, dir), central difference */
     memset(c->v, 0, sizeof(double) * (size_t)(2 * N));
     if (autonomous(m, iv))
         return 1;
+    time_direction(m, iv, tau, y, c, eq, yy, phi, jac, dir);
     for (int side = -1; side <= 1; side += 2) {
         const double ts = tau + side * TIME_STEP;
-        double drs[9];
-        rpr_drive_eval(iv->dc, ts, drs);
-        memcpy(yy, y, sizeof(double) * (size_t)(2 * N));
-        if (!rpr_chart_project(m, c, drs, yy, proj_ws))
-            return 0;
+        for (i64 i = 0; i < 2 * N; i++)
+            yy[i] = y[i] + side * TIME_STEP * dir[i];
         if (!rpr_interval_rhs(m, iv, ts, yy, fy, lam, acc_ws, evaluations))
             return 0;
         for (i64 i = 0; i < 2 * N; i++)
