@@ -55,7 +55,7 @@ static i64 workspace(const rpr_model *m)
 {
     const sizes z = sizes_of(m);
     const i64 N = z.N, mc = z.mc, d = z.d, D = z.D;
-    const i64 chart = mc * rpr_rigid(m) + mc * N + 2 * N * d + 2 * N * D + D * D + 2 * N;
+    const i64 chart = mc * mc + mc * N + 2 * N * d + 2 * N * D + D * D + 2 * N;
     const i64 phi = D * D + rpr_phi_plan_size(D) + 2 * RPR_PHI_MAX_ORDER * D
                     + rpr_phi_workspace(D);
     return chart + phi + 11 * 2 * N + 6 * D + rpr_chart_workspace(m)
@@ -174,7 +174,7 @@ static i64 interval(const rpr_model *m, const rpr_run_options *opt, const rpr_in
     i64 dep[mc], ind[d], rowp[mc];
     rpr_chart c = {d, dep, ind, rowp, NULL, NULL, NULL, NULL, NULL, NULL, NULL};
     double *o = wsp;
-    c.lu = o; o += mc * rpr_rigid(m);
+    c.lu = o; o += mc * mc;
     c.jac = o; o += mc * N;
     c.Z = o; o += N * d;
     c.K = o; o += N * d;

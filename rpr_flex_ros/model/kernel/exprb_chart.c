@@ -1,7 +1,10 @@
 /* The chart exprb.c integrates in: a partition of the coordinates X into mc dependent ones
- * (rigid coordinates, chosen by complete pivoting on the rigid columns of Phi_q) and
- * d = N - mc independent ones (every modal coordinate eta, and in effort mode the rigid
- * coordinates left over), after Wehage & Haug (1982, J. Mech. Design 104). Pi_t(u), the
+ * and d = N - mc independent ones (Wehage & Haug 1982, J. Mech. Design 104): the dependent
+ * ones are the first mc rigid coordinates, i.e. all of them when the drive prescribes
+ * rho_d, theta_d, phi_p (the prescribed rigid Jacobian is regular away from singular poses)
+ * and every chain's rho_i, theta_i in effort mode (closure alone: chain i's 2 x 2 block has
+ * determinant rho_i + l > 0, so the platform pose is always a valid chart); the modal
+ * coordinates eta are always independent. Pi_t(u), the
  * chart projection, keeps u's independent coordinates and rates and solves the constraints
  * (position, then velocity level) for the dependent ones. The linearisation of
  * F^(t, u) = F(t, Pi_t(u)) at a state y on the manifold is then of rank 2d: with the tangent
@@ -31,76 +34,61 @@ static const double FD_FLOOR = 1e-3;
 static const double TIME_STEP = 1e-5;
 static const double SQRT_EPS = 1.4901161193847656e-08; /* sqrt(DBL_EPSILON) */
 
-/* Gaussian elimination with complete pivoting, in place, of a (rows x cols, rows <= cols,
- * row-major): P a Q = L [U1 U2]. rowp[k] (rows) is the row swapped into k at step k,
- * colp (cols) the column order: its first `rows` entries are the pivot columns. 0 if the rank
- * is below rows. */
-static int lu_complete(double *a, i64 rows, i64 cols, i64 *rowp, i64 *colp)
+/* LU with partial pivoting in place (n x n, row-major, whole rows swapped: P a = L U); 0 if
+ * singular. The dependent columns of Phi_q, factorised at the step's start (chord Newton,
+ * tangent basis) and at each projected stage (its rates). */
+static int lu(double *a, i64 *piv, i64 n)
 {
-    for (i64 j = 0; j < cols; j++)
-        colp[j] = j;
-    for (i64 k = 0; k < rows; k++) {
-        i64 pr = k, pc = k;
-        double big = 0.0;
-        for (i64 i = k; i < rows; i++)
-            for (i64 j = k; j < cols; j++)
-                if (fabs(a[i * cols + j]) > big) {
-                    big = fabs(a[i * cols + j]);
-                    pr = i;
-                    pc = j;
-                }
-        if (big == 0.0)
+    for (i64 k = 0; k < n; k++) {
+        i64 p = k;
+        for (i64 i = k + 1; i < n; i++)
+            if (fabs(a[i * n + k]) > fabs(a[p * n + k]))
+                p = i;
+        if (a[p * n + k] == 0.0)
             return 0;
-        rowp[k] = pr;
-        if (pr != k)
-            for (i64 j = 0; j < cols; j++) {
-                const double t = a[k * cols + j];
-                a[k * cols + j] = a[pr * cols + j];
-                a[pr * cols + j] = t;
-            }
-        if (pc != k) {
-            for (i64 i = 0; i < rows; i++) {
-                const double t = a[i * cols + k];
-                a[i * cols + k] = a[i * cols + pc];
-                a[i * cols + pc] = t;
-            }
-            const i64 t = colp[k];
-            colp[k] = colp[pc];
-            colp[pc] = t;
+        piv[k] = p;
+        for (i64 j = 0; p != k && j < n; j++) {
+            const double t = a[k * n + j];
+            a[k * n + j] = a[p * n + j];
+            a[p * n + j] = t;
         }
-        const double inv = 1.0 / a[k * cols + k];
-        for (i64 i = k + 1; i < rows; i++) {
-            const double f = a[i * cols + k] * inv;
-            a[i * cols + k] = f;
-            if (f != 0.0)
-                for (i64 j = k + 1; j < cols; j++)
-                    a[i * cols + j] -= f * a[k * cols + j];
+        for (i64 i = k + 1; i < n; i++) {
+            const double f = a[i * n + k] / a[k * n + k];
+            a[i * n + k] = f;
+            for (i64 j = k + 1; j < n; j++)
+                a[i * n + j] -= f * a[k * n + j];
         }
     }
     return 1;
 }
 
-/* b (rows) := (L U1)^-1 P b with lu_complete's factor: entry k of the result belongs to
- * pivot column colp[k] */
-static void lu_complete_solve(const double *a, i64 rows, i64 cols, const i64 *rowp, double *b)
+/* b := (P^T L U)^-1 b with lu's factor */
+static void lu_solve(const double *a, const i64 *piv, i64 n, double *b)
 {
-    for (i64 k = 0; k < rows; k++) {
-        const i64 p = rowp[k];
-        if (p != k) {
-            const double t = b[k];
-            b[k] = b[p];
-            b[p] = t;
-        }
+    for (i64 k = 0; k < n; k++) {
+        const double t = b[k];
+        b[k] = b[piv[k]];
+        b[piv[k]] = t;
     }
-    for (i64 k = 0; k < rows; k++)
-        for (i64 i = k + 1; i < rows; i++)
-            b[i] -= a[i * cols + k] * b[k];
-    for (i64 k = rows - 1; k >= 0; k--) {
-        double acc = b[k];
-        for (i64 j = k + 1; j < rows; j++)
-            acc -= a[k * cols + j] * b[j];
-        b[k] = acc / a[k * cols + k];
+    for (i64 i = 1; i < n; i++)
+        for (i64 k = 0; k < i; k++)
+            b[i] -= a[i * n + k] * b[k];
+    for (i64 i = n - 1; i >= 0; i--) {
+        for (i64 k = i + 1; k < n; k++)
+            b[i] -= a[i * n + k] * b[k];
+        b[i] /= a[i * n + i];
     }
+}
+
+/* Phi_q's dependent columns (jac: mc x N) into sub (mc x mc), factorised */
+static int factor_dependent(const rpr_model *m, const rpr_chart *c, const double *jac,
+                            double *sub, i64 *piv)
+{
+    const i64 N = rpr_coords(m), mc = rpr_cons(m);
+    for (i64 r = 0; r < mc; r++)
+        for (i64 k = 0; k < mc; k++)
+            sub[r * mc + k] = jac[r * N + c->dep[k]];
+    return lu(sub, piv, mc);
 }
 
 /* rpr_chart_project's scratch: phi, b (mc), jac (mc N), dependent_rates' (mc mc + mc) */
@@ -133,11 +121,8 @@ static int dependent_rates(const rpr_model *m, const rpr_chart *c, const double 
 {
     const i64 N = rpr_coords(m), mc = rpr_cons(m), rows = rpr_closure_rows(m);
     double *sub = ws, *b = sub + mc * mc;
-    i64 rowp[mc], colp[mc];
-    for (i64 r = 0; r < mc; r++)
-        for (i64 k = 0; k < mc; k++)
-            sub[r * mc + k] = jac[r * N + c->dep[k]];
-    if (!lu_complete(sub, mc, mc, rowp, colp))
+    i64 piv[mc];
+    if (!factor_dependent(m, c, jac, sub, piv))
         return 0;
     memset(b, 0, sizeof(double) * (size_t)mc);
     rpr_actuation_of(m)->velocity(m, drv, b + rows); /* minus the driving rows' target */
@@ -147,16 +132,16 @@ static int dependent_rates(const rpr_model *m, const rpr_chart *c, const double 
             acc -= jac[r * N + c->ind[j]] * u[N + c->ind[j]];
         b[r] = acc;
     }
-    lu_complete_solve(sub, mc, mc, rowp, b);
+    lu_solve(sub, piv, mc, b);
     for (i64 k = 0; k < mc; k++)
-        u[N + c->dep[colp[k]]] = b[k];
+        u[N + c->dep[k]] = b[k];
     return 1;
 }
 
 int rpr_chart_project(const rpr_model *m, const rpr_chart *c, const double *drv, double *u,
                       double *ws)
 {
-    const i64 N = rpr_coords(m), mc = rpr_cons(m), nr = rpr_rigid(m);
+    const i64 N = rpr_coords(m), mc = rpr_cons(m);
     double *phi = ws, *jac = phi + mc, *b = jac + mc * N, *rates_ws = b + mc;
     for (i64 it = 0;; it++) {
         rpr_constraints(m, u, drv, phi, jac);
@@ -170,7 +155,7 @@ int rpr_chart_project(const rpr_model *m, const rpr_chart *c, const double *drv,
         if (it == CHART_ITERATIONS)
             return 0;
         memcpy(b, phi, sizeof(double) * (size_t)mc);
-        lu_complete_solve(c->lu, mc, nr, c->rowp, b);
+        lu_solve(c->lu, c->rowp, mc, b);
         for (i64 k = 0; k < mc; k++)
             u[c->dep[k]] -= b[k];
     }
@@ -204,7 +189,7 @@ static void time_direction(const rpr_model *m, const rpr_interval *iv, double ta
                            const double *y, const rpr_chart *c, double e, double *yy,
                            double *phi, double *jac, double *dir)
 {
-    const i64 N = rpr_coords(m), mc = rpr_cons(m), nr = rpr_rigid(m);
+    const i64 N = rpr_coords(m), mc = rpr_cons(m);
     const i64 rows = rpr_closure_rows(m);
     double phi_t[mc], target_t[mc], b[mc], drs[9];
     memset(phi_t, 0, sizeof phi_t);
@@ -223,7 +208,7 @@ static void time_direction(const rpr_model *m, const rpr_interval *iv, double ta
     memset(dir, 0, sizeof(double) * (size_t)(2 * N));
     for (i64 r = 0; r < mc; r++)
         b[r] = -phi_t[r];
-    lu_complete_solve(c->lu, mc, nr, c->rowp, b);
+    lu_solve(c->lu, c->rowp, mc, b);
     for (i64 k = 0; k < mc; k++)
         dir[c->dep[k]] = b[k];
     double drv[9];
@@ -231,7 +216,7 @@ static void time_direction(const rpr_model *m, const rpr_interval *iv, double ta
     minus_rate_sensitivity(m, c, y, dir, drv, e, yy, phi, jac, b);
     for (i64 r = 0; r < mc; r++)
         b[r] += target_t[r];
-    lu_complete_solve(c->lu, mc, nr, c->rowp, b);
+    lu_solve(c->lu, c->rowp, mc, b);
     for (i64 k = 0; k < mc; k++)
         dir[N + c->dep[k]] = b[k];
 }
@@ -263,30 +248,19 @@ int rpr_chart_linearise(const rpr_model *m, const rpr_interval *iv, double tau,
                         const double *y, const double *f0, rpr_chart *c, i64 *evaluations,
                         double *ws)
 {
-    const i64 N = rpr_coords(m), mc = rpr_cons(m), nr = rpr_rigid(m), d = c->d, D = 2 * d;
+    const i64 N = rpr_coords(m), mc = rpr_cons(m), d = c->d, D = 2 * d;
     double *phi = ws, *jac = phi + mc, *yy = jac + mc * N, *fy = yy + 2 * N;
     double *lam = fy + 2 * N, *acc_ws = lam + mc;
     double *dir = acc_ws + rpr_accelerations_workspace(m);
     double drv[9];
-    i64 colp[nr];
     rpr_drive_eval(iv->dc, tau, drv);
     rpr_constraints(m, y, drv, phi, c->jac);
-    /* partition: the mc pivot columns of the rigid block are the dependent coordinates */
-    for (i64 r = 0; r < mc; r++)
-        memcpy(c->lu + r * nr, c->jac + r * N, sizeof(double) * (size_t)nr);
-    if (!lu_complete(c->lu, mc, nr, c->rowp, colp))
+    for (i64 k = 0; k < mc; k++)
+        c->dep[k] = k;
+    for (i64 j = 0; j < d; j++)
+        c->ind[j] = mc + j;
+    if (!factor_dependent(m, c, c->jac, c->lu, c->rowp))
         return 0;
-    memcpy(c->dep, colp, sizeof(i64) * (size_t)mc);
-    i64 count = 0;
-    for (i64 j = 0; j < nr; j++) {
-        int dependent = 0;
-        for (i64 k = 0; k < mc; k++)
-            dependent |= c->dep[k] == j;
-        if (!dependent)
-            c->ind[count++] = j;
-    }
-    for (i64 j = nr; j < N; j++)
-        c->ind[count++] = j;
     /* tangent basis: Z (position level), K (the rates that keep the velocity level) */
     const double eq = fd_step(y, N, 0);
     memset(c->Z, 0, sizeof(double) * (size_t)(N * d));
@@ -295,7 +269,7 @@ int rpr_chart_linearise(const rpr_model *m, const rpr_interval *iv, double tau,
         double b[mc];
         for (i64 r = 0; r < mc; r++)
             b[r] = -c->jac[r * N + c->ind[j]];
-        lu_complete_solve(c->lu, mc, nr, c->rowp, b);
+        lu_solve(c->lu, c->rowp, mc, b);
         c->Z[c->ind[j] * d + j] = 1.0;
         for (i64 k = 0; k < mc; k++)
             c->Z[c->dep[k] * d + j] = b[k];
@@ -304,7 +278,7 @@ int rpr_chart_linearise(const rpr_model *m, const rpr_interval *iv, double tau,
         for (i64 i = 0; i < N; i++)
             zj[i] = c->Z[i * d + j];
         minus_rate_sensitivity(m, c, y, zj, drv, eq, yy, phi, jac, b);
-        lu_complete_solve(c->lu, mc, nr, c->rowp, b);
+        lu_solve(c->lu, c->rowp, mc, b);
         for (i64 k = 0; k < mc; k++)
             c->K[c->dep[k] * d + j] = b[k];
     }

@@ -26,30 +26,6 @@
 #define EXP_DEGREE 18                 /* every series is cut after this degree of phi_0 */
 static const double THETA = 1.0;      /* ||X||_1 after scaling */
 
-/* c = a b (n x n, row-major); c must not alias a or b. Row i of c is accumulated over k in
- * order, four rows of b per pass (one load and store of c's row per four products, the same
- * additions in the same order as one k at a time) */
-static void matmul(const double *a, const double *b, double *c, i64 n)
-{
-    for (i64 i = 0; i < n; i++) {
-        const double *ai = a + i * n;
-        double *ci = c + i * n;
-        memset(ci, 0, sizeof(double) * (size_t)n);
-        i64 k = 0;
-        for (; k + 4 <= n; k += 4) {
-            const double a0 = ai[k], a1 = ai[k + 1], a2 = ai[k + 2], a3 = ai[k + 3];
-            const double *b0 = b + k * n, *b1 = b0 + n, *b2 = b1 + n, *b3 = b2 + n;
-            for (i64 j = 0; j < n; j++)
-                ci[j] = (((ci[j] + a0 * b0[j]) + a1 * b1[j]) + a2 * b2[j]) + a3 * b3[j];
-        }
-        for (; k < n; k++) {
-            const double a0 = ai[k], *b0 = b + k * n;
-            for (i64 j = 0; j < n; j++)
-                ci[j] += a0 * b0[j];
-        }
-    }
-}
-
 /* out = M x for M stored transposed (mt = M^T, n x n): rows of mt scaled by x, summed in
  * order, four per pass */
 static void matvec_t(const double *mt, const double *x, double *out, i64 n)
@@ -67,6 +43,14 @@ static void matvec_t(const double *mt, const double *x, double *out, i64 n)
         for (i64 i = 0; i < n; i++)
             out[i] += x0 * r0[i];
     }
+}
+
+/* c = a b (n x n, row-major; c must not alias a or b): row i of c is b^T's product with
+ * row i of a */
+static void matmul(const double *a, const double *b, double *c, i64 n)
+{
+    for (i64 i = 0; i < n; i++)
+        matvec_t(b, a + i * n, c + i * n, n);
 }
 
 i64 rpr_phi_plan_size(i64 n) { return (RPR_PHI_MAX_LEVELS + 1) * n * n; }

@@ -333,10 +333,10 @@ RPR_API i64 rpr_phi_functions(const double *a, i64 n, double h, i64 p, double *o
  * the right-hand side's derivatives along it. Arrays owned by the caller. */
 typedef struct {
     i64 d;          /* independent coordinates, N - mc */
-    i64 *dep;       /* (mc) dependent coordinates (indices into X), in pivot order */
+    i64 *dep;       /* (mc) dependent coordinates (indices into X): the first mc rigid ones */
     i64 *ind;       /* (d) independent coordinates, ascending */
     i64 *rowp;      /* (mc) row pivots of lu */
-    double *lu;     /* (mc, 2n + 3) complete-pivoting LU of the rigid columns of Phi_q(y) */
+    double *lu;     /* (mc, mc) LU of the dependent columns of Phi_q(y) */
     double *jac;    /* (mc, N) Phi_q(y), X order */
     double *Z, *K;  /* (N, d) position part of tangent direction j, and its rate part */
     double *U;      /* (2N, 2d) F'(y) T: the derivative along each tangent direction */
