@@ -49,16 +49,16 @@ static sizes sizes_of(const rpr_model *m)
     return s;
 }
 
-/* chart arrays, A scaled, phi at h and h/2, stage vectors (11 of 2N), tangent vectors (6 of
- * 2d), then the chart's, F's, the projections' scratch */
+/* chart arrays, A scaled, the phi plan and its results, stage vectors (9 of 2N), tangent
+ * vectors (5 of 2d), then the scratch of phi, the chart, F and the projections */
 static i64 workspace(const rpr_model *m)
 {
     const sizes z = sizes_of(m);
     const i64 N = z.N, mc = z.mc, d = z.d, D = z.D;
     const i64 chart = mc * mc + mc * N + 2 * N * d + 2 * N * D + D * D + 2 * N;
-    const i64 phi = D * D + rpr_phi_plan_size(D) + 2 * RPR_PHI_MAX_ORDER * D
+    const i64 phi = D * D + rpr_phi_plan_size(D) + 3 * RPR_PHI_MAX_ORDER * D
                     + rpr_phi_workspace(D);
-    return chart + phi + 11 * 2 * N + 6 * D + rpr_chart_workspace(m)
+    return chart + phi + 9 * 2 * N + 5 * D + rpr_chart_workspace(m)
            + rpr_chart_project_workspace(m) + rpr_accelerations_workspace(m)
            + rpr_project_workspace(m);
 }
@@ -186,6 +186,7 @@ static i64 interval(const rpr_model *m, const rpr_run_options *opt, const rpr_in
     o += rpr_phi_plan_size(D);
     double *ph = o; o += RPR_PHI_MAX_ORDER * D;  /* phi_j(h A_s) x, rows j = 1.. */
     double *phh = o; o += RPR_PHI_MAX_ORDER * D; /* phi_j(h A_s / 2) x */
+    double *p2 = o; o += RPR_PHI_MAX_ORDER * D;  /* phi_j(h A_s) T^+ D2 */
     double *phi_ws = o; o += rpr_phi_workspace(D);
     double *f = o; o += S2;
     double *u2 = o; o += S2;
@@ -193,8 +194,6 @@ static i64 interval(const rpr_model *m, const rpr_run_options *opt, const rpr_in
     double *base = o; o += S2;
     double *d2 = o; o += S2;
     double *d3 = o; o += S2;
-    double *w3 = o; o += S2;
-    double *w4 = o; o += S2;
     double *ynew = o; o += S2;
     double *err = o; o += S2;
     double *proj = o; o += S2;
@@ -203,7 +202,6 @@ static i64 interval(const rpr_model *m, const rpr_run_options *opt, const rpr_in
     double *x1 = o; o += D;
     double *x2 = o; o += D;
     double *x3 = o; o += D;
-    double *x4 = o; o += D;
     double *chart_ws = o; o += rpr_chart_workspace(m);
     double *cp_ws = o; o += rpr_chart_project_workspace(m);
     double *acc_ws = o; o += rpr_accelerations_workspace(m);
@@ -272,33 +270,33 @@ static i64 interval(const rpr_model *m, const rpr_run_options *opt, const rpr_in
         lift(&c, N, sigma, x2, base);
         int ok = stage_remainder(&ctx, &c, sigma, tau + hh, hh, u2, y, f, proj, x1, d2, cp_ws);
         if (ok) {
-            /* U3 = base + h phi_1(hJ) D2 */
+            /* U3 = base + h phi_1(hJ) D2; phi_1..phi_5 on D2 serve y+ and the estimate too */
             for (i64 i = 0; i < S2; i++)
                 u3[i] = base[i] + h * d2[i];
             tangent(&c, N, sigma, d2, x2);
-            rpr_phi_apply(&plan, x2, 2, ph, NULL, phi_ws);
-            take(ph, 2, h2, D, 0, x1);
+            rpr_phi_apply(&plan, x2, 5, p2, NULL, phi_ws);
+            take(p2, 2, h2, D, 0, x1);
             lift(&c, N, sigma, x1, u3);
             ok = stage_remainder(&ctx, &c, sigma, tau + h, h, u3, y, f, proj, x1, d3, cp_ws);
         }
         double e_norm = INFINITY;
         if (ok) {
+            /* with w3 = 16 D2 - 2 D3, w4 = -48 D2 + 12 D3:
+             * err = h phi_4(hJ) w4, y+ = base + h phi_3(hJ) w3 + err */
+            tangent(&c, N, sigma, d3, x3);
+            rpr_phi_apply(&plan, x3, 5, ph, NULL, phi_ws);
             for (i64 i = 0; i < S2; i++) {
-                w3[i] = 16.0 * d2[i] - 2.0 * d3[i];
-                w4[i] = -48.0 * d2[i] + 12.0 * d3[i];
+                err[i] = h / 24.0 * (-48.0 * d2[i] + 12.0 * d3[i]);
+                ynew[i] = base[i] + h / 6.0 * (16.0 * d2[i] - 2.0 * d3[i]);
             }
-            /* err = h phi_4(hJ) w4, y+ = base + h phi_3(hJ) w3 + err */
-            tangent(&c, N, sigma, w3, x3);
-            tangent(&c, N, sigma, w4, x4);
-            for (i64 i = 0; i < S2; i++)
-                err[i] = h / 24.0 * w4[i];
-            rpr_phi_apply(&plan, x4, 5, ph, NULL, phi_ws);
-            take(ph, 5, h2, D, 0, x1);
+            take(p2, 5, -48.0 * h2, D, 0, x1);
+            take(ph, 5, 12.0 * h2, D, 1, x1);
             lift(&c, N, sigma, x1, err);
-            affine(base, h / 6.0, w3, 1.0, err, S2, ynew);
-            rpr_phi_apply(&plan, x3, 4, ph, NULL, phi_ws);
-            take(ph, 4, h2, D, 0, x1);
+            take(p2, 4, 16.0 * h2, D, 0, x1);
+            take(ph, 4, -2.0 * h2, D, 1, x1);
             lift(&c, N, sigma, x1, ynew);
+            for (i64 i = 0; i < S2; i++)
+                ynew[i] += err[i];
             e_norm = rms_error(err, y, ynew, S2, rtol, atol);
         }
         if (!ok || !isfinite(e_norm)) {
