@@ -1,5 +1,6 @@
 /* Adaptive exponential Rosenbrock method exprb43 (Hochbruck, Ostermann & Schweitzer 2009,
- * SIAM J. Numer. Anal. 47(1) 786-803, the scheme of their Sec. 5.2) over one output interval.
+ * SIAM J. Numer. Anal. 47(1); as given in Hochbruck & Ostermann 2010, Acta Numerica 19,
+ * 209-286) over one output interval.
  *
  * What is integrated: u' = F^(t, u) = F(t, Pi_t(u)), F = [qd, q''] the index-1 right-hand
  * side (rpr_accelerations) and Pi_t the chart projection of exprb_chart.c. On the constraint

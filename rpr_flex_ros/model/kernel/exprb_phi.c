@@ -6,7 +6,7 @@
  * matrices E_l = exp(2^l X), l = 0..s-1 (E_0 from its Taylor polynomial of degree 18,
  * Paterson-Stockmeyer; then squarings). Applied to a vector x: phi_j(X) x for j <= k from
  * the Taylor polynomial of phi_k (Horner, degree 18 - k) and phi_j = I / j! + X phi_{j+1};
- * then s doublings (Skaflestad & Wright 2009, Appl. Numer. Math. 59(3) 783-799)
+ * then s doublings (Skaflestad & Wright 2009, Appl. Numer. Math. 59(3))
  *   phi_j(2Y) x = 2^-j [ e^Y phi_j(Y) x + sum_{i=1..j} phi_i(Y) x / (j - i)! ],
  * one product with E_l per j and level. The level before the last gives the same functions
  * at h / 2. A matrix product costs as much as n of these products with a vector, so forming
