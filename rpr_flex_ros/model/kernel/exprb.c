@@ -207,7 +207,7 @@ static i64 interval(const rpr_model *m, const rpr_run_options *opt, const rpr_in
     double *cp_ws = o; o += rpr_chart_project_workspace(m);
     double *acc_ws = o; o += rpr_accelerations_workspace(m);
     double *proj_ws = o;
-    const rhs_ctx ctx = {m, iv, lam, acc_ws, &stats[2]};
+    const rhs_ctx ctx = {m, iv, lam, acc_ws, &stats[RPR_STAT_EVALUATIONS]};
     double h_want = *h_io, tau = 0.0, sigma = 1.0, h_phi = 0.0, drv[9];
     int linearised = 0;
     i64 steps = 0;
@@ -228,11 +228,12 @@ static i64 interval(const rpr_model *m, const rpr_run_options *opt, const rpr_in
         const double parts = rpr_max(1.0, ceil(rest / h_want - 1e-6));
         const double h = rest / parts;
         if (!linearised) {
-            if (!rpr_chart_linearise(m, iv, tau, y, f, &c, &stats[2], chart_ws)) {
+            if (!rpr_chart_linearise(m, iv, tau, y, f, &c, &stats[RPR_STAT_EVALUATIONS],
+                                     chart_ws)) {
                 *h_io = h_want;
                 return RPR_SINGULAR;
             }
-            stats[5] += 1;
+            stats[RPR_STAT_JACOBIANS] += 1;
             sigma = balance(c.A, d);
             for (i64 i = 0; i < D; i++)
                 for (i64 j = 0; j < D; j++) {
@@ -250,11 +251,11 @@ static i64 interval(const rpr_model *m, const rpr_run_options *opt, const rpr_in
         }
         if (h != h_phi) {
             if (!rpr_phi_prepare(As, D, h, &plan, phi_ws)) {
-                stats[1] += 1;
+                stats[RPR_STAT_REJECTED] += 1;
                 h_want = FAILED_FACTOR * h;
                 continue;
             }
-            stats[4] += 1;
+            stats[RPR_STAT_PHI] += 1;
             h_phi = h;
         }
         const double hh = 0.5 * h, h2 = h * h;
@@ -301,12 +302,12 @@ static i64 interval(const rpr_model *m, const rpr_run_options *opt, const rpr_in
             e_norm = rms_error(err, y, ynew, S2, rtol, atol);
         }
         if (!ok || !isfinite(e_norm)) {
-            stats[1] += 1;
+            stats[RPR_STAT_REJECTED] += 1;
             h_want = FAILED_FACTOR * h;
             continue;
         }
         if (e_norm > 1.0) {
-            stats[1] += 1;
+            stats[RPR_STAT_REJECTED] += 1;
             h_want = h * rpr_max(MIN_FACTOR, SAFETY * pow(e_norm, ERROR_EXPONENT));
             continue;
         }
@@ -320,7 +321,7 @@ static i64 interval(const rpr_model *m, const rpr_run_options *opt, const rpr_in
             *h_io = h_want;
             return RPR_SINGULAR;
         }
-        stats[0] += 1;
+        stats[RPR_STAT_ACCEPTED] += 1;
         linearised = 0;
         h_want = h * factor;
     }

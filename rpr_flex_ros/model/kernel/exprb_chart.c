@@ -34,53 +34,8 @@ static const double FD_FLOOR = 1e-3;
 static const double TIME_STEP = 1e-5;
 static const double SQRT_EPS = 1.4901161193847656e-08; /* sqrt(DBL_EPSILON) */
 
-/* LU with partial pivoting in place (n x n, row-major, whole rows swapped: P a = L U); 0 if
- * singular. The dependent columns of Phi_q, factorised at the step's start (chord Newton,
- * tangent basis) and at each projected stage (its rates). */
-static int lu(double *a, i64 *piv, i64 n)
-{
-    for (i64 k = 0; k < n; k++) {
-        i64 p = k;
-        for (i64 i = k + 1; i < n; i++)
-            if (fabs(a[i * n + k]) > fabs(a[p * n + k]))
-                p = i;
-        if (a[p * n + k] == 0.0)
-            return 0;
-        piv[k] = p;
-        for (i64 j = 0; p != k && j < n; j++) {
-            const double t = a[k * n + j];
-            a[k * n + j] = a[p * n + j];
-            a[p * n + j] = t;
-        }
-        for (i64 i = k + 1; i < n; i++) {
-            const double f = a[i * n + k] / a[k * n + k];
-            a[i * n + k] = f;
-            for (i64 j = k + 1; j < n; j++)
-                a[i * n + j] -= f * a[k * n + j];
-        }
-    }
-    return 1;
-}
-
-/* b := (P^T L U)^-1 b with lu's factor */
-static void lu_solve(const double *a, const i64 *piv, i64 n, double *b)
-{
-    for (i64 k = 0; k < n; k++) {
-        const double t = b[k];
-        b[k] = b[piv[k]];
-        b[piv[k]] = t;
-    }
-    for (i64 i = 1; i < n; i++)
-        for (i64 k = 0; k < i; k++)
-            b[i] -= a[i * n + k] * b[k];
-    for (i64 i = n - 1; i >= 0; i--) {
-        for (i64 k = i + 1; k < n; k++)
-            b[i] -= a[i * n + k] * b[k];
-        b[i] /= a[i * n + i];
-    }
-}
-
-/* Phi_q's dependent columns (jac: mc x N) into sub (mc x mc), factorised */
+/* Phi_q's dependent columns (jac: mc x N) into sub (mc x mc), factorised (rpr_lu): at the
+ * step's start (chord Newton, tangent basis) and at each projected stage (its rates) */
 static int factor_dependent(const rpr_model *m, const rpr_chart *c, const double *jac,
                             double *sub, i64 *piv)
 {
@@ -88,7 +43,7 @@ static int factor_dependent(const rpr_model *m, const rpr_chart *c, const double
     for (i64 r = 0; r < mc; r++)
         for (i64 k = 0; k < mc; k++)
             sub[r * mc + k] = jac[r * N + c->dep[k]];
-    return lu(sub, piv, mc);
+    return rpr_lu(sub, piv, mc);
 }
 
 /* rpr_chart_project's scratch: phi, b (mc), jac (mc N), dependent_rates' (mc mc + mc) */
@@ -132,7 +87,7 @@ static int dependent_rates(const rpr_model *m, const rpr_chart *c, const double 
             acc -= jac[r * N + c->ind[j]] * u[N + c->ind[j]];
         b[r] = acc;
     }
-    lu_solve(sub, piv, mc, b);
+    rpr_lu_solve(sub, piv, mc, b);
     for (i64 k = 0; k < mc; k++)
         u[N + c->dep[k]] = b[k];
     return 1;
@@ -155,7 +110,7 @@ int rpr_chart_project(const rpr_model *m, const rpr_chart *c, const double *drv,
         if (it == CHART_ITERATIONS)
             return 0;
         memcpy(b, phi, sizeof(double) * (size_t)mc);
-        lu_solve(c->lu, c->rowp, mc, b);
+        rpr_lu_solve(c->lu, c->rowp, mc, b);
         for (i64 k = 0; k < mc; k++)
             u[c->dep[k]] -= b[k];
     }
@@ -208,7 +163,7 @@ static void time_direction(const rpr_model *m, const rpr_interval *iv, double ta
     memset(dir, 0, sizeof(double) * (size_t)(2 * N));
     for (i64 r = 0; r < mc; r++)
         b[r] = -phi_t[r];
-    lu_solve(c->lu, c->rowp, mc, b);
+    rpr_lu_solve(c->lu, c->rowp, mc, b);
     for (i64 k = 0; k < mc; k++)
         dir[c->dep[k]] = b[k];
     double drv[9];
@@ -216,7 +171,7 @@ static void time_direction(const rpr_model *m, const rpr_interval *iv, double ta
     minus_rate_sensitivity(m, c, y, dir, drv, e, yy, phi, jac, b);
     for (i64 r = 0; r < mc; r++)
         b[r] += target_t[r];
-    lu_solve(c->lu, c->rowp, mc, b);
+    rpr_lu_solve(c->lu, c->rowp, mc, b);
     for (i64 k = 0; k < mc; k++)
         dir[N + c->dep[k]] = b[k];
 }
@@ -269,7 +224,7 @@ int rpr_chart_linearise(const rpr_model *m, const rpr_interval *iv, double tau,
         double b[mc];
         for (i64 r = 0; r < mc; r++)
             b[r] = -c->jac[r * N + c->ind[j]];
-        lu_solve(c->lu, c->rowp, mc, b);
+        rpr_lu_solve(c->lu, c->rowp, mc, b);
         c->Z[c->ind[j] * d + j] = 1.0;
         for (i64 k = 0; k < mc; k++)
             c->Z[c->dep[k] * d + j] = b[k];
@@ -278,7 +233,7 @@ int rpr_chart_linearise(const rpr_model *m, const rpr_interval *iv, double tau,
         for (i64 i = 0; i < N; i++)
             zj[i] = c->Z[i * d + j];
         minus_rate_sensitivity(m, c, y, zj, drv, eq, yy, phi, jac, b);
-        lu_solve(c->lu, c->rowp, mc, b);
+        rpr_lu_solve(c->lu, c->rowp, mc, b);
         for (i64 k = 0; k < mc; k++)
             c->K[c->dep[k] * d + j] = b[k];
     }

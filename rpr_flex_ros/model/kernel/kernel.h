@@ -83,7 +83,9 @@ enum rpr_stat {
     RPR_STAT_EVALUATIONS,    /* right-hand-side evaluations (rpr_accelerations calls) */
     RPR_STAT_FACTORISATIONS, /* LU factorisations (implicit methods: a real and a complex
                                 one count as one) */
-    RPR_STAT_JACOBIANS,      /* Jacobians of the right-hand side (implicit methods) */
+    RPR_STAT_JACOBIANS,      /* Jacobians of the right-hand side (implicit methods, exprb) */
+    RPR_STAT_PHI,            /* phi-function preparations (exprb: one per linearisation and
+                                step size) */
     RPR_N_STATS
 };
 

@@ -40,6 +40,7 @@ static const char *const stat_names[RPR_N_STATS] = {
     [RPR_STAT_EVALUATIONS] = "evaluations",
     [RPR_STAT_FACTORISATIONS] = "factorisations",
     [RPR_STAT_JACOBIANS] = "jacobians",
+    [RPR_STAT_PHI] = "phi",
 };
 
 static const char *const layout_names[RPR_N_LAYOUT] = {
