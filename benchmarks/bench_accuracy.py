@@ -33,7 +33,8 @@ from rpr_flex_ros.model import _clib, params, solver
 DURATION = max(accuracy.WINDOWS)
 # candidates per method: rtol:atol pairs (the defaults are added)
 CANDIDATES = {"dop853": ("1e-5:1e-5", "1e-6:1e-6", "1e-6:5e-8", "1e-7:1e-7"),
-              "radau": ("1e-4:1e-4", "1e-5:1e-5", "1e-6:1e-6", "1e-7:1e-7")}
+              "radau": ("1e-4:1e-4", "1e-5:1e-5", "1e-6:1e-6", "1e-7:1e-7"),
+              "exprb": ("1e-3:3e-4", "1e-3:1e-4", "1e-3:5e-5", "1e-4:1e-5")}
 DEFAULT_CANDIDATES = ("1e-5:1e-5", "1e-6:1e-6", "1e-7:1e-7")  # a method not listed above
 DAMPING_STEP = 0.001  # the model's uncertainty in zeta the table shows beside r -> r + 1
 CPU_TIE = 0.05  # --pick: candidates within 5 % of the cheapest CPU time count as equal

@@ -1,100 +1,72 @@
-"""The exponential integrator beside DOP853: stepping speed, right-hand sides, budget errors.
+"""The exponential integrator beside the other two: stepping speed, right-hand sides, budget.
 
-    .venv/bin/python benchmarks/bench_exprb.py [--repeat 3] [--duration 2]
+    .venv/bin/python benchmarks/bench_exprb.py [--repeat 3] [--dampings 0 0.01]
 
-For each method (exprb and dop853 at their default tolerances) and each damping regime
-(model.damping_ratio 0 and 0.01), on the 3-RPR: the stepping API (Simulation.advance,
-dt = 1 ms over --duration s) with its real-time factor by CPU time (time.process_time, best
-of --repeat: robust to a loaded machine, the figure to compare), its steps and right-hand
-sides per simulated second, and the errors at every 1 kHz sample against the DOP853
-rtol = 1e-12 run (platform deviation, force on rho_1, over 0.1 s and the whole run) beside
-issue 20's budget for the undamped 3-RPR (1e-7 m / 0.11 N over 0.1 s, 1e-6 m / 0.44 N over
-2 s; 0.1 % of the peak load is its floor in every regime). Then the in-process closed loop
-(3-RPR in effort mode, PD law, 1 kHz): CPU time and right-hand sides per control sample,
-both methods. Figures only: nothing here asserts a time.
+For each damping ratio (model.damping_ratio) and each method (exprb, dop853, radau, each at
+its default tolerances for the regime), on the run the error budget is checked on
+(rpr_flex_ros.accuracy.stepped: the stepping API at 1 kHz over 2 s; the 3-RPR on its
+circle, and the 3-RPR prismatic in effort mode under the pd law, one kernel call per
+control sample): the real-time factor by CPU time (time.process_time, best of --repeat:
+robust to a loaded machine, the figure to compare), steps, right-hand sides per simulated s
+and per 1 kHz sample, exprb's Jacobians and phi-function preparations per step, and the
+worst error / budget over every quantity and window (<= 1 holds the budget; the budget of
+rpr_flex_ros.accuracy, from the rtol = 1e-12 reference and its r + 1 modes). Figures only:
+nothing here asserts a time (test/test_exprb.py and test/test_accuracy.py hold the rest).
 """
 from __future__ import annotations
 
 import argparse
-import time
 
-import numpy as np
+from rpr_flex_ros import accuracy
+from rpr_flex_ros.model import params
 
-from rpr_flex_ros.control.laws import Controller, measure
-from rpr_flex_ros.model import params, solver
-
-METHODS = ("exprb", "dop853")
-DAMPING = (0.0, 0.01)
-BUDGET = {0.1: (1e-7, 0.11), 2.0: (1e-6, 0.44)}  # issue 20, undamped 3-RPR: m, N
+METHODS = ("exprb", "dop853", "radau")
+CASES = (("3rpr", {}), ("3rpr_prismatic", {"actuation.mode": "effort"}))
 
 
-def stepping(m, duration: float, repeat: int):
-    """(best CPU time of the stepping loop, its Result rows, the statistics of one run)."""
-    best, rows, stats = np.inf, None, None
+def figures(m, repeat: int, ref, budget) -> dict:
+    """The stepped run of m: best CPU time, counters, worst error / budget."""
+    cpu, res = float("inf"), None
     for _ in range(repeat):
-        sim = solver.Simulation(m)
-        count = int(round(duration * 1000))
-        t0 = time.process_time()
-        out = [sim.advance(k / 1000.0) for k in range(1, count + 1)]
-        best = min(best, time.process_time() - t0)
-        rows, stats = out, dict(sim.stats)
-    return best, solver.concatenate([solver.Simulation(m).current(), *rows]), stats
-
-
-def errors(res, ref, window: float) -> tuple[float, float]:
-    a, b = res.window(window), ref.window(window)
-    return (float(np.abs(a.deviation - b.deviation).max()),
-            float(np.abs(a.actuator[:, 0] - b.actuator[:, 0]).max()))
-
-
-def closed_loop_sample(method: str, duration: float, repeat: int) -> tuple[float, float]:
-    """(CPU s per control sample, right-hand sides per sample) of the PD loop at 1 kHz."""
-    m = params.load("3rpr", {"actuation.mode": "effort", "solver.method": method})
-    count = int(round(duration * 1000))
-    best, rhs = np.inf, 0.0
-    for _ in range(repeat):
-        sim, ctl = solver.Simulation(m), Controller(m, "pd", rate=1000.0)
-        t0 = time.process_time()
-        for k in range(1, count + 1):
-            sim.advance(k / 1000.0, effort=ctl(sim.t, measure(m, sim.y)))
-        best = min(best, time.process_time() - t0)
-        rhs = sim.stats["evaluations"] / count
-    return best / count, rhs
+        res, took = accuracy.stepped(m, accuracy.WINDOWS[-1])
+        cpu = min(cpu, took)
+    err = accuracy.errors(res, ref)
+    worst = max((err[k] / budget.limit[k], k) for k in err)
+    return {"cpu": cpu, "stats": res.stats, "worst": worst}
 
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--repeat", type=int, default=3)
-    ap.add_argument("--duration", type=float, default=2.0, help="simulated s (>= 0.1)")
+    ap.add_argument("--dampings", type=float, nargs="+", default=[0.0, 0.01])
     args = ap.parse_args(argv)
-    windows = sorted({0.1, args.duration})
-    print(f"3-RPR stepping API, dt = 1 ms over {args.duration:g} s; RTF by CPU time "
-          f"(best of {args.repeat}); errors against DOP853 rtol 1e-12 at every sample")
-    print(f"{'method':>7} {'zeta':>5} {'RTF':>6} {'steps/s':>8} {'RHS/s':>8}  "
-          + "  ".join(f"dev {w:g}s (m)  F rho_1 {w:g}s (N)" for w in windows))
-    for zeta in DAMPING:
-        ref_m = params.load("3rpr", {"model.damping_ratio": zeta, "solver.method": "dop853",
-                                     "solver.rtol": 1e-12, "solver.atol": 1e-14})
-        ref = solver.simulate(ref_m, args.duration, 1000.0)
-        for method in METHODS:
-            m = params.load("3rpr", {"model.damping_ratio": zeta, "solver.method": method})
-            cpu, res, stats = stepping(m, args.duration, args.repeat)
-            cells = []
-            for w in windows:
-                dev, force = errors(res, ref, w)
-                cells.append(f"{dev:14.3g} {force:18.3g}")
-            print(f"{method:>7} {zeta:5.2g} {args.duration / cpu:6.1f} "
-                  f"{stats['accepted'] / args.duration:8.0f} "
-                  f"{stats['evaluations'] / args.duration:8.0f}  " + "  ".join(cells))
-        peak = np.abs(ref.actuator[:, 0]).max()
-        print(f"{'':>7} {zeta:5.2g} budget floor 0.1 % of the peak force {1e-3 * peak:.3g} N")
-    print("budget (undamped 3-RPR, issue 20): "
-          + ", ".join(f"{w:g} s: {d:g} m, {f:g} N" for w, (d, f) in BUDGET.items()))
-    print("\nclosed loop, 3-RPR effort mode, PD law, 1 kHz, one kernel call per sample:")
-    for method in METHODS:
-        per, rhs = closed_loop_sample(method, min(args.duration, 1.0), args.repeat)
-        print(f"{method:>7}: {per * 1e6:7.1f} us CPU per sample (RTF {1e-3 / per:5.1f}), "
-              f"{rhs:5.1f} right-hand sides per sample")
+    duration = accuracy.WINDOWS[-1]
+    samples = round(duration * accuracy.RATE)
+    print(f"stepping at {accuracy.RATE:g} Hz over {duration:g} s, each method at its default "
+          f"tolerances; RTF by CPU time (best of {args.repeat}); worst error / budget over "
+          f"{', '.join(f'{w:g} s' for w in accuracy.WINDOWS)}")
+    print(f"{'case':>22} {'zeta':>5} {'method':>7} {'tolerances':>14} {'RTF':>6} "
+          f"{'steps/s':>8} {'RHS/s':>8} {'RHS/sample':>10} {'jac/step':>8} {'phi/step':>8} "
+          f" worst / budget")
+    for zeta in args.dampings:
+        for name, extra in CASES:
+            m0 = params.load(name, {**extra, "model.damping_ratio": zeta})
+            ref, _ = accuracy.stepped(accuracy.reference_manipulator(m0), duration)
+            refined, _ = accuracy.stepped(accuracy.reference_manipulator(m0, 1), duration)
+            budget = accuracy.Budget.of(ref, refined)
+            for method in METHODS:
+                m = params.load(name, {**extra, "model.damping_ratio": zeta,
+                                       "solver.method": method})
+                f = figures(m, args.repeat, ref, budget)
+                st, (ratio, (what, window)) = f["stats"], f["worst"]
+                _, rtol, atol = m.solver.settings(zeta)
+                label = f"{name}{' effort pd' if m.effort_mode else ''}"
+                print(f"{label:>22} {zeta:5.2g} {method:>7} {rtol:6.0e}/{atol:6.0e} "
+                      f"{duration / f['cpu']:6.1f} {st['accepted'] / duration:8.0f} "
+                      f"{st['evaluations'] / duration:8.0f} "
+                      f"{st['evaluations'] / samples:10.1f} "
+                      f"{st['jacobians'] / st['accepted']:8.2f} "
+                      f"{st['phi'] / st['accepted']:8.2f}  {ratio:.3f} ({what}, {window:g} s)")
 
 
 if __name__ == "__main__":
