@@ -94,12 +94,17 @@ class Pd(Plugin):
         m = description.manipulator
         order = description.joints
         self.slot = np.array([order.index(name) for name in description.actuated])
-        kinds = [name.split("_")[0] for name in description.actuated]
+        self.retune(gains)
+        self.table = Table(m, description.rate, platform=self.platform, plan=description.plan)
+
+    def retune(self, gains) -> None:
+        """The gain of each actuated joint, by its kind (rho, theta, phi)."""
+        super().retune(gains)
+        kinds = [name.split("_")[0] for name in self.description.actuated]
         table = {"rho": (gains.kp_rho, gains.kd_rho), "theta": (gains.kp_theta, gains.kd_theta),
                  "phi": (gains.kp_phi, gains.kd_phi)}
         self.kp = np.array([table[k][0] for k in kinds])
         self.kd = np.array([table[k][1] for k in kinds])
-        self.table = Table(m, description.rate, platform=self.platform, plan=description.plan)
 
     def follow(self, plan) -> None:
         super().follow(plan)

@@ -15,9 +15,10 @@ controller_node and the simulator's own loop all run the same way.
 
 Life cycle: `configure(description, gains)` once (the base class keeps both, and the plan
 as `self.plan`, then calls reset()), then `update(t, state)` every sample, `reset()` when
-the run restarts at t = 0 (a plugin with a state of its own sets it there), `follow(plan)` when the reference changes live (the trajectory node's accepted
-changes: from then on the plugin tracks `plan`, which equals the former plan before the
-change). `update` returns the efforts of the actuated joints in description.actuated order;
+the run restarts at t = 0 (a plugin with a state of its own sets it there), `follow(plan)`
+when the reference changes live (the trajectory node's accepted changes: from then on the
+plugin tracks `plan`, which equals the former plan before the change), `retune(gains)` when
+its gains change live (`ros2 param set` on the simulator; checked before: finite, in range). `update` returns the efforts of the actuated joints in description.actuated order;
 the runner (control.runner) checks them (length, finite) and holds them over the sample.
 
 The state a plugin reads is what the simulator publishes, as named arrays (State):
@@ -31,7 +32,7 @@ pair moves only that (controller_node subscribes to exactly those topics).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -56,11 +57,6 @@ def gains_of(cls, values: dict | None = None, where: str = "gains"):
     """cls's Gains from {name: value}, the others at their defaults, validated (types,
     ranges): a ParameterError names the first bad one, e.g. 'gains.kp = -1.0 N/m ...'."""
     return schema.build(cls.Gains, dict(values or {}), where)
-
-
-def gain_fields(cls) -> tuple:
-    """The dataclass fields of cls's Gains (name, default, metadata: unit, doc, lo, hi)."""
-    return fields(cls.Gains)
 
 
 @dataclass(frozen=True)
@@ -176,3 +172,8 @@ class Plugin:
     def follow(self, plan: Plan) -> None:
         """Track `plan` from now on (a live trajectory change)."""
         self.plan = plan
+
+    def retune(self, gains) -> None:
+        """Use `gains` (an instance of Gains, checked) from the next update on; a plugin that
+        derives values from its gains in configure derives them again here."""
+        self.gains = gains

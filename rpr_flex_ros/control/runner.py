@@ -160,6 +160,12 @@ class Runner:
         except (Exception, SystemExit) as exc:
             raise self._error("follow (a trajectory change)", exc) from None
 
+    def retune(self, gains) -> None:
+        try:
+            self.plugin.retune(gains)
+        except (Exception, SystemExit) as exc:
+            raise self._error("retune (a live gain change)", exc) from None
+
     def _error(self, what: str, exc: BaseException) -> ControllerError:
         debug_traceback(self.log, f"controller {self.name}: {what}", exc)
         return ControllerError(f"controller {self.name}: {what} raised "

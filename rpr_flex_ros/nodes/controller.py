@@ -27,7 +27,6 @@ says so. A sample at t = 0 after others (a simulator reset) resets the plugin fi
 """
 from __future__ import annotations
 
-import os
 import threading
 import time
 
@@ -36,28 +35,15 @@ from rclpy.node import Node
 
 from .. import topics
 from ..control import loading
-from ..control.plugin import JOINTS, MODES, STATE_TOPICS, TIPS, Signals, State, gain_fields
+from ..control.plugin import JOINTS, MODES, STATE_TOPICS, TIPS, Signals, State
 from ..control.runner import Runner
-from ..errors import ControllerError, ParameterError, WorkspaceError
-from ..model.trajectory import Plan
 from . import messages, parameters, process, qos
-from .preview import identity
+from .changes import Changes
 from .stop import POLL, Stop
 from .waiting import NOTICE
 
 NAME = "controller_node"
 MAX_PENDING = 100  # samples held per state topic while their other topic is awaited
-MAX_CHANGE_LINES = 3  # new trajectory changes logged one by one; more: in one line
-GAIN_TYPES = (float, int, bool, str)  # what a gain can be as a ROS parameter
-
-
-def _gain_specs(cls) -> tuple:
-    """The parameters gains.NAME of a plugin class."""
-    for f in gain_fields(cls):
-        if type(f.default) not in GAIN_TYPES:
-            raise ControllerError(f"controller {cls.__name__}: gain {f.name} = {f.default!r} "
-                                  "cannot be a ROS parameter (float, int, bool or str)")
-    return tuple(parameters.gain_spec(f) for f in gain_fields(cls))
 
 
 class ControllerNode(Node):
@@ -68,18 +54,18 @@ class ControllerNode(Node):
 
         def gains_of_law(values):
             found["cls"] = loading.find(values["law"], log)
-            return _gain_specs(found["cls"])
+            return parameters.gain_specs(found["cls"])
 
         v = parameters.declare(self, parameters.CONTROLLER, then=gains_of_law)
         self.m = parameters.manipulator(v, {"actuation.mode": "effort"},
                                         modes=v["modes"])
         self.rate, self.name = v["publish_rate"], v["law"]
-        gains = {f.name: v[f"gains.{f.name}"] for f in gain_fields(found["cls"])}
-        self.plan = Plan(self.m)
-        plugin = loading.configured(self.m, self.name, gains, rate=self.rate, plan=self.plan,
-                                    log=log)
+        gains = parameters.gains_of(found["cls"], v)
+        self.changes = Changes(self.m, log)
+        plugin = loading.configured(self.m, self.name, gains, rate=self.rate,
+                                    plan=self.changes.plan, log=log)
         self.runner = Runner(plugin, self.name, timeout=v["update_timeout"], log=log,
-                             expire=self._expire)
+                             expire=lambda message: process.abandon(self, message))
         self.pub = self.create_publisher(messages.message_type(topics.EFFORT_COMMAND),
                                          topics.EFFORT_COMMAND.relative,
                                          qos.publisher(topics.EFFORT_COMMAND))
@@ -90,7 +76,6 @@ class ControllerNode(Node):
         self.stores: dict[str, dict[int, tuple]] = {kind: {} for kind in self.reads}
         self.lock = threading.Lock()
         self.answered = -1.0  # s: the sample last answered (-1: none yet)
-        self.changes_text: str | None = None  # the change list followed, as received
         self.create_subscription(messages.message_type(topics.TRAJECTORY_CHANGES),
                                  topics.TRAJECTORY_CHANGES.relative, self._on_changes,
                                  qos.subscriber(topics.TRAJECTORY_CHANGES))
@@ -99,12 +84,6 @@ class ControllerNode(Node):
             self.create_subscription(messages.message_type(topic), topic.relative,
                                      lambda msg, k=kind: self._on_state(k, msg),
                                      qos.subscriber(topic))
-
-    def _expire(self, message: str) -> None:
-        """The watchdog's way out: an update that never returns cannot be interrupted, and
-        the executor cannot be shut down under it, so the process ends here (exit 2)."""
-        self.get_logger().error(message)
-        os._exit(process.EXIT_ERROR)
 
     def _checked(self, kind: str, msg) -> tuple[np.ndarray, np.ndarray]:
         """(position, velocity) of a state message; ValueError unless it names exactly the
@@ -142,46 +121,14 @@ class ControllerNode(Node):
         self._answer()
 
     def _on_changes(self, msg) -> None:
-        """Track the trajectory node's plan: its starting circle must be this node's."""
-        log = self.get_logger()
-        if msg.data == self.changes_text:
-            return  # the list followed already (a repeat costs no work)
-        try:
-            trajectory, rows = messages.read_trajectory_changes(msg)
-            if trajectory != identity(self.m)[1]:
-                raise ValueError(f"they change a circle (trajectory={trajectory}) that is not "
-                                 f"this node's (trajectory={identity(self.m)[1]}): start both "
-                                 "nodes with the same manipulator, overrides and circle")
-            plan, blend = Plan(self.m), parameters.BLEND_TIME
-            for start, blend_time, fields in rows:
-                if not start >= 0.0:
-                    raise ValueError(f"start_s = {start:g} s is before t = 0")
-                if not blend.lo <= blend_time <= blend.hi:
-                    raise ValueError(f"blend_time_s = {blend_time:g} s is not {blend.limits()}")
-                plan = plan.changed(start, blend_time, **fields)
-            plan.check_reachable()
-        except (ValueError, ParameterError, WorkspaceError) as exc:
-            log.error(f"ignoring {topics.TRAJECTORY_CHANGES.name}: {exc}",
-                      throttle_duration_sec=NOTICE)
+        """Track the trajectory node's plan (nodes.changes): its starting circle must be
+        this node's."""
+        plan = self.changes.check(msg)
+        if plan is None:
             return
         with self.lock:
-            old = self.plan.changes
-            new = plan.changes[len(old):] if plan.changes[:len(old)] == old else plan.changes
-            answered = self.answered
-            late = [c.start for c in new if c.start <= answered]
             self.runner.follow(plan)
-            self.plan, self.changes_text = plan, msg.data
-        if late:
-            log.error(f"trajectory change from t = {min(late):g} s came after this node had "
-                      f"answered t = {answered:g} s: those samples tracked the former "
-                      "reference")
-        if len(new) > MAX_CHANGE_LINES:  # one line for a long list, not one per change
-            log.info(f"following {len(new)} trajectory changes from t = {new[0].start:g} s "
-                     f"to t = {new[-1].start:g} s")
-        else:
-            for c in new:
-                log.info(f"following the trajectory change from t = {c.start:g} s over "
-                         f"{c.blend_time:g} s")
+            self.changes.adopt(plan, self.answered)
 
     def _answer(self, wait: bool = True) -> None:
         """Publish the efforts of every sample whose state messages are all in. wait False

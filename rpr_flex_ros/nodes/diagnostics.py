@@ -10,6 +10,7 @@ from __future__ import annotations
 import threading
 import time
 
+import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from std_msgs.msg import Header
 
@@ -29,33 +30,41 @@ class Monitor:
         self._cpu = 0.0          # s of CPU time in the integrator, since start
         self._t = 0.0            # s of sim time now
         self._residual = 0.0     # m, closure residual of the last sample
-        self._last = (time.monotonic(), 0.0, 0, 0.0)  # wall, sim t, steps, cpu at last status
+        self._kernel = np.zeros(2)  # kernel RHS evaluations and steps since start
+        self._counts = np.zeros(2)  # the simulation's own totals at the last sample
+        self._last = (time.monotonic(), 0.0, 0, 0.0, self._kernel.copy())  # at last status
 
-    def sample(self, t: float, residual: float, cpu: float | None) -> None:
+    def sample(self, t: float, residual: float, cpu: float | None, stats: dict) -> None:
         """A sample published at sim time t; cpu: integrator CPU time (s) spent for it,
-        None for a start (t = 0, no step)."""
+        None for a start (t = 0, no step); stats: the simulation's kernel counters so far
+        (Result.stats: evaluations, accepted, rejected)."""
+        counts = np.array([stats["evaluations"], stats["accepted"] + stats["rejected"]])
         with self._lock:
             self._samples += 1
             self._t, self._residual = t, residual
             if cpu is not None:
                 self._steps += 1
                 self._cpu += cpu
+                self._kernel += counts - self._counts
             else:  # a (re)start: the window's sim time restarts too
-                self._last = (time.monotonic(), t, self._steps, self._cpu)
+                self._last = (time.monotonic(), t, self._steps, self._cpu, self._kernel.copy())
+            self._counts = counts
 
     def rebase(self) -> None:
         """Start the window now (the state changed: a paused part is no real-time miss)."""
         with self._lock:
-            self._last = (time.monotonic(), self._t, self._steps, self._cpu)
+            self._last = (time.monotonic(), self._t, self._steps, self._cpu,
+                          self._kernel.copy())
 
     def status(self, state: int, stamp, extra: dict[str, str]) -> DiagnosticArray:
         """The status of the last PERIOD (extra: further key/values); resets the window."""
         now = time.monotonic()
         with self._lock:
-            wall0, t0, steps0, cpu0 = self._last
+            wall0, t0, steps0, cpu0, kernel0 = self._last
             steps, cpu, t = self._steps - steps0, self._cpu - cpu0, self._t
+            rhs, kernel_steps = self._kernel - kernel0
             samples, residual = self._samples, self._residual
-            self._last = (now, t, self._steps, self._cpu)
+            self._last = (now, t, self._steps, self._cpu, self._kernel.copy())
         wall = now - wall0
         achieved = (t - t0) / wall if wall > 0 else 0.0
         level, message = DiagnosticStatus.OK, ctl.NAMES[state]
@@ -67,6 +76,9 @@ class Monitor:
                   "real_time_factor": f"{achieved:.4f}" if state == ctl.PLAYING else "n/a",
                   "target_real_time_factor": f"{self.target:g}",
                   "cpu_time_per_step_s": f"{cpu / steps:.3e}" if steps else "n/a",
+                  # the one kernel call per sample: right-hand sides and integrator steps
+                  "kernel_rhs_per_sample": f"{rhs / steps:.2f}" if steps else "n/a",
+                  "kernel_steps_per_sample": f"{kernel_steps / steps:.2f}" if steps else "n/a",
                   "closure_residual_m": f"{residual:.3e}",
                   "samples_published": str(samples),
                   "sim_time_s": f"{t:.6f}", **extra}

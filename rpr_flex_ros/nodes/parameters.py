@@ -16,7 +16,7 @@ import difflib
 import math
 import textwrap
 import typing
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
@@ -25,7 +25,7 @@ from rclpy.parameter import Parameter
 
 from .. import schema
 from ..control import UPDATE_TIMEOUT
-from ..errors import ParameterError
+from ..errors import ControllerError, ParameterError
 from ..model import params
 from ..model.trajectory import Plan
 from . import claim
@@ -124,6 +124,26 @@ SHARED = (
          fixed="the peer watch is set at start"),
 )
 
+LAW_SPEC = Spec("law", "pd", "-", "the controller plugin: pd = PD on the actuated joints + "
+                "rigid feedforward; tip = with the errors measured at the platform through "
+                "the tip deflections; or another installed plugin's name (entry point group "
+                "rpr_flex_ros.controllers) or module:Class. Its gains are the parameters "
+                "gains.NAME", fixed=LAW)
+# the gains as KEY=VALUE: the recorder's way to be told them for the bag's control record
+GAINS_SPEC = Spec("gains", None, "-", "controller gains as KEY=VALUE, e.g. kp_rho=2e4 (the "
+                  "controller plugin's Gains: names, units, ranges); [] = the law's defaults",
+                  array_type=Parameter.Type.STRING_ARRAY, fixed=LAW)
+
+UPDATE_TIMEOUT_SPEC = Spec(
+    "update_timeout", UPDATE_TIMEOUT, "s", "wall-clock time one update of the controller "
+    "plugin may take before the node exits 2 naming it (a watchdog outside the loop's "
+    "thread); 0 = no watchdog", 0.0, 3600.0, fixed=LAW)
+
+SYNC_SPEC = Spec("sync", "free", "-", "effort mode: free = paced by real_time_factor, the "
+                 "latest command held; lockstep = publish t_k, wait for the command stamped "
+                 "t_k, integrate [t_k, t_k+1] with it (independent of wall-clock speed)",
+                 choices=("free", "lockstep"), fixed="the drive is chosen at start")
+
 SIMULATOR = SHARED + (
     model_spec("modes", "model.modes"),
     Spec("real_time_factor", 1.0, "-",
@@ -146,43 +166,50 @@ SIMULATOR = SHARED + (
          "(the paper); effort: the actuated joints of the manipulator file take "
          "/rpr/effort_command (overrides the file's actuation.mode)",
          choices=params.ACTUATION_MODES, fixed="the drive is chosen at start"),
-    Spec("sync", "free", "-", "effort mode: free = paced by real_time_factor, the latest "
-         "command held; lockstep = publish t_k, wait for the command stamped t_k, integrate "
-         "[t_k, t_k+1] with it (independent of wall-clock speed)", choices=("free", "lockstep"),
-         fixed="the drive is chosen at start"),
+    SYNC_SPEC,
     Spec("effort_timeout", 0.1, "s", "sync free: a command older than this (wall clock) "
          "drops the efforts to zero, with one warning", 1.0e-3, 1.0e3,
          fixed="the drive is chosen at start"),
+    Spec("controller", "", "-", "a controller plugin run in this node's own loop (effort "
+         "mode, whatever actuation says; sync and effort_timeout do not apply): pd, tip, an "
+         "installed plugin's name (entry point group rpr_flex_ros.controllers) or "
+         "module:Class, its efforts held over each sample (ZOH) and published on "
+         "/rpr/effort_command; its gains are the parameters gains.NAME (live); '' = none "
+         "(the efforts come from /rpr/effort_command)", fixed=LAW),
+    UPDATE_TIMEOUT_SPEC,
 )
-
-LAW_SPEC = Spec("law", "pd", "-", "the controller plugin: pd = PD on the actuated joints + "
-                "rigid feedforward; tip = with the errors measured at the platform through "
-                "the tip deflections; or another installed plugin's name (entry point group "
-                "rpr_flex_ros.controllers) or module:Class. Its gains are the parameters "
-                "gains.NAME", fixed=LAW)
-# the gains as KEY=VALUE: the recorder's way to be told them for the bag's control record
-GAINS_SPEC = Spec("gains", None, "-", "controller gains as KEY=VALUE, e.g. kp_rho=2e4 (the "
-                  "controller plugin's Gains: names, units, ranges); [] = the law's defaults",
-                  array_type=Parameter.Type.STRING_ARRAY, fixed=LAW)
 
 CONTROLLER = SHARED + (
     model_spec("modes", "model.modes", description="assumed modes per link r of the model "
                "the law reads (model.modes, as the simulator's)"),
     LAW_SPEC,
-    Spec("update_timeout", UPDATE_TIMEOUT, "s", "wall-clock time one update of the controller "
-         "plugin may take before the node exits 2 naming it (a watchdog outside the "
-         "callback's thread); 0 = no watchdog", 0.0, 3600.0, fixed=LAW),
+    UPDATE_TIMEOUT_SPEC,
 )
 
 
-def gain_spec(field) -> Spec:
-    """The parameter gains.NAME of a controller plugin's Gains field: its default, unit,
-    range and description (its schema.field metadata); dynamically typed, as the plugin's
-    Gains convert and check what is given (schema.build)."""
-    meta = field.metadata
-    return Spec(f"gains.{field.name}", field.default, meta.get("unit", "-"),
-                meta.get("doc", field.name), meta.get("lo"), meta.get("hi"), fixed=LAW,
-                dynamic=True)
+GAIN_TYPES = (float, int, bool, str)  # what a gain can be as a ROS parameter
+
+
+def gain_specs(cls, live: bool = False) -> tuple[Spec, ...]:
+    """The parameters gains.NAME of a controller plugin class, from its Gains' schema.field
+    metadata (default, unit, range, description), dynamically typed as the plugin's Gains
+    convert and check what is given (schema.build); live: they may change at run time (the
+    simulator's in-process controller). ControllerError for a gain no ROS parameter holds."""
+    out = []
+    for f in fields(cls.Gains):
+        if type(f.default) not in GAIN_TYPES:
+            raise ControllerError(f"controller {cls.__name__}: gain {f.name} = {f.default!r} "
+                                  "cannot be a ROS parameter (float, int, bool or str)")
+        meta = f.metadata
+        out.append(Spec(f"gains.{f.name}", f.default, meta.get("unit", "-"),
+                        meta.get("doc", f.name), meta.get("lo"), meta.get("hi"), live=live,
+                        fixed=LAW, dynamic=True))
+    return tuple(out)
+
+
+def gains_of(cls, values: dict[str, object]) -> dict[str, object]:
+    """{gain name: value} of a plugin class's gains.NAME parameters in values."""
+    return {f.name: values[f"gains.{f.name}"] for f in fields(cls.Gains)}
 
 
 # the trajectory node's, and the range a controller holds a change list it follows to

@@ -127,6 +127,20 @@ class Spinner:
         return True
 
 
+def abandon(node, message: str) -> None:
+    """End the process now, from any thread, with one error line and exit 2: for a loop
+    stuck where nothing can interrupt it (a controller update that never returns). What
+    was published is delivered first (a recorder keeps every sample before), and a node with
+    a fault(message) method is told."""
+    node.get_logger().error(message)
+    if hasattr(node, "fault"):
+        node.fault(message)
+    for pub in node.publishers:
+        pub.wait_for_all_acked(ACK_TIMEOUT)
+    sys.stderr.flush()
+    os._exit(EXIT_ERROR)
+
+
 def run(name: str, make_node, args=None, stop: Stop | None = None) -> int:
     """Build the node with make_node(), call its run(stop, spinner), shut down; returns the
     exit code. stop: the flag made before the imports (nodes.start); a stop already requested

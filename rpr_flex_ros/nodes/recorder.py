@@ -11,6 +11,7 @@ bag; a SIGKILL loses at most 1.5 flush_period.
 """
 from __future__ import annotations
 
+import dataclasses
 import sys
 import time
 
@@ -20,8 +21,9 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from .. import schema, topics
 from ..bag.writer import (COMPRESSION, CONTROL_RECORD, PACKAGE_RECORD, BagWriter,
                           control_metadata, package_metadata, qos_yaml)
+from ..control import IN_PROCESS
 from ..control.loading import gains_record
-from ..errors import ParameterError
+from ..errors import ControllerError, ParameterError
 from . import parameters, process
 from .messages import message_class
 from .parameters import Spec
@@ -57,7 +59,10 @@ RECORDER = (
     next(s for s in parameters.SIMULATOR if s.name == "modes"),
     # what a closed loop ran with, recorded (record rpr_flex_ros_control) when the recorded
     # manipulator is in effort mode (overrides actuation.mode=effort, or its file)
-    next(s for s in parameters.SIMULATOR if s.name == "sync"),
+    dataclasses.replace(parameters.SYNC_SPEC,
+                        choices=(*parameters.SYNC_SPEC.choices, IN_PROCESS),
+                        description="how the recorded loop was closed: the simulator's sync "
+                        f"(free, lockstep), or {IN_PROCESS} (its parameter controller)"),
     parameters.LAW_SPEC,
     parameters.GAINS_SPEC,
     Spec("gate_topic", topics.PLATFORM_POSE.relative, "-", "subscribed last, once every other "
@@ -75,7 +80,12 @@ class Recorder(Node):
         control = None
         if m and m.effort_mode:  # every gain recorded: the given ones over the defaults
             given = dict(schema.parse_override(g) for g in p["gains"] or ())
-            gains = gains_record(p["law"], given)
+            try:
+                gains = gains_record(p["law"], given)
+            except ControllerError as exc:  # the controller's own node says it in its line
+                self.get_logger().warning(f"{exc}: the bag's control record holds the gains "
+                                          "given only")
+                gains = given
             control = control_metadata(p["sync"], p["law"], gains)
         self.wanted = self._topic_list(p["topics"])  # before a bag exists
         # the gate waits for a controller's topics only where one is expected (effort mode)

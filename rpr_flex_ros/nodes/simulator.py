@@ -25,6 +25,7 @@ from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 
 from .. import topics
+from ..control import loading
 from ..errors import ParameterError
 from ..model.solver import Result, Simulation
 from . import diagnostics, drive, messages, parameters, process, qos, sim_services
@@ -46,10 +47,19 @@ class SimulatorNode(Node):
     def __init__(self) -> None:
         super().__init__(NAME)
         self.created = time.monotonic()
-        v = parameters.declare(self, parameters.SIMULATOR, self._on_set)
+        plugin = []  # the class of the in-process controller, if any
+
+        def gains(values):  # its gains.NAME parameters, declared after controller
+            if values["controller"]:
+                plugin.append(loading.find(values["controller"], self.get_logger()))
+                return parameters.gain_specs(plugin[0], live=True)
+            return ()
+
+        v = parameters.declare(self, parameters.SIMULATOR, self._on_set, then=gains)
         m = parameters.manipulator(v, parameters.model_values(parameters.SIMULATOR, v))
-        # the node's actuation parameter overrides the file's mode
-        self.m = m.replace(actuation=dataclasses.replace(m.actuation, mode=v["actuation"]))
+        # the node's actuation parameter overrides the file's mode; a controller drives efforts
+        mode = "effort" if plugin else v["actuation"]
+        self.m = m.replace(actuation=dataclasses.replace(m.actuation, mode=mode))
         self.rate = v["publish_rate"]
         self.pacer = Pacer(self.rate, v["real_time_factor"])
         self.last_k = round(v["duration"] * self.rate) if v["duration"] > 0 else None
@@ -62,7 +72,7 @@ class SimulatorNode(Node):
         self.outputs = SampleOutputs(self, self.m, self.rate)
         self.pub = self.outputs.pub  # the state topics' publishers
         self._on_set({"marker_rate": v["marker_rate"]})
-        self.source = drive.make(self, v)
+        self.source = drive.make(self, v, *plugin)
         self.state_pub, self.diag_pub = (
             self.create_publisher(messages.message_type(t), t.relative, qos.publisher(t))
             for t in (topics.SIMULATION_STATE, topics.DIAGNOSTICS))
@@ -86,9 +96,15 @@ class SimulatorNode(Node):
         """Called by process.run on an error before exit: ERROR on /diagnostics."""
         self.diag_pub.publish(self.monitor.fault(message, self.get_clock().now().to_msg()))
 
-    def _on_set(self, live: dict) -> None:
-        """Live parameters (ranges already checked by their descriptors): always accepted;
-        step_count is read when ~/step is called (sim_services)."""
+    def _on_set(self, live: dict) -> str | None:
+        """Live parameters (ranges already checked by their descriptors): accepted but for
+        gains the in-process controller refuses (None, else the reason); step_count is read
+        when ~/step is called (sim_services)."""
+        gains = {k: v for k, v in live.items() if k.startswith("gains.")}
+        if gains:
+            reason = self.source.retune(gains)
+            if reason is not None:
+                return reason
         if "real_time_factor" in live:
             self.pacer.rtf = self.monitor.target = live["real_time_factor"]
             self.monitor.rebase()  # a window at the old target is no real-time miss
@@ -201,7 +217,7 @@ class SimulatorNode(Node):
         self.outputs.check(k, res)
         self.source.observe(messages.sample_ns(k, self.rate), res)
         self.outputs.publish(k, res, clock)
-        self.monitor.sample(k / self.rate, float(res.residual[0]), cpu)
+        self.monitor.sample(k / self.rate, float(res.residual[0]), cpu, res.stats)
 
     def close(self) -> None:
         self.destroy_node()

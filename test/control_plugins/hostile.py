@@ -1,6 +1,6 @@
 """Controller plugins that misbehave, one way each, for the tests of the guarded runner and
 of controller_node (module:Class names, this folder on the Python path). Each answers the
-first FAIR samples (t < FAIR_S) as law pd would be asked to (zeros), then misbehaves."""
+samples before FAIR_S (its gain fair_s) with zeros, then misbehaves."""
 import sys
 import time
 from dataclasses import dataclass
@@ -12,35 +12,43 @@ FAIR_S = 0.0025  # s: samples before this time are answered with zeros
 
 
 class Fair(Plugin):
+    @dataclass(frozen=True)
+    class Gains:
+        fair_s: float = field("s", "samples before this time are answered with zeros", 0.0,
+                              default=FAIR_S)
+
     def zeros(self):
         return [0.0] * len(self.description.actuated)
+
+    def unfair(self, t) -> bool:
+        return t >= self.gains.fair_s
 
 
 class Raises(Fair):
     def update(self, t, state):
-        if t >= FAIR_S:
+        if self.unfair(t):
             raise ZeroDivisionError("the plugin divided by zero")
         return self.zeros()
 
 
 class ReturnsNan(Fair):
     def update(self, t, state):
-        return [float("nan")] + self.zeros()[1:] if t >= FAIR_S else self.zeros()
+        return [float("nan")] + self.zeros()[1:] if self.unfair(t) else self.zeros()
 
 
 class WrongLength(Fair):
     def update(self, t, state):
-        return self.zeros()[1:] if t >= FAIR_S else self.zeros()
+        return self.zeros()[1:] if self.unfair(t) else self.zeros()
 
 
 class NotNumbers(Fair):
     def update(self, t, state):
-        return "abc" if t >= FAIR_S else self.zeros()
+        return "abc" if self.unfair(t) else self.zeros()
 
 
 class Exits(Fair):
     def update(self, t, state):
-        if t >= FAIR_S:
+        if self.unfair(t):
             sys.exit(0)
         return self.zeros()
 
@@ -48,7 +56,7 @@ class Exits(Fair):
 class Hangs(Fair):
     """Never returns from its first unfair update (a loop the GIL still switches out of)."""
     def update(self, t, state):
-        if t >= FAIR_S:
+        if self.unfair(t):
             print("hostile: hanging", file=sys.stderr, flush=True)
             while True:
                 pass
@@ -58,7 +66,7 @@ class Hangs(Fair):
 class Sleeps(Fair):
     """Sleeps 60 s in its first unfair update: a long callback to be stopped in."""
     def update(self, t, state):
-        if t >= FAIR_S:
+        if self.unfair(t):
             print("hostile: sleeping", file=sys.stderr, flush=True)
             time.sleep(60.0)
         return self.zeros()
@@ -102,3 +110,12 @@ class BadGainType(Fair):
 
 
 raise_on_import = False
+
+
+class Unbounded(Fair):
+    """A gain without a range (the descriptor then has none): only finiteness is checked."""
+    @dataclass(frozen=True)
+    class Gains:
+        fair_s: float = field("s", "samples before this time are answered with zeros",
+                              default=1e9)
+        k: float = field("N/m", "a gain of any finite value", default=1.0)

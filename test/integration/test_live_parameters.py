@@ -130,25 +130,26 @@ def test_the_controller_follows_the_trajectory_nodes_change_list(ros):
     traj, ctrl = trajectory.TrajectoryNode(), controller.ControllerNode()
     errors = Errors()
     ctrl.get_logger = lambda: errors
+    ctrl.changes.log = errors  # the change list's lines (nodes.changes)
     for name, value in (("radius", 0.02), ("frequency", 5.0)):
         assert traj.set_parameters([Parameter(name, value=value)])[0].successful
     listed = messages.trajectory_changes(traj.trajectory_id, traj.plan.changes)
     ctrl._on_changes(listed)
     # the same plan, blend starts and phases included (Change is a value)
-    assert ctrl.plan.changes == traj.plan.changes and len(traj.plan.changes) == 2
+    assert ctrl.changes.plan.changes == traj.plan.changes and len(traj.plan.changes) == 2
     assert errors.lines == []
 
     # one that starts before the sample last answered: taken, and said to be late
     ctrl.answered = 10.0
     assert traj.set_parameters([Parameter("orientation", value=0.5)])[0].successful
     ctrl._on_changes(messages.trajectory_changes(traj.trajectory_id, traj.plan.changes))
-    assert ctrl.plan.changes == traj.plan.changes
+    assert ctrl.changes.plan.changes == traj.plan.changes
     late = traj.plan.changes[-1].start
     assert errors.lines == [f"trajectory change from t = {late:g} s came after this node had "
                             "answered t = 10 s: those samples tracked the former reference"]
 
     # another circle's changes, or a list that is not one: ignored, the plan kept
-    kept = ctrl.plan
+    kept = ctrl.changes.plan
     for msg, why in ((messages.trajectory_changes("0" * 12, traj.plan.changes),
                       "(trajectory=000000000000) that is not this node's"),
                      (String(data='{"trajectory": "x", "changes": 5}'), "not a trajectory "
@@ -164,7 +165,7 @@ def test_the_controller_follows_the_trajectory_nodes_change_list(ros):
                       "more than 1000000")):
         errors.lines.clear()
         ctrl._on_changes(msg)
-        assert ctrl.plan is kept
+        assert ctrl.changes.plan is kept
         [line] = errors.lines
         assert line.startswith("ignoring /rpr/trajectory_changes: ") and why in line, line
     traj.destroy_node()

@@ -28,6 +28,21 @@ UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"  # rmw's node name of an endpoint not yet d
 NAME_WAIT = 2.0     # s for the graph to learn the node of a command publisher it has seen
 
 
+def publisher_nodes(node, topic: str) -> list[str]:
+    """The nodes (namespace/name, sorted) that publish topic; a publisher the graph has seen
+    before its node is waited for up to NAME_WAIT s, then counted as "a node not yet named"
+    (one each)."""
+    deadline = time.monotonic() + NAME_WAIT
+    while True:  # a publisher seen before its node: wait for the name (one for each)
+        infos = node.get_publishers_info_by_topic(topic)
+        unknown = sum(i.node_name == UNKNOWN_NODE for i in infos)
+        if not unknown or time.monotonic() > deadline:
+            break
+        time.sleep(POLL)
+    return sorted({f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos
+                   if i.node_name != UNKNOWN_NODE}) + ["a node not yet named"] * unknown
+
+
 class Inbox:
     """Effort commands taken by the loop. Lockstep: by stamp, only the one for the sample
     last published (`awaited`, set before it goes out) accepted; free: the latest one with
@@ -164,15 +179,7 @@ class Lockstep(EffortSource):
         """PeerError when more than one node publishes the command topic: each would answer
         every sample, and which answer the loop integrated would be chance."""
         topic = self.commands.topic_name
-        deadline = time.monotonic() + NAME_WAIT
-        while True:  # a publisher seen before its node: wait for the name (one for each)
-            infos = self.node.get_publishers_info_by_topic(topic)
-            unknown = sum(i.node_name == UNKNOWN_NODE for i in infos)
-            if not unknown or time.monotonic() > deadline:
-                break
-            time.sleep(POLL)
-        nodes = sorted({f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos
-                        if i.node_name != UNKNOWN_NODE}) + ["a node not yet named"] * unknown
+        nodes = publisher_nodes(self.node, topic)
         if len(nodes) > 1:
             raise PeerError(f"lockstep: {len(nodes)} nodes publish {topic} "
                             f"({', '.join(nodes)}): one controller per loop (a loop of its "
