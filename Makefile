@@ -11,7 +11,7 @@ export FASTRTPS_DEFAULT_PROFILES_FILE := $(CURDIR)/msg_config/fast_announce.xml
 export ROS_LOG_DIR ?= $(CURDIR)/log/ros
 unexport RMW_IMPLEMENTATION
 
-.PHONY: setup demo closedloop test bench clean
+.PHONY: setup demo closedloop closedloop-bags test bench clean
 
 setup: $(STAMP)
 
@@ -27,9 +27,13 @@ $(STAMP): requirements.txt setup.py $(wildcard rpr_flex_ros/model/kernel/*)
 demo: setup
 	$(BIN)/rpr-flex demo --output out/demo
 
-# The closed-loop study through the nodes (lockstep); bags/closedloop is the committed one.
+# The closed-loop study through the nodes (the simulator running each law in its own loop)
+# into out/closedloop; closedloop-bags regenerates the committed study, bags/closedloop.
 closedloop: setup
 	$(BIN)/rpr-flex closedloop --output out/closedloop
+
+closedloop-bags: setup
+	$(BIN)/rpr-flex closedloop --output bags/closedloop
 
 test: setup
 	$(BIN)/python -m pytest -q test

@@ -1,7 +1,9 @@
 """ROS 2 launch file of the study pipeline (`ros2 launch rpr_flex_ros pipeline.launch.py`):
 trajectory_node and simulator_node with msg_config/pipeline.yaml, optionally recorder_node;
-with law:=pd or law:=tip a closed loop: controller_node with that law drives the simulator
-(actuation effort, sync lockstep).
+with law:=pd or law:=tip (or an installed plugin's name, or module:Class) a closed loop: the
+simulator runs that controller plugin in its own loop (parameter controller), or, with
+loop:=lockstep, controller_node runs it beside the simulator (actuation effort, sync
+lockstep), over topics.
 
 The launch ends when the simulator does (after `duration`, on a fault, or on Ctrl-C), or
 when the trajectory node fails (e.g. a circle outside the workspace), and `ros2 launch`
@@ -41,8 +43,10 @@ ARGUMENTS = {  # name: (default, description)
     "manipulator": ("", "1rpr | 2rpr | 3rpr or a manipulator YAML path ('' = params file's)"),
     "duration": ("", "s of sim time, e.g. 0.5; 0 = until stopped ('' = params file's)"),
     "real_time_factor": ("", "sim seconds per wall second ('' = params file's)"),
-    "law": ("", "pd | tip: close the loop, controller_node with this law driving the "
-                "simulator (effort, lockstep); '' = the paper's prescribed motion"),
+    "law": ("", "pd | tip | a plugin name | module:Class: close the loop with this "
+                "controller plugin; '' = the paper's prescribed motion"),
+    "loop": ("in-process", "with law:=, in-process = the simulator runs the plugin in its own "
+                           "loop; lockstep = controller_node runs it, over topics"),
     "record": ("false", "true: also run recorder_node, writing `output`"),
     "output": ("", "bag file (.mcap) of the recorder ('' = rpr_<date>-<time>.mcap)"),
     "namespace": ("", "ROS namespace of every node, topic, /clock and frame ('' = none: "
@@ -186,8 +190,8 @@ def _recorder(value: dict, law: str, overrides: list[str], gains: list[str]) -> 
     if overrides:
         out["overrides"] = overrides
     if law:
-        out.update(overrides=overrides + ["actuation.mode=effort"], sync="lockstep", law=law,
-                   **({"gains": gains} if gains else {}))
+        out.update(overrides=overrides + ["actuation.mode=effort"], sync=value["loop"],
+                   law=law, **({"gains": gains} if gains else {}))
     if value["output"]:
         out["output"] = value["output"]
     return out
@@ -201,6 +205,10 @@ def _nodes(context):
               and v != ""}
     record = value["record"].lower() in TRUE
     law = value["law"]
+    from rpr_flex_ros.control import LOOPS
+    if value["loop"] not in LOOPS:
+        _refuse(f"loop:={value['loop']}: must be one of {', '.join(LOOPS)}")
+    lockstep = bool(law) and value["loop"] == "lockstep"
     gains = _items("gains", value["gains"])
     if gains and not law:
         _refuse(f"gains:={value['gains']} needs a control law: law:=pd or law:=tip")
@@ -208,7 +216,8 @@ def _nodes(context):
     common = [{"overrides": overrides}] if overrides else []
     ns = namespace_args(_namespace(value["namespace"]))
     gate = {"wait_for_subscribers": 1} if record else {}
-    loop = {"actuation": "effort", "sync": "lockstep"} if law else {}
+    loop = {"actuation": "effort", "sync": "lockstep"} if lockstep else \
+        {"controller": law, **_gain_parameters(gains)} if law else {}
     manipulator = {k: v for k, v in params.items() if k == "manipulator"}
 
     def node(executable: str, *extra: dict) -> Node:
@@ -221,7 +230,7 @@ def _nodes(context):
                                                   on_exit=_ends_launch("simulator_node", False))),
                RegisterEventHandler(OnProcessExit(target_action=trajectory,
                                                   on_exit=_ends_launch("trajectory_node", True)))]
-    if law:
+    if lockstep:
         controller = node("controller_node", manipulator, *common,
                           {"law": law, **_gain_parameters(gains)})
         actions += [controller, RegisterEventHandler(OnProcessExit(

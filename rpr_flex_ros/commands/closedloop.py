@@ -1,11 +1,12 @@
-"""rpr-flex closedloop: the closed-loop study through the real ROS nodes, in lockstep.
+"""rpr-flex closedloop: the closed-loop study through the real ROS nodes.
 
 For each manipulator and control law it records one MCAP bag of recorder_node while
-controller_node drives simulator_node (actuation effort, sync lockstep) and trajectory_node
-publishes the reference with its stop-and-hold (trajectory.stop_time), then figures every
-bag over the paper's window and over the whole run (residual vibration after the stop),
-checks them against the offline closed loop (control.loop, which lockstep reproduces bit for
-bit), and writes DIR/report.md, DIR/results.json and the figures beside the bags.
+simulator_node runs the law in its own loop (parameter controller; --loop lockstep:
+controller_node drives it, actuation effort, sync lockstep) and trajectory_node publishes
+the reference with its stop-and-hold (trajectory.stop_time), then figures every bag over the
+paper's window and over the whole run (residual vibration after the stop), checks them
+against the offline closed loop (control.loop, which both loops reproduce bit for bit), and
+writes DIR/report.md, DIR/results.json and the figures beside the bags.
 
 A sibling of `demo`, not a part of it: its runs need a controller instead of the prescribed
 drive, its figures (efforts per actuated joint, residual vibration) are not the paper's
@@ -21,6 +22,7 @@ import time
 from pathlib import Path
 
 from .. import output
+from ..control import LOOPS
 from ..errors import RprFlexError
 from ..nodes.launcher import namespace_args
 from ..ros_env import ros_env
@@ -28,14 +30,14 @@ from . import examples
 from .argtypes import number, path
 from .demo import RUN_TIMEOUT, start, stop
 
-RATE = 1000.0          # Hz: control rate = publish rate (lockstep: one command per sample)
+RATE = 1000.0          # Hz: control rate = publish rate (one command per sample)
 DURATION = 0.5         # s: the long window
 STOP_TIME = 0.2        # s: two revolutions of the 10 Hz circle, then the stop ...
 STOP_DURATION = 0.05   # s: ... half a period of deceleration; at rest from 0.25 s
 MANIPULATORS = ("1rpr", "2rpr", "3rpr", "3rpr_prismatic")
 LAWS = ("pd", "tip")
-# m (and N, N m): bag figures vs the offline closed loop. Lockstep is bit-identical to it, so
-# only the order of summation differs (figures of the same float64 samples).
+# m (and N, N m): bag figures vs the offline closed loop. Both loops are bit-identical to it,
+# so only the order of summation differs (figures of the same float64 samples).
 TOLERANCE = 1e-9
 DEFAULT_OUTPUT = "out/closedloop"  # untracked; the committed study is bags/closedloop
 # Recorded: what the analysis reads, and the commands (no markers, modal states, clock,
@@ -46,8 +48,8 @@ SETTLE = 1.0           # s after the simulator's end for the last references to 
 
 
 def register(sub) -> None:
-    p = sub.add_parser("closedloop", help="the closed-loop study through the ROS nodes "
-                       "(lockstep): bags, report, table",
+    p = sub.add_parser("closedloop", help="the closed-loop study through the ROS nodes: "
+                       "bags, report, table",
                        **examples("rpr-flex closedloop --manipulators 1rpr --laws pd "
                                   "--duration 0.03 --stop-time 0.01 --stop-duration 0.01 "
                                   "--output out/closedloop_short"))
@@ -56,6 +58,9 @@ def register(sub) -> None:
                         f"{DEFAULT_OUTPUT}; the committed study is bags/closedloop)")
     p.add_argument("--manipulators", nargs="+", choices=MANIPULATORS, default=list(MANIPULATORS))
     p.add_argument("--laws", nargs="+", choices=LAWS, default=list(LAWS))
+    p.add_argument("--loop", choices=LOOPS, default=LOOPS[0],
+                   help=f"{LOOPS[0]} = simulator_node runs the law in its own loop (default); "
+                        "lockstep = controller_node runs it, over topics")
     p.add_argument("--duration", type=number(0.0, 60.0, lo_open=True, unit="s"),
                    default=DURATION, help=f"s of each run (default {DURATION:g})")
     p.add_argument("--stop-time", type=number(0.0, unit="s"), default=STOP_TIME,
@@ -76,10 +81,11 @@ def _ros_list(values) -> str:
 
 
 def record(name: str, law: str, bag: Path, duration: float, extra: list[str], env: dict,
-           log) -> None:
-    """One run: recorder, trajectory and controller nodes, then the simulator (effort,
-    lockstep), which starts t = 0 once the recorder's gate is open and a controller is
-    there; the others are stopped once the simulator has published t = duration. The run
+           log, loop: str = LOOPS[0]) -> None:
+    """One run: recorder and trajectory nodes (and, loop lockstep, controller_node), then the
+    simulator (running law itself, or effort in lockstep), which starts t = 0 once the
+    recorder's gate is open (and a controller is there); the others are stopped once the
+    simulator has published t = duration. The run
     has a namespace of its own (the bag names its topics without it): on a ROS domain that
     other pipelines share (a user's ROS_DOMAIN_ID), no command reaches another loop."""
     remaps = namespace_args(f"/closedloop_{os.getpid()}")
@@ -87,15 +93,20 @@ def record(name: str, law: str, bag: Path, duration: float, extra: list[str], en
               "remaps": remaps}
     # the recorder records the manipulator as the simulator runs it (effort mode)
     recorder = start("start", env, log, "recorder", output=str(bag), overwrite=True,
-                     topics=_ros_list(TOPICS), sync="lockstep", law=law,
+                     topics=_ros_list(TOPICS), sync=loop, law=law,
                      **{**common, "overrides": _ros_list(extra + ["actuation.mode=effort"])})
     procs = [("trajectory_node", start("start", env, log, "trajectory", wait_for_subscribers=1,
-                                       **common)),
-             ("controller_node", start("start", env, log, "controller", law=law, **common))]
+                                       **common))]
+    if loop == "lockstep":
+        procs.append(("controller_node", start("start", env, log, "controller", law=law,
+                                               **common)))
+        drive = {"actuation": "effort", "sync": "lockstep"}
+    else:
+        drive = {"controller": law}
     problems = []
     try:
-        sim = start("start", env, log, "simulator", actuation="effort", sync="lockstep",
-                    duration=duration, real_time_factor=0.0, wait_for_subscribers=1, **common)
+        sim = start("start", env, log, "simulator", duration=duration, real_time_factor=0.0,
+                    wait_for_subscribers=1, **drive, **common)
         procs.append(("simulator_node", sim))
         try:
             sim.wait(timeout=RUN_TIMEOUT + 200 * duration)  # its code: stop() below
@@ -171,11 +182,11 @@ def run(args) -> int:
         for k, (name, law) in enumerate(cases, 1):
             bag = out / f"{name}_{law}.mcap"
             print(f"[{k}/{len(cases)}] {name} law {law}: offline closed loop, then "
-                  f"{args.duration * 1e3:.0f} ms through the nodes (lockstep) to {bag} ...",
+                  f"{args.duration * 1e3:.0f} ms through the nodes ({args.loop}) to {bag} ...",
                   file=sys.stderr, flush=True)
             m, res = offline(name, law, args.duration, extra)
             t0 = time.monotonic()
-            record(name, law, bag, args.duration, extra, env, log)
+            record(name, law, bag, args.duration, extra, env, log, args.loop)
             (run,) = analysis.load(bag)
             windows = {"paper": min(paper, args.duration), "whole": None}
             row = {"manipulator": name, "law": law, "bag": bag.name,
@@ -191,7 +202,8 @@ def run(args) -> int:
                   file=sys.stderr, flush=True)
             rows.append(row)
             runs.append(run)
-    settings = {"rate_hz": RATE, "duration_s": args.duration, "stop_time_s": args.stop_time,
+    settings = {"loop": args.loop, "rate_hz": RATE, "duration_s": args.duration,
+                "stop_time_s": args.stop_time,
                 "stop_duration_s": args.stop_duration, "paper_window_s": paper,
                 "tolerance": TOLERANCE,
                 "largest_bag_minus_offline": max(r["largest_bag_minus_offline"] for r in rows)}

@@ -1,10 +1,12 @@
 """One command for the study pipeline: trajectory_node and simulator_node, same parameters.
 
     python -m rpr_flex_ros.nodes.launcher [--manipulator 2rpr] [--namespace NS] [--law pd]
-                                          [--ros-args -p duration:=0.1 ...]
+                                          [--loop lockstep] [--ros-args -p duration:=0.1 ...]
 
---law pd | tip closes the loop: controller_node with that law drives the simulator
-(actuation effort, sync lockstep), and ends the run with its code if it fails.
+--law pd | tip (or a plugin's name, or module:Class) closes the loop: the simulator runs that
+controller plugin in its own loop (parameter controller); with --loop lockstep controller_node
+runs it beside the simulator (actuation effort, sync lockstep) and ends the run with its code
+if it fails.
 
 Both nodes get msg_config/pipeline.yaml, then the manipulator, then any --ros-args given
 here (each node takes the parameters it declares). The pair runs in a namespace of its own
@@ -25,6 +27,7 @@ import subprocess
 import sys
 
 from ..model.params import config_dir
+from ..control import LOOPS
 
 NODES = ("trajectory", "simulator")  # python -m rpr_flex_ros.nodes.start NODE
 CONTROLLER = "controller"            # the third node of a closed loop (--law)
@@ -57,17 +60,23 @@ def main(argv: list[str] | None = None) -> int:
                         help="ROS namespace of this pipeline's nodes and topics "
                              "(default /rpr_<pid>; / = none, topics at /rpr/..., /clock)")
     parser.add_argument("--law", default=None,
-                        help="pd | tip: a closed loop, controller_node with this law driving "
-                             "the simulator (effort, lockstep); default: the prescribed motion")
+                        help="pd | tip | a plugin name | module:Class: a closed loop with this "
+                             "controller plugin; default: the prescribed motion")
+    parser.add_argument("--loop", choices=LOOPS, default=LOOPS[0],
+                        help=f"with --law: {LOOPS[0]} = the simulator runs the plugin in its "
+                             "own loop (default); lockstep = controller_node runs it, over "
+                             "topics")
     args = parser.parse_args(argv[:split])
     ros = ["--ros-args", "--params-file", args.params_file, *namespace_args(args.namespace)]
     if args.manipulator:
         ros += ["-p", f"manipulator:={args.manipulator}"]
     names, extra = NODES, {}
-    if args.law:  # each node is given only what it declares (another name would be warned of)
-        names += (CONTROLLER,)
+    if args.law and args.loop == "lockstep":  # each node is given only what it declares
+        names += (CONTROLLER,)                  # (another name would be warned of)
         extra = {"simulator": ["-p", "actuation:=effort", "-p", "sync:=lockstep"],
                  CONTROLLER: ["-p", f"law:={args.law}"]}
+    elif args.law:
+        extra = {"simulator": ["-p", f"controller:={args.law}"]}
     print(f"[INFO] [{NAME}]: pipeline in namespace {'/' + args.namespace.strip('/')}",
           file=sys.stderr, flush=True)
     procs = [subprocess.Popen([sys.executable, "-m", "rpr_flex_ros.nodes.start", node, *ros,

@@ -124,10 +124,13 @@ def closed_loop_markdown(rows: list[dict], settings: dict, figures: dict[str, st
                          command: str) -> str:
     s = settings
     rest = s["stop_time_s"] + s["stop_duration_s"]
+    drove = ("`controller_node` drove `simulator_node` (actuation effort, sync lockstep, "
+             if s.get("loop") == "lockstep" else
+             "`simulator_node` ran the law in its own loop (parameter controller, ")
     parts = [
         "# rpr_flex_ros closed-loop study: PD vs tip feedback through the ROS nodes", "",
-        f"Each row is one MCAP bag recorded by `recorder_node` while `controller_node` drove "
-        f"`simulator_node` (actuation effort, sync lockstep, {s['rate_hz']:.0f} Hz control "
+        f"Each row is one MCAP bag recorded by `recorder_node` while {drove}"
+        f"{s['rate_hz']:.0f} Hz control "
         f"rate, zero-order hold) and `trajectory_node` published the reference: the 30 mm / "
         f"10 Hz circle of Eq 22 until trajectory.stop_time = {s['stop_time_s']:g} s, then a "
         f"C2 stop over trajectory.stop_duration = {s['stop_duration_s']:g} s and the pose "

@@ -84,11 +84,13 @@ def test_two_loops_on_one_domain_keep_to_their_namespaces(launch, tmp_path):
         np.testing.assert_array_equal(effort[1:], offline.effort[1:], err_msg=f"{ns} ({law})")
 
 
-def test_a_live_trajectory_change_reaches_the_controller(launch, tmp_path):
+@pytest.mark.parametrize("loop", ["lockstep", "in-process"])
+def test_a_live_trajectory_change_reaches_the_controller(launch, tmp_path, loop):
     """`ros2 param set /trajectory_node radius 0.02` before the run: the change blends from
     the end of the t = 0 preview. A controller started after it (the change list is latched)
-    tracks the same plan, so the lockstep loop is the offline closed loop along the changed
-    plan bit for bit, and not the unchanged one (which differs from the blend's start)."""
+    tracks the same plan, in controller_node or in the simulator's own loop, so the loop is
+    the offline closed loop along the changed plan bit for bit, and not the unchanged one
+    (which differs from the blend's start)."""
     name, law, duration = "3rpr", "pd", 0.12
     samples = round(duration * RATE) + 1
     traj = launch("trajectory_node", manipulator=name)
@@ -97,20 +99,24 @@ def test_a_live_trajectory_change_reaches_the_controller(launch, tmp_path):
     assert results(client)["param"] == [{"successful": True, "reason": ""}]
     blend = traj.wait_for_line(r"blend from t = (\S+) s over (\S+) s")
     start, blend_time = float(blend.group(1)), float(blend.group(2))
-    ctrl = launch("controller_node", manipulator=name, law=law)
-    ctrl.wait_for_line(f"following the trajectory change from t = {start:g} s over "
-                       f"{blend_time:g} s")
+    following = f"following the trajectory change from t = {start:g} s over {blend_time:g} s"
+    ctrl, drive = None, {"controller": law}
+    if loop == "lockstep":
+        ctrl, drive = launch("controller_node", manipulator=name, law=law), \
+            {"actuation": "effort", "sync": "lockstep"}
+        ctrl.wait_for_line(following)
     out = tmp_path / "probe.pkl"
     probe = launch("probe", str(out), f"{topics.JOINT_STATES.name}={samples}",
                    f"{topics.PLATFORM_POSE.name}={samples}")
-    sim = launch("simulator_node", manipulator=name, actuation="effort", sync="lockstep",
-                 duration=duration, real_time_factor=0.0, wait_for_subscribers=1)
+    sim = launch("simulator_node", manipulator=name, duration=duration, real_time_factor=0.0,
+                 wait_for_subscribers=1, **drive)
     assert_clean_exit(sim)
     assert_clean_exit(probe, timeout=20)
-    for proc in (ctrl, traj):
+    for proc in (ctrl, traj) if ctrl else (traj,):
         proc.signal()
         assert_clean_exit(proc)
-    assert "[ERROR]" not in ctrl.stderr, ctrl.stderr
+    follower = ctrl or sim
+    assert following in follower.stderr and "[ERROR]" not in follower.stderr, follower.stderr
 
     m = params.load(name, {"actuation.mode": "effort"})
     plan = Plan(m).changed(start, blend_time, radius=0.02)
@@ -125,16 +131,18 @@ def test_a_live_trajectory_change_reaches_the_controller(launch, tmp_path):
     assert np.all(np.any(changed.effort[after:] != unchanged.effort[after:], axis=1))
 
 
-def test_the_launcher_closes_the_loop(launch, tmp_path):
-    """`launcher --law tip`: trajectory, simulator (effort, lockstep) and controller in one
-    namespace, the offline closed loop bit for bit; a law that is none ends it with exit 2."""
+@pytest.mark.parametrize("loop", ["in-process", "lockstep"])
+def test_the_launcher_closes_the_loop(launch, tmp_path, loop):
+    """`launcher --law tip`: trajectory and simulator running the law in its own loop (or,
+    --loop lockstep, simulator in lockstep with controller_node) in one namespace, the
+    offline closed loop bit for bit; a law that is none ends it with exit 2."""
     name, law, ns = "2rpr", "tip", "/loop_l"
     m = params.load(name, {"actuation.mode": "effort"})
     out = tmp_path / "probe.pkl"
     probe = launch("probe", str(out), f"{topics.JOINT_STATES.name}={SAMPLES}",
                    f"{topics.PLATFORM_POSE.name}={SAMPLES}", "--ros-args", "-r", f"__ns:={ns}")
-    pipe = launch("launcher", "-m", name, "--namespace", ns, "--law", law, duration=DURATION,
-                  real_time_factor=0.0, wait_for_subscribers=1)
+    pipe = launch("launcher", "-m", name, "--namespace", ns, "--law", law, "--loop", loop,
+                  duration=DURATION, real_time_factor=0.0, wait_for_subscribers=1)
     assert_clean_exit(pipe)
     assert_clean_exit(probe, timeout=20)
     assert "[ERROR]" not in pipe.stderr and "unknown parameter" not in pipe.stderr, pipe.stderr
@@ -145,7 +153,8 @@ def test_the_launcher_closes_the_loop(launch, tmp_path):
     np.testing.assert_array_equal(effort[1:], offline.effort[1:])
 
     bad = launch("launcher", "-m", name, "--namespace", "/loop_bad", "--law", "lqr",
-                 duration=DURATION)
+                 "--loop", loop, duration=DURATION)
     assert_clean_exit(bad, code=2)
     assert "controller 'lqr' is not installed (installed: pd, tip" in bad.stderr
-    assert "[ERROR] [launcher]: controller_node exited 2" in bad.stderr
+    node = "simulator_node" if loop == "in-process" else "controller_node"
+    assert f"[ERROR] [launcher]: {node} exited 2" in bad.stderr

@@ -50,20 +50,23 @@ def test_the_pipeline_launch_ends_with_the_simulators_fault_code(jazzy, tmp_path
     assert "Traceback" not in out
 
 
-def test_the_launch_closes_the_loop_and_records_it(jazzy, tmp_path):
-    """law:=pd: controller_node drives the simulator in lockstep, and the bag holds the
-    offline closed loop's efforts bit for bit and says how the loop ran: also when no
-    manipulator:= names what the nodes run (their default, 3rpr), with the params file's
-    overrides as the nodes ran them."""
+@pytest.mark.parametrize("loop", ["", "lockstep"])
+def test_the_launch_closes_the_loop_and_records_it(jazzy, tmp_path, loop):
+    """law:=pd: the simulator runs the law in its own loop (default), or controller_node
+    drives it in lockstep (loop:=lockstep), and the bag holds the offline closed loop's
+    efforts bit for bit and says how the loop ran: also when no manipulator:= names what the
+    nodes run (their default, 3rpr), with the params file's overrides as the nodes ran
+    them."""
     bag_path, duration = tmp_path / "loop.mcap", 0.05
     params_file = tmp_path / "loop.yaml"
     params_file.write_text("/**:\n  ros__parameters:\n    duration: 0.05\n"
                            "    overrides: ['trajectory.radius=0.025']\n")
     done = jazzy.ros2(*LAUNCH, f"params_file:={params_file}", "law:=pd", "record:=true",
-                      f"output:={bag_path}")
+                      f"output:={bag_path}", *([f"loop:={loop}"] if loop else []))
     out = done.stdout + done.stderr
     assert done.returncode == 0, out
-    assert "controller_node" in out and "[ERROR]" not in out and "Traceback" not in out
+    assert ("controller_node" in out) == (loop == "lockstep"), out
+    assert "[ERROR]" not in out and "Traceback" not in out
     m = params.load("3rpr", {"actuation.mode": "effort", "trajectory.radius": 0.025})
     offline = closed_loop(m, "pd", duration, 1000.0)
     slots = [topics.joint_names(m.n).index(j) for j in m.actuated]
@@ -76,7 +79,7 @@ def test_the_launch_closes_the_loop_and_records_it(jazzy, tmp_path):
     assert len(effort) == len(offline.effort) == round(duration * 1000.0) + 1
     np.testing.assert_array_equal(effort[1:], offline.effort[1:])
     assert len(commands) >= len(effort) - 1  # every sample answered (the last one may be too)
-    assert (control["sync"], control["law"]) == ("lockstep", "pd")
+    assert (control["sync"], control["law"]) == (loop or "in-process", "pd")
     assert package["manipulator"] == "3rpr"
     assert package["parameters"]["actuation"]["mode"] == "effort"
     assert package["parameters"]["trajectory"]["radius"] == 0.025
