@@ -31,8 +31,11 @@ STATE_QOS = Qos(depth=1000)
 # starts after the trajectory node still receives the preview that covers t = 0.
 COMMAND_QOS = Qos(depth=1, latched=True, subscriber_depth=10)
 # /rpr/effort_command: reliable, every command kept until taken (lockstep answers each state
-# sample with one), volatile: a command is only meaningful for the run it answers.
-EFFORT_QOS = Qos(depth=100)
+# sample with one), volatile: a command is only meaningful for the run it answers. Its
+# publisher keeps a second at 1 kHz as the state topics do (the simulator's in-process loop
+# publishes each applied command at the state's pace: a recorder briefly behind catches up);
+# a subscriber, the simulator's command inbox among them, holds 100 (a flood stays bounded).
+EFFORT_QOS = Qos(depth=1000, subscriber_depth=100)
 
 
 @dataclass(frozen=True)
