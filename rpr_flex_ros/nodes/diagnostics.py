@@ -31,24 +31,23 @@ class Monitor:
         self._t = 0.0            # s of sim time now
         self._residual = 0.0     # m, closure residual of the last sample
         self._kernel = np.zeros(2)  # kernel RHS evaluations and steps since start
-        self._counts = np.zeros(2)  # the simulation's own totals at the last sample
         self._last = (time.monotonic(), 0.0, 0, 0.0, self._kernel.copy())  # at last status
 
-    def sample(self, t: float, residual: float, cpu: float | None, stats: dict) -> None:
+    def sample(self, t: float, residual: float, cpu: float | None,
+               call: dict | None = None) -> None:
         """A sample published at sim time t; cpu: integrator CPU time (s) spent for it,
-        None for a start (t = 0, no step); stats: the simulation's kernel counters so far
-        (Result.stats: evaluations, accepted, rejected)."""
-        counts = np.array([stats["evaluations"], stats["accepted"] + stats["rejected"]])
+        None for a start (t = 0, no step); call: the counters of the one kernel call that
+        computed it (Simulation.last_call: evaluations, accepted, rejected)."""
         with self._lock:
             self._samples += 1
             self._t, self._residual = t, residual
             if cpu is not None:
                 self._steps += 1
                 self._cpu += cpu
-                self._kernel += counts - self._counts
+                if call is not None:
+                    self._kernel += (call["evaluations"], call["accepted"] + call["rejected"])
             else:  # a (re)start: the window's sim time restarts too
                 self._last = (time.monotonic(), t, self._steps, self._cpu, self._kernel.copy())
-            self._counts = counts
 
     def rebase(self) -> None:
         """Start the window now (the state changed: a paused part is no real-time miss)."""

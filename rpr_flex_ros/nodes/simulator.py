@@ -169,7 +169,7 @@ class SimulatorNode(Node):
                 self.pacer.wait(k, stop)
             else:
                 self.pacer.release()
-            self._publish(k, res, cpu)
+            self._publish(k, res, cpu, sim.last_call)
             self.control.advanced()
             if k % LATE_CHECK == 0:
                 self._report_late_subscribers(k, matched)
@@ -211,13 +211,14 @@ class SimulatorNode(Node):
         self._publish(0, sim.current(), None, clock=not self.source.clock_first)
         return sim
 
-    def _publish(self, k: int, res: Result, cpu: float | None, clock: bool = True) -> None:
+    def _publish(self, k: int, res: Result, cpu: float | None, call: dict | None = None,
+                 clock: bool = True) -> None:
         """Sample k on every state topic, seen by the source first; cpu: integrator CPU
         time (s) of its step, None at a start."""
         self.outputs.check(k, res)
         self.source.observe(messages.sample_ns(k, self.rate), res)
         self.outputs.publish(k, res, clock)
-        self.monitor.sample(k / self.rate, float(res.residual[0]), cpu, res.stats)
+        self.monitor.sample(k / self.rate, float(res.residual[0]), cpu, call)
 
     def close(self) -> None:
         self.destroy_node()
