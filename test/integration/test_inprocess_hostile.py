@@ -20,8 +20,8 @@ REST = "actuation.initial_state=rest"  # zero efforts hold the robot still: no s
 
 
 @pytest.fixture
-def ros(tmp_path):
-    """start(exe, *args, **params) on one domain, the hostile plugins on the Python path."""
+def spawn(tmp_path):
+    """spawn(exe, *args, **params) on one domain, the hostile plugins on the Python path."""
     launcher = Launcher(tmp_path / "roslog")
     launcher.env["PYTHONPATH"] = os.pathsep.join([str(HOSTILE),
                                                   launcher.env.get("PYTHONPATH", "")])
@@ -29,17 +29,17 @@ def ros(tmp_path):
     launcher.close()
 
 
-def recorded_run(ros, tmp_path, law, code=2, **sim):
+def recorded_run(spawn, tmp_path, law, code=2, **sim):
     """trajectory_node, recorder_node and simulator_node (controller law, fair for FAIR_S,
     from rest) until the simulator exits with code; the others stopped after. Returns the
     simulator's stderr and the bag."""
     bag = tmp_path / "run.mcap"
     common = {"manipulator": "3rpr", "overrides": [REST]}
-    recorder = ros("recorder_node", output=str(bag), sync="in-process", law=law,
+    recorder = spawn("recorder_node", output=str(bag), sync="in-process", law=law,
                    gains=[f"fair_s={FAIR_S}"],
                    **{**common, "overrides": [REST, "actuation.mode=effort"]})
-    trajectory = ros("trajectory_node", wait_for_subscribers=1, **common)
-    simulator = ros("simulator_node", controller=law, duration=0.5, real_time_factor=0.0,
+    trajectory = spawn("trajectory_node", wait_for_subscribers=1, **common)
+    simulator = spawn("simulator_node", controller=law, duration=0.5, real_time_factor=0.0,
                     wait_for_subscribers=1, **{"gains.fair_s": FAIR_S}, **common, **sim)
     assert_clean_exit(simulator, code=code, timeout=START_TIMEOUT + 60)
     time.sleep(1.0)  # the trajectory node's last references reach the recorder
@@ -79,17 +79,17 @@ def assert_readable_to(bag, fault_s: float) -> None:
                            "ValueError: could not convert string to float: 'abc'"),
     ("hostile:Exits", "controller hostile:Exits: update at t = 0.05 s raised SystemExit: 0"),
 ])
-def test_a_failing_update_ends_the_run_with_one_line_and_a_readable_bag(ros, tmp_path, law,
-                                                                         line):
-    log, bag = recorded_run(ros, tmp_path, law)
+def test_a_failing_update_ends_the_run_with_one_line_and_a_readable_bag(spawn, tmp_path, law,
+                                                                        line):
+    log, bag = recorded_run(spawn, tmp_path, law)
     errors = [e for e in log.splitlines() if "[ERROR]" in e]
     assert len(errors) == 1 and line in errors[0], log
     assert "Traceback" not in log
     assert_readable_to(bag, FAIR_S)
 
 
-def test_an_update_that_never_returns_is_ended_by_the_watchdog(ros, tmp_path):
-    log, bag = recorded_run(ros, tmp_path, "hostile:Hangs", update_timeout=1.0)
+def test_an_update_that_never_returns_is_ended_by_the_watchdog(spawn, tmp_path):
+    log, bag = recorded_run(spawn, tmp_path, "hostile:Hangs", update_timeout=1.0)
     errors = [e for e in log.splitlines() if "[ERROR]" in e]
     assert len(errors) == 1 and ("controller hostile:Hangs: update at t = 0.05 s has not "
                                  "returned after 1 s (update timeout)") in errors[0], log
@@ -106,28 +106,28 @@ def test_an_update_that_never_returns_is_ended_by_the_watchdog(ros, tmp_path):
                            "(ModuleNotFoundError: No module named 'no_such_module')"),
     ("lqr", "controller 'lqr' is not installed (installed: pd, tip"),
 ])
-def test_a_plugin_that_cannot_start_ends_the_simulator_before_t0(ros, line, law):
-    sim = ros("simulator_node", manipulator="3rpr", controller=law, duration=0.05)
+def test_a_plugin_that_cannot_start_ends_the_simulator_before_t0(spawn, line, law):
+    sim = spawn("simulator_node", manipulator="3rpr", controller=law, duration=0.05)
     assert_clean_exit(sim, code=2)
     errors = [e for e in sim.stderr.splitlines() if "[ERROR]" in e]
     assert len(errors) == 1 and line in errors[0], sim.stderr
     assert "publishing from t = 0" not in sim.stderr
 
 
-def test_a_gain_out_of_range_or_not_finite_is_refused_at_start(ros):
+def test_a_gain_out_of_range_or_not_finite_is_refused_at_start(spawn):
     for value, why in ((-1.0, "parameter gains.kp_rho rejected"),
                        (float("nan"), "parameter gains.kp_rho rejected")):
-        sim = ros("simulator_node", manipulator="3rpr", controller="pd", duration=0.05,
+        sim = spawn("simulator_node", manipulator="3rpr", controller="pd", duration=0.05,
                   **{"gains.kp_rho": value})
         assert_clean_exit(sim, code=2)
         errors = [e for e in sim.stderr.splitlines() if "[ERROR]" in e]
         assert len(errors) == 1 and why in errors[0], sim.stderr
 
 
-def test_a_plugin_slower_than_its_sample_is_said_once_with_the_rtf_on_diagnostics(ros):
+def test_a_plugin_slower_than_its_sample_is_said_once_with_the_rtf_on_diagnostics(spawn):
     # 100 Hz, each update sleeps 2 sample periods: paced at real time the loop reaches ~0.5
-    client = ros("control", "diagnostics:WARN")
-    sim = ros("simulator_node", manipulator="3rpr", controller="hostile:Slow",
+    client = spawn("control", "diagnostics:WARN")
+    sim = spawn("simulator_node", manipulator="3rpr", controller="hostile:Slow",
               publish_rate=100.0, duration=3.0, real_time_factor=1.0, overrides=[REST])
     assert_clean_exit(client, timeout=START_TIMEOUT + 60)
     assert_clean_exit(sim, timeout=START_TIMEOUT + 60)
@@ -145,11 +145,11 @@ def test_a_plugin_slower_than_its_sample_is_said_once_with_the_rtf_on_diagnostic
     assert float(values["kernel_rhs_per_sample"]) > 0, values
 
 
-def test_another_publisher_of_the_commands_ends_an_in_process_run(ros):
+def test_another_publisher_of_the_commands_ends_an_in_process_run(spawn):
     # its commands would not be applied, yet recorded beside the loop's: one line naming it
-    commander = ros("commander", "good=rho_1,theta_1,phi_p:0,0,0")
+    commander = spawn("commander", "good=rho_1,theta_1,phi_p:0,0,0")
     commander.wait_for_line("commander: up")
-    sim = ros("simulator_node", manipulator="3rpr", controller="pd", duration=1.0,
+    sim = spawn("simulator_node", manipulator="3rpr", controller="pd", duration=1.0,
               real_time_factor=0.0)
     assert_clean_exit(sim, code=2)
     errors = [e for e in sim.stderr.splitlines() if "[ERROR]" in e]

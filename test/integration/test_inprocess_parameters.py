@@ -11,16 +11,14 @@ import rclpy
 from rclpy.parameter import Parameter
 
 from rpr_flex_ros.nodes import simulator
-from rpr_flex_ros.ros_env import ros_env
 
 from .harness import ROOT
 
 
 @pytest.fixture
-def node(tmp_path, monkeypatch):
-    """make(*overrides) -> a SimulatorNode built from those -p overrides; destroyed after."""
-    for key, value in ros_env(log_dir=tmp_path / "roslog").items():
-        monkeypatch.setenv(key, value)
+def node(ros, monkeypatch):
+    """make(*overrides) -> a SimulatorNode built from those -p overrides (the hostile
+    plugins importable); destroyed after."""
     monkeypatch.syspath_prepend(str(ROOT / "test" / "control_plugins"))
     made = []
 
@@ -32,7 +30,6 @@ def node(tmp_path, monkeypatch):
     yield make
     for n in made:
         n.destroy_node()
-    rclpy.try_shutdown()
 
 
 def test_the_gains_are_described_with_unit_and_range(node):
