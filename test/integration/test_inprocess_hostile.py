@@ -32,21 +32,21 @@ def spawn(tmp_path):
 def recorded_run(spawn, tmp_path, law, code=2, **sim):
     """trajectory_node, recorder_node and simulator_node (controller law, fair for FAIR_S,
     from rest) until the simulator exits with code; the others stopped after. Returns the
-    simulator's stderr and the bag."""
+    simulator's and the recorder's stderr and the bag."""
     bag = tmp_path / "run.mcap"
     common = {"manipulator": "3rpr", "overrides": [REST]}
     recorder = spawn("recorder_node", output=str(bag), sync="in-process", law=law,
-                   gains=[f"fair_s={FAIR_S}"],
-                   **{**common, "overrides": [REST, "actuation.mode=effort"]})
+                     gains=[f"fair_s={FAIR_S}"],
+                     **{**common, "overrides": [REST, "actuation.mode=effort"]})
     trajectory = spawn("trajectory_node", wait_for_subscribers=1, **common)
     simulator = spawn("simulator_node", controller=law, duration=0.5, real_time_factor=0.0,
-                    wait_for_subscribers=1, **{"gains.fair_s": FAIR_S}, **common, **sim)
+                      wait_for_subscribers=1, **{"gains.fair_s": FAIR_S}, **common, **sim)
     assert_clean_exit(simulator, code=code, timeout=START_TIMEOUT + 60)
     time.sleep(1.0)  # the trajectory node's last references reach the recorder
     for proc in (trajectory, recorder):
         proc.signal()
         assert_clean_exit(proc)
-    return simulator.stderr, bag
+    return simulator.stderr, recorder.stderr, bag
 
 
 def rpr_flex(*args) -> subprocess.CompletedProcess:
@@ -81,7 +81,7 @@ def assert_readable_to(bag, fault_s: float) -> None:
 ])
 def test_a_failing_update_ends_the_run_with_one_line_and_a_readable_bag(spawn, tmp_path, law,
                                                                         line):
-    log, bag = recorded_run(spawn, tmp_path, law)
+    log, _, bag = recorded_run(spawn, tmp_path, law)
     errors = [e for e in log.splitlines() if "[ERROR]" in e]
     assert len(errors) == 1 and line in errors[0], log
     assert "Traceback" not in log
@@ -89,11 +89,24 @@ def test_a_failing_update_ends_the_run_with_one_line_and_a_readable_bag(spawn, t
 
 
 def test_an_update_that_never_returns_is_ended_by_the_watchdog(spawn, tmp_path):
-    log, bag = recorded_run(spawn, tmp_path, "hostile:Hangs", update_timeout=1.0)
+    log, _, bag = recorded_run(spawn, tmp_path, "hostile:Hangs", update_timeout=1.0)
     errors = [e for e in log.splitlines() if "[ERROR]" in e]
     assert len(errors) == 1 and ("controller hostile:Hangs: update at t = 0.05 s has not "
                                  "returned after 1 s (update timeout)") in errors[0], log
     assert_readable_to(bag, FAIR_S)
+
+
+def test_an_import_error_ends_the_simulator_with_one_line_and_a_readable_bag(spawn,
+                                                                            tmp_path):
+    # the recorder cannot import the plugin either: it records the gains it was given
+    log, recorder_log, bag = recorded_run(spawn, tmp_path, "broken_import:Plugin")
+    errors = [e for e in log.splitlines() if "[ERROR]" in e]
+    assert len(errors) == 1 and ("controller broken_import:Plugin: import failed "
+                                 "(ImportError: this module needs a driver that is not "
+                                 "installed)") in errors[0], log
+    assert "[ERROR]" not in recorder_log and "holds the gains given only" in recorder_log
+    check = rpr_flex("bag", "check", bag)
+    assert check.returncode == 0 and "complete" in check.stdout, check.stdout + check.stderr
 
 
 @pytest.mark.parametrize("law, line", [
