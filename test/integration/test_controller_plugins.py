@@ -101,6 +101,30 @@ def test_the_example_plugin_drives_a_lockstep_run_as_offline(ros, tmp_path, exam
     assert f"controller {law} on rho_1, theta_1, phi_p" in log
 
 
+@pytest.mark.parametrize("law", ["hold", "rpr_hold_controller.hold:Hold"])
+def test_the_example_plugin_runs_in_the_simulators_own_loop_as_offline(ros, tmp_path,
+                                                                      example_path, law):
+    # the same plugin found by entry point name or module:Class by simulator_node itself
+    sys.path.insert(0, str(example_path))
+    try:
+        m = params.load("3rpr", {"actuation.mode": "effort"})
+        offline = closed_loop(m, law, DURATION, RATE, gains={"kp": 1e4})
+    finally:
+        sys.path.remove(str(example_path))
+    out = tmp_path / "probe.pkl"
+    probe = ros("probe", str(out), f"{topics.JOINT_STATES.name}={SAMPLES}",
+                f"{topics.PLATFORM_POSE.name}={SAMPLES}")
+    sim = ros("simulator_node", manipulator="3rpr", controller=law, duration=DURATION,
+              wait_for_subscribers=1, **{"gains.kp": 1e4})
+    assert_clean_exit(sim)
+    assert_clean_exit(probe, timeout=20)
+    joints = read_probe(out)[0][topics.JOINT_STATES.name]
+    slots = [topics.joint_names(m.n).index(j) for j in m.actuated]
+    effort = np.array([np.array(j.effort)[slots] for j in joints])
+    np.testing.assert_array_equal(effort[1:], offline.effort[1:])
+    assert f"from controller {law} (in process)" in sim.stderr
+
+
 def test_the_example_plugin_holds_a_run_at_rest_to_its_end(ros, tmp_path):
     # initial_state rest: the robot starts still, Hold keeps rho_1 where it is and nothing
     # else pushes (no load): 0.5 s end with exit 0, every rho_1 the start value exactly
