@@ -119,3 +119,14 @@ class Unbounded(Fair):
         fair_s: float = field("s", "samples before this time are answered with zeros",
                               default=1e9)
         k: float = field("N/m", "a gain of any finite value", default=1.0)
+
+
+class Counts(Fair):
+    """Not hostile: a plugin with a run state of its own (its updates since the last reset,
+    pushed on rho_1 in mN), so a reset that did not reach it would show in every effort."""
+    def reset(self):
+        self.calls = 0
+
+    def update(self, t, state):
+        self.calls += 1
+        return [1e-3 * self.calls] + self.zeros()[1:]

@@ -1,18 +1,25 @@
-"""A hostile controller plugin in simulator_node's own loop (parameter controller), real
-processes with a recorder and a trajectory node: one error line, exit 2, no traceback, and
-the bag readable (`rpr-flex bag check`: complete) with `analyze` covering the run up to the
-fault sample. A plugin slower than its sample is said once, with how much, and the achieved
-real-time factor is on /diagnostics."""
+"""Test plugins (test/control_plugins) in simulator_node's own loop (parameter controller),
+real processes. A hostile one, with a recorder and a trajectory node: one error line, exit 2,
+no traceback, and the bag readable (`rpr-flex bag check`: complete) with `analyze` covering
+the run up to the fault sample. A plugin slower than its sample is said once, with how much,
+and the achieved real-time factor is on /diagnostics. A stateful one is reset with the run."""
 from __future__ import annotations
 
 import json
 import os
 import subprocess
+import sys
 import time
 
+import numpy as np
 import pytest
 
-from .harness import BIN, ROOT, START_TIMEOUT, Launcher, assert_clean_exit, results
+from rpr_flex_ros import topics
+from rpr_flex_ros.control.loop import closed_loop
+from rpr_flex_ros.model import params
+
+from .harness import (BIN, ROOT, START_TIMEOUT, Launcher, assert_clean_exit, read_probe,
+                      results, runs)
 
 HOSTILE = ROOT / "test" / "control_plugins"
 FAIR_S = 0.05  # s: the plugins answer zeros before this (gain fair_s), then misbehave
@@ -169,3 +176,36 @@ def test_another_publisher_of_the_commands_ends_an_in_process_run(spawn):
     assert len(errors) == 1 and ("/commander publish(es) /rpr/effort_command, which "
                                  "controller pd drives in this node's loop") in errors[0], \
         sim.stderr
+
+
+def test_a_reset_resets_the_plugin_and_the_run_is_the_offline_one_again(spawn, tmp_path):
+    """Paused, 10 steps, reset, play: a plugin with a run state of its own (hostile:Counts)
+    starts again from it, so the run after the reset is the offline loop, and its first
+    samples are those before the reset, field for field."""
+    steps, duration = 10, 0.03
+    samples = round(duration * 1000) + 1
+    out = tmp_path / "probe.pkl"
+    probe = spawn("probe", str(out), f"{topics.JOINT_STATES.name}=0",
+                  f"{topics.PLATFORM_POSE.name}=0")
+    sim = spawn("simulator_node", manipulator="3rpr", controller="hostile:Counts",
+                duration=duration, start_paused=True, step_count=steps, real_time_factor=0.0,
+                wait_for_subscribers=1, overrides=[REST])
+    sim.wait_for_line("simulation paused")
+    client = spawn("control", "step", "reset", "play")
+    assert_clean_exit(sim)
+    assert_clean_exit(client)
+    probe.signal()
+    assert_clean_exit(probe, timeout=20)
+    before, after = runs(read_probe(out)[0][topics.JOINT_STATES.name])
+    assert len(before) == steps + 1 and len(after) == samples
+    assert after[:steps + 1] == before
+    sys.path.insert(0, str(HOSTILE))
+    try:
+        m = params.load("3rpr", {"actuation.mode": "effort", "actuation.initial_state": "rest"})
+        offline = closed_loop(m, "hostile:Counts", duration, 1000.0)
+    finally:
+        sys.path.remove(str(HOSTILE))
+    slots = [topics.joint_names(m.n).index(j) for j in m.actuated]
+    effort = np.array([np.array(j.effort)[slots] for j in after])
+    np.testing.assert_array_equal(effort[1:], offline.effort[1:])
+    assert effort[-1, 0] == pytest.approx(1e-3 * (samples - 1))  # N: it counted from 0 again
