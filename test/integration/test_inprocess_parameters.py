@@ -56,3 +56,16 @@ def test_a_live_gain_is_checked_before_the_loop_sees_it(node):
     assert sim.source.pending_gains.k == -5.0 and sim.source.plugin.gains.k == 1.0
     sim.source._apply_pending()  # the loop, before its next update
     assert sim.source.plugin.gains.k == -5.0 and sim.source.pending_gains is None
+
+
+def test_live_gains_accumulate_until_the_loop_takes_them(node):
+    # two sets before the next sample: both reach the plugin, the first is not undone
+    sim = node("controller:=tip", "manipulator:=1rpr")
+    for name, value in (("gains.kp_rho", 3e4), ("gains.kd_rho", 300.0)):
+        assert sim.set_parameters([Parameter(name, value=value)])[0].successful
+    sim.source._apply_pending()
+    assert sim.set_parameters([Parameter("gains.beta", value=0.25)])[0].successful
+    sim.source._apply_pending()
+    gains = sim.source.plugin.gains
+    assert (gains.kp_rho, gains.kd_rho, gains.beta) == (3e4, 300.0, 0.25)
+    assert list(sim.source.plugin.kp[:1]) == [3e4]  # Pd.retune derived the joint gains

@@ -13,6 +13,7 @@ thread, after what was published has been delivered.
 from __future__ import annotations
 
 import dataclasses
+import threading
 
 import numpy as np
 
@@ -46,6 +47,8 @@ class InProcess(DriveSource):
         self.answered = -1.0   # s: the sample last answered (-1: none yet)
         # handed from the executor's thread to the loop's, applied before the next update
         self.pending_plan = self.pending_gains = None
+        self.handoff = threading.Lock()
+        self.gains = self.plugin.gains  # the latest accepted, pending or applied
         node.create_subscription(messages.message_type(topics.TRAJECTORY_CHANGES),
                                  topics.TRAJECTORY_CHANGES.relative, self._on_changes,
                                  qos.subscriber(topics.TRAJECTORY_CHANGES))
@@ -81,11 +84,14 @@ class InProcess(DriveSource):
         return Command(effort=u)
 
     def _apply_pending(self) -> None:
-        plan, self.pending_plan = self.pending_plan, None
+        if self.pending_plan is None and self.pending_gains is None:
+            return  # the common case: nothing handed over, no lock taken
+        with self.handoff:
+            plan, gains = self.pending_plan, self.pending_gains
+            self.pending_plan = self.pending_gains = None
         if plan is not None:
             self.runner.follow(plan)
             self.changes.adopt(plan, self.answered)
-        gains, self.pending_gains = self.pending_gains, None
         if gains is not None:
             self.runner.retune(gains)
 
@@ -93,18 +99,20 @@ class InProcess(DriveSource):
         """The executor's thread: check a change list (bounded), hand its plan to the loop."""
         plan = self.changes.check(msg)
         if plan is not None:
-            self.pending_plan = plan
+            with self.handoff:
+                self.pending_plan = plan
 
     def retune(self, changed: dict) -> str | None:
         """Live gains.NAME values (the executor's thread): None when accepted (used from the
         next sample), else the reason they are refused (not finite, out of range)."""
-        current = self.pending_gains or self.plugin.gains
-        values = {**dataclasses.asdict(current),
-                  **{name.removeprefix("gains."): value for name, value in changed.items()}}
-        try:
-            self.pending_gains = schema.build(type(current), values, "gains")
-        except ParameterError as exc:
-            return str(exc)
+        with self.handoff:
+            values = {**dataclasses.asdict(self.gains),
+                      **{name.removeprefix("gains."): value for name, value in changed.items()}}
+            try:
+                self.gains = self.pending_gains = schema.build(type(self.gains), values,
+                                                               "gains")
+            except ParameterError as exc:
+                return str(exc)
         return None
 
     def diagnostics(self) -> dict[str, str]:
