@@ -25,7 +25,23 @@ from .source import Command, DriveSource, Halted
 
 CONTROLLER_INPUTS = (topics.JOINT_STATES, topics.TIP_DEFLECTION)  # what a controller reads
 UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"  # rmw's node name of an endpoint not yet discovered whole
+NOT_NAMED = "a node not yet named"  # a command publisher whose node the graph has not named
 NAME_WAIT = 2.0     # s for the graph to learn the node of a command publisher it has seen
+
+
+def publisher_nodes(node, topic: str) -> list[str]:
+    """The nodes (namespace/name, sorted) that publish topic; a publisher the graph has seen
+    before its node is waited for up to NAME_WAIT s, then counted as "a node not yet named"
+    (one each)."""
+    deadline = time.monotonic() + NAME_WAIT
+    while True:  # a publisher seen before its node: wait for the name (one for each)
+        infos = node.get_publishers_info_by_topic(topic)
+        unknown = sum(i.node_name == UNKNOWN_NODE for i in infos)
+        if not unknown or time.monotonic() > deadline:
+            break
+        time.sleep(POLL)
+    return sorted({_node_name(i) for i in infos
+                   if i.node_name != UNKNOWN_NODE}) + [NOT_NAMED] * unknown
 
 
 class Inbox:
@@ -198,17 +214,9 @@ class Lockstep(EffortSource):
         """PeerError when more than one node publishes the command topic: each would answer
         every sample, and which answer the loop integrated would be chance."""
         topic = self.commands.topic_name
-        deadline = time.monotonic() + NAME_WAIT
-        while True:  # a publisher seen before its node: wait for the name (one for each)
-            infos = self.node.get_publishers_info_by_topic(topic)
-            unknown = sum(i.node_name == UNKNOWN_NODE for i in infos)
-            if not unknown or time.monotonic() > deadline:
-                break
-            time.sleep(POLL)
-        named = sorted({_node_name(i) for i in infos if i.node_name != UNKNOWN_NODE})
-        nodes = named + ["a node not yet named"] * unknown
-        if len(named) == 1 and not unknown:
-            self.controller = named[0]
+        nodes = publisher_nodes(self.node, topic)
+        if len(nodes) == 1 and nodes[0] != NOT_NAMED:
+            self.controller = nodes[0]
         if len(nodes) > 1:
             raise PeerError(f"lockstep: {len(nodes)} nodes publish {topic} "
                             f"({', '.join(nodes)}): one controller per loop (a loop of its "
