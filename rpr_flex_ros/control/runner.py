@@ -168,6 +168,7 @@ class Runner:
             raise self._error("follow (a trajectory change)", exc) from None
 
     def retune(self, gains) -> None:
+        """The plugin's retune(gains), a failure of it reported as the plugin's."""
         try:
             self.plugin.retune(gains)
         except (Exception, SystemExit) as exc:

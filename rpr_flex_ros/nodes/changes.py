@@ -21,6 +21,9 @@ MAX_CHANGE_LINES = 3  # new trajectory changes logged one by one; more: in one l
 
 
 class Changes:
+    """Live trajectory changes as the followed plan: a change list checked (bounded, one
+    line for a bad one) and adopted at the sample it takes effect."""
+
     def __init__(self, m, log) -> None:
         self.m, self.log = m, log
         self.plan = Plan(m)  # the plan followed (adopt)

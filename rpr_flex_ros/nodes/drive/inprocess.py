@@ -29,6 +29,10 @@ from .source import Command, DriveSource, Halted
 
 
 class InProcess(DriveSource):
+    """A controller plugin run in the simulator's own loop: each sample's state handed to
+    the plugin and its efforts applied with no DDS round trip; the applied commands
+    published on /rpr/effort_command for the record."""
+
     def __init__(self, node, name: str, gains: dict, update_timeout: float) -> None:
         self.node, self.m, self.rate, self.name = node, node.m, node.rate, name
         log = node.get_logger()
@@ -54,6 +58,7 @@ class InProcess(DriveSource):
                                  qos.subscriber(topics.TRAJECTORY_CHANGES))
 
     def describe(self) -> str:
+        """The source in the node's start-up line."""
         return f"efforts on {', '.join(self.m.actuated)} from controller {self.name} (in process)"
 
     def check_peers(self) -> None:
@@ -67,11 +72,13 @@ class InProcess(DriveSource):
                             "sync:=lockstep) or the other node in a namespace of its own")
 
     def restart(self, reset: bool) -> None:
+        """A reset restarts the plugin's run state (a first start needs none)."""
         if reset:  # the run restarts at t = 0 from its initial state
             self.runner.reset()
             self.answered = -1.0
 
     def observe(self, t_ns: int, res) -> None:
+        """The state of the sample about to go out: what the plugin reads next."""
         self.y = np.concatenate((res.x[0], res.xd[0]))
 
     def command(self, k: int, halted: Halted) -> Command:
