@@ -17,7 +17,6 @@ import numpy as np
 import pytest
 
 from rpr_flex_ros import topics
-from rpr_flex_ros.control.laws import Controller
 from rpr_flex_ros.control.loop import closed_loop
 from rpr_flex_ros.model import params
 from rpr_flex_ros.model.layout import Layout
@@ -123,7 +122,7 @@ def test_a_controller_stopped_within_its_lease_resumes_the_same_run(launch, tmp_
     assert_clean_exit(ctrl)
     joints = joints_of(out, probe)
     m = params.load(PRISMATIC, {"actuation.mode": "effort"})
-    offline = closed_loop(m, Controller(m, "pd"), 0.3, RATE)
+    offline = closed_loop(m, "pd", 0.3, RATE)
     assert len(joints) == 301
     slots = [Layout(m.n, m.r).joint_names.index(j) for j in m.actuated]
     effort = np.array([np.array(j.effort)[slots] for j in joints])
