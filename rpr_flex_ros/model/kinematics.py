@@ -81,6 +81,18 @@ def deviation(pose: np.ndarray, reference: np.ndarray) -> np.ndarray:
     return np.hypot(*np.moveaxis(pose[..., :2] - reference[..., :2], -1, 0))
 
 
+def driven_pose(m: Manipulator, drive: np.ndarray) -> np.ndarray:
+    """Platform pose(s) (..., 3) of the driven chain's coordinates drive (..., 3) = (rho_d,
+    theta_d, phi_p): its rigid forward kinematics, the desired pose of a prescribed drive
+    (equal to the Eq 22 reference for the built-in one)."""
+    ch = m.chains[m.driven_chain - 1]
+    rho, th, php = np.moveaxis(np.asarray(drive, float), -1, 0)
+    l, r = m.link.length, m.platform.attachment_radius
+    px = ch.base_joint[0] + (rho + l) * np.cos(th) - r * np.cos(ch.attachment_angle + php)
+    py = ch.base_joint[1] + (rho + l) * np.sin(th) - r * np.sin(ch.attachment_angle + php)
+    return np.stack([px, py, php], -1)
+
+
 def rigid_ik(m: Manipulator, pose: np.ndarray):
     """(rho_i, theta_i) of every chain for platform pose(s) (..., 3), rigid links."""
     zero = np.zeros_like(pose)
@@ -197,9 +209,11 @@ def workspace_grid(m: Manipulator, orientation: float, resolution: float = 0.002
     return xs, xs, reachable(m, pts, orientation), geometric_workspace(m, pts)
 
 
-def deformed_links(m: Manipulator, x: np.ndarray, samples: int = 21) -> np.ndarray:
+def deformed_links(m: Manipulator, x: np.ndarray, samples: int = 21,
+                   exaggeration: float = 1.0) -> np.ndarray:
     """Points of every deformed link B_iC_i in the base frame, shape (n, samples, 2) in m:
-    A_i + (rho_i + xi l) e(theta_i) + w_i(xi l) n(theta_i) for xi in [0, 1] (Eq 6)."""
+    A_i + (rho_i + xi l) e(theta_i) + E w_i(xi l) n(theta_i) for xi in [0, 1] (Eq 6; E the
+    exaggeration a drawing shows the deflection with, 1 = true)."""
     from .modes import psi
     lay, l = Layout(m.n, m.r), m.link.length
     xi = np.linspace(0.0, 1.0, samples)
@@ -207,7 +221,7 @@ def deformed_links(m: Manipulator, x: np.ndarray, samples: int = 21) -> np.ndarr
     out = np.empty((m.n, samples, 2))
     for i, ch in enumerate(m.chains):
         rho, th = x[lay.rho(i)], x[lay.theta(i)]
-        w = x[lay.eta(i)] @ shapes
+        w = exaggeration * (x[lay.eta(i)] @ shapes)
         along = rho + xi * l
         out[i, :, 0] = ch.base_joint[0] + along * math.cos(th) - w * math.sin(th)
         out[i, :, 1] = ch.base_joint[1] + along * math.sin(th) + w * math.cos(th)

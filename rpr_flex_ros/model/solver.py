@@ -17,7 +17,8 @@ import numpy as np
 from ..errors import IntegrationError, ParameterError
 from . import integrator
 from .dynamics import Packed, closure_residual, constraints, energy, layout_of
-from .kinematics import Layout, check_trajectory, coordinates_from_modes, deviation, tip_deflections
+from .kinematics import (Layout, check_trajectory, coordinates_from_modes, deviation, driven_pose,
+                         tip_deflections)
 from .params import Manipulator
 from .trajectory import driving, reference_struct
 
@@ -82,13 +83,7 @@ class Result:
     def reference(self) -> np.ndarray:
         """Desired pose: rigid forward kinematics of the driven chain's prescribed coordinates
         (equal to the Eq 22 reference for the built-in drive)."""
-        m = self.manipulator
-        ch = m.chains[m.driven_chain - 1]
-        rho, th, php = self.drive.T
-        l, r = m.link.length, m.platform.attachment_radius
-        px = ch.base_joint[0] + (rho + l) * np.cos(th) - r * np.cos(ch.attachment_angle + php)
-        py = ch.base_joint[1] + (rho + l) * np.sin(th) - r * np.sin(ch.attachment_angle + php)
-        return np.stack([px, py, php], -1)
+        return driven_pose(self.manipulator, self.drive)
 
     @property
     def deviation(self) -> np.ndarray:

@@ -26,6 +26,10 @@ NS = 1_000_000_000
 LINK_WIDTH = 0.004  # m, line width of the drawn links
 LINK_COLOUR = ColorRGBA(r=0.15, g=0.45, b=0.9, a=1.0)
 PLATFORM_COLOUR = ColorRGBA(r=0.9, g=0.4, b=0.1, a=0.8)
+PATH_WIDTH = 0.001  # m, line width of the drawn paths
+REFERENCE_PATH, PLATFORM_PATH = "reference_path", "platform_path"  # their marker namespaces
+PATH_COLOURS = {REFERENCE_PATH: ColorRGBA(r=0.1, g=0.7, b=0.2, a=1.0),
+                PLATFORM_PATH: ColorRGBA(r=0.9, g=0.4, b=0.1, a=1.0)}
 
 
 def message_class(type_name: str):
@@ -70,13 +74,14 @@ def to_ns(stamp) -> int:
     return stamp.sec * NS + stamp.nanosec
 
 
-def new(topic, names=()):
-    """An empty message of a topics.Topic, frame base, joint names set: made once per topic
-    and refilled by the set_* functions for every sample, because building a rosidl message
-    costs about as much as publishing it (rclpy serialises at publish, so reuse is safe)."""
+def new(topic, names=(), frame: str = BASE_FRAME):
+    """An empty message of a topics.Topic, in frame `frame` (the pipeline's base frame,
+    model.frames.frame_prefix), joint names set: made once per topic and refilled by the
+    set_* functions for every sample, because building a rosidl message costs about as much
+    as publishing it (rclpy serialises at publish, so reuse is safe)."""
     msg = message_type(topic)()
     if hasattr(msg, "header"):
-        msg.header.frame_id = BASE_FRAME
+        msg.header.frame_id = frame
     if names:
         msg.name = list(names)
     return msg
@@ -124,33 +129,41 @@ def yaw(msg: PoseStamped) -> float:
     return 2.0 * math.atan2(q.z, q.w)
 
 
-def markers(links: np.ndarray, corners: np.ndarray) -> MarkerArray:
-    """Deformed links (n, samples, 2) as line strips (ns 'links', id i) and the platform
-    corners (3, 2) as one filled triangle (ns 'platform'), in the base frame (m); stamped 0:
-    made once and refilled by set_markers (its ~70 Points cost far more to build than to
-    refill)."""
+def markers(frame: str, links: np.ndarray, corners: np.ndarray,
+            paths: dict[str, np.ndarray] | None = None) -> MarkerArray:
+    """Deformed links (n, samples, 2) as line strips (ns 'links', id i), the platform
+    corners (3, 2) as one filled triangle (ns 'platform') and each of paths {ns: points
+    (K, 2)} as a thin line strip (the reference's and the platform's recent path), in
+    frame `frame` (m); stamped 0: made once and refilled by set_markers (its Points cost far
+    more to build than to refill)."""
     out = MarkerArray()
     for i, polyline in enumerate(links):
-        out.markers.append(_marker("links", i, Marker.LINE_STRIP, polyline, LINK_COLOUR))
-    out.markers.append(_marker("platform", 0, Marker.TRIANGLE_LIST, corners, PLATFORM_COLOUR))
+        out.markers.append(_marker(frame, "links", i, Marker.LINE_STRIP, polyline,
+                                   LINK_COLOUR, LINK_WIDTH))
+    out.markers.append(_marker(frame, "platform", 0, Marker.TRIANGLE_LIST, corners,
+                               PLATFORM_COLOUR, 1.0))
+    for ns, points in (paths or {}).items():
+        out.markers.append(_marker(frame, ns, 0, Marker.LINE_STRIP, points, PATH_COLOURS[ns],
+                                   PATH_WIDTH))
     return out
 
 
-def set_markers(msg: MarkerArray, t_ns: int, links: np.ndarray,
-                corners: np.ndarray) -> MarkerArray:
-    """A markers() array refilled with the sample at t_ns (same shapes)."""
-    for marker, points in zip(msg.markers, (*links, corners)):
+def set_markers(msg: MarkerArray, t_ns: int, links: np.ndarray, corners: np.ndarray,
+                paths: dict[str, np.ndarray] | None = None) -> MarkerArray:
+    """A markers() array refilled with the sample at t_ns (same shapes, paths in the same
+    order)."""
+    for marker, points in zip(msg.markers, (*links, corners, *(paths or {}).values())):
         _stamp(marker.header.stamp, t_ns)
         for point, (x, y) in zip(marker.points, points.tolist()):
             point.x, point.y = x, y
     return msg
 
 
-def _marker(ns, ident, kind, points, colour) -> Marker:
+def _marker(frame, ns, ident, kind, points, colour, width) -> Marker:
     m = Marker(ns=ns, id=ident, type=kind, action=Marker.ADD, color=colour)
-    m.header.frame_id = BASE_FRAME
+    m.header.frame_id = frame
     m.pose.orientation.w = 1.0
-    m.scale.x = m.scale.y = m.scale.z = LINK_WIDTH if kind == Marker.LINE_STRIP else 1.0
+    m.scale.x = m.scale.y = m.scale.z = width
     m.points = [Point(x=float(x), y=float(y)) for x, y in points]
     return m
 

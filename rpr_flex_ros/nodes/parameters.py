@@ -137,6 +137,14 @@ SIMULATOR = SHARED + (
     Spec("marker_rate", 50.0, "Hz", "/rpr/markers per second of simulation time, on every "
          "round(publish_rate / marker_rate)-th sample; 0 = no markers", 0.0, 100_000.0,
          live=True),
+    Spec("tf_rate", 50.0, "Hz", "/tf and /rpr/urdf_joint_states per second of simulation "
+         "time, on every round(publish_rate / tf_rate)-th sample, stamped like the state; "
+         "0 = none (/tf needs tf2_msgs: without it the URDF joint state goes out alone)",
+         0.0, 100_000.0, live=True),
+    Spec("deflection_exaggeration", 1.0, "-", "the link deflections drawn this many times "
+         "larger in the segment frames of /tf, the URDF joint state and /rpr/markers (a "
+         "100 um bend shows at 100); the tips, the platform and the state topics stay true",
+         0.0, 1.0e4, live=True),
     Spec("actuation", "prescribed", "-", "prescribed: the drive moves rho_d, theta_d, phi_p "
          "(the paper); effort: the actuated joints of the manipulator file take "
          "/rpr/effort_command (overrides the file's actuation.mode)",

@@ -3,9 +3,12 @@
 Sample k is computed at t_k = k / publish_rate from the command its drive source gives for
 [t_k-1, t_k] (drive/: the built-in reference, the trajectory node's preview, or the efforts
 of /rpr/effort_command, free or lockstep), so the result never depends on message timing.
-Publishing is paced to real_time_factor (or as fast as the model runs). real_time_factor and
-marker_rate are live (`ros2 param set`): they change what the wall clock sees, never a
-sample's values. The node holds no physics.
+Publishing is paced to real_time_factor (or as fast as the model runs). real_time_factor,
+marker_rate, tf_rate and deflection_exaggeration are live (`ros2 param set`): they change what
+the wall clock and the views see, never a sample's values. Beside the state topics it
+publishes the robot for RViz and Foxglove (outputs.py: /robot_description, /tf_static, /tf,
+/rpr/urdf_joint_states, /rpr/markers) and, with reference_source internal, its reference on
+/rpr/reference_pose. The node holds no physics.
 
 Play, pause, step and reset come through the simulation services (sim_services; the loop
 takes them between two samples, sim_control.Control); the state is latched on
@@ -36,6 +39,7 @@ from .stop import Stop
 NAME = "simulator_node"
 SERVICE_THREADS = 8  # callbacks at once: blocking requests must leave the preview its thread
 LATE_CHECK = 50     # samples between two looks for subscribers that joined after t = 0
+VIEWS = ("marker_rate", "tf_rate", "deflection_exaggeration")  # live: how the views draw
 
 
 class SimulatorNode(Node):
@@ -59,9 +63,10 @@ class SimulatorNode(Node):
         self.subscribers, self.peer_timeout = v["wait_for_subscribers"], v["peer_timeout"]
         if v["reference_source"] == "internal" or self.m.effort_mode:
             parameters.check_reachable(self.m)
-        self.outputs = SampleOutputs(self, self.m, self.rate)
+        own_reference = not self.m.effort_mode and v["reference_source"] == "internal"
+        self.outputs = SampleOutputs(self, self.m, self.rate, own_reference)
         self.pub = self.outputs.pub  # the state topics' publishers
-        self._on_set({"marker_rate": v["marker_rate"]})
+        self._on_set({name: v[name] for name in VIEWS})
         self.source = drive.make(self, v)
         self.state_pub, self.diag_pub = (
             self.create_publisher(messages.message_type(t), t.relative, qos.publisher(t))
@@ -92,8 +97,9 @@ class SimulatorNode(Node):
         if "real_time_factor" in live:
             self.pacer.rtf = self.monitor.target = live["real_time_factor"]
             self.monitor.rebase()  # a window at the old target is no real-time miss
-        if "marker_rate" in live:
-            self.outputs.set_marker_rate(live["marker_rate"])
+        self.outputs.set_rates(live.get("marker_rate"), live.get("tf_rate"))
+        if "deflection_exaggeration" in live:
+            self.outputs.set_exaggeration(live["deflection_exaggeration"])
         return None
 
     # ------------------------------------------------------------------ main loop
