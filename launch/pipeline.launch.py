@@ -13,7 +13,8 @@ recorder writes every topic to `output` and both nodes wait for it (wait_for_sub
 namespace:=NS puts every node, topic, /clock and frame of the pipeline under NS (default:
 the bare names, /rpr/..., /clock, frame base); a second pipeline started with the names of
 one that runs refuses to start, naming it and a namespace:= that separates them
-(nodes/claim.py). overrides:= adds manipulator overrides to the params file's, gains:= sets
+(nodes/claim.py); a recorder records only its own launch's pipeline (it ends the launch
+with one line where another runs under these names). overrides:= adds manipulator overrides to the params file's, gains:= sets
 the law's gains (law:= only); both take KEY=VALUE items separated by spaces or a YAML list.
 rviz:=true also starts rviz2 with the shipped view (rviz/pipeline.rviz, rewritten for NS)
 where rviz2 is installed, and says so in one line where it is not.
@@ -24,6 +25,7 @@ import logging
 import os
 import sys
 import tempfile
+import uuid
 
 import yaml
 from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
@@ -175,6 +177,7 @@ def _recorder(value: dict, law: str, overrides: list[str], gains: list[str]) -> 
 
 
 def _nodes(context):
+    from rpr_flex_ros.nodes.claim import LAUNCH_ENV
     from rpr_flex_ros.nodes.launcher import namespace_args
     value = {name: LaunchConfiguration(name).perform(context) for name in ARGUMENTS}
     params = {k: (float(v) if k != "manipulator" else v)
@@ -192,9 +195,12 @@ def _nodes(context):
     loop = {"actuation": "effort", "sync": "lockstep"} if law else {}
     manipulator = {k: v for k, v in params.items() if k == "manipulator"}
 
+    launch = {LAUNCH_ENV: uuid.uuid4().hex}  # the nodes' claims name their launch
+
     def node(executable: str, *extra: dict) -> Node:
         return Node(package="rpr_flex_ros", executable=executable, output="screen",
-                    ros_arguments=ns or None, parameters=[value["params_file"], *extra])
+                    ros_arguments=ns or None, parameters=[value["params_file"], *extra],
+                    additional_env=launch)
     trajectory = node("trajectory_node", manipulator, *common, gate)
     simulator = node("simulator_node", params, *common, gate, loop)
     actions = [trajectory, simulator,
@@ -208,7 +214,9 @@ def _nodes(context):
         actions += [controller, RegisterEventHandler(OnProcessExit(
             target_action=controller, on_exit=_ends_launch("controller_node", True)))]
     if record:
-        actions.insert(0, node("recorder_node", _recorder(value, law, _overrides(value), gains)))
+        recorder = node("recorder_node", _recorder(value, law, _overrides(value), gains))
+        actions[:0] = [recorder, RegisterEventHandler(OnProcessExit(
+            target_action=recorder, on_exit=_ends_launch("recorder_node", True)))]
     if value["rviz"].lower() in TRUE:
         actions += _rviz(value["namespace"])
     return actions

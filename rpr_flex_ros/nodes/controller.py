@@ -24,12 +24,12 @@ from .. import schema, topics
 from ..control.laws import Controller, Measurement, gains_from
 from ..errors import ParameterError, WorkspaceError
 from ..model.trajectory import Plan
-from . import messages, parameters, process, qos
+from . import claim, messages, parameters, process, qos
 from .preview import identity
 from .stop import POLL, Stop
 from .waiting import NOTICE
 
-NAME = "controller_node"
+NAME = claim.CONTROLLER
 
 
 class ControllerNode(Node):

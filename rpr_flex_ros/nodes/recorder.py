@@ -23,11 +23,17 @@ from ..bag.writer import (COMPRESSION, CONTROL_RECORD, PACKAGE_RECORD, BagWriter
                           control_metadata, package_metadata, qos_yaml)
 from ..control.laws import gains_from
 from ..errors import ParameterError
-from . import parameters, process
+from . import claim, parameters, process
 from .messages import message_class
 from .parameters import Spec
 NAME = "recorder_node"
 GATE_POLL = 0.05  # s
+# A peer's topics (not the simulator's own), each with the topic a node that needs the peer
+# listens to: the trajectory node publishes both of its topics, the simulator subscribes to
+# its preview (reference_source topic); a controller's efforts, in effort mode.
+PEER_TOPICS = {topics.ACTUATOR_COMMAND: topics.ACTUATOR_COMMAND,
+               topics.REFERENCE_POSE: topics.ACTUATOR_COMMAND,
+               topics.EFFORT_COMMAND: topics.EFFORT_COMMAND}
 
 
 def qos_dict(qos) -> dict:
@@ -43,9 +49,11 @@ def qos_dict(qos) -> dict:
 
 RECORDER = (
     Spec("output", "", "-", "bag file (.mcap); '' = rpr_<date>-<time>.mcap here"),
-    Spec("topics", [t.relative for t in topics.ALL] + [topics.PARAMETER_EVENTS.name], "-",
+    Spec("topics", [t.relative for t in topics.ALL + topics.DESCRIPTION_TOPICS]
+         + [topics.PARAMETER_EVENTS.name], "-",
          "topics to record, relative names in the node's namespace (default: every rpr/* "
-         "topic and clock, i.e. /rpr/..., /clock without a namespace, and /parameter_events)"),
+         "topic and clock, i.e. /rpr/..., /clock without a namespace, the robot's description "
+         "and TF for Foxglove's 3D panel, and /parameter_events)"),
     Spec("overwrite", False, "-", "replace an existing output file"),
     Spec("compression", "zstd", "-", "chunk compression", choices=tuple(COMPRESSION)),
     Spec("flush_period", 0.5, "s", "longest time data stays unwritten (loss on SIGKILL)",
@@ -63,7 +71,9 @@ RECORDER = (
     next(s for s in parameters.CONTROLLER if s.name == "gains"),
     Spec("gate_topic", topics.PLATFORM_POSE.relative, "-", "subscribed last, once every other "
          "topic has a matched publisher ('' = no gate)"),
-    Spec("gate_timeout", 30.0, "s", "open the gate anyway after this long", 0.0, 3600.0),
+    Spec("gate_timeout", 30.0, "s", "open the gate anyway after this long, naming the topics "
+         "still without a publisher (the gate waits for a trajectory node's or a controller's "
+         "topics only where the simulator listens to them)", 0.0, 3600.0),
 )
 
 
@@ -78,9 +88,13 @@ class Recorder(Node):
             gains = gains_from(dict(schema.parse_override(g) for g in p["gains"] or ()))
             control = control_metadata(p["sync"], p["law"], dataclasses.asdict(gains))
         self.wanted = self._topic_list(p["topics"])  # before a bag exists
-        # the gate waits for a controller's topics only where one is expected (effort mode)
-        self.optional = set() if control else {self.resolve_topic_name(t.relative)
-                                               for t in topics.CONTROLLER_TOPICS}
+        resolve = self.resolve_topic_name
+        # the gate never waits for the views (a simulator without tf2_msgs has no /tf) ...
+        self.optional = {resolve(t.relative) for t in topics.DESCRIPTION_TOPICS}
+        # ... and for a peer's topics only while a node of the pipeline listens to them
+        self.peers = {resolve(t.relative): resolve(shows.relative)
+                      for t, shows in PEER_TOPICS.items()}
+        self.launch = claim.LaunchCheck(self)  # a launch's recorder records its own pipeline
         output = p["output"] or time.strftime("rpr_%Y%m%d-%H%M%S.mcap")
         self.bag = BagWriter(output, overwrite=p["overwrite"], compression=p["compression"],
                              chunk_size=p["chunk_size"], flush_period=p["flush_period"])
@@ -120,19 +134,38 @@ class Recorder(Node):
 
     def _connect(self) -> None:
         """Subscribe to each topic once it has a publisher (type and QoS from its offers, as
-        rosbag2 does); the gate topic last, once every other topic has a matched publisher."""
+        rosbag2 does); the gate topic last, once every awaited topic has a matched
+        publisher. A recorder started by a launch subscribes nothing before it knows the
+        simulator on its graph is its launch's (claim.LaunchCheck)."""
+        if not self.launch.ours():
+            return
         for name in self.wanted:
             if name not in self.subs and name != self.gate:
                 self._subscribe(name)
         if self.gate and self.gate not in self.subs:
-            missing = [n for n in self.wanted if n != self.gate and n not in self.optional and
+            missing = [n for n in self.wanted if n != self.gate and self._awaited(n) and
                        (n not in self.subs or self.subs[n].get_publisher_count() == 0)]
             late = time.monotonic() > self.gate_deadline
             if (not missing or late) and self._subscribe(self.gate):
                 if missing:
-                    self.get_logger().warning(f"no publisher yet on {', '.join(missing)}; "
-                                              f"recording anyway")
+                    self.get_logger().warning(f"no publisher yet on {', '.join(missing)} after "
+                                              "gate_timeout; recording anyway")
                 self.get_logger().info(f"recording {len(self.subs)} topics to {self.bag.path}")
+
+    def _awaited(self, name: str) -> bool:
+        """Whether the gate waits for a publisher on topic `name`: the simulator's always, a
+        peer's (trajectory node, controller) only where a node other than this one
+        subscribes to the topic the peer's presence shows in (the simulator to
+        /rpr/actuator_command with reference_source topic, to /rpr/effort_command in effort
+        mode), so a run without that peer records at once."""
+        if name in self.optional:
+            return False
+        if name not in self.peers:
+            return True
+        listened = self.peers[name]
+        me = (self.get_name(), self.get_namespace())
+        return any((i.node_name, i.node_namespace) != me
+                   for i in self.get_subscriptions_info_by_topic(listened))
 
     def _subscribe(self, name: str) -> bool:
         offers = self.get_publishers_info_by_topic(name)
@@ -174,7 +207,10 @@ class Recorder(Node):
     def close(self) -> None:
         """Finish the bag (summary, indexes, rosbag2 record), also after an error."""
         try:
-            self.bag.finish()
+            if self.launch.passed:
+                self.bag.finish()
+            else:  # a launch's recorder that found no pipeline of its launch: no bag
+                self.bag.abort()
         finally:
             counts = ", ".join(f"{t} {c.count}" for t, c in self.channels.items())
             print(f"[INFO] [{NAME}]: wrote {self.bag.path}: {self.bag.message_count} messages"

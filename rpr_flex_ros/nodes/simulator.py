@@ -30,13 +30,13 @@ from rclpy.node import Node
 from .. import topics
 from ..errors import ParameterError
 from ..model.solver import Result, Simulation
-from . import diagnostics, drive, messages, parameters, process, qos, sim_services
+from . import claim, diagnostics, drive, messages, parameters, process, qos, sim_services
 from . import sim_control as ctl
 from .outputs import SampleOutputs
 from .pacing import Pacer
 from .stop import Stop
 
-NAME = "simulator_node"
+NAME = claim.SIMULATOR
 SERVICE_THREADS = 8  # callbacks at once: blocking requests must leave the preview its thread
 LATE_CHECK = 50     # samples between two looks for subscribers that joined after t = 0
 VIEWS = ("marker_rate", "tf_rate", "deflection_exaggeration")  # live: how the views draw

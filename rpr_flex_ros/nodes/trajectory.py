@@ -28,13 +28,13 @@ from rclpy.parameter import Parameter
 from .. import topics
 from ..errors import ParameterError, PeerError, WorkspaceError
 from ..model.trajectory import Plan
-from . import messages, parameters, process, qos
+from . import claim, messages, parameters, process, qos
 from .preview import identity
 from .sim_state import SimulationStateWatch
 from .stop import POLL
 from .stop import Stop
 
-NAME = "trajectory_node"
+NAME = claim.TRAJECTORY
 
 
 class TrajectoryNode(Node):
