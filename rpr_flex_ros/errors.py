@@ -17,6 +17,16 @@ class IntegrationError(RprFlexError):
     """The integration failed: non-finite state, constraint drift, or a chain left its stroke."""
 
 
+class StrokeError(IntegrationError):
+    """Chain `chain` (1-based) left its stroke after sim time t (s): rho (m) beyond limit (m,
+    0 or the link length l), `past` = how far (m)."""
+
+    def __init__(self, message: str, chain: int, t: float, rho: float, limit: float):
+        super().__init__(message)
+        self.chain, self.t, self.rho, self.limit = chain, t, rho, limit
+        self.past = abs(rho - limit)
+
+
 class PeerError(RprFlexError):
     """A peer a running pipeline needs went silent for peer_timeout (names the topic)."""
 

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import IntegrationError, ParameterError
+from ..errors import IntegrationError, ParameterError, StrokeError
 from . import integrator
 from .dynamics import Packed, closure_residual, constraints, energy, layout_of
 from .kinematics import (Layout, check_trajectory, coordinates_from_modes, deviation, driven_pose,
@@ -284,8 +284,13 @@ class Simulation:
         last["cpu_s"] = cpu
         if status != integrator.OK:
             k = io.k
-            raise IntegrationError(self._failure(status, grid.t[k], grid.out_y[k + 1],
-                                                 io.stroke_chain, grid.out_res[k + 1]))
+            t, y = float(grid.t[k]), grid.out_y[k + 1]
+            message = self._failure(status, t, y, io.stroke_chain, grid.out_res[k + 1])
+            if status == integrator.STROKE:
+                i = int(io.stroke_chain)
+                raise StrokeError(message, i + 1, t, float(y[i]),
+                                  0.0 if y[i] < 0 else self.m.link.length)
+            raise IntegrationError(message)
         self.y, self.h, self.t = y, io.h, float(grid.t[-1])
         self.multipliers = grid.out_lam[-1].copy()
 

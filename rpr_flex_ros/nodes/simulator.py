@@ -30,7 +30,8 @@ from rclpy.node import Node
 from .. import topics
 from ..errors import ParameterError
 from ..model.solver import Result, Simulation
-from . import claim, diagnostics, drive, messages, parameters, process, qos, sim_services
+from . import (claim, diagnostics, drive, lookahead, messages, parameters, process, qos,
+               sim_services)
 from . import sim_control as ctl
 from .outputs import SampleOutputs
 from .pacing import Pacer
@@ -68,6 +69,8 @@ class SimulatorNode(Node):
         self.pub = self.outputs.pub  # the state topics' publishers
         self._on_set({name: v[name] for name in VIEWS})
         self.source = drive.make(self, v)
+        # a live trajectory change is integrated ahead here first, where the preview drives
+        self.checker = lookahead.Checker(self) if self.source.follows_preview else None
         self.state_pub, self.diag_pub = (
             self.create_publisher(messages.message_type(t), t.relative, qos.publisher(t))
             for t in (topics.SIMULATION_STATE, topics.DIAGNOSTICS))
@@ -159,6 +162,8 @@ class SimulatorNode(Node):
                 self.pacer.wait(k, stop)
             else:
                 self.pacer.release()
+            if self.checker:  # before /clock says t_k: a check asked from then starts there
+                self.checker.share(k, sim)
             self._publish(k, res, cpu)
             self.control.advanced()
             if k % LATE_CHECK == 0:
@@ -198,6 +203,8 @@ class SimulatorNode(Node):
         if first is None:
             return None
         sim = Simulation(self.m, drive0=first.drive)
+        if self.checker:
+            self.checker.share(0, sim)
         self._publish(0, sim.current(), None, clock=not self.source.clock_first)
         return sim
 
@@ -210,6 +217,8 @@ class SimulatorNode(Node):
         self.monitor.sample(k / self.rate, float(res.residual[0]), cpu)
 
     def close(self) -> None:
+        if self.checker:
+            self.checker.close()
         self.destroy_node()
 
 

@@ -10,7 +10,9 @@ first preview waits until /rpr/reference_pose has N matched subscribers: the sim
 waiting for that preview, cannot start t = 0 before a recorder hears the reference too.
 
 radius, frequency, orientation and centre are live (`ros2 param set`): the change is checked
-for reachability (the blend and one revolution of the new circle, model.trajectory.Plan)
+for reachability (the blend and one revolution of the new circle, model.trajectory.Plan),
+then integrated ahead by the simulator from its current state (nodes/lookahead.py: refused
+where a flexible link would carry a chain past its stroke, or without an answer in time)
 and, if accepted, blends C2 over blend_time from the end of the preview already sent, so
 that preview stays valid; rclpy announces it on /parameter_events, which the recorder keeps.
 Every accepted change goes out on /rpr/trajectory_changes (latched, all changes in order),
@@ -28,7 +30,7 @@ from rclpy.parameter import Parameter
 from .. import topics
 from ..errors import ParameterError, PeerError, WorkspaceError
 from ..model.trajectory import Plan
-from . import claim, messages, parameters, process, qos
+from . import claim, lookahead, messages, parameters, process, qos
 from .preview import identity
 from .sim_state import SimulationStateWatch
 from .stop import POLL
@@ -67,9 +69,11 @@ class TrajectoryNode(Node):
         self.references = {}             # sample -> desired pose, computed with a preview
         self.next_reference = 0          # first sample whose reference pose is not yet sent
         self.preview_span = (0, -1)      # sample indices covered by the last preview
+        self.asker = lookahead.Asker(self)
         self.subscribers = v["wait_for_subscribers"]
         self.simulation = SimulationStateWatch(self)  # .paused suspends peer timeouts
-        if not self.subscribers:
+        self.gated = bool(self.subscribers)  # /clock is not followed before the first preview
+        if not self.gated:
             self._send_preview(0)
         # Every /clock sample, in order (reliable, as published): rclpy's own time source
         # takes /clock best effort with depth 1, and a burst collapsed into its last sample
@@ -79,6 +83,8 @@ class TrajectoryNode(Node):
                                  self._on_clock, qos.subscriber(topics.CLOCK))
 
     def _on_clock(self, msg) -> None:
+        if self.gated:  # a simulator's /clock 0 before the gate: its reference goes with 1
+            return
         k = messages.sample_index(messages.to_ns(msg.clock), self.rate)
         self.clock_heard = time.monotonic()
         # The clock went back: a new simulation run (a simulator reset, or a new simulator).
@@ -127,15 +133,32 @@ class TrajectoryNode(Node):
                 plan.check_reachable()
             except (ValueError, ParameterError, WorkspaceError) as exc:
                 return f"refused, the trajectory is unchanged: {exc}"
+            refused, checked = self._look_ahead(plan)
+            if refused:
+                return f"refused, the trajectory is unchanged: {refused}"
             change = plan.changes[-1]
             self.get_logger().info(
                 f"trajectory change {', '.join(f'{k} = {v}' for k, v in live.items())}: "
-                f"blend from t = {change.start:g} s over {blend_time:g} s")
+                f"blend from t = {change.start:g} s over {blend_time:g} s ({checked})")
             self.plan = plan
             self.references.clear()  # computed along the former plan
             self._publish_changes()
         self.blend_time = blend_time
         return None
+
+    def _look_ahead(self, plan: Plan) -> tuple[str | None, str]:
+        """The simulator's look-ahead of plan from the last /clock sample heard (nodes/
+        lookahead.py): (why it refuses or None, what was checked)."""
+        first = max(self.next_reference - 1, 0)
+        *drive, short = lookahead.samples(plan, first, self.rate)
+        answer = self.asker.ask(lookahead.request(first, self.rate, self.pipeline, self.names,
+                                                  *drive))
+        if answer == lookahead.Asker.NO_SIMULATOR:
+            return None, f"kinematic check only: no simulator serves {self.asker.name}"
+        end = (first + len(drive[0]) - 1) / self.rate
+        checked = f"integrated ahead by the simulator to t = {end:g} s" + (
+            f", kinematically to t = {short:g} s" if short is not None else "")
+        return answer, checked
 
     def _publish_changes(self) -> None:
         self.changes_pub.publish(messages.trajectory_changes(self.trajectory_id,
@@ -147,14 +170,15 @@ class TrajectoryNode(Node):
             f"{self.m.name}: circle R = {self.m.trajectory.radius:g} m about "
             f"({c[0]:g}, {c[1]:g}) m at {self.m.trajectory.frequency:g} Hz, phi_p = "
             f"{self.m.trajectory.orientation:g} rad; previews of {self.points} points")
-        if self.subscribers:
+        spinner.start()  # parameter services at once, also while the gate waits
+        if self.gated:
             hint = (f"; the simulator waits for this node's first {self.cmd_pub.topic_name}: "
                     f"record {self.ref_pub.topic_name} too, or set wait_for_subscribers:=0")
             if not process.wait_for_subscribers(self, self.ref_pub, self.subscribers, stop,
                                                 hint):
                 return
             self._send_preview(0)
-        spinner.start()  # the clock's jump callbacks from here on, after the first preview
+            self.gated = False  # the clock followed from here on, after the first preview
         while not stop.requested:
             spinner.check()
             self._check_clock()
@@ -180,6 +204,7 @@ class TrajectoryNode(Node):
         self.clock_heard = None
 
     def close(self) -> None:
+        self.asker.close()
         self.destroy_node()
 
 

@@ -28,6 +28,7 @@ class TopicPreview(DriveSource):
     from t = 0 again)."""
 
     clock_first = True
+    follows_preview = True
 
     def __init__(self, node) -> None:
         self.node, self.m = node, node.m

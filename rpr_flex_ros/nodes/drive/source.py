@@ -37,6 +37,9 @@ class DriveSource:
     # the source's peer runs on /clock: sample 0's /clock goes out before its command is
     # awaited (and not again with the sample)
     clock_first = False
+    # the drive is the trajectory node's preview: a live change of its plan is integrated
+    # ahead by the node first (nodes/lookahead.py)
+    follows_preview = False
 
     def describe(self) -> str:
         """The source in the node's start-up line."""
