@@ -19,9 +19,11 @@ class IntegrationError(RprFlexError):
 
 class StrokeError(IntegrationError):
     """Chain `chain` (1-based) left its stroke after sim time t (s): rho (m) beyond limit (m,
-    0 or the link length l), `past` = how far (m)."""
+    0 or the link length l), `past` = how far (m). Re-raised with a longer message alone
+    (type(exc)(text), as the commands do), the figures are NaN."""
 
-    def __init__(self, message: str, chain: int, t: float, rho: float, limit: float):
+    def __init__(self, message: str, chain: int = 0, t: float = float("nan"),
+                 rho: float = float("nan"), limit: float = float("nan")):
         super().__init__(message)
         self.chain, self.t, self.rho, self.limit = chain, t, rho, limit
         self.past = abs(rho - limit)

@@ -41,14 +41,15 @@ def run(args) -> int:
             check_samples(window, paper.STUDY_RATE)
         except RprFlexError as exc:
             raise type(exc)(f"{name}: {exc}") from None
-        papers[name] = paper.paper_figures(name, m, window)
+        papers[name] = paper.differences(name, m, window)
         plan.append(f"{name}: {paper.describe_trajectory(m)}, {window * 1e3:g} ms"
-                    + (" (the paper's trajectory and window)" if papers[name] else ""))
+                    + ("" if papers[name] else " (the paper's study)"))
     print("\n".join(plan), file=sys.stderr)
     results = paper.run(args.duration, overrides=overrides, modes=args.modes, progress=progress)
     if args.format == "json":
         json.dump(results, sys.stdout, indent=2)
         print()
     else:
-        print(table({name: paper.beside_paper(r, papers[name]) for name, r in results.items()}))
+        print(table({name: paper.beside_paper(r, {} if papers[name] else paper.PAPER[name],
+                                              papers[name]) for name, r in results.items()}))
     return 0

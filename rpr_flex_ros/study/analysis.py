@@ -87,12 +87,14 @@ class Run:
         out = run_metrics(self.t, self.deviation, self.tip, self.actuator,
                           np.full(len(self.t), np.nan), w)
         out.pop("max_constraint_residual_m")  # the closure residual is not on the topics
-        # the paper's figures only beside a run of the paper's study (its trajectory and
-        # window, known from the recorded parameters), none beside anything else
-        published = paper.paper_figures(self.key, self.manipulator(), w) if self.parameters else {}
+        # the paper's figures only beside a run of the paper's study (its parameters and
+        # window, known from the recorded parameters), none beside anything else: why not
+        differs = (paper.differences(self.key, self.manipulator(), w) if self.parameters
+                   else ["no manipulator parameters recorded (recorder parameter manipulator)"])
         return paper.beside_paper({"bag": str(self.bag), "manipulator": self.key, **out,
                                    "samples_missing": self.missing,
-                                   "samples_unmatched": self.unmatched}, published)
+                                   "samples_unmatched": self.unmatched},
+                                  {} if differs else paper.PAPER[self.key], differs)
 
     def coverage(self) -> str:
         """'' if the aligned series covers every pose and reference of the run, else what

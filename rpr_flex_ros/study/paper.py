@@ -20,20 +20,55 @@ def result_metrics(result: Result, window: float) -> dict:
                        result.residual, window)
 
 
-def paper_figures(name: str, m: params.Manipulator, window: float) -> dict:
-    """The paper's figures for `name` if m runs the paper's study (the default trajectory of
-    that manipulator over its default window), else {}: other figures have no paper value."""
+# Not compared with the paper's parameters: a label, the numerics (any method and
+# tolerance within the error budget computes the same run) and the window (compared as the
+# window the figures cover).
+UNCOMPARED = ("name", "solver", "study")
+
+
+def _flat(data: dict, prefix: str = "") -> dict:
+    """{dotted key: value} of a nested parameter dict (lists as values)."""
+    out = {}
+    for key, value in data.items():
+        if isinstance(value, dict):
+            out.update(_flat(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
+def differences(name: str, m: params.Manipulator, window: float) -> list[str]:
+    """What keeps the run of m over [0, window] from being the paper's study of `name`:
+    one 'key = value (the paper's value)' per differing parameter, in file order ([] for the
+    paper's own; e.g. a closed loop differs in actuation.mode)."""
     if name not in PAPER:
-        return {}
+        return [f"manipulator {name} (the paper's: {', '.join(PAPER)})"]
     ref = params.load(name)
-    return PAPER[name] if (m.trajectory == ref.trajectory and window == ref.study.window) else {}
+    mine, paper = (_flat({k: v for k, v in x.to_dict().items() if k not in UNCOMPARED})
+                   for x in (m, ref))
+    out = [f"{key} = {mine.get(key)!r} (the paper's {paper.get(key)!r})"
+           for key in dict.fromkeys([*paper, *mine]) if mine.get(key) != paper.get(key)]
+    if window != ref.study.window:
+        out.append(f"window = {window:g} s (the paper's {ref.study.window:g} s)")
+    return out
 
 
-def beside_paper(figures: dict, published: dict) -> dict:
+def paper_figures(name: str, m: params.Manipulator, window: float) -> dict:
+    """The paper's figures for `name` if m runs the paper's study (every parameter of that
+    manipulator's file but the numerics, over its window: differences() is empty), else {}:
+    other runs have no paper value."""
+    return {} if differences(name, m, window) else PAPER[name]
+
+
+def beside_paper(figures: dict, published: dict, differs: list[str] | None = None) -> dict:
     """figures with the paper's max and mean deviation beside them (paper_max_deviation_mm,
-    paper_mean_deviation_mm; None where `published`, see paper_figures, has none)."""
-    return {**figures, "paper_max_deviation_mm": published.get("max_deviation_mm"),
-            "paper_mean_deviation_mm": published.get("mean_deviation_mm")}
+    paper_mean_deviation_mm; None where `published`, see paper_figures, has none) and, where
+    it has none, why not (paper_differs: differences())."""
+    out = {**figures, "paper_max_deviation_mm": published.get("max_deviation_mm"),
+           "paper_mean_deviation_mm": published.get("mean_deviation_mm")}
+    if differs:
+        out["paper_differs"] = list(differs)
+    return out
 
 
 def describe_trajectory(m: params.Manipulator) -> str:

@@ -56,7 +56,19 @@ def table(results: dict[str, dict], offline: dict[str, dict] | None = None,
         if compare:
             cells += [_mm(compare[key]["max_deviation_mm"], 4)]
         rows.append("| " + " | ".join(cells) + " |")
-    return "\n".join(rows)
+    notes = [paper_note(key, r["paper_differs"]) for key, r in results.items()
+             if r.get("paper_differs") and any(k.startswith("paper_") for _, k, _ in columns)]
+    return "\n".join(rows + ([""] + notes if notes else []))
+
+
+NOTED = 6  # differing parameters named in a note at most
+
+
+def paper_note(key: str, differs: list[str]) -> str:
+    """Why a row has no paper figures beside it: the parameters it differs in."""
+    more = f", and {len(differs) - NOTED} more" if len(differs) > NOTED else ""
+    return (f"No paper figures beside {key}: the paper's study differs in "
+            + "; ".join(differs[:NOTED]) + more + ".")
 
 
 def markdown(results: dict[str, dict], figures: dict[str, str], *, title: str, intro: str,
