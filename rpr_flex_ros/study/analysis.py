@@ -96,9 +96,19 @@ class Run:
                                    "samples_unmatched": self.unmatched},
                                   {} if differs else paper.PAPER[self.key], differs)
 
+    @property
+    def has_reference(self) -> bool:
+        return bool(np.isfinite(self.reference[:, 0]).any())
+
     def coverage(self) -> str:
         """'' if the aligned series covers every pose and reference of the run, else what
-        the figures leave out (e.g. a reference that ends early: its node died)."""
+        the figures leave out (e.g. a reference that ends early: its node died; none at
+        all: no deviation)."""
+        if not self.has_reference:
+            return (f"{self.bag} ({self.label}): no {topics.REFERENCE_POSE.name} recorded, so "
+                    "no deviation figures (n/a); the tip deflections and efforts are figured. "
+                    "A reference comes from a trajectory node or the simulator's own "
+                    "(reference_source internal)")
         if not any(self.unmatched.values()):
             return ""
         alone = ", ".join(f"{n} on {topic}" for topic, n in self.unmatched.items() if n)
@@ -163,11 +173,9 @@ def load(path) -> list[Run]:
     path = Path(path)
     with Bag(path) as bag:
         present = bag.counts
-        for need in (topics.PLATFORM_POSE, topics.REFERENCE_POSE):
-            if present.get(need.name, 0) == 0:
-                raise BagError(f"{path}: no messages on {need.name} ({need.type}); the "
-                               f"deviation needs both {topics.PLATFORM_POSE.name} and "
-                               f"{topics.REFERENCE_POSE.name}")
+        if present.get(topics.PLATFORM_POSE.name, 0) == 0:
+            raise BagError(f"{path}: no messages on {topics.PLATFORM_POSE.name} "
+                           f"({topics.PLATFORM_POSE.type}): no run to analyse")
         for topic in READ:
             found = bag.topics.get(topic.name, topic.type)
             if found != topic.type:
@@ -198,8 +206,10 @@ def load(path) -> list[Run]:
 
 
 def _align(path, pkg, poses, refs, tips, joints) -> Run:
-    """One run's series aligned by stamp."""
-    stamps = sorted(set(poses) & set(refs))
+    """One run's series aligned by stamp; a run without a reference at all (none recorded:
+    no trajectory node, no reference of the simulator's own) on its poses' stamps, with a
+    NaN reference."""
+    stamps = sorted(set(poses) & set(refs)) if refs else sorted(poses)
     if not stamps:
         raise BagError(f"{path}: no {topics.PLATFORM_POSE.name} stamp matches a "
                        f"{topics.REFERENCE_POSE.name} stamp")
@@ -226,17 +236,19 @@ def _align(path, pkg, poses, refs, tips, joints) -> Run:
                         float)
     grid = np.diff(stamps)
     step = int(np.median(grid)) if len(grid) else 0
-    first, last = min(min(poses), min(refs)), max(max(poses), max(refs))
+    both = [*poses, *refs]
+    first, last = min(both), max(both)
     missing = int(round((last - first) / step)) + 1 - len(stamps) if step else 0
     key = pkg["manipulator"] if pkg["manipulator"] in params.NAMED else path.stem
     return Run(bag=path, key=key, label=parameters.get("name", key), parameters=parameters,
                t=t, pose=np.array([pose_row(poses[s]) for s in stamps]),
-               reference=np.array([pose_row(refs[s]) for s in stamps]), tip=tip,
+               reference=np.array([pose_row(refs[s]) if refs else (np.nan,) * 3
+                                   for s in stamps]), tip=tip,
                joints={nm: np.array([row.get(nm, nan2)[0] for row in joint_rows])
                        for nm in names},
                actuator=actuator, missing=missing, step=step * 1e-9,
                unmatched={topics.PLATFORM_POSE.name: len(poses) - len(stamps),
-                          topics.REFERENCE_POSE.name: len(refs) - len(stamps)},
+                          topics.REFERENCE_POSE.name: len(refs) - len(stamps) if refs else 0},
                recorded=(first * 1e-9, last * 1e-9),
                efforts={nm: np.array([row.get(nm, nan2)[1] for row in joint_rows])
                         for nm in names})

@@ -20,6 +20,7 @@ from rpr_flex_ros.errors import BagError
 from rpr_flex_ros.model import params
 from rpr_flex_ros.model.solver import simulate
 from rpr_flex_ros.study import analysis, paper
+from rpr_flex_ros.study.report import table
 
 
 @pytest.mark.parametrize("topic", topics.ALL, ids=lambda t: t.name)
@@ -208,11 +209,21 @@ def test_a_bag_with_a_reset_is_analysed_as_two_runs(tmp_path, offline_1rpr):
         assert got["max_deviation_mm"] == pytest.approx(want["max_deviation_mm"], rel=1e-9)
 
 
-def test_analysis_without_reference_is_a_clear_error(tmp_path, offline_1rpr):
+def test_a_run_without_reference_is_figured_but_for_the_deviation(tmp_path, offline_1rpr):
+    # a run of one's own controller without a trajectory node records no reference: the
+    # tip deflections and efforts are figured (the model's own, as with one), the
+    # deviation is n/a, and a warning says why and where a reference comes from
     synthetic.write(tmp_path / "noref.mcap", offline_1rpr, "1rpr",
                     skip=(topics.REFERENCE_POSE.name,))
-    with pytest.raises(BagError, match="no messages on /rpr/reference_pose"):
-        analysis.analyze([tmp_path / "noref.mcap"])
+    _, results = analysis.analyze([tmp_path / "noref.mcap"])
+    got, want = results["1rpr"], paper.result_metrics(offline_1rpr, 0.1)
+    for key in ("max_tip_deflection_mm", "peak_actuator_force_N", "peak_actuator_torque_Nm"):
+        assert got[key] == pytest.approx(want[key], rel=1e-12), key
+    assert got["samples"] == want["samples"] and got["samples_missing"] == 0
+    assert all(math.isnan(got[k]) for k in ("max_deviation_mm", "mean_deviation_mm"))
+    (warning,) = got["warnings"]
+    assert "no /rpr/reference_pose recorded, so no deviation figures (n/a)" in warning
+    assert "| 1rpr | n/a |" in table(results)
 
 
 def test_analysis_of_an_empty_bag_is_a_clear_error(tmp_path):
@@ -256,7 +267,6 @@ def test_analyze_truncated_bag_exits_2_with_one_line(tmp_path, capsys):
 def test_the_papers_figures_stand_only_beside_the_papers_study(tmp_path, offline_1rpr):
     # the paper's 8.474 mm belongs to the 1-RPR on the Eq 22 circle at 10 Hz over 100 ms; a
     # 5 Hz run recorded as 1rpr must not be printed beside it (issue 11, class 6)
-    from rpr_flex_ros.study.report import table
     slow = simulate(params.load("1rpr", {"trajectory.frequency": 5.0}), 0.1, rate=1000.0)
     synthetic.write(tmp_path / "paper.mcap", offline_1rpr, "1rpr")
     synthetic.write(tmp_path / "slow.mcap", slow, "1rpr")
