@@ -223,7 +223,8 @@ def closed_loop_figures(runs, folder: Path, rest: float) -> dict[str, str]:
         panels = [(f"law {law}", [(r.label, r.t, get(r), _colour(r)) for r in runs
                                   if r.control.get("law") == law]) for law in laws]
         out[name] = f"{name}.png"
-        plots.panels_figure(panels, ylabel, str(folder / out[name]), 1e3, mark=rest)
+        plots.panels_figure(panels, ylabel, str(folder / out[name]), 1e3, mark=rest,
+                            log=name == "closedloop_deviation")
     return out
 
 

@@ -291,6 +291,25 @@ def analyze(paths, window: float | None = None) -> tuple[list[Run], dict[str, di
 FIGURE_RUNS = 12  # runs drawn in one figure at most (one Fig 10 panel each)
 
 
+def _coincide(runs: list[Run], joint: str, equation: int) -> str:
+    """Why the runs' curves of `joint` (rho_1 or theta_1) coincide, where they must: every
+    run prescribed by chain 1 on the same circle, whose geometry (base joint, attachment,
+    link length, platform) is the same; '' otherwise (or for one run)."""
+    if len(runs) < 2 or not all(r.parameters for r in runs):
+        return ""
+    ms = [r.manipulator() for r in runs]
+
+    def drive(m):
+        ch = m.chains[0]
+        return (m.effort_mode, m.driven_chain, m.trajectory, ch.base_joint,
+                ch.attachment_angle, m.link.length, m.platform.attachment_radius)
+    if ms[0].effort_mode or ms[0].driven_chain != 1 or len({drive(m) for m in ms}) > 1:
+        return ""
+    return (f"\nidentical for the {len(runs)} runs: each prescribes {joint} by Eq {equation}, "
+            "the rigid IK of chain 1 for the same Eq 22 pose,\nand chain 1's geometry is "
+            "the same in each (the flexible links change the other chains, not this one)")
+
+
 def figures(runs: list[Run], folder) -> dict[str, str]:
     """PNG figures like the paper's Figs 4, 5, 7-11 -> {figure id: file name}. The time and
     path figures draw the first FIGURE_RUNS runs and say so in their titles (300 runs made
@@ -307,9 +326,9 @@ def figures(runs: list[Run], folder) -> dict[str, str]:
 
     series = {
         "fig07_rho1": (curves(lambda r: r.joints["rho_1"]), "rho_1 (mm)", 1e3,
-                       "Fig 7: rho_1(t) (identical for the three manipulators)"),
+                       "Fig 7: rho_1(t)" + _coincide(runs, "rho_1", 23)),
         "fig08_theta1": (curves(lambda r: r.joints["theta_1"]), "theta_1 (rad)", 1.0,
-                         "Fig 8: theta_1(t)"),
+                         "Fig 8: theta_1(t)" + _coincide(runs, "theta_1", 24)),
         "fig09_tip1": (curves(lambda r: r.tip[:, 0]), "w_1(l) (mm)", 1e3,
                        "Fig 9: tip deflection of link 1"),
         "fig11_deviation": (curves(lambda r: r.deviation), "|P - P_des| (mm)", 1e3,

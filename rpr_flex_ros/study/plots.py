@@ -38,7 +38,7 @@ def save(fig, path: str) -> None:
 def workspace_figure(manipulators, orientation: float, path: str, resolution: float = 0.002):
     """Sampled reachable region of each manipulator at phi_p (filled, mm), the paper's
     circles R1/R2 (R3) about each base joint (dashed), and the study circle."""
-    from ..model.kinematics import geometric_radii, workspace_grid
+    from ..model.kinematics import workspace_grid
     from ..model.trajectory import reference
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6.5, 6.5))
@@ -49,13 +49,9 @@ def workspace_figure(manipulators, orientation: float, path: str, resolution: fl
                     alpha=0.25)
         ax.contour(xs * 1e3, ys * 1e3, exact.astype(float), levels=[0.5], colors=[c])
         ax.plot([], [], color=c, label=f"{m.name} reachable at phi_p = {orientation:.3f} rad")
-        radii = geometric_radii(m)
-        inner = radii["R3"] if m.n == 1 else radii["R1"]
         for ch in m.chains:
-            for rad in (inner, radii["R2"]):
-                ax.add_patch(plt.Circle(np.array(ch.base_joint) * 1e3, rad * 1e3, fill=False,
-                                        ls="--", lw=0.7, color=c))
             ax.plot(*(np.array(ch.base_joint) * 1e3), "k^")
+    _label_circles(ax, circles(manipulators))
     m = manipulators[0]
     t = np.linspace(0, 1, 200) / max(m.trajectory.frequency, 1e-9)
     path_xy = reference(m, t).pos[:, :2] * 1e3
@@ -63,10 +59,39 @@ def workspace_figure(manipulators, orientation: float, path: str, resolution: fl
     ax.set_aspect("equal")
     ax.set_xlabel("x (mm)")
     ax.set_ylabel("y (mm)")
-    ax.set_title("Reachable workspace (sampled) and the paper's circles (dashed)")
-    ax.legend(loc="upper right", fontsize=7)
+    ax.set_title("Reachable workspace (sampled) and the paper's circles (dashed),\neach named "
+                 "with the manipulators and base joints A_i it belongs to", fontsize=10)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.09), ncol=2, fontsize=7)
     ax.grid(alpha=0.3)
     save(fig, path)
+
+
+def circles(manipulators) -> dict:
+    """The paper's circles about each base joint A_i (R3 and R2 for the 1-RPR, R1 and R2
+    otherwise), each once: {(x, y, radius) in mm: [(radius name, manipulator, colour, i)]},
+    every manipulator and chain it belongs to (the manipulators share base joints)."""
+    from ..model.kinematics import geometric_radii
+    out = {}
+    for k, m in enumerate(manipulators):
+        radii = geometric_radii(m)
+        inner = ("R3", radii["R3"]) if m.n == 1 else ("R1", radii["R1"])
+        for i, ch in enumerate(m.chains, 1):
+            for name, rad in (inner, ("R2", radii["R2"])):
+                key = (*np.round(np.array(ch.base_joint) * 1e3, 6), round(rad * 1e3, 6))
+                out.setdefault(key, []).append((name, m.name, colour(m.name, k), i))
+    return out
+
+
+def _label_circles(ax, circles: dict) -> None:
+    """Each of the paper's circles once, dashed in the colour of the first manipulator it
+    belongs to, labelled at its top with its radius name and every manipulator (and chain)
+    it belongs to: the manipulators share base joints, so their circles coincide."""
+    from matplotlib.patches import Circle
+    for (cx, cy, rad), owners in circles.items():
+        ax.add_patch(Circle((cx, cy), rad, fill=False, ls="--", lw=0.8, color=owners[0][2]))
+        names = dict.fromkeys(f"{who} A{i}" for _, who, _, i in owners)
+        ax.annotate(f"{owners[0][0]}: " + ", ".join(names), (cx, cy + rad), fontsize=6,
+                    ha="center", va="bottom", color=owners[0][2])
 
 
 def time_figure(curves, ylabel: str, title: str, path: str, scale: float = 1.0):
@@ -84,22 +109,35 @@ def time_figure(curves, ylabel: str, title: str, path: str, scale: float = 1.0):
     save(fig, path)
 
 
-def panels_figure(panels, ylabel: str, path: str, scale: float = 1.0, mark=None):
+LOG_DECADES = 5  # a log axis shows this many decades below its largest value
+
+
+def panels_figure(panels, ylabel: str, path: str, scale: float = 1.0, mark=None,
+                  log: bool = False):
     """One panel per (title, curves) side by side, sharing y; curves are (label, t (s),
-    y (SI), colour) against time in ms, y times `scale`; `mark` (s): a dotted vertical."""
+    y (SI), colour) against time in ms, y times `scale`; `mark` (s): a dotted vertical;
+    log: y on a log axis over LOG_DECADES decades (a curve far below the others, flat at
+    the bottom of a linear one, shows its shape; zeros are left out)."""
     plt = _pyplot()
     fig, axes = plt.subplots(1, len(panels), figsize=(6 * len(panels), 4), squeeze=False,
                              sharey=True, layout="constrained")
+    top = 0.0
     for ax, (title, curves) in zip(axes[0], panels):
         for label, t, y, c in curves:
-            ax.plot(np.asarray(t) * 1e3, np.asarray(y) * scale, label=label, lw=1.1, color=c)
+            y = np.asarray(y, float) * scale
+            top = max(top, float(np.nanmax(np.abs(y), initial=0.0)))
+            ax.plot(np.asarray(t) * 1e3, np.where(y > 0, y, np.nan) if log else y,
+                    label=label, lw=1.1, color=c)
         if mark is not None:
             ax.axvline(mark * 1e3, color="k", ls=":", lw=1, label="reference at rest")
         ax.set_xlabel("t (ms)")
         ax.set_title(title)
-        ax.grid(alpha=0.3)
+        ax.grid(alpha=0.3, which="both" if log else "major")
         ax.legend(fontsize=7)
-    axes[0][0].set_ylabel(ylabel)
+    if log and top > 0:
+        axes[0][0].set_yscale("log")
+        axes[0][0].set_ylim(top * 10.0 ** -LOG_DECADES, top * 2)
+    axes[0][0].set_ylabel(ylabel + (" (log)" if log else ""))
     save(fig, path)
 
 
