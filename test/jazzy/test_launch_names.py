@@ -59,6 +59,24 @@ def test_a_second_pipeline_with_the_same_names_refuses_and_the_bags_never_mix(ja
     assert clock == sorted(set(clock)) and len(clock) > 10
 
 
+def test_a_recording_launch_never_records_a_pipeline_of_another_launch(jazzy, tmp_path):
+    # pipeline 1 runs without a recorder; pipeline 2's recorder would be no duplicate of
+    # any node there, and recorded pipeline 1's samples until launch 2 shut down (issue 19)
+    bag = tmp_path / "second.mcap"
+    first = jazzy.start(*LAUNCH, "manipulator:=1rpr", "duration:=0.0",
+                        "real_time_factor:=0.5")
+    first.wait_for_line("publishing from t = 0", timeout=TIMEOUT)
+    second = jazzy.ros2(*LAUNCH, "manipulator:=1rpr", "duration:=0.1", "record:=true",
+                        f"output:={bag}")
+    out = second.stdout + second.stderr
+    assert second.returncode == EXIT_ERROR, out
+    assert _refusal_lines(out) and "Traceback" not in out
+    assert not bag.exists(), out  # no bag of another pipeline's run, not even an empty one
+    assert first.popen.poll() is None, first.stderr  # the first one ran on, undisturbed
+    first.signal(signal.SIGINT)
+    assert_clean_exit(first, timeout=TIMEOUT)
+
+
 def test_two_pipelines_in_namespaces_run_at_once_each_bag_one_run(jazzy, tmp_path):
     bags = {ns: tmp_path / f"{ns}.mcap" for ns in ("run1", "run2")}
     launches = {ns: jazzy.start(*LAUNCH, "manipulator:=1rpr", "duration:=0.1",

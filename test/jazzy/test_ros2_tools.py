@@ -164,7 +164,8 @@ def test_ros2_param_describes_ranges_from_the_model_and_refuses_fixed_ones(jazzy
     described = jazzy.param("describe", "/trajectory_node", "radius", "orientation").stdout
     meta = {f.name: f.metadata for f in dataclasses.fields(params.Trajectory)}
     radius, orientation = described.split("Parameter name: orientation")
-    assert f"Min value: {meta['radius']['lo']}" in radius and "Max value: inf" in radius
+    assert f"Min value: {meta['radius']['lo']}" in radius
+    assert f"Max value: {meta['radius']['hi']}" in radius  # the model's range
     assert "Live" in radius and "[m]" in radius
     assert f"Min value: {meta['orientation']['lo']}" in orientation
     assert f"Max value: {meta['orientation']['hi']}" in orientation
@@ -203,3 +204,27 @@ def test_the_launch_records_a_live_change_in_the_bag(jazzy, tmp_path):
     changed = [(e.node, p.name, p.value.double_value) for e in events
                for p in e.changed_parameters]
     assert ("/trajectory_node", "radius", 0.025) in changed
+
+
+def test_ros2_action_send_goal_simulate_steps_works_as_the_readme_says(jazzy):
+    # the README's line, on a paused simulator (simulation_interfaces: the Jazzy tools')
+    sim = jazzy.start("run", "rpr_flex_ros", "simulator_node", "--ros-args", "-p",
+                      "manipulator:=1rpr", "-p", "duration:=0.0", "-p",
+                      "reference_source:=internal", "-p", "start_paused:=true")
+    sim.wait_for_line("services: simulation_interfaces")
+    sim.wait_for_line("simulation paused")
+    done = jazzy.ros2("action", "send_goal", "--feedback", "/simulator_node/simulate_steps",
+                      "simulation_interfaces/action/SimulateSteps", "{steps: 500}")
+    out = done.stdout + done.stderr
+    assert done.returncode == 0, out
+    assert "Goal accepted" in out and "Goal finished with status: SUCCEEDED" in out, out
+    remaining = [int(v) for v in re.findall(r"remaining_steps: (\d+)", out)]
+    assert remaining and remaining == sorted(remaining, reverse=True) and min(remaining) < 500
+    assert re.search(r"result:\s+result: 1\b", out), out  # RESULT_OK
+    # 500 samples at 1 kHz: the paused simulation now stands at t = 0.5 s (/diagnostics,
+    # 1 Hz of wall time, says so; /clock stands still while paused)
+    diag = jazzy.ros2("topic", "echo", "--once", "--no-daemon", "/diagnostics").stdout
+    assert re.search(r"key: sim_time_s\s+value: '?0\.500000'?", diag), diag
+    assert re.search(r"key: samples_published\s+value: '?501'?", diag), diag
+    sim.signal(signal.SIGINT)
+    assert_clean_exit(sim, timeout=TIMEOUT)
