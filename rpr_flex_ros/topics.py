@@ -84,9 +84,10 @@ DIAGNOSTICS = Topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray",
                     "the simulator's status at 1 Hz of wall time (ROS diagnostics convention)",
                     Qos(depth=10))
 
-# The robot's description for RViz and Foxglove (issue 19; published from phase 2 on), outside
-# the recorded contract (ALL) too. Frame names carry the prefix of the pipeline's namespace
-# (model/frames.frame_prefix); the topics are relative, so they follow the namespace as well.
+# The robot's description for RViz and Foxglove (issue 19), published by the simulator
+# (nodes/outputs.py) and recorded by default, outside the contract the analysis reads (ALL).
+# Frame names carry the prefix of the pipeline's namespace (model/frames.frame_prefix); the
+# topics are relative, so they follow the namespace as well.
 TF = Topic("/tf", "tf2_msgs/msg/TFMessage", "every moving frame of the URDF (model/frames.py) "
            "in its parent's, stamped like the state", Qos(depth=100))
 TF_STATIC = Topic("/tf_static", "tf2_msgs/msg/TFMessage", "the URDF's fixed frames (the "
@@ -121,7 +122,9 @@ TRAJECTORY_TOPICS = (ACTUATOR_COMMAND, REFERENCE_POSE)
 # gate only when the manipulator it records is in effort mode.
 CONTROLLER_TOPICS = (EFFORT_COMMAND,)
 ALL = SIMULATOR_TOPICS + TRAJECTORY_TOPICS + CONTROLLER_TOPICS
-BY_NAME = {t.name: t for t in ALL}
+# every topic a bag may hold by default, by name: a replay publishes each with its QoS
+# (the robot's description and /tf_static latched again)
+BY_NAME = {t.name: t for t in ALL + DESCRIPTION_TOPICS}
 # rclpy's own: every node announces its parameter changes here, so a bag of it records the
 # live changes (`ros2 param set`) with their time; recorded by default, published by rclpy.
 # Absolute: rclpy publishes it at /parameter_events whatever the node's namespace.

@@ -5,8 +5,9 @@ topic carries is computed by the model (kinematics, frames) from the sample's st
 
 The views: /robot_description (the URDF, model/urdf.py) and /tf_static go out latched once;
 /tf and /rpr/urdf_joint_states every round(publish_rate / tf_rate)-th sample, /rpr/markers
-every round(publish_rate / marker_rate)-th, both stamped like the state, with the link
-deflections drawn deflection_exaggeration times larger (tips and platform stay true). Frame
+every round(publish_rate / marker_rate)-th (the reference's and the platform's recent paths
+in every PATH_EVERY-th), both stamped like the state, with the link deflections drawn
+deflection_exaggeration times larger (tips and platform stay true). Frame
 names carry the prefix of the node's namespace (model.frames.frame_prefix), so two robots on
 one graph do not collide; every header names the pipeline's base frame.
 """
@@ -26,6 +27,7 @@ from . import messages, qos
 from .tf import TF2_MISSING, TfMessages
 
 TRAIL_POINTS = 100  # points of each drawn path: one revolution of a 10 Hz circle at 1 kHz
+PATH_EVERY = 10     # marker arrays between two that carry the paths (5 Hz at the defaults)
 
 
 def every(rate: float, per_second: float) -> int:
@@ -79,7 +81,7 @@ class SampleOutputs:
         m, frames = self.m, self.frames
         self.tf = TfMessages(frames)
         self.exaggeration = 1.0
-        self.marker_msg = None  # made from the first marker sample, then refilled
+        self.marker_msg = [None, None]  # without, with the paths: made once, refilled
         self.marker_every = self.tf_every = 0  # every n-th sample carries them (0: none)
         view_topics = (topics.ROBOT_DESCRIPTION, topics.URDF_JOINT_STATES) + (
             (topics.TF, topics.TF_STATIC) if self.tf.available else ())
@@ -161,9 +163,13 @@ class SampleOutputs:
             m = self.m
             links = deformed_links(m, x, exaggeration=self.exaggeration)
             corners = platform_corners(m, x)
+            # the paths (TRAIL_POINTS each) go with every PATH_EVERY-th array only: RViz and
+            # Foxglove keep a marker until it is replaced, and they cost most to publish
+            with_paths = k % (self.marker_every * PATH_EVERY) == 0
             paths = {ns: driven_pose(m, t.rows)[:, :2] if ns == messages.REFERENCE_PATH
-                     else t.rows for ns, t in trails.items()}
-            if self.marker_msg is None:
-                self.marker_msg = messages.markers(self.frames.base, links, corners, paths)
-            self.pub[topics.MARKERS].publish(messages.set_markers(self.marker_msg, t_ns, links,
-                                                                 corners, paths))
+                     else t.rows for ns, t in trails.items()} if with_paths else None
+            if self.marker_msg[with_paths] is None:
+                self.marker_msg[with_paths] = messages.markers(self.frames.base, links, corners,
+                                                               paths)
+            self.pub[topics.MARKERS].publish(messages.set_markers(
+                self.marker_msg[with_paths], t_ns, links, corners, paths))
