@@ -51,14 +51,20 @@ def values(n: int, seed: int) -> np.ndarray:
     return rng.permutation(out)
 
 
+# the frame of a pipeline in no namespace, and of one in a namespace (model.frames.frame_prefix)
+FRAMES = [topics.BASE_FRAME, "run2/" + topics.BASE_FRAME]
+
+
+@pytest.mark.parametrize("frame", FRAMES)
 @pytest.mark.parametrize("n, r", [(1, 0), (1, 3), (2, 2), (3, 3), (3, 8)])
-def test_joint_states_tips_and_modes(n, r):
+def test_joint_states_tips_and_modes(n, r, frame):
     lay = Layout(n, r)
     cases = [(topics.JOINT_STATES, lay.joint_names, True),
              (topics.TIP_DEFLECTION, topics.link_names(n), False),
              (topics.MODAL_STATES, lay.modal_names, False)]
     for topic, names, effort in cases:
-        encoder, msg = cdr.JointState(names, effort), messages.new(topic, names)
+        encoder = cdr.JointState(names, effort, frame)
+        msg = messages.new(topic, names, frame)
         for seed, t_ns in enumerate(STAMPS):
             arrays = [values(len(names), 3 * seed + i) for i in range(3 if effort else 2)]
             same(encoder.encode(t_ns, *arrays), messages.set_joint_state(msg, t_ns, *arrays),
@@ -71,8 +77,9 @@ def test_clock():
         same(encoder.encode(t_ns), messages.set_clock(msg, t_ns), topics.CLOCK.type)
 
 
-def test_pose():
-    encoder, msg = cdr.PoseStamped(), messages.new(topics.PLATFORM_POSE)
+@pytest.mark.parametrize("frame", FRAMES)
+def test_pose(frame):
+    encoder, msg = cdr.PoseStamped(frame), messages.new(topics.PLATFORM_POSE, frame=frame)
     rng = np.random.default_rng(7)
     for t_ns in STAMPS:
         for x, y, phi in [rng.normal(size=3), (-0.0, 0.0, -0.0), (1e300, -1e-300, math.pi),

@@ -90,6 +90,14 @@ def chain_ik(m: Manipulator, chain: int, pose: PoseDerivatives):
     return tuple((out[:, d, 0].reshape(shape), out[:, d, 1].reshape(shape)) for d in range(3))
 
 
+def driven_pose(m: Manipulator, drive: np.ndarray) -> np.ndarray:
+    """Platform pose(s) (..., 3) of the driven chain's coordinates drive (..., 3) = (rho_d,
+    theta_d, phi_p): its rigid forward kinematics, the desired pose of a prescribed drive
+    (equal to the Eq 22 reference for the built-in one)."""
+    rho, th, php = np.moveaxis(np.asarray(drive, float), -1, 0)
+    return np.stack([*platform_position(m, rho, th, php), php], -1)
+
+
 def rigid_ik(m: Manipulator, pose: np.ndarray):
     """(rho_i, theta_i) of every chain for platform pose(s) (..., 3), rigid links."""
     zero = np.zeros_like(pose)
@@ -189,16 +197,18 @@ def workspace_grid(m: Manipulator, orientation: float, resolution: float = 0.002
     return xs, xs, reachable(m, pts, orientation), geometric_workspace(m, pts)
 
 
-def deformed_links(m: Manipulator, x: np.ndarray, samples: int = 21) -> np.ndarray:
+def deformed_links(m: Manipulator, x: np.ndarray, samples: int = 21,
+                   exaggeration: float = 1.0) -> np.ndarray:
     """Points of every deformed link B_iC_i in the base frame, shape (n, samples, 2) in m:
-    A_i + (rho_i + xi l) e(theta_i) + w_i(xi l) n(theta_i) for xi in [0, 1] (Eq 6)."""
+    A_i + (rho_i + xi l) e(theta_i) + E w_i(xi l) n(theta_i) for xi in [0, 1] (Eq 6; E the
+    exaggeration a drawing shows the deflection with, 1 = true)."""
     lay, l = Layout(m.n, m.r), m.link.length
     xi = np.linspace(0.0, 1.0, samples)
     shapes = psi(modal_integrals(m.r).alpha, xi)  # (r, samples)
     out = np.empty((m.n, samples, 2))
     for i, ch in enumerate(m.chains):
         rho, th = x[lay.rho(i)], x[lay.theta(i)]
-        w = x[lay.eta(i)] @ shapes
+        w = exaggeration * (x[lay.eta(i)] @ shapes)
         along = rho + xi * l
         out[i, :, 0] = ch.base_joint[0] + along * math.cos(th) - w * math.sin(th)
         out[i, :, 1] = ch.base_joint[1] + along * math.sin(th) + w * math.cos(th)

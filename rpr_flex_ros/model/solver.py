@@ -14,10 +14,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import IntegrationError, ParameterError
+from ..errors import IntegrationError, ParameterError, StrokeError
 from . import integrator
 from .dynamics import Packed, closure_residual, constraints, energy, layout_of
-from .kinematics import coordinates_from_modes, deviation, platform_position, tip_deflections
+from .kinematics import (coordinates_from_modes, deviation, driven_pose, tip_deflections)
 from .layout import Layout
 from .params import Manipulator
 from .trajectory import check_trajectory, driving, reference_struct
@@ -85,8 +85,7 @@ class Result:
     def reference(self) -> np.ndarray:
         """Desired pose: rigid forward kinematics of the driven chain's prescribed coordinates
         (equal to the Eq 22 reference for the built-in drive)."""
-        rho, th, php = self.drive.T
-        return np.stack([*platform_position(self.manipulator, rho, th, php), php], -1)
+        return driven_pose(self.manipulator, self.drive)
 
     @property
     def deviation(self) -> np.ndarray:
@@ -292,8 +291,13 @@ class Simulation:
         last["cpu_s"] = cpu
         if status != integrator.OK:
             k = io.k
-            raise IntegrationError(self._failure(status, grid.t[k], grid.out_y[k + 1],
-                                                 io.stroke_chain, grid.out_res[k + 1]))
+            t, y = float(grid.t[k]), grid.out_y[k + 1]
+            message = self._failure(status, t, y, io.stroke_chain, grid.out_res[k + 1])
+            if status == integrator.STROKE:
+                i = int(io.stroke_chain)
+                raise StrokeError(message, i + 1, t, float(y[i]),
+                                  0.0 if y[i] < 0 else self.m.link.length)
+            raise IntegrationError(message)
         self.y, self.h, self.t = y, io.h, float(grid.t[-1])
         self.multipliers = grid.out_lam[-1].copy()
 

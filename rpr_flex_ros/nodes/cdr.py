@@ -94,12 +94,13 @@ class Clock(_Message):
 
 
 class JointState(_Message):
-    """sensor_msgs/JointState of fixed joint names, frame base; effort: whether the
-    efforts are carried (else empty, as tip deflections and modal states have them)."""
+    """sensor_msgs/JointState of fixed joint names in `frame` (the pipeline's base frame);
+    effort: whether the efforts are carried (else empty, as tip deflections and modal states
+    have them)."""
 
-    def __init__(self, names, effort: bool) -> None:
+    def __init__(self, names, effort: bool, frame: str = BASE_FRAME) -> None:
         layout = _Layout()
-        stamp = layout.header(BASE_FRAME)
+        stamp = layout.header(frame)
         layout.uint32(len(names))
         for name in names:
             layout.string(name)
@@ -117,12 +118,12 @@ class JointState(_Message):
 
 
 class PoseStamped(_Message):
-    """geometry_msgs/PoseStamped of a planar pose in the base frame: z = 0, yaw quaternion
-    about z (as messages.set_pose)."""
+    """geometry_msgs/PoseStamped of a planar pose in `frame` (the pipeline's base frame): z =
+    0, yaw quaternion about z (as messages.set_pose)."""
 
-    def __init__(self) -> None:
+    def __init__(self, frame: str = BASE_FRAME) -> None:
         layout = _Layout()
-        stamp = layout.header(BASE_FRAME)
+        stamp = layout.header(frame)
         x = layout.float64()
         for _ in range(4):  # y, z, orientation x, y: float64s follow each other unpadded
             layout.float64()

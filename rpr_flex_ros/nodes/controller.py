@@ -37,12 +37,12 @@ from .. import topics
 from ..control import loading
 from ..control.plugin import JOINTS, MODES, STATE_TOPICS, TIPS, Signals, State
 from ..control.runner import Runner
-from . import messages, parameters, process, qos
+from . import claim, messages, parameters, process, qos
 from .changes import Changes
 from .stop import POLL, Stop
 from .waiting import NOTICE
 
-NAME = "controller_node"
+NAME = claim.CONTROLLER
 MAX_PENDING = 100  # samples held per state topic while their other topic is awaited
 
 

@@ -3,9 +3,12 @@
 Sample k is computed at t_k = k / publish_rate from the command its drive source gives for
 [t_k-1, t_k] (drive/: the built-in reference, the trajectory node's preview, or the efforts
 of /rpr/effort_command, free or lockstep), so the result never depends on message timing.
-Publishing is paced to real_time_factor (or as fast as the model runs). real_time_factor and
-marker_rate are live (`ros2 param set`): they change what the wall clock sees, never a
-sample's values. The node holds no physics.
+Publishing is paced to real_time_factor (or as fast as the model runs). real_time_factor,
+marker_rate, tf_rate and deflection_exaggeration are live (`ros2 param set`): they change what
+the wall clock and the views see, never a sample's values. Beside the state topics it
+publishes the robot for RViz and Foxglove (outputs.py: /robot_description, /tf_static, /tf,
+/rpr/urdf_joint_states, /rpr/markers) and, with reference_source internal, its reference on
+/rpr/reference_pose. The node holds no physics.
 
 Play, pause, step and reset come through the simulation services (sim_services; the loop
 takes them between two samples, sim_control.Control); the state is latched on
@@ -26,14 +29,16 @@ from .. import topics
 from ..control import loading
 from ..errors import ParameterError
 from ..model.solver import Result, Simulation
-from . import diagnostics, drive, messages, parameters, process, qos, sim_services
+from . import (claim, diagnostics, drive, lookahead, messages, parameters, process, qos,
+               sim_services)
 from . import sim_control as ctl
 from .outputs import SampleOutputs
 from .pacing import Pacer
 from .stop import Stop
 
-NAME = "simulator_node"
+NAME = claim.SIMULATOR
 LATE_CHECK = 50     # samples between two looks for subscribers that joined after t = 0
+VIEWS = ("marker_rate", "tf_rate", "deflection_exaggeration")  # live: how the views draw
 
 
 class SimulatorNode(Node):
@@ -65,10 +70,13 @@ class SimulatorNode(Node):
         self.subscribers, self.peer_timeout = v["wait_for_subscribers"], v["peer_timeout"]
         if v["reference_source"] == "internal" or self.m.effort_mode:
             parameters.check_reachable(self.m)
-        self.outputs = SampleOutputs(self, self.m, self.rate)
+        own_reference = not self.m.effort_mode and v["reference_source"] == "internal"
+        self.outputs = SampleOutputs(self, self.m, self.rate, own_reference)
         self.pub = self.outputs.pub  # the state topics' publishers
-        self._on_set({"marker_rate": v["marker_rate"]})
+        self._on_set({name: v[name] for name in VIEWS})
         self.source = drive.make(self, v, *plugin)
+        # a live trajectory change is integrated ahead here first, where the preview drives
+        self.checker = lookahead.Checker(self) if self.source.follows_preview else None
         self.state_pub, self.diag_pub = (
             self.create_publisher(messages.message_type(t), t.relative, qos.publisher(t))
             for t in (topics.SIMULATION_STATE, topics.DIAGNOSTICS))
@@ -104,8 +112,9 @@ class SimulatorNode(Node):
         if "real_time_factor" in live:
             self.pacer.rtf = self.monitor.target = live["real_time_factor"]
             self.monitor.rebase()  # a window at the old target is no real-time miss
-        if "marker_rate" in live:
-            self.outputs.set_marker_rate(live["marker_rate"])
+        self.outputs.set_rates(live.get("marker_rate"), live.get("tf_rate"))
+        if "deflection_exaggeration" in live:
+            self.outputs.set_exaggeration(live["deflection_exaggeration"])
         return None
 
     # ------------------------------------------------------------------ main loop
@@ -167,6 +176,8 @@ class SimulatorNode(Node):
                 self.pacer.wait(k, stop)
             else:
                 self.pacer.release()
+            if self.checker:  # before /clock says t_k: a check asked from then starts there
+                self.checker.share(k, sim)
             self._publish(k, res, cpu, sim.last_call)
             self.control.advanced()
             if k % LATE_CHECK == 0:
@@ -206,6 +217,8 @@ class SimulatorNode(Node):
         if first is None:
             return None
         sim = Simulation(self.m, drive0=first.drive)
+        if self.checker:
+            self.checker.share(0, sim)
         self._publish(0, sim.current(), None, clock=not self.source.clock_first)
         return sim
 
@@ -219,9 +232,11 @@ class SimulatorNode(Node):
         self.monitor.sample(k / self.rate, float(res.residual[0]), cpu, call)
 
     def close(self) -> None:
-        """Stop serving the control requests; destroy the node."""
+        """Stop serving the control requests and the look-ahead check; destroy the node."""
         self.control_services.close()
         self.source.close()
+        if self.checker:
+            self.checker.close()
         self.destroy_node()
 
 

@@ -89,16 +89,29 @@ class Run:
         out = run_metrics(self.t, self.deviation, self.tip, self.actuator,
                           np.full(len(self.t), np.nan), w)
         out.pop("max_constraint_residual_m")  # the closure residual is not on the topics
-        # the paper's figures only beside a run of the paper's study (its trajectory and
-        # window, known from the recorded parameters), none beside anything else
-        published = paper.paper_figures(self.key, self.manipulator(), w) if self.parameters else {}
+        # the paper's figures only beside a run of the paper's study (its parameters and
+        # window, known from the recorded parameters), none beside anything else: why not
+        differs = (paper.differences(self.key, self.manipulator(), w) if self.parameters
+                   else ["no manipulator parameters recorded (recorder parameter manipulator)"])
         return paper.beside_paper({"bag": str(self.bag), "manipulator": self.key, **out,
                                    "samples_missing": self.missing,
-                                   "samples_unmatched": self.unmatched}, published)
+                                   "samples_unmatched": self.unmatched},
+                                  {} if differs else paper.PAPER[self.key], differs)
+
+    @property
+    def has_reference(self) -> bool:
+        """Whether the run recorded a reference pose (one's own controller may not)."""
+        return bool(np.isfinite(self.reference[:, 0]).any())
 
     def coverage(self) -> str:
         """'' if the aligned series covers every pose and reference of the run, else what
-        the figures leave out (e.g. a reference that ends early: its node died)."""
+        the figures leave out (e.g. a reference that ends early: its node died; none at
+        all: no deviation)."""
+        if not self.has_reference:
+            return (f"{self.bag} ({self.label}): no {topics.REFERENCE_POSE.name} recorded, so "
+                    "no deviation figures (n/a); the tip deflections and efforts are figured. "
+                    "A reference comes from a trajectory node or the simulator's own "
+                    "(reference_source internal)")
         if not any(self.unmatched.values()):
             return ""
         alone = ", ".join(f"{n} on {topic}" for topic, n in self.unmatched.items() if n)
@@ -164,11 +177,9 @@ def load(path) -> list[Run]:
     path = Path(path)
     with Bag(path) as bag:
         present = bag.counts
-        for need in (topics.PLATFORM_POSE, topics.REFERENCE_POSE):
-            if present.get(need.name, 0) == 0:
-                raise BagError(f"{path}: no messages on {need.name} ({need.type}); the "
-                               f"deviation needs both {topics.PLATFORM_POSE.name} and "
-                               f"{topics.REFERENCE_POSE.name}")
+        if present.get(topics.PLATFORM_POSE.name, 0) == 0:
+            raise BagError(f"{path}: no messages on {topics.PLATFORM_POSE.name} "
+                           f"({topics.PLATFORM_POSE.type}): no run to analyse")
         for topic in READ:
             found = bag.topics.get(topic.name, topic.type)
             if found != topic.type:
@@ -199,8 +210,10 @@ def load(path) -> list[Run]:
 
 
 def _align(path, pkg, poses, refs, tips, joints) -> Run:
-    """One run's series aligned by stamp."""
-    stamps = sorted(set(poses) & set(refs))
+    """One run's series aligned by stamp; a run without a reference at all (none recorded:
+    no trajectory node, no reference of the simulator's own) on its poses' stamps, with a
+    NaN reference."""
+    stamps = sorted(set(poses) & set(refs)) if refs else sorted(poses)
     if not stamps:
         raise BagError(f"{path}: no {topics.PLATFORM_POSE.name} stamp matches a "
                        f"{topics.REFERENCE_POSE.name} stamp")
@@ -227,17 +240,19 @@ def _align(path, pkg, poses, refs, tips, joints) -> Run:
                         float)
     grid = np.diff(stamps)
     step = int(np.median(grid)) if len(grid) else 0
-    first, last = min(min(poses), min(refs)), max(max(poses), max(refs))
+    both = [*poses, *refs]
+    first, last = min(both), max(both)
     missing = int(round((last - first) / step)) + 1 - len(stamps) if step else 0
     key = pkg["manipulator"] if pkg["manipulator"] in params.NAMED else path.stem
     return Run(bag=path, key=key, label=parameters.get("name", key), parameters=parameters,
                t=t, pose=np.array([pose_row(poses[s]) for s in stamps]),
-               reference=np.array([pose_row(refs[s]) for s in stamps]), tip=tip,
+               reference=np.array([pose_row(refs[s]) if refs else (np.nan,) * 3
+                                   for s in stamps]), tip=tip,
                joints={nm: np.array([row.get(nm, nan2)[0] for row in joint_rows])
                        for nm in names},
                actuator=actuator, missing=missing, step=step * 1e-9,
                unmatched={topics.PLATFORM_POSE.name: len(poses) - len(stamps),
-                          topics.REFERENCE_POSE.name: len(refs) - len(stamps)},
+                          topics.REFERENCE_POSE.name: len(refs) - len(stamps) if refs else 0},
                recorded=(first * 1e-9, last * 1e-9),
                efforts={nm: np.array([row.get(nm, nan2)[1] for row in joint_rows])
                         for nm in names})
@@ -281,6 +296,25 @@ def analyze(paths, window: float | None = None) -> tuple[list[Run], dict[str, di
 FIGURE_RUNS = 12  # runs drawn in one figure at most (one Fig 10 panel each)
 
 
+def _coincide(runs: list[Run], joint: str, equation: int) -> str:
+    """Why the runs' curves of `joint` (rho_1 or theta_1) coincide, where they must: every
+    run prescribed by chain 1 on the same circle, whose geometry (base joint, attachment,
+    link length, platform) is the same; '' otherwise (or for one run)."""
+    if len(runs) < 2 or not all(r.parameters for r in runs):
+        return ""
+    ms = [r.manipulator() for r in runs]
+
+    def drive(m):
+        ch = m.chains[0]
+        return (m.effort_mode, m.driven_chain, m.trajectory, ch.base_joint,
+                ch.attachment_angle, m.link.length, m.platform.attachment_radius)
+    if ms[0].effort_mode or ms[0].driven_chain != 1 or len({drive(m) for m in ms}) > 1:
+        return ""
+    return (f"\nidentical for the {len(runs)} runs: each prescribes {joint} by Eq {equation}, "
+            "the rigid IK of chain 1 for the same Eq 22 pose,\nand chain 1's geometry is "
+            "the same in each (the flexible links change the other chains, not this one)")
+
+
 def figures(runs: list[Run], folder) -> dict[str, str]:
     """PNG figures like the paper's Figs 4, 5, 7-11 -> {figure id: file name}. The time and
     path figures draw the first FIGURE_RUNS runs and say so in their titles (300 runs made
@@ -297,9 +331,9 @@ def figures(runs: list[Run], folder) -> dict[str, str]:
 
     series = {
         "fig07_rho1": (curves(lambda r: r.joints["rho_1"]), "rho_1 (mm)", 1e3,
-                       "Fig 7: rho_1(t) (identical for the three manipulators)"),
+                       "Fig 7: rho_1(t)" + _coincide(runs, "rho_1", 23)),
         "fig08_theta1": (curves(lambda r: r.joints["theta_1"]), "theta_1 (rad)", 1.0,
-                         "Fig 8: theta_1(t)"),
+                         "Fig 8: theta_1(t)" + _coincide(runs, "theta_1", 24)),
         "fig09_tip1": (curves(lambda r: r.tip[:, 0]), "w_1(l) (mm)", 1e3,
                        "Fig 9: tip deflection of link 1"),
         "fig11_deviation": (curves(lambda r: r.deviation), "|P - P_des| (mm)", 1e3,

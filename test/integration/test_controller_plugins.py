@@ -120,7 +120,7 @@ def test_the_example_plugin_runs_in_the_simulators_own_loop_as_offline(ros, tmp_
     assert_clean_exit(sim)
     assert_clean_exit(probe, timeout=20)
     joints = read_probe(out)[0][topics.JOINT_STATES.name]
-    slots = [topics.joint_names(m.n).index(j) for j in m.actuated]
+    slots = [Layout(m.n, m.r).joint_names.index(j) for j in m.actuated]
     effort = np.array([np.array(j.effort)[slots] for j in joints])
     np.testing.assert_array_equal(effort[1:], offline.effort[1:])
     assert f"from controller {law} (in process)" in sim.stderr

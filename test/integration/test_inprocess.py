@@ -48,7 +48,7 @@ def arrays(got, m) -> dict[str, np.ndarray]:
     """The probe's messages as arrays: joint positions, rates, applied efforts (actuated
     slots), modal coordinates and rates, platform x, y, and the commands."""
     joints, modal = got[topics.JOINT_STATES.name], got[topics.MODAL_STATES.name]
-    slots = [topics.joint_names(m.n).index(j) for j in m.actuated]
+    slots = [Layout(m.n, m.r).joint_names.index(j) for j in m.actuated]
     poses = got[topics.PLATFORM_POSE.name]
     return {"q": np.array([j.position for j in joints]),
             "qd": np.array([j.velocity for j in joints]),
@@ -71,7 +71,7 @@ def test_in_process_equals_lockstep_equals_offline(launch, tmp_path, manipulator
     m = params.load(manipulator, {"actuation.mode": "effort"})
     offline = closed_loop(m, law, DURATION, RATE)
     lay = Layout(m.n, m.r)
-    joints = messages.joint_indices(lay)
+    joints = list(lay.joints)
     expected = {"q": offline.x[:, joints], "qd": offline.xd[:, joints],
                 "u": offline.effort[1:], "eta": offline.x[:, lay.flexible],
                 "eta_d": offline.xd[:, lay.flexible], "xy": offline.pose[:, :2]}
@@ -126,7 +126,7 @@ def test_a_live_gain_is_checked_and_used_from_the_next_sample(launch, tmp_path):
         assert not refused["successful"] and "out of range" in refused["reason"], refused
     assert taken["successful"], taken
     joints = read_probe(out)[0][topics.JOINT_STATES.name]
-    slots = [topics.joint_names(m.n).index(j) for j in m.actuated]
+    slots = [Layout(m.n, m.r).joint_names.index(j) for j in m.actuated]
     effort = np.array([np.array(j.effort)[slots] for j in joints])
     tuned = closed_loop(m, law, duration, RATE, gains={"kp_rho": 3e4})
     np.testing.assert_array_equal(effort[1:], tuned.effort[1:])

@@ -17,6 +17,7 @@ import pytest
 from rpr_flex_ros import topics
 from rpr_flex_ros.control.loop import closed_loop
 from rpr_flex_ros.model import params
+from rpr_flex_ros.model.layout import Layout
 
 from .harness import (BIN, ROOT, START_TIMEOUT, Launcher, assert_clean_exit, read_probe,
                       results, runs)
@@ -205,7 +206,7 @@ def test_a_reset_resets_the_plugin_and_the_run_is_the_offline_one_again(spawn, t
         offline = closed_loop(m, "hostile:Counts", duration, 1000.0)
     finally:
         sys.path.remove(str(HOSTILE))
-    slots = [topics.joint_names(m.n).index(j) for j in m.actuated]
+    slots = [Layout(m.n, m.r).joint_names.index(j) for j in m.actuated]
     effort = np.array([np.array(j.effort)[slots] for j in after])
     np.testing.assert_array_equal(effort[1:], offline.effort[1:])
     assert effort[-1, 0] == pytest.approx(1e-3 * (samples - 1))  # N: it counted from 0 again
