@@ -1,6 +1,6 @@
 """The exponential integrator beside the other two: stepping speed, right-hand sides, budget.
 
-    .venv/bin/python benchmarks/bench_exprb.py [--repeat 3] [--dampings 0 0.01]
+    .venv/bin/python benchmarks/bench_exprb.py [--repeat 3] [--dampings 0 0.01] [--page-rows]
 
 For each damping ratio (model.damping_ratio) and each method (exprb, dop853, radau, each at
 its default tolerances for the regime), on the run the error budget is checked on
@@ -16,6 +16,11 @@ nothing here asserts a time (test/test_exprb.py and test/test_accuracy.py hold t
 from __future__ import annotations
 
 import argparse
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from page_rows import emit, row  # noqa: E402
 
 from rpr_flex_ros import accuracy
 from rpr_flex_ros.model import params
@@ -39,7 +44,10 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--dampings", type=float, nargs="+", default=[0.0, 0.01])
+    ap.add_argument("--page-rows", action="store_true",
+                    help="end with exprb beside dop853 as performance page rows (page_rows.py)")
     args = ap.parse_args(argv)
+    rows = []
     duration = accuracy.WINDOWS[-1]
     samples = round(duration * accuracy.RATE)
     print(f"stepping at {accuracy.RATE:g} Hz over {duration:g} s, each method at its default "
@@ -54,6 +62,7 @@ def main(argv=None) -> None:
             ref, _ = accuracy.stepped(accuracy.reference_manipulator(m0), duration)
             refined, _ = accuracy.stepped(accuracy.reference_manipulator(m0, 1), duration)
             budget = accuracy.Budget.of(ref, refined)
+            rtf = {}
             for method in METHODS:
                 m = params.load(name, {**extra, "model.damping_ratio": zeta,
                                        "solver.method": method})
@@ -67,6 +76,17 @@ def main(argv=None) -> None:
                       f"{st['evaluations'] / samples:10.1f} "
                       f"{st['jacobians'] / st['accepted']:8.2f} "
                       f"{st['phi'] / st['accepted']:8.2f}  {ratio:.3f} ({what}, {window:g} s)")
+                rtf[method] = duration / f["cpu"]
+                if method == "exprb":
+                    exprb = (f"RTF {rtf[method]:.1f}, {st['evaluations'] / samples:.1f} RHS per "
+                             f"sample, error / budget {ratio:.2f}")
+            rows.append(row("the exponential integrator (stepping, 1 kHz, 2 s)",
+                            f"{label} at damping {zeta:g}: exprb", exprb,
+                            f"RTF {rtf['dop853']:.1f} dop853, {rtf['radau']:.1f} radau",
+                            "error / budget <= 1",
+                            "python benchmarks/bench_exprb.py"))
+    if args.page_rows:
+        emit(rows)
 
 
 if __name__ == "__main__":

@@ -13,7 +13,7 @@ start-up included) per second of sim time. Beside them the offline closed loop (
 process) as the ceiling. Not a test: numbers depend on the machine and its load.
 
     .venv/bin/python benchmarks/bench_inprocess.py [--repeats 3] [--laws pd tip]
-        [--loops in-process lockstep] [--json]
+        [--loops in-process lockstep] [--page-rows]
 """
 from __future__ import annotations
 
@@ -36,6 +36,7 @@ import pytest  # noqa: E402  (the Jazzy layer's build helpers skip or fail throu
 from bench_lockstep import offline_loop  # noqa: E402
 from jazzy.conftest import _build, _tools_env  # noqa: E402
 from jazzy.tools import Jazzy  # noqa: E402
+from page_rows import emit, row  # noqa: E402
 
 MANIPULATOR, RATE = "3rpr", 1000.0
 # (label, s of sim time, model overrides): the issue's two runs
@@ -93,20 +94,14 @@ def case(install: dict, law: str, loop: str, label: str, duration: float,
             "rtfs": [r["rtf"] for r in runs], "cpu_per_sim_s": cpu}
 
 
-def row(section: str, figure: str, value: str, baseline: str = "", target: str = "",
-        command: str = "") -> dict:
-    """A figure with its same-run baseline, target and command (the performance page's)."""
-    return {"section": section, "figure": figure, "value": value, "baseline": baseline,
-            "target": target, "command": command}
-
-
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--repeats", type=int, default=3, help="runs per case (median)")
     ap.add_argument("--laws", nargs="+", default=["pd", "tip"], choices=("pd", "tip"))
     ap.add_argument("--loops", nargs="+", default=["in-process", "lockstep"],
                     choices=("in-process", "lockstep"))
-    ap.add_argument("--json", action="store_true", help="end with the figures as JSON")
+    ap.add_argument("--page-rows", action="store_true",
+                    help="end with the runs as performance page rows (page_rows.py)")
     args = ap.parse_args()
     try:
         install = _build(_tools_env(), Path(tempfile.mkdtemp(prefix="bench_colcon_")))
@@ -138,7 +133,7 @@ def main() -> int:
     print("RTF: the simulator's sim time / wall time from t = 0 (start-up excluded); CPU: "
           "every process of the launch, start-up included, per second of sim time. "
           "Baseline: the lockstep loop of the same run (what law:= ran before).")
-    if args.json:
+    if args.page_rows:
         base = {(r["law"], r["run"], r["record"]): r for r in results if r["loop"] == "lockstep"}
         rows = []
         for r in results:
@@ -152,7 +147,10 @@ def main() -> int:
                             f"RTF {ref['rtf']:.2f} lockstep" if ref else "",
                             f">= {r['target']:g}"
                             + (f" (goal {r['goal']:g})" if r["goal"] else ""), command))
-        print(json.dumps({"rows": rows, "runs": results, "offline_rtf": ceiling}))
+        rows += [row("closed loop through ROS", f"offline closed loop {law} (no ROS, CPU time)",
+                     f"RTF {rtf:.2f}", command="python benchmarks/bench_lockstep.py")
+                 for law, rtf in ceiling.items()]
+        emit(rows)
     return 0
 
 

@@ -30,6 +30,8 @@ BENCHES = [
     ("bench_accuracy", ["--manipulators", "3rpr", "--no-energy"]),
     ("bench_topics", ["--manipulator", "3rpr", "--duration", "5", "--factors", "0"]),
     ("bench_lockstep", ["--manipulators", "3rpr"]),
+    ("bench_inprocess", []),
+    ("bench_exprb", []),
     ("bench_sweep", []),
     ("bench_recorder", []),
 ]
