@@ -41,6 +41,7 @@ from ..model.solver import Simulation
 from . import claim, messages
 from .preview import identity
 from .stop import POLL
+from .taker import Requests
 
 SERVICE = f"{claim.SIMULATOR}/check_trajectory"  # in the pipeline's namespace
 MAX_LOOKAHEAD = 1.0  # s of sim time checked at most (a longer blend: its start only)
@@ -113,10 +114,8 @@ class Checker:
         self.kinematics = identity(self.m)[0]
         self.latest = None  # (k, x, xd, drive rows (3, 3)) of the last sample reached
         self._closing = False
-        with node.handle:
-            self._srv = _rclpy.Service(node.handle, SetParametersAtomically, SERVICE,
-                                       qos_profile_services_default.get_c_qos_profile())
-        self._wait_set = _rclpy.WaitSet(0, 0, 0, 0, 1, 0, node.context.handle)
+        self._requests = Requests(node)  # taken by the thread below, outside every executor
+        self._requests.add(SetParametersAtomically, SERVICE, self._answer)
         self._thread = threading.Thread(target=self._serve, name="lookahead", daemon=True)
         self._thread.start()
 
@@ -128,21 +127,13 @@ class Checker:
 
     def _serve(self) -> None:
         while not self._closing:
-            with self._srv:
-                self._wait_set.clear_entities()
-                self._wait_set.add_service(self._srv)
-                self._wait_set.wait(round(POLL * 1e9))
-                req, header = self._srv.service_take_request(SetParametersAtomically.Request)
-            if header is None:
-                continue
-            reason = self.check(req)
-            res = SetParametersAtomically.Response()
-            res.result.successful, res.result.reason = reason is None, reason or ""
-            try:
-                with self._srv:
-                    self._srv.service_send_response(res, header.request_id)
-            except (_rclpy.RCLError, _rclpy.InvalidHandle) as exc:  # client gone, or closing
-                self.node.get_logger().warning(f"a look-ahead answer was not sent: {exc}")
+            self._requests.serve(POLL)
+
+    def _answer(self, req, reply) -> None:
+        reason = self.check(req)
+        res = SetParametersAtomically.Response()
+        res.result.successful, res.result.reason = reason is None, reason or ""
+        reply(res)
 
     def check(self, req) -> str | None:
         """None if the samples keep every chain in its stroke from the latest sample on,
@@ -185,7 +176,7 @@ class Checker:
         """Stop serving (the thread ends within a poll and a check)."""
         self._closing = True
         self._thread.join(timeout=2 * POLL + CHECK_WALL)
-        self._srv.destroy_when_not_in_use()
+        self._requests.destroy()
 
 
 class Asker:

@@ -81,18 +81,24 @@ def lockstep(ros, tmp_path, law, overrides=(), duration=DURATION, **extra):
     return read_probe(out)[0][topics.JOINT_STATES.name], ctrl.stderr
 
 
+def offline_hold(example_path, law: str):
+    """(manipulator, offline closed loop) of the example's Hold on the 3-RPR in effort mode
+    at kp = 1e4, the example package importable from its source folder."""
+    sys.path.insert(0, str(example_path))
+    try:
+        m = params.load("3rpr", {"actuation.mode": "effort"})
+        return m, closed_loop(m, law, DURATION, RATE, gains={"kp": 1e4})
+    finally:
+        sys.path.remove(str(example_path))
+
+
 @pytest.mark.parametrize("law", ["hold", "rpr_hold_controller.hold:Hold"])
 def test_the_example_plugin_drives_a_lockstep_run_as_offline(ros, tmp_path, example_path,
                                                              law):
     # From the moving reference (initial_state trajectory) Hold does work at once (rho_1 is
     # pulled back while the other chains carry the platform on): its efforts through
     # controller_node equal the offline loop's bit for bit, gains given as parameters.
-    sys.path.insert(0, str(example_path))
-    try:
-        m = params.load("3rpr", {"actuation.mode": "effort"})
-        offline = closed_loop(m, law, DURATION, RATE, gains={"kp": 1e4})
-    finally:
-        sys.path.remove(str(example_path))
+    m, offline = offline_hold(example_path, law)
     joints, log = lockstep(ros, tmp_path, law, **{"gains.kp": 1e4})
     slots = [Layout(m.n, m.r).joint_names.index(j) for j in m.actuated]
     effort = np.array([np.array(j.effort)[slots] for j in joints])
@@ -106,12 +112,7 @@ def test_the_example_plugin_drives_a_lockstep_run_as_offline(ros, tmp_path, exam
 def test_the_example_plugin_runs_in_the_simulators_own_loop_as_offline(ros, tmp_path,
                                                                       example_path, law):
     # the same plugin found by entry point name or module:Class by simulator_node itself
-    sys.path.insert(0, str(example_path))
-    try:
-        m = params.load("3rpr", {"actuation.mode": "effort"})
-        offline = closed_loop(m, law, DURATION, RATE, gains={"kp": 1e4})
-    finally:
-        sys.path.remove(str(example_path))
+    m, offline = offline_hold(example_path, law)
     out = tmp_path / "probe.pkl"
     probe = ros("probe", str(out), f"{topics.JOINT_STATES.name}={SAMPLES}",
                 f"{topics.PLATFORM_POSE.name}={SAMPLES}")
