@@ -151,7 +151,7 @@ def round_trip(samples: int, tmp: Path) -> dict:
                 and time.monotonic() < deadline:
             time.sleep(0.05)
         time.sleep(1.0)  # discovery settled
-        state = cdr.JointState(Layout(3, 0).joint_names, effort=True)  # as the simulator
+        state = cdr.JointState(Layout(3, 0).joint_names, cdr.STATE)  # as the simulator
         values = [0.1] * 7
         wall, cpu = time.perf_counter(), time.process_time()
         for k in range(samples):

@@ -59,16 +59,28 @@ FRAMES = [topics.BASE_FRAME, "run2/" + topics.BASE_FRAME]
 @pytest.mark.parametrize("n, r", [(1, 0), (1, 3), (2, 2), (3, 3), (3, 8)])
 def test_joint_states_tips_and_modes(n, r, frame):
     lay = Layout(n, r)
-    cases = [(topics.JOINT_STATES, lay.joint_names, True),
-             (topics.TIP_DEFLECTION, topics.link_names(n), False),
-             (topics.MODAL_STATES, lay.modal_names, False)]
-    for topic, names, effort in cases:
-        encoder = cdr.JointState(names, effort, frame)
+    cases = [(topics.JOINT_STATES, lay.joint_names, cdr.STATE),
+             (topics.TIP_DEFLECTION, topics.link_names(n), cdr.MOTION),
+             (topics.MODAL_STATES, lay.modal_names, cdr.MOTION)]
+    for topic, names, carried in cases:
+        encoder = cdr.JointState(names, carried, frame)
         msg = messages.new(topic, names, frame)
         for seed, t_ns in enumerate(STAMPS):
-            arrays = [values(len(names), 3 * seed + i) for i in range(3 if effort else 2)]
+            arrays = [values(len(names), 3 * seed + i) for i in range(len(carried))]
             same(encoder.encode(t_ns, *arrays), messages.set_joint_state(msg, t_ns, *arrays),
                  topic.type)
+
+
+@pytest.mark.parametrize("names", [["rho_1", "theta_1", "phi_p"], ["rho_2"],
+                                   Layout(3, 0).joint_names])
+def test_effort_command(names):
+    # the in-process loop's applied command: efforts only, positions and velocities empty
+    encoder, msg = cdr.JointState(names, cdr.EFFORTS), messages.new(topics.EFFORT_COMMAND,
+                                                                     names)
+    for seed, t_ns in enumerate(STAMPS):
+        u = values(len(names), seed)
+        same(encoder.encode(t_ns, u), messages.set_effort(msg, t_ns, u),
+             topics.EFFORT_COMMAND.type)
 
 
 def test_clock():
@@ -89,9 +101,12 @@ def test_pose(frame):
                  topics.PLATFORM_POSE.type)
 
 
-def test_a_wrong_count_of_arrays_is_refused():
+def test_a_wrong_count_of_arrays_or_of_carried_arrays_is_refused():
     with pytest.raises(ValueError):
-        cdr.JointState(["a", "b"], effort=False).encode(0, [1.0, 2.0], [3.0, 4.0], [5.0, 6.0])
+        cdr.JointState(["a", "b"], cdr.MOTION).encode(0, [1.0, 2.0], [3.0, 4.0], [5.0, 6.0])
+    for carried in [(), ("effort", "position"), ("velocity", "velocity"), ("mass",)]:
+        with pytest.raises(ValueError):
+            cdr.JointState(["a"], carried)
 
 
 @pytest.mark.parametrize("points", [1, 2, 51, 500])

@@ -20,7 +20,7 @@ from rpr_flex_ros.control.plugin import JOINTS, Description, Plugin, Sensors
 from rpr_flex_ros.control.runner import Runner
 from rpr_flex_ros.errors import ControllerError, ParameterError
 from rpr_flex_ros.model import params, solver
-from rpr_flex_ros.model.kinematics import Layout
+from rpr_flex_ros.model.layout import Layout
 from rpr_flex_ros.model.trajectory import Plan
 
 ROOT = Path(__file__).resolve().parents[1]

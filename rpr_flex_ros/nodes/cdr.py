@@ -93,24 +93,33 @@ class Clock(_Message):
         return bytes(self._buf)
 
 
-class JointState(_Message):
-    """sensor_msgs/JointState of fixed joint names in `frame` (the pipeline's base frame);
-    effort: whether the efforts are carried (else empty, as tip deflections and modal states
-    have them)."""
+# the arrays a JointState carries (the others empty): the joint states; tip deflections and
+# modal states (no efforts); an effort command (efforts only)
+STATE = ("position", "velocity", "effort")
+MOTION = ("position", "velocity")
+EFFORTS = ("effort",)
 
-    def __init__(self, names, effort: bool, frame: str = BASE_FRAME) -> None:
+
+class JointState(_Message):
+    """sensor_msgs/JointState of fixed joint names in `frame` (the pipeline's base frame),
+    carrying the arrays named in `carried` (a subset of STATE, in its order; the others
+    empty)."""
+
+    def __init__(self, names, carried: tuple[str, ...], frame: str = BASE_FRAME) -> None:
+        if tuple(a for a in STATE if a in carried) != tuple(carried) or not carried:
+            raise ValueError(f"carried: a subset of {STATE} in that order, got {carried}")
         layout = _Layout()
         stamp = layout.header(frame)
         layout.uint32(len(names))
         for name in names:
             layout.string(name)
         n = len(names)
-        at = [layout.float64s(n), layout.float64s(n), layout.float64s(n if effort else 0)]
+        at = {a: layout.float64s(n if a in carried else 0) for a in STATE}
         super().__init__(layout, stamp)
-        self._arrays = [self._doubles(a, n) for a in at[:3 if effort else 2]]
+        self._arrays = [self._doubles(at[a], n) for a in carried]
 
     def encode(self, t_ns: int, *arrays) -> bytes:
-        """position, velocity (and effort) of the joints, in name order."""
+        """The carried arrays of the joints (in STATE order), each in name order."""
         self._set_stamp(t_ns)
         for view, values in zip(self._arrays, arrays, strict=True):
             view[:] = values

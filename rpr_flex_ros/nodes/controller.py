@@ -37,6 +37,7 @@ from .. import topics
 from ..control import loading
 from ..control.plugin import JOINTS, MODES, STATE_TOPICS, TIPS, Signals, State
 from ..control.runner import Runner
+from ..model.frames import frame_prefix
 from . import claim, messages, parameters, process, qos
 from .changes import Changes
 from .stop import POLL, Stop
@@ -70,7 +71,8 @@ class ControllerNode(Node):
         self.pub = self.create_publisher(messages.message_type(topics.EFFORT_COMMAND),
                                          topics.EFFORT_COMMAND.relative,
                                          qos.publisher(topics.EFFORT_COMMAND))
-        self.msg = messages.new(topics.EFFORT_COMMAND, self.m.actuated)
+        self.msg = messages.new(topics.EFFORT_COMMAND, self.m.actuated,  # the pipeline's base
+                                frame_prefix(self.get_namespace()) + topics.BASE_FRAME)
         # one store per kind of state the plugin reads: stamp (ns) -> (position, velocity)
         self.reads = sorted(plugin.reads | {JOINTS})
         self.names = {kind: plugin.description.names(kind) for kind in self.reads}

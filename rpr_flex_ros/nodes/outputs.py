@@ -70,7 +70,8 @@ class SampleOutputs:
                     for t in state}
         self.cdr = {topics.CLOCK: cdr.Clock(), topics.PLATFORM_POSE: cdr.PoseStamped(base),
                     topics.REFERENCE_POSE: cdr.PoseStamped(base),
-                    **{t: cdr.JointState(names[t], t is topics.JOINT_STATES, base)
+                    **{t: cdr.JointState(
+                        names[t], cdr.STATE if t is topics.JOINT_STATES else cdr.MOTION, base)
                        for t in names}}
         self.own_reference = own_reference
         self.joints = np.array(lay.joints)

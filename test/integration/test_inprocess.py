@@ -11,7 +11,8 @@ import pytest
 from rpr_flex_ros import topics
 from rpr_flex_ros.control.loop import closed_loop
 from rpr_flex_ros.model import params
-from rpr_flex_ros.model.kinematics import Layout
+from rpr_flex_ros.model.frames import frame_prefix
+from rpr_flex_ros.model.layout import Layout
 from rpr_flex_ros.nodes import messages
 
 from .harness import START_TIMEOUT, assert_clean_exit, read_probe, results, stamp_ns
@@ -81,12 +82,18 @@ def test_in_process_equals_lockstep_equals_offline(launch, tmp_path, manipulator
         for in_process in (True, False):
             out = tmp_path / f"probe_{rtf:g}_{in_process}.pkl"
             ns = f"/{'inproc' if in_process else 'lockstep'}_{rtf:g}".replace(".", "_")
-            runs[in_process] = (out, start_loop(launch, out, manipulator, law, rtf, ns,
-                                                in_process))
+            runs[in_process] = (out, ns, start_loop(launch, out, manipulator, law, rtf, ns,
+                                                    in_process))
         got = {}
-        for in_process, (out, procs) in runs.items():
+        for in_process, (out, ns, procs) in runs.items():
             finish(*procs)
             got[in_process] = read_probe(out)[0]
+            # every header names its namespace's base frame; beyond it the runs are equal
+            base = frame_prefix(ns) + topics.BASE_FRAME
+            for msg in [m for t in STATE for m in got[in_process][t.name]] + commands(
+                    got[in_process]):
+                assert msg.header.frame_id == base, (msg.header.frame_id, base)
+                msg.header.frame_id = ""
         for in_process, msgs in got.items():
             where = f"{'in-process' if in_process else 'lockstep'} at RTF {rtf:g}"
             stamps = [stamp_ns(p) for p in msgs[topics.PLATFORM_POSE.name]]

@@ -18,7 +18,7 @@ import yourdfpy
 
 from rpr_flex_ros.model import params
 from rpr_flex_ros.model.frames import Frames, frame_prefix
-from rpr_flex_ros.model.kinematics import Layout
+from rpr_flex_ros.model.layout import Layout
 from rpr_flex_ros.nodes import messages
 
 from integration.harness import assert_clean_exit

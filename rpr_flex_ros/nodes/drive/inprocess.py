@@ -22,7 +22,7 @@ from ...control import loading
 from ...control.plugin import Sensors
 from ...control.runner import Runner
 from ...errors import ParameterError, PeerError
-from .. import messages, process, qos
+from .. import cdr, messages, process, qos
 from ..changes import Changes
 from .effort import publisher_nodes
 from .source import Command, DriveSource, Halted
@@ -45,7 +45,8 @@ class InProcess(DriveSource):
         self.pub = node.create_publisher(messages.message_type(topics.EFFORT_COMMAND),
                                          topics.EFFORT_COMMAND.relative,
                                          qos.publisher(topics.EFFORT_COMMAND))
-        self.msg = messages.new(topics.EFFORT_COMMAND, self.m.actuated)
+        # the applied command as CDR bytes laid out once (its frame: the pipeline's base)
+        self.msg = cdr.JointState(self.m.actuated, cdr.EFFORTS, node.outputs.frames.base)
         self.me = f"{node.get_namespace().rstrip('/')}/{node.get_name()}"
         self.y = None          # the state [X, X'] of the sample last published
         self.answered = -1.0   # s: the sample last answered (-1: none yet)
@@ -87,7 +88,7 @@ class InProcess(DriveSource):
         t = k / self.rate  # the offline loop's and controller_node's t_k, to the bit
         u = self.runner(t, self.sensors(self.y))
         self.answered = t
-        self.pub.publish(messages.set_effort(self.msg, messages.sample_ns(k, self.rate), u))
+        self.pub.publish(self.msg.encode(messages.sample_ns(k, self.rate), u))
         return Command(effort=u)
 
     def _apply_pending(self) -> None:
