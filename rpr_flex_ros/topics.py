@@ -1,4 +1,5 @@
-"""The topic contract (DESIGN.md), defined once: names, message types, QoS, frames, joints.
+"""The topic contract (docs/architecture.md, docs/ros.md), defined once: names, message types,
+QoS, frames, joints.
 
 Plain data, no rclpy import: nodes, recorder, replay and the offline bag analysis all read
 it (nodes/qos.py turns a Qos into an rclpy profile). Names are written as a bag and a

@@ -1,4 +1,4 @@
-"""Architecture rules of DESIGN.md that a refactoring could silently break."""
+"""Architecture rules of docs/architecture.md that a refactoring could silently break."""
 import ast
 import subprocess
 import sys

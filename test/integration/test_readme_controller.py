@@ -1,5 +1,5 @@
-"""The README's own-controller example (the rclpy node under "Driving the simulator from
-your own controller"), run as it is printed against simulator_node in lockstep: it must
+"""The own-controller example of docs/ros.md (the rclpy node under "Driving the simulator
+from your own controller"), run as it is printed against simulator_node in lockstep: it must
 drive the loop to the end, and the efforts applied are the example's law of the state
 before (lockstep: the effort field at t_k is the command that answered t_k-1)."""
 from __future__ import annotations
@@ -16,7 +16,7 @@ SAMPLES = round(RATE * DURATION) + 1
 
 
 def readme_controller() -> str:
-    text = (ROOT / "README.md").read_text()
+    text = (ROOT / "docs" / "ros.md").read_text()
     section = text.split("### Driving the simulator from your own controller", 1)[1]
     return re.search(r"```python\n(.*?)```", section, re.S).group(1)
 
