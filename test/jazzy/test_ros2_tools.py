@@ -208,7 +208,7 @@ def test_the_launch_records_a_live_change_in_the_bag(jazzy, tmp_path):
 
 
 def test_ros2_action_send_goal_simulate_steps_works_as_the_readme_says(jazzy):
-    # the README's line, on a paused simulator (simulation_interfaces: the Jazzy tools')
+    # the line of docs/ros.md, on a paused simulator (simulation_interfaces: the Jazzy tools')
     sim = jazzy.start("run", "rpr_flex_ros", "simulator_node", "--ros-args", "-p",
                       "manipulator:=1rpr", "-p", "duration:=0.0", "-p",
                       "reference_source:=internal", "-p", "start_paused:=true")
