@@ -51,7 +51,7 @@ def test_a_foreign_type_on_a_recorded_topic_is_named_once(launch, tmp_path, fore
         pub = subprocess.run([sys.executable, str(ROOT / "test" / "bag" / "publisher.py"),
                               str(COUNT), str(RATE)], env=launch.__self__.env,
                              capture_output=True, text=True, timeout=120)
-        assert pub.stdout.split() == ["started", str(COUNT)], pub.stderr
+        assert pub.stderr.split() == ["started", str(COUNT)], pub.stderr
     finally:
         foreign.kill()
     rec.signal()

@@ -27,8 +27,12 @@ def rpr_flex(*args, cwd=None, timeout=300):
 
 def _table_rows(markdown: str) -> list[list[str]]:
     """The cells of a Markdown table's body rows (after the header and the rule)."""
-    return [[c.strip() for c in line.strip().strip("|").split("|")]
-            for line in markdown.splitlines()[2:]]
+    rows = []
+    for line in markdown.splitlines()[2:]:
+        if not line.startswith("|"):
+            break  # the table ends; notes may follow it
+        rows.append([c.strip() for c in line.strip().strip("|").split("|")])
+    return rows
 
 
 def test_compare_prints_the_trajectory_it_ran_and_no_paper_column_beside_it():
@@ -40,12 +44,15 @@ def test_compare_prints_the_trajectory_it_ran_and_no_paper_column_beside_it():
     for row in rows:  # name, max, paper, mean, paper, ...
         assert row[2] == "-" and row[4] == "-", row
         assert "8.474" not in row and "10.003" not in row
+        # and the note under the table says why (paper.differences)
+        assert (f"No paper figures beside {row[0]}: the paper's study differs in "
+                "trajectory.frequency = 5.0 (the paper's 10.0).") in p.stdout
 
 
 def test_compare_of_the_papers_study_keeps_the_paper_columns():
     p = rpr_flex("compare")
     assert p.returncode == 0, p.stderr
-    assert "circle R = 30 mm at 10 Hz" in p.stderr and "(the paper's trajectory and window)" in p.stderr
+    assert "circle R = 30 mm at 10 Hz" in p.stderr and "(the paper's study)" in p.stderr
     rows = {row[0]: row for row in _table_rows(p.stdout)}
     assert rows["1rpr"][2] == "8.474" and rows["3rpr"][2] == "10.003"  # paper.PAPER
     assert rows["1rpr"][4] == "3.92" and rows["3rpr"][4] == "4.82"
