@@ -11,9 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .model.layout import PLATFORM_JOINT
-
-BASE_FRAME = "base"
+from .model.layout import BASE_FRAME, PLATFORM_JOINT  # noqa: F401 (BASE_FRAME: the contract's)
 
 
 @dataclass(frozen=True)

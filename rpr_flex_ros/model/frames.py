@@ -31,12 +31,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .layout import Layout
+from .layout import BASE_FRAME, Layout
 from .modes import modal_integrals, psi
 from .params import Manipulator
 
 SEGMENTS = 10  # straight pieces a link is drawn with (mode 6 has ~5.5 half waves)
-BASE = "base"
+BASE = BASE_FRAME
 
 
 def frame_prefix(namespace: str) -> str:
@@ -44,6 +44,11 @@ def frame_prefix(namespace: str) -> str:
     none): '/run1' -> 'run1/', so two robots on one TF tree do not collide."""
     ns = namespace.strip("/")
     return f"{ns}/" if ns else ""
+
+
+def base_frame(namespace: str) -> str:
+    """The base frame of a pipeline in ROS namespace `namespace`: every header names it."""
+    return frame_prefix(namespace) + BASE
 
 
 @dataclass(frozen=True)

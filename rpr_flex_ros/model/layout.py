@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from ..errors import ParameterError
 
 PLATFORM_JOINT = "phi_p"  # the platform angle, driven by Eq (25)
+BASE_FRAME = "base"       # the root frame of the robot (URDF, TF) and of every header
 
 
 @dataclass(frozen=True)

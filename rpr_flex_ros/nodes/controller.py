@@ -37,7 +37,7 @@ from .. import topics
 from ..control import loading
 from ..control.plugin import JOINTS, MODES, STATE_TOPICS, TIPS, Signals, State
 from ..control.runner import Runner
-from ..model.frames import frame_prefix
+from ..model.frames import base_frame
 from . import claim, messages, parameters, process, qos
 from .changes import Changes
 from .stop import POLL, Stop
@@ -72,7 +72,7 @@ class ControllerNode(Node):
                                          topics.EFFORT_COMMAND.relative,
                                          qos.publisher(topics.EFFORT_COMMAND))
         self.msg = messages.new(topics.EFFORT_COMMAND, self.m.actuated,  # the pipeline's base
-                                frame_prefix(self.get_namespace()) + topics.BASE_FRAME)
+                                base_frame(self.get_namespace()))
         # one store per kind of state the plugin reads: stamp (ns) -> (position, velocity)
         self.reads = sorted(plugin.reads | {JOINTS})
         self.names = {kind: plugin.description.names(kind) for kind in self.reads}

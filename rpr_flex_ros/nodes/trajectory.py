@@ -29,7 +29,7 @@ from rclpy.parameter import Parameter
 
 from .. import topics
 from ..errors import ParameterError, PeerError, WorkspaceError
-from ..model.frames import frame_prefix
+from ..model.frames import base_frame
 from ..model.trajectory import Plan
 from . import cdr, claim, lookahead, messages, parameters, process, qos
 from .preview import identity
@@ -68,7 +68,7 @@ class TrajectoryNode(Node):
             qos.publisher(topics.TRAJECTORY_CHANGES))
         self._publish_changes()  # none yet: a controller drops what an earlier node changed
         # rewritten for every sample; in the base frame of the pipeline's namespace
-        self.ref_cdr = cdr.PoseStamped(frame_prefix(self.get_namespace()) + topics.BASE_FRAME)
+        self.ref_cdr = cdr.PoseStamped(base_frame(self.get_namespace()))
         self.preview_cdr = cdr.JointTrajectory(self.names, self.pipeline, self.points)
         self.references = {}             # sample -> desired pose, computed with a preview
         self.next_reference = 0          # first sample whose reference pose is not yet sent

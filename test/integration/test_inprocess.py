@@ -11,7 +11,7 @@ import pytest
 from rpr_flex_ros import topics
 from rpr_flex_ros.control.loop import closed_loop
 from rpr_flex_ros.model import params
-from rpr_flex_ros.model.frames import frame_prefix
+from rpr_flex_ros.model.frames import base_frame
 from rpr_flex_ros.model.layout import Layout
 from rpr_flex_ros.nodes import messages
 
@@ -89,7 +89,7 @@ def test_in_process_equals_lockstep_equals_offline(launch, tmp_path, manipulator
             finish(*procs)
             got[in_process] = read_probe(out)[0]
             # every header names its namespace's base frame; beyond it the runs are equal
-            base = frame_prefix(ns) + topics.BASE_FRAME
+            base = base_frame(ns)
             for msg in [m for t in STATE for m in got[in_process][t.name]] + commands(
                     got[in_process]):
                 assert msg.header.frame_id == base, (msg.header.frame_id, base)
