@@ -207,7 +207,7 @@ def test_the_launch_records_a_live_change_in_the_bag(jazzy, tmp_path):
     assert ("/trajectory_node", "radius", 0.025) in changed
 
 
-def test_ros2_action_send_goal_simulate_steps_works_as_the_readme_says(jazzy):
+def test_ros2_action_send_goal_simulate_steps_works_as_docs_ros_says(jazzy):
     # the line of docs/ros.md, on a paused simulator (simulation_interfaces: the Jazzy tools')
     sim = jazzy.start("run", "rpr_flex_ros", "simulator_node", "--ros-args", "-p",
                       "manipulator:=1rpr", "-p", "duration:=0.0", "-p",
