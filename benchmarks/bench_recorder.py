@@ -21,12 +21,17 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+from rpr_flex_ros import topics  # noqa: E402
 from rpr_flex_ros.bag.reader import Bag  # noqa: E402
 from rpr_flex_ros.commands import demo  # noqa: E402
 from rpr_flex_ros.ros_env import ros_env  # noqa: E402
 
 PUBLISHER = ROOT / "test" / "bag" / "publisher.py"
 SECONDS = 4.0
+# the topics of one message per sample (the rest: the preview, markers, the views)
+PER_SAMPLE = {t.name for t in (topics.CLOCK, topics.JOINT_STATES, topics.MODAL_STATES,
+                               topics.TIP_DEFLECTION, topics.PLATFORM_POSE,
+                               topics.REFERENCE_POSE)}
 RATES = (1000, 2000, 3000, 4000, 5000, 6000)  # samples/s; 3 messages each
 
 
@@ -41,11 +46,11 @@ def trial(rate: int, folder: Path) -> tuple[int, int, float]:
                             "-p", "topics:=[/clock,/rpr/platform_pose,/rpr/joint_states]"],
                            env=env, stderr=subprocess.DEVNULL)
     pub = subprocess.Popen([sys.executable, str(PUBLISHER), str(count), str(rate)], env=env,
-                           stdout=subprocess.PIPE, text=True)
-    pub.stdout.readline()
+                           stderr=subprocess.PIPE, text=True)
+    pub.stderr.readline()  # "started": its subscriber matched
     t0 = time.monotonic()
-    pub.wait(timeout=120)
-    wall = time.monotonic() - t0 - 0.5  # the publisher's closing 0.5 s wait
+    pub.wait(timeout=120)  # it ends once the recorder acknowledged every message
+    wall = time.monotonic() - t0
     time.sleep(1.0)
     rec.send_signal(signal.SIGINT)
     rec.wait(timeout=60)
@@ -66,7 +71,7 @@ def pipeline(seconds: float, folder: Path) -> None:
     print(f"3-RPR pipeline recorded for {seconds:g} s of sim time at real-time factor 1 "
           f"(achieved {achieved}): {sum(counts.values())} messages")
     for topic, count in counts.items():
-        expected = samples if topic not in ("/rpr/markers", "/rpr/actuator_command") else None
+        expected = samples if topic in PER_SAMPLE else None
         lost = "" if expected is None else f"  lost {expected - count}"
         print(f"  {topic:24s}{count:>8}{lost}")
 
