@@ -12,6 +12,15 @@ from rpr_flex_ros.model import params  # noqa: E402
 from rpr_flex_ros.model.solver import simulate  # noqa: E402
 
 
+def pytest_collection_modifyitems(items):
+    """Each hostile-input case starts a process of its own (hundreds of them, ~2 of the quick
+    tier's 3 minutes): the whole suite runs them, `make test-quick` leaves them out."""
+    here = Path(__file__).parent
+    for item in items:
+        if here in Path(item.fspath).parents:
+            item.add_marker(pytest.mark.slow)
+
+
 @pytest.fixture(scope="session")
 def offline_1rpr():
     m = params.load("1rpr")
