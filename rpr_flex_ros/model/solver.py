@@ -307,8 +307,13 @@ class Simulation:
             i = int(stroke_chain)
             rho = y[i]
             limit = "0 m" if rho < 0 else f"l = {self.m.link.length:g} m"
+            hint = ""
+            if self.m.effort_mode and self.m.model.damping_ratio == 0.0:
+                hint = ("; a closed loop on undamped links is unstable at a control rate below "
+                        "their modes (docs/model.md, 'Closed loop'): damp them "
+                        "(model.damping_ratio=0.01) or raise the rate")
             return (f"integration stopped after t = {t:.6g} s: chain {i + 1} left its stroke, "
-                    f"rho_{i + 1} = {rho:.6g} m beyond the limit {limit}")
+                    f"rho_{i + 1} = {rho:.6g} m beyond the limit {limit}{hint}")
         if status == integrator.DRIFT:
             return (f"integration stopped after t = {t:.6g} s: closure residual {residual:.3g} m "
                     f"exceeds solver.max_constraint_residual = "
