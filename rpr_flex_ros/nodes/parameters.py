@@ -174,7 +174,8 @@ SIMULATOR = SHARED + (
          0.0, 1.0e4, live=True),
     Spec("actuation", "prescribed", "-", "prescribed: the drive moves rho_d, theta_d, phi_p "
          "(the paper); effort: the actuated joints of the manipulator file take "
-         "/rpr/effort_command (overrides the file's actuation.mode)",
+         "/rpr/effort_command (overrides the file's actuation.mode; a controller "
+         "implies effort)",
          choices=params.ACTUATION_MODES, fixed="the drive is chosen at start"),
     SYNC_SPEC,
     Spec("effort_timeout", 0.1, "s", "sync free: a command older than this (wall clock) "
