@@ -7,6 +7,8 @@ starts again at t = 0, so a topic's stamps going back begin a new run, analysed 
 (key `1rpr#2`, label "... (run 2)")."""
 from __future__ import annotations
 
+from collections import Counter
+
 import dataclasses
 import math
 from dataclasses import dataclass
@@ -277,11 +279,16 @@ def _check_names(path, pkg, n: int, tips: dict, joints: dict) -> None:
 
 
 def analyze(paths, window: float | None = None) -> tuple[list[Run], dict[str, dict]]:
-    """Runs and their figures keyed by manipulator (bag stem if repeated or unknown)."""
+    """Runs and their figures keyed by manipulator (the bag's stem if unknown); a key that
+    several bags share names each bag's file too ('3rpr (a.mcap)'), one bag given twice its
+    place in the list."""
     runs = [run for p in paths for run in load(p)]
+    shared = Counter(run.key for run in runs)
     results = {}
-    for run in runs:
-        key = run.key if run.key not in results else run.bag.stem
+    for i, run in enumerate(runs):
+        key = run.key if shared[run.key] == 1 else f"{run.key} ({run.bag.name})"
+        if key in results:
+            key = f"{key} #{i + 1}"
         results[key] = run.metrics(window)
         if run.coverage():
             results[key]["warnings"] = [run.coverage()]

@@ -156,3 +156,16 @@ def test_300_runs_with_a_report_draw_one_workspace(tmp_path, offline_1rpr):
     assert (tmp_path / "out" / "fig04_workspace.png").exists()
     assert not (tmp_path / "out" / "fig05_workspaces.png").exists()  # one manipulator
     assert "1rpr#300" in (tmp_path / "out" / "report.md").read_text()
+
+
+def test_bags_of_one_manipulator_are_named_by_their_files(tmp_path, offline_1rpr):
+    # two pipelines of one manipulator (namespaces a and b) recorded side by side: each
+    # row says which file it is, and a file given twice keeps both places
+    paths = []
+    for name in ("a", "b"):
+        paths.append(tmp_path / f"{name}.mcap")
+        synthetic.write(paths[-1], offline_1rpr, "1rpr")
+    _, results = analysis.analyze(paths + paths[1:])
+    assert list(results) == ["1rpr (a.mcap)", "1rpr (b.mcap)", "1rpr (b.mcap) #3"]
+    figures = [r["max_deviation_mm"] for r in results.values()]
+    assert figures[0] == figures[1] == figures[2]  # the same run, analysed three times
