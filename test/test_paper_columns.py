@@ -43,7 +43,8 @@ def test_another_parameter_empties_the_columns_and_is_named():
 
 def test_analyze_puts_the_paper_beside_its_bag_and_not_beside_a_closed_loop():
     _, results = analysis.analyze([BAGS / "1rpr.mcap", BAGS / "closedloop" / "1rpr_pd.mcap"])
-    paper_run, loop = results["1rpr"], results["1rpr_pd"]
+    # both bags are the 1-RPR's: each row names its file
+    paper_run, loop = results["1rpr (1rpr.mcap)"], results["1rpr (1rpr_pd.mcap)"]
     assert paper_run["paper_max_deviation_mm"] == 8.474 and "paper_differs" not in paper_run
     assert loop["paper_max_deviation_mm"] is None
     assert "actuation.mode = 'effort' (the paper's 'prescribed')" in loop["paper_differs"]

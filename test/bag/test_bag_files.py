@@ -272,9 +272,11 @@ def test_the_papers_figures_stand_only_beside_the_papers_study(tmp_path, offline
     synthetic.write(tmp_path / "paper.mcap", offline_1rpr, "1rpr")
     synthetic.write(tmp_path / "slow.mcap", slow, "1rpr")
     _, results = analysis.analyze([tmp_path / "paper.mcap", tmp_path / "slow.mcap"])
-    assert results["1rpr"]["paper_max_deviation_mm"] == paper.PAPER["1rpr"]["max_deviation_mm"]
-    assert results["slow"]["paper_max_deviation_mm"] is None
+    # both are 1rpr: each row names its file
+    ours, theirs = "1rpr (paper.mcap)", "1rpr (slow.mcap)"
+    assert results[ours]["paper_max_deviation_mm"] == paper.PAPER["1rpr"]["max_deviation_mm"]
+    assert results[theirs]["paper_max_deviation_mm"] is None
     rows = {line.split(" | ")[0].strip("| "): line.split(" | ") for line in
-            table(results).splitlines()[2:]}
-    assert rows["1rpr"][2] == f"{paper.PAPER['1rpr']['max_deviation_mm']:.3f}"
-    assert rows["slow"][2] == rows["slow"][4] == "-"
+            table(results).splitlines()[2:] if line.startswith("|")}
+    assert rows[ours][2] == f"{paper.PAPER['1rpr']['max_deviation_mm']:.3f}"
+    assert rows[theirs][2] == rows[theirs][4] == "-"
