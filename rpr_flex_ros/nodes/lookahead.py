@@ -30,9 +30,7 @@ import time
 import numpy as np
 from rcl_interfaces.msg import ParameterType
 from rcl_interfaces.srv import SetParametersAtomically
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.parameter import Parameter
-from rclpy.qos import qos_profile_services_default
 
 from .. import topics
 from ..errors import IntegrationError, StrokeError
@@ -41,7 +39,7 @@ from ..model.solver import Simulation
 from . import claim, messages
 from .preview import identity
 from .stop import POLL
-from .taker import Requests
+from .taker import Calls, Requests
 
 SERVICE = f"{claim.SIMULATOR}/check_trajectory"  # in the pipeline's namespace
 MAX_LOOKAHEAD = 1.0  # s of sim time checked at most (a longer blend: its start only)
@@ -187,10 +185,7 @@ class Asker:
 
     def __init__(self, node) -> None:
         self.node = node
-        with node.handle:
-            self._client = _rclpy.Client(node.handle, SetParametersAtomically, SERVICE,
-                                         qos_profile_services_default.get_c_qos_profile())
-        self._wait_set = _rclpy.WaitSet(0, 0, 0, 1, 0, 0, node.context.handle)
+        self._calls = Calls(node, SetParametersAtomically, SERVICE)
 
     @property
     def name(self) -> str:
@@ -199,25 +194,16 @@ class Asker:
 
     def ask(self, req) -> str | None:
         """Send req and wait up to ANSWER_TIMEOUT s: None (accepted), or why not."""
-        with self._client:
-            if not self._client.service_server_is_available():
-                return self.NO_SIMULATOR
-            sequence = self._client.send_request(req)
-        deadline = time.monotonic() + ANSWER_TIMEOUT
-        while (left := deadline - time.monotonic()) > 0:
-            with self._client:
-                self._wait_set.clear_entities()
-                self._wait_set.add_client(self._client)
-                self._wait_set.wait(round(min(left, POLL) * 1e9))
-                header, response = self._client.take_response(SetParametersAtomically.Response)
-            if header is not None and header.request_id.sequence_number == sequence:
-                result = response.result
-                return None if result.successful else result.reason
-        return f"no answer from {self.name} within {ANSWER_TIMEOUT:g} s"
+        if not self._calls.available():
+            return self.NO_SIMULATOR
+        response = self._calls.call(req, ANSWER_TIMEOUT, POLL)
+        if response is None:
+            return f"no answer from {self.name} within {ANSWER_TIMEOUT:g} s"
+        return None if response.result.successful else response.result.reason
 
     def close(self) -> None:
         """The client goes (once no ask uses it)."""
-        self._client.destroy_when_not_in_use()
+        self._calls.destroy()
 
 
 def samples(plan, first: int, rate: float):

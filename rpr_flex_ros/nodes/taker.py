@@ -1,5 +1,6 @@
-"""Inputs a node takes itself, outside every executor: a subscription's messages and service
-requests, each taken by the thread that acts on them.
+"""Inputs a node takes itself, outside every executor: a subscription's messages, service
+requests and the answers to its own service calls, each taken by the thread that acts on
+them.
 
 The rcl subscription or service is made on the node's handle (so the graph, `ros2 topic
 info` and `ros2 service list` show it under the node) but not registered with the node, so
@@ -131,3 +132,41 @@ class Requests:
         """The services go (once no take uses them)."""
         for srv, _, _ in self._services:
             srv.destroy_when_not_in_use()
+
+
+class Calls:
+    """A service client whose answers the caller waits for itself: call(request, timeout)
+    -> the response, or None when no server is there or none answered within timeout s
+    (from any thread, an executor's callback among them: nothing is spun)."""
+
+    def __init__(self, node, srv_type, name: str) -> None:
+        self.srv_type = srv_type
+        check_is_valid_srv_type(srv_type)
+        with node.handle:
+            self._client = _rclpy.Client(node.handle, srv_type, name,
+                                         qos_profile_services_default.get_c_qos_profile())
+        self._wait_set = _rclpy.WaitSet(0, 0, 0, 1, 0, 0, node.context.handle)
+
+    def available(self) -> bool:
+        """Whether a server of the service is on the graph."""
+        with self._client:
+            return self._client.service_server_is_available()
+
+    def call(self, request, timeout: float, poll: float):
+        """Send request and wait up to timeout s (looking every poll s) for its answer."""
+        with self._client:
+            sequence = self._client.send_request(request)
+        deadline = time.monotonic() + timeout
+        while (left := deadline - time.monotonic()) > 0:
+            with self._client:
+                self._wait_set.clear_entities()
+                self._wait_set.add_client(self._client)
+                self._wait_set.wait(round(min(left, poll) * 1e9))
+                header, response = self._client.take_response(self.srv_type.Response)
+            if header is not None and header.request_id.sequence_number == sequence:
+                return response
+        return None
+
+    def destroy(self) -> None:
+        """The client goes (once no call uses it)."""
+        self._client.destroy_when_not_in_use()
