@@ -75,7 +75,11 @@ def test_reset_of_a_topic_driven_run_restarts_the_trajectory_node(launch, tmp_pa
     sim = launch("simulator_node", manipulator="1rpr", duration=0.1, real_time_factor=0.0,
                  start_paused="true", step_count=steps, wait_for_subscribers=1)
     client = launch("control", "step", "reset", "play")
-    client.wait_for_line("control: done")
+    try:
+        client.wait_for_line("control: done")
+    except AssertionError as exc:  # seen once in three whole-suite runs: say what each did
+        raise AssertionError(f"{exc}\nsimulator:\n{sim.stderr}\ntrajectory node:\n"
+                             f"{traj.stderr}") from None
     assert_clean_exit(sim)
     for proc in (traj, probe):
         proc.signal(signal.SIGTERM)
