@@ -105,6 +105,9 @@ class Recorder(Node):
         # ... and for a peer's topics only while a node of the pipeline listens to them
         self.peers = {resolve(t.relative): resolve(shows.relative)
                       for t, shows in PEER_TOPICS.items()}
+        # an in-process loop's simulator publishes the commands itself, from t = 0: awaited
+        self.own_commands = resolve(topics.EFFORT_COMMAND.relative) if (
+            control and p["sync"] == IN_PROCESS) else None
         self.launch = claim.LaunchCheck(self)  # a launch's recorder records its own pipeline
         output = p["output"] or time.strftime("rpr_%Y%m%d-%H%M%S.mcap")
         self.bag = BagWriter(output, overwrite=p["overwrite"], compression=p["compression"],
@@ -169,10 +172,11 @@ class Recorder(Node):
         peer's (trajectory node, controller) only where a node other than this one
         subscribes to the topic the peer's presence shows in (the simulator to
         /rpr/actuator_command with reference_source topic, to /rpr/effort_command in effort
-        mode), so a run without that peer records at once."""
+        mode), so a run without that peer records at once; the commands of an in-process
+        loop (sync in-process), which the simulator publishes, always."""
         if name in self.optional:
             return False
-        if name not in self.peers:
+        if name not in self.peers or name == self.own_commands:
             return True
         listened = self.peers[name]
         me = (self.get_name(), self.get_namespace())
