@@ -38,7 +38,7 @@ from ..control import loading
 from ..control.plugin import JOINTS, MODES, STATE_TOPICS, TIPS, Signals, State
 from ..control.runner import Runner
 from ..model.frames import base_frame
-from . import claim, messages, parameters, process, qos
+from . import cdr, claim, messages, parameters, process, qos
 from .changes import Changes
 from .stop import POLL, Stop
 from .waiting import NOTICE
@@ -71,8 +71,8 @@ class ControllerNode(Node):
         self.pub = self.create_publisher(messages.message_type(topics.EFFORT_COMMAND),
                                          topics.EFFORT_COMMAND.relative,
                                          qos.publisher(topics.EFFORT_COMMAND))
-        self.msg = messages.new(topics.EFFORT_COMMAND, self.m.actuated,  # the pipeline's base
-                                base_frame(self.get_namespace()))
+        # the command as CDR bytes laid out once, as the in-process loop sends it
+        self.msg = cdr.JointState(self.m.actuated, cdr.EFFORTS, base_frame(self.get_namespace()))
         # one store per kind of state the plugin reads: stamp (ns) -> (position, velocity)
         self.reads = sorted(plugin.reads | {JOINTS})
         self.names = {kind: plugin.description.names(kind) for kind in self.reads}
@@ -151,7 +151,7 @@ class ControllerNode(Node):
                     self.runner.reset()
                 t = messages.sample_index(t_ns, self.rate) / self.rate
                 u = self.runner(t, State(parts[JOINTS], parts.get(TIPS), parts.get(MODES)))
-                self.pub.publish(messages.set_effort(self.msg, t_ns, u))
+                self.pub.publish(self.msg.encode(t_ns, u))
                 self.answered = t
         finally:
             self.lock.release()
